@@ -1,0 +1,33 @@
+"""railspectrum: allowable loads and rail-wheel load spectra of railroad excavators.
+
+The package follows the data: :mod:`~railspectrum.machine` (the machine file) →
+:mod:`~railspectrum.kinematics` (strokes → joint angles → points) →
+:mod:`~railspectrum.stability` and :mod:`~railspectrum.hydraulics` (allowable load) →
+:mod:`~railspectrum.support` (reduced force and moment, wheel loads) →
+:mod:`~railspectrum.sweep` (the whole working space) → :mod:`~railspectrum.spectra`
+(per-slew spectra) → :mod:`~railspectrum.outputs` (files).
+"""
+
+from railspectrum.machine import Machine, MachineFileError, builtin_machines, load_machine
+from railspectrum.sweep import (
+    PointResult,
+    SweepResult,
+    SweepSettings,
+    evaluate_point,
+    run_sweep,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Machine",
+    "MachineFileError",
+    "PointResult",
+    "SweepResult",
+    "SweepSettings",
+    "__version__",
+    "builtin_machines",
+    "evaluate_point",
+    "load_machine",
+    "run_sweep",
+]

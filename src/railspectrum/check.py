@@ -1,0 +1,129 @@
+"""The machine check: what an engineer looks at first, and whether the machine can work.
+
+:func:`check_machine` evaluates, over the full stroke grid (every pose the cylinders can
+take, inside the working field or not) and a full circle of slew angles:
+
+* the total mass, and each cylinder's push and pull force (eq. 24);
+* the joint-angle range each stroke gives (the inverse cylinder law, docs/model.md);
+* the reach and height of the arm tip over the working field;
+* whether every cylinder holds the empty chain (no tool, no load) everywhere (eq. 22 with
+  m = 0): a machine that cannot is not usable there;
+* the empty machine's stability margin: how far inside the support rectangle the empty
+  machine's centre of gravity stays (eq. 20 with m = 0), mm.
+
+A machine whose stroke passes a dead centre is already refused when its file is read
+(:mod:`railspectrum.machine`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from railspectrum.engine import Engine
+from railspectrum.gravity import level_gravity
+from railspectrum.kinematics import arm_pose, joint_angle
+from railspectrum.machine import CYLINDER_NAMES, Machine
+from railspectrum.stability import EDGES
+from railspectrum.sweep import stroke_grid
+
+__all__ = ["CheckReport", "CylinderCheck", "check_machine"]
+
+
+@dataclass(frozen=True)
+class CylinderCheck:
+    """One cylinder: forces (N), joint-angle range (deg), and whether it holds the chain."""
+
+    name: str
+    label: str
+    push_n: float
+    pull_n: float
+    theta_min_deg: float
+    theta_max_deg: float
+    holds_empty_chain: bool
+    positions_not_held: int
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """The result of :func:`check_machine`. ``problems`` is empty for a machine that works."""
+
+    machine: Machine
+    per_cylinder: int
+    mass_kg: float
+    mass_with_tool_kg: float
+    cylinders: tuple[CylinderCheck, ...]
+    reach_mm: tuple[float, float]
+    height_mm: tuple[float, float]
+    field_positions: int
+    grid_positions: int
+    stability_margin_mm: float
+    margin_edge: str
+    margin_slew_deg: float
+    margin_strokes_mm: tuple[float, float, float]
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """True when the machine can work."""
+        return not self.problems
+
+
+def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float = 2.0
+                  ) -> CheckReport:
+    """Check a machine over an n³ stroke grid and slew angles 0°…360° by ``slew_step_deg``."""
+    strokes = stroke_grid(machine, per_cylinder)
+    pose = arm_pose(machine, strokes)
+    engine = Engine(machine, pose)
+    g = level_gravity()
+    # Empty chain: the force each cylinder needs with m = 0 must lie within its range.
+    f0 = engine.statics.needed_force(0.0, 0.0, g[1])
+    push, pull = engine.statics.push, engine.statics.pull
+    not_held = ~((f0 <= push) & (f0 >= -pull))
+    cylinders = []
+    problems: list[str] = []
+    for k, cyl in enumerate(machine.cylinders):
+        ends = np.degrees(joint_angle(cyl, [cyl.length_min_mm, cyl.length_max_mm]))
+        bad = int(not_held[k].sum())
+        cylinders.append(CylinderCheck(
+            name=CYLINDER_NAMES[k], label=cyl.name, push_n=cyl.push_force_n,
+            pull_n=cyl.pull_force_n, theta_min_deg=float(ends.min()),
+            theta_max_deg=float(ends.max()), holds_empty_chain=bad == 0,
+            positions_not_held=bad))
+        if bad:
+            problems.append(f"{CYLINDER_NAMES[k]} ({cyl.name}) cannot hold the empty chain in "
+                            f"{bad} of {pose.size} grid positions")
+
+    inside = pose.u["O6"] >= machine.working_field.min_reach_mm
+    if inside.any():
+        reach = (float(pose.u["O6"][inside].min()), float(pose.u["O6"][inside].max()))
+        height = (float(pose.v["O6"][inside].min()), float(pose.v["O6"][inside].max()))
+    else:
+        reach = height = (float("nan"), float("nan"))
+        problems.append(f"no grid position has the arm tip at or beyond min_reach_mm = "
+                        f"{machine.working_field.min_reach_mm:g} mm: the working field is empty")
+
+    # Empty machine: distance of its centre of gravity inside each edge (level track).
+    slews = np.arange(0.0, 360.0, slew_step_deg)
+    rad = np.radians(slews)[:, None]
+    gx = engine.G0[0] + engine.U[None, :] * np.cos(rad)
+    gz = engine.G0[2] + engine.U[None, :] * np.sin(rad)
+    cx, cz = gx / engine.mass, gz / engine.mass
+    a1, b1 = engine.a1, engine.b1
+    margins = np.stack([a1 - cx, a1 + cx, b1 - cz, b1 + cz])  # order of EDGES
+    flat = int(np.argmin(margins))
+    e, i, j = np.unravel_index(flat, margins.shape)
+    margin = float(margins[e, i, j])
+    if margin <= 0:
+        problems.append(f"the empty machine tips over edge {EDGES[e]} at slew "
+                        f"{slews[i]:g}° (centre of gravity {-margin:.0f} mm outside)")
+    return CheckReport(
+        machine=machine, per_cylinder=per_cylinder, mass_kg=machine.mass_kg,
+        mass_with_tool_kg=machine.mass_kg + machine.tool.mass_kg,
+        cylinders=tuple(cylinders), reach_mm=reach, height_mm=height,
+        field_positions=int(inside.sum()), grid_positions=pose.size,
+        stability_margin_mm=margin, margin_edge=EDGES[e], margin_slew_deg=float(slews[i]),
+        margin_strokes_mm=tuple(float(x) for x in strokes[:, j]),  # type: ignore[arg-type]
+        problems=problems,
+    )

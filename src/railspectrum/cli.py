@@ -1,0 +1,291 @@
+"""The ``railspectrum`` command line: a thin layer over the Python API.
+
+Every failure ends in one line on standard error, ``railspectrum: error: …``, and a
+non-zero exit (2 for bad input, 1 for a file that cannot be written, 130 when
+interrupted); no traceback unless ``RAILSPECTRUM_DEBUG=1``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from railspectrum.machine import (
+    CYLINDER_NAMES,
+    DEFAULT_MACHINE,
+    Machine,
+    MachineFileError,
+    builtin_machines,
+    load_machine,
+)
+from railspectrum.support import SUPPORT_MODELS
+
+__all__ = ["main"]
+
+def _console(stderr: bool = False) -> Console:
+    c = Console(stderr=stderr, highlight=False)
+    return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120)
+
+
+console = _console()
+err_console = _console(stderr=True)
+
+
+class InputError(Exception):
+    """Bad input from the command line: reported as one line, exit 2."""
+
+
+def _load(machine: str | None) -> Machine:
+    return load_machine(machine)
+
+
+def _slew(text: str) -> Any:
+    from railspectrum.sweep import parse_slew
+
+    try:
+        return parse_slew(text)
+    except ValueError as exc:
+        raise InputError(f"--slew: {exc}") from None
+
+
+def _strokes(text: str, machine: Machine) -> list[float]:
+    parts = text.split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"--strokes {text!r}: give three lengths in mm, C3,C4,C5 "
+                         f"(for example 1200,1500,2000)") from None
+    if len(values) != 3:
+        raise InputError(f"--strokes {text!r}: give three lengths in mm, C3,C4,C5, "
+                         f"got {len(values)}")
+    for k, (value, cyl) in enumerate(zip(values, machine.cylinders, strict=True)):
+        if not (cyl.length_min_mm <= value <= cyl.length_max_mm):
+            raise InputError(f"--strokes: {CYLINDER_NAMES[k]} length {value:g} mm is outside "
+                             f"its range {cyl.length_min_mm:g}…{cyl.length_max_mm:g} mm "
+                             f"({machine.source_label})")
+    return values
+
+
+MACHINE_ARG = click.argument("machine", required=False, metavar="[MACHINE]")
+SUPPORT_OPT = click.option(
+    "--support", type=click.Choice(SUPPORT_MODELS), default="no-tension", show_default=True,
+    help="Wheel-load model: no-tension (a lifted wheel carries nothing) or linear "
+         "(eqs. 26-29 as printed, negative = lift-off).")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="railspectrum")
+def cli() -> None:
+    """Allowable loads and rail-wheel load spectra of a railroad excavator.
+
+    MACHINE is a machine file (TOML) or the name of a built-in machine
+    (see `railspectrum machines`); without it, the built-in 22 t machine.
+    """
+
+
+@cli.command()
+def machines() -> None:
+    """List the built-in machines."""
+    for name, title in builtin_machines().items():
+        mark = " (default)" if name == DEFAULT_MACHINE else ""
+        console.print(f"{name}{mark}  {title}")
+
+
+@cli.command()
+@MACHINE_ARG
+@click.option("--out", "out_dir", default="railspectrum-out", show_default=True,
+              type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
+@click.option("--slew", "slew_text", default="0:90:2", show_default=True,
+              help="Slew angles START:STOP:STEP (inclusive) or one ANGLE, degrees.")
+@click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
+              help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
+@SUPPORT_OPT
+@click.option("--quiet", is_flag=True, help="Print nothing but errors.")
+def run(machine: str | None, out_dir: Path, slew_text: str, positions: int, support: str,
+        quiet: bool) -> None:
+    """Sweep the whole working space; write spectrum.csv, positions.parquet, summary.json."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from railspectrum.outputs import write_run
+    from railspectrum.sweep import SweepSettings, per_cylinder
+
+    slews = _slew(slew_text)
+    m = _load(machine)
+    settings = SweepSettings(tuple(float(s) for s in slews), per_cylinder(positions),
+                             support)  # type: ignore[arg-type]
+    configurations = len(slews) * settings.per_cylinder ** 3
+    show = not quiet and console.is_terminal and configurations > 1_000_000
+    with Progress(TextColumn("sweeping"), BarColumn(), TextColumn("{task.percentage:>3.0f} %"),
+                  TimeRemainingColumn(), console=console, transient=True,
+                  disable=not show) as bar:
+        task = bar.add_task("sweep", total=1)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=max(total, 1))
+
+        result, written = write_run(m, settings, out_dir, progress=progress)
+    if not quiet:
+        _print_run_summary(result.summary, out_dir, written)
+
+
+def _print_run_summary(summary: dict[str, Any], out_dir: Path, written: list[Path]) -> None:
+    s, r = summary["settings"], summary["results"]
+    sl = s["slew_deg"]
+    slews = (f"{sl['start']:g}° to {sl['stop']:g}° by {sl['step']:g}°" if sl["count"] > 1
+             else f"{sl['start']:g}°")
+    console.print(f"[bold]{summary['machine']['name']}[/]  ({summary['machine']['file']})")
+    console.print(f"  {sl['count']} slew angles ({slews}) × {s['positions_in_working_field']} "
+                  f"positions in the working field (of {s['grid_positions']}: "
+                  f"{s['strokes_per_cylinder']} strokes per cylinder); "
+                  f"support model {s['support_model']}")
+    t = Table(show_header=False, box=None, padding=(0, 2))
+    w = r["largest_wheel_load_kN"]
+    if w["value"] is None:
+        t.add_row("largest wheel load", "none (no position in the working field)")
+    else:
+        t.add_row("largest wheel load",
+                  f"{w['value']:.1f} kN on {w['support']} at φ2 = {w['slew_deg']:g}°, "
+                  f"tip reach {w['tip_mm']['reach']:.0f} mm, height {w['tip_mm']['height']:.0f} mm")
+        lo, hi = r["smallest_allowable_mass_kg"], r["largest_allowable_mass_kg"]
+        t.add_row("allowable total mass",
+                  f"{lo['value']:.0f} kg ({lo['limited_by']}, φ2 = {lo['slew_deg']:g}°) to "
+                  f"{hi['value']:.0f} kg ({hi['limited_by']}, φ2 = {hi['slew_deg']:g}°), "
+                  f"tool included")
+        share = ", ".join(f"{k} {v * 100:.1f} %" for k, v in r["limited_by_share"].items())
+        t.add_row("governing limit", f"{share} of the working space")
+    names = ", ".join(p.relative_to(out_dir).as_posix() for p in written)
+    t.add_row("wrote", f"{out_dir}/: {names}")
+    console.print(t)
+
+
+@cli.command()
+@MACHINE_ARG
+@click.option("--slew", "slew_deg", required=True, type=float, help="Slew angle φ2, degrees.")
+@click.option("--strokes", "strokes_text", required=True,
+              help="Cylinder lengths C3,C4,C5 in mm, e.g. 1200,1500,2000.")
+@click.option("--json", "as_json", is_flag=True, help="Print the JSON document instead.")
+@SUPPORT_OPT
+def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool,
+          support: str) -> None:
+    """Evaluate one configuration: allowable load, reduced force and moment, wheel loads."""
+    from railspectrum.engine import evaluate_point
+    from railspectrum.outputs import json_text
+
+    m = _load(machine)
+    strokes = _strokes(strokes_text, m)
+    res = evaluate_point(m, slew_deg, strokes, support=support)  # type: ignore[arg-type]
+    if as_json:
+        sys.stdout.write(json_text(res.to_json_dict()))
+        return
+    console.print(f"[bold]{m.name}[/]  ({m.source_label})")
+    t = Table(show_header=False, box=None, padding=(0, 2))
+    t.add_row("slew angle φ2", f"{res.slew_deg:g}°")
+    t.add_row("strokes C3, C4, C5", ", ".join(f"{c:g} mm" for c in res.strokes_mm))
+    t.add_row("joint angles θ3, θ4, θ5", ", ".join(f"{a:.2f}°" for a in res.joint_angles_deg))
+    field = "" if res.in_working_field else "  (outside the working field: nearer than " \
+        f"min_reach_mm = {m.working_field.min_reach_mm:g} mm)"
+    t.add_row("arm tip", f"reach {res.tip_reach_mm:.0f} mm, height {res.tip_height_mm:.0f} mm"
+              + field)
+    t.add_row("allowable mass, stability",
+              "unlimited (load point inside the support rectangle)" if res.mts_kg is None
+              else f"{res.mts_kg:.0f} kg")
+    for name, value in res.mti_kg.items():
+        t.add_row(f"allowable mass, {name}", "unlimited" if value is None else f"{value:.0f} kg")
+    t.add_row("allowable total mass m_t", f"{res.mt_kg:.0f} kg, limited by {res.limited_by}")
+    t.add_row("payload (m_t − tool)", f"{res.payload_kg:.0f} kg ({m.tool.name} "
+              f"{m.tool.mass_kg:g} kg)")
+    t.add_row("reduced force F_o", "(" + ", ".join(f"{x:.2f}" for x in res.reduced_force_kn)
+              + ") kN")
+    t.add_row("reduced moment M_o", "(" + ", ".join(f"{x:.2f}" for x in res.reduced_moment_knm)
+              + ") kNm")
+    loads = ", ".join(f"{k} {v:.1f}" for k, v in res.wheel_loads_kn.items())
+    t.add_row(f"wheel loads ({res.support_model})", f"{loads} kN (compressive)")
+    console.print(t)
+
+
+@cli.command()
+@MACHINE_ARG
+@click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
+              help="Grid positions checked: round(N^(1/3)) strokes per cylinder.")
+def check(machine: str | None, positions: int) -> None:
+    """Check a machine: masses, forces, ranges, and whether it can work. Exit 1 if not."""
+    from railspectrum.check import check_machine
+    from railspectrum.sweep import per_cylinder
+
+    m = _load(machine)
+    rep = check_machine(m, per_cylinder(positions))
+    console.print(f"[bold]{m.name}[/]  ({m.source_label}, sha256 {m.sha256[:12]})")
+    t = Table(show_header=False, box=None, padding=(0, 2))
+    t.add_row("mass", f"{rep.mass_kg:.0f} kg without tool, {rep.mass_with_tool_kg:.0f} kg with "
+              f"{m.tool.name}")
+    for c in rep.cylinders:
+        held = "holds the empty chain everywhere" if c.holds_empty_chain else \
+            f"[red]cannot hold the empty chain in {c.positions_not_held} positions[/]"
+        t.add_row(f"{c.name} {c.label}",
+                  f"push {c.push_n / 1e3:.1f} kN, pull {c.pull_n / 1e3:.1f} kN; "
+                  f"θ from {c.theta_min_deg:.1f}° to {c.theta_max_deg:.1f}°; {held}")
+    t.add_row("working field",
+              f"reach {rep.reach_mm[0]:.0f} to {rep.reach_mm[1]:.0f} mm, height "
+              f"{rep.height_mm[0]:.0f} to {rep.height_mm[1]:.0f} mm "
+              f"({rep.field_positions} of {rep.grid_positions} grid positions)")
+    t.add_row("empty machine stability",
+              f"centre of gravity at least {rep.stability_margin_mm:.0f} mm inside the support "
+              f"rectangle (closest: edge {rep.margin_edge}, φ2 = {rep.margin_slew_deg:g}°)")
+    console.print(t)
+    if rep.problems:
+        for p in rep.problems:
+            err_console.print(f"railspectrum: check failed: {p}", markup=False)
+        raise SystemExit(1)
+    console.print("machine check passed")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``railspectrum`` command."""
+    debug = os.environ.get("RAILSPECTRUM_DEBUG") == "1"
+    try:
+        rv = cli.main(args=argv, prog_name="railspectrum", standalone_mode=False)
+        return rv if isinstance(rv, int) else 0
+    except SystemExit as exc:
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 1
+    except click.exceptions.Abort:
+        _error("interrupted")
+        return 130
+    except KeyboardInterrupt:
+        _error("interrupted; nothing was written")
+        return 130
+    except click.ClickException as exc:
+        if debug:
+            raise
+        _error(exc.format_message().replace("\n", " "))
+        return 2
+    except MachineFileError as exc:
+        if debug:
+            raise
+        for line in exc.lines():
+            _error(line)
+        return 2
+    except (InputError, ValueError) as exc:
+        if debug:
+            raise
+        _error(str(exc))
+        return 2
+    except OSError as exc:
+        if debug:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        _error(f"{where}{exc.strerror or exc}")
+        return 1
+
+
+def _error(message: str) -> None:
+    err_console.print(f"railspectrum: error: {message}", markup=False, soft_wrap=True)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

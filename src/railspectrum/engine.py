@@ -1,0 +1,327 @@
+"""The engine: allowable load and wheel loads for many (slew angle, position) pairs at once.
+
+:class:`Engine` holds the part of the model that does not depend on the slew angle — the
+arm poses (:mod:`railspectrum.kinematics`), the first moments of the slewing masses, the
+joint statics and, on level track, the hydraulic limits (:mod:`railspectrum.hydraulics`) —
+computed once for a set of positions. :meth:`Engine.evaluate` then runs the slew-dependent
+part vectorised over a block of slew angles × positions:
+
+1. the stability limit m_ts about each edge of the support rectangle (eqs. 20, 21,
+   :mod:`railspectrum.stability`), written here in a form whose per-configuration cost is
+   two multiply–adds per edge (see :meth:`Engine.evaluate`);
+2. m_t = min(m_ts, m_t3, m_t4, m_t5) (eq. 25) and which limit governs;
+3. F_o and M_o with m_t at the load point (eqs. 14, 15);
+4. the wheel loads (eqs. 26–29, :mod:`railspectrum.support`).
+
+:func:`evaluate_point` is the same engine at one configuration, with a labelled result.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from railspectrum.gravity import level_gravity
+from railspectrum.hydraulics import JointStatics, joint_statics
+from railspectrum.kinematics import ArmPose, arm_pose, lump_masses
+from railspectrum.machine import CYLINDER_NAMES, Machine
+from railspectrum.stability import edge_vectors
+from railspectrum.support import WHEELS, SupportModel, wheel_loads
+
+__all__ = ["LIMITS", "Block", "Engine", "PointResult", "evaluate_point"]
+
+FloatArray = NDArray[np.float64]
+
+#: Names of the limits of eq. (25), in the order of ``Block.limited_by`` codes.
+LIMITS = ("stability", *CYLINDER_NAMES)
+
+
+@dataclass(frozen=True)
+class Block:
+    """Results for S slew angles × P positions. Arrays are ``(S, P)`` unless stated.
+
+    Attributes
+    ----------
+    slew_deg
+        φ2, shape ``(S,)``.
+    mts_kg
+        Stability limit m_ts (eq. 21), kg; +inf where the load point is inside the
+        support rectangle (no limit).
+    mti_kg
+        Hydraulic limits m_t3, m_t4, m_t5 (eq. 23), kg, shape ``(3, S, P)``.
+    mt_kg
+        Allowable total mass at the load point m_t (eq. 25), tool included, kg.
+    limited_by
+        Index into :data:`LIMITS` of the governing limit (ties go to the earlier name).
+    force_n
+        F_o (eq. 14), N, shape ``(3, S, P)``.
+    moment_nmm
+        M_o (eq. 15), N·mm, shape ``(3, S, P)``.
+    wheel_n
+        Compressive wheel loads of O11…O14, N, shape ``(4, S, P)``; NaN where no static
+        solution exists (the machine tips).
+    """
+
+    slew_deg: FloatArray
+    mts_kg: FloatArray
+    mti_kg: FloatArray
+    mt_kg: FloatArray
+    limited_by: NDArray[np.int8]
+    force_n: FloatArray
+    moment_nmm: FloatArray
+    wheel_n: FloatArray
+
+
+class Engine:
+    """The slew-independent part of the model for a set of positions.
+
+    Parameters
+    ----------
+    machine
+        The machine.
+    pose
+        Arm poses at P positions (:func:`railspectrum.kinematics.arm_pose`).
+    gravity
+        Gravity in the machine frame, m/s² (default level: (0, −g, 0)).
+    support
+        Support model for the wheel loads: ``"no-tension"`` or ``"linear"``.
+    """
+
+    def __init__(
+        self,
+        machine: Machine,
+        pose: ArmPose,
+        gravity: ArrayLike | None = None,
+        support: SupportModel = "no-tension",
+    ) -> None:
+        self.machine = machine
+        self.pose = pose
+        self.support: SupportModel = support
+        self.gravity = level_gravity() if gravity is None else np.asarray(gravity, dtype=float)
+        g = self.gravity
+        self.a1 = machine.track.half_gauge_mm
+        self.b1 = machine.track.half_wheelbase_mm
+        self.k_s = machine.safety.stability_factor
+        self.axis_x = machine.undercarriage.slew_joint_mm[0]
+
+        masses = lump_masses(machine)
+        self.slewing_mass = sum(masses.values())
+        self.mass = machine.undercarriage.mass_kg + self.slewing_mass
+        # First moments of the slewing masses in the boom plane, kg·mm (eqs. 9, 11, 15).
+        self.U: FloatArray = sum((m * pose.u[p] for p, m in masses.items()),
+                                 start=np.zeros(pose.size))
+        self.V: FloatArray = sum((m * pose.v[p] for p, m in masses.items()),
+                                 start=np.zeros(pose.size))
+        m1 = machine.undercarriage.mass_kg
+        t1 = np.asarray(machine.undercarriage.com_mm, dtype=float)
+        # Slew-independent part of the machine's first moment Σ m·r (kg·mm):
+        # G = G0 + (U·cos φ2, V, U·sin φ2).
+        self.G0 = m1 * t1 + np.array([self.slewing_mass * self.axis_x, 0.0, 0.0])
+        self.ut = pose.u["load"]
+        self.vt = pose.v["load"]
+
+        # Stability (eq. 20) about edge k, with w_k = g × ê_k and c_k = p_k·w_k:
+        #   restoring_k   = M·c_k − w_k·G      = beta_k  − alpha_k(φ2)·U
+        #   overturning_k = w_k·r_t − c_k      = gamma_k + alpha_k(φ2)·u_t
+        # with alpha_k(φ2) = w_kx·cos φ2 + w_kz·sin φ2.
+        w, c = edge_vectors(self.a1, self.b1, g)
+        self._w = w
+        self._beta = (self.mass * c - w @ self.G0)[:, None] - w[:, 1:2] * self.V[None, :]
+        self._gamma = (w[:, 0] * self.axis_x - c)[:, None] + w[:, 1:2] * self.vt[None, :]
+
+        self.statics: JointStatics = joint_statics(machine, pose)
+        # In-plane gravity: g_u = g·(cos φ2, 0, sin φ2), g_v = g·j. Level track: g_u = 0,
+        # so the hydraulic limits do not depend on φ2 and are computed once here.
+        self._level = bool(g[0] == 0.0 and g[2] == 0.0)
+        self._mti_level = self.statics.limits(0.0, g[1]) if self._level else None
+
+    @property
+    def size(self) -> int:
+        """Number of positions P."""
+        return self.pose.size
+
+    def hydraulic_limits(self, slew_rad: FloatArray) -> FloatArray:
+        """m_t3…m_t5, kg, shape ``(3, S, P)``."""
+        if self._mti_level is not None:
+            return np.broadcast_to(self._mti_level[:, None, :],
+                                   (3, slew_rad.size, self.size))
+        g = self.gravity
+        g_u = (g[0] * np.cos(slew_rad) + g[2] * np.sin(slew_rad))[:, None, None]
+        lim = self.statics.limits(g_u, g[1])  # (S, 3, P)
+        return np.moveaxis(lim, 1, 0)
+
+    def evaluate(self, slew_deg: ArrayLike) -> Block:
+        """Evaluate every position at each slew angle of ``slew_deg`` (degrees)."""
+        slew = np.atleast_1d(np.asarray(slew_deg, dtype=float))
+        rad = np.radians(slew)
+        cos = np.cos(rad)[:, None]
+        sin = np.sin(rad)[:, None]
+        g = self.gravity
+        w = self._w
+        U, ut = self.U[None, :], self.ut[None, :]
+
+        # 1. Stability limit m_ts (eqs. 20, 21), edge form.
+        shape = (slew.size, self.size)
+        mts = np.full(shape, np.inf)
+        tips = np.zeros(shape, dtype=bool)
+        for k in range(4):
+            alpha = w[k, 0] * cos + w[k, 2] * sin
+            restoring = self._beta[k] - alpha * U
+            overturning = self._gamma[k] + alpha * ut
+            tips |= restoring < 0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = restoring / (self.k_s * overturning)
+            np.minimum(mts, np.where(overturning > 0, ratio, np.inf), out=mts)
+        mts[tips] = 0.0
+
+        # 2. Eq. (25).
+        mti = self.hydraulic_limits(rad)
+        stacked = np.concatenate([mts[None], mti], axis=0)
+        limited = np.argmin(stacked, axis=0).astype(np.int8)
+        mt = np.min(stacked, axis=0)
+
+        # 3. Eqs. (14), (15) with m_t at the load point.
+        total = self.mass + mt
+        hx = self.G0[0] + U * cos + mt * (self.axis_x + ut * cos)
+        hy = self.G0[1] + self.V[None, :] + mt * self.vt[None, :]
+        hz = self.G0[2] + U * sin + mt * (ut * sin)
+        force = np.stack([total * g[0], total * g[1], total * g[2]])
+        moment = np.stack([hy * g[2] - hz * g[1], hz * g[0] - hx * g[2], hx * g[1] - hy * g[0]])
+
+        # 4. Wheel loads (eqs. 26–29 or no-tension), from W and the resultant point.
+        normal = -force[1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ex = -moment[2] / normal
+            ez = moment[0] / normal
+        wheels = wheel_loads(normal, ex, ez, self.a1, self.b1, self.support)
+        return Block(slew, mts, mti, mt, limited, force, moment, wheels)
+
+
+# --------------------------------------------------------------------------------------
+# One configuration
+
+
+def _finite_or_none(x: float) -> float | None:
+    return None if not math.isfinite(x) else float(x)
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """Everything the model says about one configuration (slew angle, three strokes).
+
+    Units are in the names. Masses are total masses at the load point (tool included)
+    unless named payload. ``mts_kg`` is ``None`` where stability sets no limit.
+    """
+
+    machine: str
+    slew_deg: float
+    strokes_mm: tuple[float, float, float]
+    joint_angles_deg: tuple[float, float, float]
+    tip_reach_mm: float
+    tip_height_mm: float
+    load_point_mm: tuple[float, float, float]
+    in_working_field: bool
+    mts_kg: float | None
+    mti_kg: dict[str, float | None]
+    mt_kg: float
+    limited_by: str
+    payload_kg: float
+    reduced_force_kn: tuple[float, float, float]
+    reduced_moment_knm: tuple[float, float, float]
+    resultant_mm: tuple[float, float]
+    wheel_loads_kn: dict[str, float]
+    support_model: str
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The ``point --json`` document of docs/interfaces.md (plus compatible extras)."""
+        allowable: dict[str, float | None] = {"stability": self.mts_kg}
+        allowable.update(self.mti_kg)
+        allowable["total"] = self.mt_kg
+        return {
+            "machine": self.machine,
+            "slew_deg": self.slew_deg,
+            "strokes_mm": list(self.strokes_mm),
+            "joint_angles_deg": list(self.joint_angles_deg),
+            "tip_mm": {"reach": self.tip_reach_mm, "height": self.tip_height_mm},
+            "load_point_mm": list(self.load_point_mm),
+            "in_working_field": self.in_working_field,
+            "allowable_mass_kg": allowable,
+            "limited_by": self.limited_by,
+            "payload_kg": self.payload_kg,
+            "reduced_force_kN": list(self.reduced_force_kn),
+            "reduced_moment_kNm": list(self.reduced_moment_knm),
+            "resultant_mm": {"x": self.resultant_mm[0], "z": self.resultant_mm[1]},
+            "wheel_loads_kN": {k: _finite_or_none(v) for k, v in self.wheel_loads_kn.items()},
+            "support_model": self.support_model,
+        }
+
+
+def evaluate_point(
+    machine: Machine,
+    slew_deg: float,
+    strokes_mm: ArrayLike,
+    support: SupportModel = "no-tension",
+    gravity: ArrayLike | None = None,
+) -> PointResult:
+    """Evaluate one configuration.
+
+    Parameters
+    ----------
+    machine
+        The machine (:func:`railspectrum.load_machine`).
+    slew_deg
+        Slew angle φ2, degrees from OX (across the track) toward OZ (along it).
+    strokes_mm
+        Cylinder lengths (c3, c4, c5), mm, each within its cylinder's range.
+    support
+        ``"no-tension"`` (default) or ``"linear"``.
+    gravity
+        Gravity in the machine frame, m/s² (default level track).
+
+    Raises
+    ------
+    ValueError
+        If a stroke lies outside its cylinder's range.
+    """
+    c = np.asarray(strokes_mm, dtype=float).reshape(3)
+    for k, cyl in enumerate(machine.cylinders):
+        if not (cyl.length_min_mm <= c[k] <= cyl.length_max_mm):
+            raise ValueError(
+                f"stroke of {CYLINDER_NAMES[k]} ({c[k]:g} mm) is outside its range "
+                f"{cyl.length_min_mm:g}…{cyl.length_max_mm:g} mm"
+            )
+    pose = arm_pose(machine, c[:, None])
+    engine = Engine(machine, pose, gravity, support)
+    b = engine.evaluate([slew_deg])
+    rad = math.radians(slew_deg)
+    ut, vt = float(pose.u["load"][0]), float(pose.v["load"][0])
+    mt = float(b.mt_kg[0, 0])
+    force = b.force_n[:, 0, 0]
+    moment = b.moment_nmm[:, 0, 0]
+    normal = -force[1]
+    return PointResult(
+        machine=machine.name,
+        slew_deg=float(slew_deg),
+        strokes_mm=(float(c[0]), float(c[1]), float(c[2])),
+        joint_angles_deg=tuple(float(x) for x in np.degrees(pose.theta_rad[:, 0])),  # type: ignore[arg-type]
+        tip_reach_mm=float(pose.u["O6"][0]),
+        tip_height_mm=float(pose.v["O6"][0]),
+        load_point_mm=(engine.axis_x + ut * math.cos(rad), vt, ut * math.sin(rad)),
+        in_working_field=bool(pose.u["O6"][0] >= machine.working_field.min_reach_mm),
+        mts_kg=_finite_or_none(float(b.mts_kg[0, 0])),
+        mti_kg={name: _finite_or_none(float(b.mti_kg[k, 0, 0]))
+                for k, name in enumerate(CYLINDER_NAMES)},
+        mt_kg=mt,
+        limited_by=LIMITS[int(b.limited_by[0, 0])],
+        payload_kg=mt - machine.tool.mass_kg,
+        reduced_force_kn=tuple(float(x) / 1e3 for x in force),  # type: ignore[arg-type]
+        reduced_moment_knm=tuple(float(x) / 1e6 for x in moment),  # type: ignore[arg-type]
+        resultant_mm=(float(-moment[2] / normal), float(moment[0] / normal)),
+        wheel_loads_kn={name: float(b.wheel_n[k, 0, 0]) / 1e3 for k, name in enumerate(WHEELS)},
+        support_model=support,
+    )

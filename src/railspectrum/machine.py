@@ -1,0 +1,411 @@
+"""The machine file: a railroad excavator's geometry, masses and hydraulics.
+
+A machine file is TOML, with the keys of ``docs/interfaces.md`` (the project's public
+contract). :func:`load_machine` reads one from a path or by the name of a built-in, and
+validates it in two stages:
+
+1. structure and single values (pydantic): unknown keys, missing keys, wrong types, and
+   values a machine cannot have (negative masses, efficiencies above 1, factors below 1);
+2. relations between values (:func:`_relation_errors`): a rod not thinner than its bore,
+   a stroke whose ends the cylinder's pins cannot reach, a dead centre inside a stroke,
+   a return pressure that leaves no push force.
+
+Every problem is reported as ``FILE: KEY: REASON``; all of a file's problems are reported
+together, one line each (:class:`MachineFileError`).
+
+Units are in the key names: mm, kg, MPa. Frames follow ``docs/model.md``: absolute x across
+the track, y up, z along the track; each link's local x runs from its joint to its next
+joint, y is up when the link is horizontal.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from annotated_types import Len
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+__all__ = [
+    "Cylinder",
+    "Link",
+    "Machine",
+    "MachineFileError",
+    "builtin_machines",
+    "load_machine",
+    "parse_machine",
+]
+
+#: Names of the cylinders in chain order (the paper's C3, C4, C5).
+CYLINDER_NAMES = ("C3", "C4", "C5")
+#: Names of the links in chain order (the paper's L3, L4, L5).
+LINK_NAMES = ("L3", "L4", "L5")
+
+_DEAD_CENTRE_TOL_MM = 1e-3
+
+Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
+NonNegative = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
+Vec2 = Annotated[list[Finite], Len(2, 2)]
+Vec3 = Annotated[list[Finite], Len(3, 3)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Track(_Section):
+    """The support rectangle: rail wheels at (±a1, ±b1) in the support plane."""
+
+    half_gauge_mm: Positive
+    """a1: half the distance between the two rail support lines, mm."""
+    half_wheelbase_mm: Positive
+    """b1: half the distance between front and rear rail wheels, mm."""
+
+
+class Safety(_Section):
+    """Safety factors of ISO 10567 (the paper's ref. 25)."""
+
+    stability_factor: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=1)]
+    """k_s, eq. (20): the tipping load divided by the allowable load (4/3 for 75 %)."""
+    hydraulic_factor: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=1)]
+    """k_h, eq. (22): the hydraulic capacity divided by the allowable load (1/0.87)."""
+
+
+class Undercarriage(_Section):
+    """L1: the support moving member; does not slew."""
+
+    mass_kg: NonNegative
+    com_mm: Vec3
+    """t1: centre of mass, absolute (x across, y up, z along the track), mm."""
+    slew_joint_mm: Vec2
+    """s1: the slew-ring centre O2, absolute (x, y), mm; the slew axis is vertical through it."""
+
+
+class Platform(_Section):
+    """L2: the rotary platform (superstructure and counterweight)."""
+
+    mass_kg: NonNegative
+    com_mm: Vec2
+    """t2: centre of mass in the platform frame (x along the boom plane, y up), mm."""
+    boom_joint_mm: Vec2
+    """s2: the boom foot O3 relative to O2 in the platform frame, mm."""
+
+
+class Link(_Section):
+    """L3, L4 or L5: a link of the manipulator."""
+
+    name: str
+    length_mm: Positive
+    """s_i: joint to next joint, along the link's x axis, mm."""
+    mass_kg: NonNegative
+    com_mm: Vec2
+    """t_i: centre of mass in the link frame, mm."""
+
+
+class Cylinder(_Section):
+    """C3, C4 or C5: the hydraulic cylinder(s) driving the joint at the base of a link (eq. 3)."""
+
+    name: str
+    count: Annotated[int, Field(strict=True, ge=1)]
+    """n_ci: cylinders acting side by side."""
+    bore_mm: Positive
+    """d_i1: piston diameter, mm."""
+    rod_mm: Positive
+    """d_i2: rod diameter, mm."""
+    mass_kg: NonNegative
+    """m_ci: mass of one cylinder, kg (half acts at each pin)."""
+    base_pin_mm: Vec2
+    """b_i: pin on the preceding member, in its frame, relative to the driven joint, mm."""
+    rod_pin_mm: Vec2
+    """a_i: pin on the driven link, in its frame, relative to the driven joint, mm."""
+    length_min_mm: Positive
+    """c_ip: retracted pin-to-pin length, mm."""
+    length_max_mm: Positive
+    """c_ik: extended pin-to-pin length, mm."""
+    assembly: Literal[1, -1]
+    """Sign of the angle from the joint's direction to pin B to its direction to pin A
+    (counter-clockwise positive, x forward and y up): picks one of the two mirror
+    solutions of the cylinder triangle."""
+    efficiency: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)]
+    """η_cmi: mechanical efficiency, 0 < η ≤ 1."""
+    supply_pressure_mpa: Positive
+    """p_i1, MPa."""
+    return_pressure_mpa: NonNegative
+    """p_i2, MPa."""
+
+    @property
+    def push_force_n(self) -> float:
+        """Largest extending force, N: π/4·[d1²·p1 − (d1² − d2²)·p2]·η·n (eq. 24)."""
+        d1, d2 = self.bore_mm, self.rod_mm
+        p1, p2 = self.supply_pressure_mpa, self.return_pressure_mpa
+        return math.pi / 4 * (d1**2 * p1 - (d1**2 - d2**2) * p2) * self.efficiency * self.count
+
+    @property
+    def pull_force_n(self) -> float:
+        """Largest retracting force, N, as a positive number: π/4·[(d1² − d2²)·p1 − d1²·p2]·η·n.
+
+        Eq. (24) as printed has ``d_3l`` in this term; ``d_i1`` is meant (docs/model.md).
+        """
+        d1, d2 = self.bore_mm, self.rod_mm
+        p1, p2 = self.supply_pressure_mpa, self.return_pressure_mpa
+        return math.pi / 4 * ((d1**2 - d2**2) * p1 - d1**2 * p2) * self.efficiency * self.count
+
+    @property
+    def pin_radii_mm(self) -> tuple[float, float]:
+        """|a_i| and |b_i|: the pins' distances from the driven joint, mm."""
+        return math.hypot(*self.rod_pin_mm), math.hypot(*self.base_pin_mm)
+
+
+class Tool(_Section):
+    """L6: the tool hanging from the arm tip; its mass is part of m_t (eq. 15)."""
+
+    name: str
+    mass_kg: NonNegative
+    """m6, kg."""
+    load_offset_mm: NonNegative
+    """The load point lies this far below the arm tip O6, mm (eq. 10 with φ6 = −90°)."""
+
+
+class WorkingField(_Section):
+    """Limits of the working field."""
+
+    min_reach_mm: NonNegative = 0.0
+    """Poses with the arm tip nearer the slew axis than this are left out, mm."""
+
+
+class Machine(_Section):
+    """A railroad excavator, as read from a machine file (``docs/interfaces.md``).
+
+    Use :func:`load_machine` to read one; ``source_label`` and ``sha256`` name the file it
+    came from.
+    """
+
+    name: str
+    source: str | None = None
+    notes: str | None = None
+    track: Track
+    safety: Safety
+    undercarriage: Undercarriage
+    platform: Platform
+    links: Annotated[list[Link], Len(3, 3)]
+    cylinders: Annotated[list[Cylinder], Len(3, 3)]
+    tool: Tool
+    working_field: WorkingField = WorkingField()
+
+    # Set by parse_machine; not part of the file.
+    source_label: str = Field(default="<memory>", exclude=True)
+    sha256: str = Field(default="", exclude=True)
+
+    @property
+    def slewing_mass_kg(self) -> float:
+        """Mass that slews with the platform: L2…L5 and all cylinders, kg."""
+        return (
+            self.platform.mass_kg
+            + sum(link.mass_kg for link in self.links)
+            + sum(c.mass_kg * c.count for c in self.cylinders)
+        )
+
+    @property
+    def mass_kg(self) -> float:
+        """Mass of the machine without the tool, kg (eq. 14 without m_t)."""
+        return self.undercarriage.mass_kg + self.slewing_mass_kg
+
+
+class MachineFileError(Exception):
+    """A machine file that cannot be used; ``problems`` holds one ``(key, reason)`` each."""
+
+    def __init__(self, source: str, problems: tuple[tuple[str, str], ...]) -> None:
+        super().__init__(source, problems)
+        self.source = source
+        self.problems = problems
+
+    def lines(self) -> list[str]:
+        """One ``FILE: KEY: REASON`` line per problem."""
+        return [f"{self.source}: {key}: {reason}" if key else f"{self.source}: {reason}"
+                for key, reason in self.problems]
+
+    def __str__(self) -> str:
+        return "\n".join(self.lines())
+
+
+# --------------------------------------------------------------------------------------
+# Reading
+
+
+def builtin_machines() -> dict[str, str]:
+    """The built-in machines: name → the ``name`` line of its file."""
+    out: dict[str, str] = {}
+    for entry in sorted(resources.files("railspectrum.machines").iterdir(), key=lambda p: p.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text(encoding="utf-8"))
+            out[entry.name.removesuffix(".toml")] = str(data.get("name", ""))
+    return out
+
+
+DEFAULT_MACHINE = "default-22t"
+
+
+def load_machine(machine: str | Path | None = None) -> Machine:
+    """Read and validate a machine file.
+
+    Parameters
+    ----------
+    machine
+        A path to a TOML machine file, or the name of a built-in machine
+        (:func:`builtin_machines`); ``None`` gives the default 22 t machine.
+
+    Returns
+    -------
+    Machine
+        The validated machine, with ``source_label`` and ``sha256`` (of the file's bytes).
+
+    Raises
+    ------
+    MachineFileError
+        If the file is missing, is not TOML, or holds a value a machine cannot have.
+    """
+    if machine is None:
+        machine = DEFAULT_MACHINE
+    text_path = Path(machine)
+    name = str(machine)
+    builtins = builtin_machines()
+    if name in builtins and not text_path.exists():
+        data = resources.files("railspectrum.machines").joinpath(f"{name}.toml").read_bytes()
+        return parse_machine(data, f"built-in:{name}")
+    if not text_path.exists():
+        hint = f" (built-in machines: {', '.join(builtins)})" if builtins else ""
+        raise MachineFileError(name, (("", f"no such file or built-in machine{hint}"),))
+    if text_path.is_dir():
+        raise MachineFileError(name, (("", "is a directory, not a machine file"),))
+    try:
+        data = text_path.read_bytes()
+    except OSError as exc:
+        raise MachineFileError(name, (("", f"cannot be read: {exc.strerror}"),)) from None
+    return parse_machine(data, name)
+
+
+def parse_machine(data: bytes, source: str = "<memory>") -> Machine:
+    """Validate the bytes of a machine file; ``source`` names it in messages."""
+    try:
+        raw = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise MachineFileError(source, (("", "is not UTF-8 text"),)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise MachineFileError(source, (("", f"is not valid TOML: {exc}"),)) from None
+    for hidden in ("source_label", "sha256"):
+        if hidden in raw:
+            raise MachineFileError(source, ((hidden, "unknown key"),))
+    try:
+        machine = Machine.model_validate(raw)
+    except ValidationError as exc:
+        raise MachineFileError(source, tuple(_describe(err, raw) for err in exc.errors())) \
+            from None
+    problems = _relation_errors(machine)
+    if problems:
+        raise MachineFileError(source, tuple(problems))
+    return machine.model_copy(
+        update={"source_label": source, "sha256": hashlib.sha256(data).hexdigest()}
+    )
+
+
+def _key(loc: tuple[int | str, ...]) -> str:
+    """pydantic location → ``cylinders[2].rod_mm`` (list indices counted from 1)."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part + 1}]"
+        else:
+            out += f".{part}" if out else part
+    return out
+
+
+def _describe(err: Any, raw: dict[str, Any]) -> tuple[str, str]:
+    """Turn one pydantic error into ``(key, reason)`` in an engineer's words."""
+    kind = err["type"]
+    loc = tuple(err["loc"])
+    ctx = err.get("ctx", {})
+    value = err.get("input")
+    if kind == "extra_forbidden":
+        return _key(loc), "unknown key (a typo? see docs/interfaces.md for the keys)"
+    if kind == "missing":
+        return _key(loc), "required key is missing"
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": "≥", "less_than": "<",
+              "less_than_equal": "≤"}[kind]
+        bound = next(iter(ctx.values()))
+        return _key(loc), f"must be {op} {bound:g}, got {value:g}" if isinstance(
+            value, int | float) else f"must be {op} {bound:g}"
+    if kind in ("float_type", "int_type", "float_parsing", "int_parsing", "int_from_float"):
+        want = "a whole number" if kind.startswith("int") else "a number"
+        return _key(loc), f"must be {want}, got {value!r}"
+    if kind == "finite_number":
+        return _key(loc), "must be a finite number"
+    if kind in ("too_short", "too_long"):
+        want = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
+        got = len(value) if isinstance(value, list | tuple) else "?"
+        if loc in (("links",), ("cylinders",)):
+            what = "[[links]] tables (L3, L4, L5)" if loc[0] == "links" else \
+                "[[cylinders]] tables (C3, C4, C5)"
+            return _key(loc), f"needs exactly 3 {what}, got {got}"
+        return _key(loc), f"must have {want} values, got {got}"
+    if kind == "literal_error":
+        return _key(loc), f"must be {ctx.get('expected')}, got {value!r}"
+    if kind in ("list_type", "model_type", "dict_type"):
+        want = {"list_type": "a list", "model_type": "a table", "dict_type": "a table"}[kind]
+        return _key(loc), f"must be {want}, got {value!r}"
+    if kind == "string_type":
+        return _key(loc), f"must be text, got {value!r}"
+    return _key(loc), str(err.get("msg", kind))
+
+
+def _relation_errors(machine: Machine) -> list[tuple[str, str]]:
+    """Problems that involve more than one value."""
+    problems: list[tuple[str, str]] = []
+    for k, cyl in enumerate(machine.cylinders):
+        key = f"cylinders[{k + 1}]"
+        cname = CYLINDER_NAMES[k]
+        if cyl.rod_mm >= cyl.bore_mm:
+            problems.append((f"{key}.rod_mm",
+                             f"{cname}: the rod ({cyl.rod_mm:g} mm) must be thinner than the "
+                             f"bore ({cyl.bore_mm:g} mm)"))
+        if cyl.length_min_mm >= cyl.length_max_mm:
+            problems.append((f"{key}.length_min_mm",
+                             f"{cname}: length_min_mm ({cyl.length_min_mm:g}) must be less "
+                             f"than length_max_mm ({cyl.length_max_mm:g})"))
+        elif min(cyl.pin_radii_mm) == 0.0:
+            pin = "rod_pin_mm" if cyl.pin_radii_mm[0] == 0.0 else "base_pin_mm"
+            problems.append((f"{key}.{pin}",
+                             f"{cname}: the pin lies on the joint axis, so the cylinder has "
+                             f"no lever arm"))
+        else:
+            ra, rb = cyl.pin_radii_mm
+            shortest, longest = abs(ra - rb), ra + rb
+            for end in ("length_min_mm", "length_max_mm"):
+                length = getattr(cyl, end)
+                if length < shortest - _DEAD_CENTRE_TOL_MM or length > longest + \
+                        _DEAD_CENTRE_TOL_MM:
+                    problems.append((f"{key}.{end}",
+                                     f"{cname}: the pins cannot reach {length:g} mm (with pins "
+                                     f"{ra:.1f} mm and {rb:.1f} mm from the joint the length "
+                                     f"lies between {shortest:.1f} and {longest:.1f} mm)"))
+                    break
+            else:
+                if cyl.length_min_mm <= shortest + _DEAD_CENTRE_TOL_MM or \
+                        cyl.length_max_mm >= longest - _DEAD_CENTRE_TOL_MM:
+                    at = shortest if cyl.length_min_mm <= shortest + _DEAD_CENTRE_TOL_MM \
+                        else longest
+                    problems.append((f"{key}.length_{'min' if at == shortest else 'max'}_mm",
+                                     f"{cname}: the stroke reaches the dead centre at "
+                                     f"{at:.1f} mm (pins and joint in line), where the cylinder "
+                                     f"has no lever arm"))
+        if cyl.pull_force_n <= 0 or cyl.push_force_n <= 0:
+            problems.append((f"{key}.return_pressure_mpa",
+                             f"{cname}: with return pressure {cyl.return_pressure_mpa:g} MPa "
+                             f"against supply {cyl.supply_pressure_mpa:g} MPa the cylinder "
+                             f"has no {'pull' if cyl.pull_force_n <= 0 else 'push'} force"))
+    return problems

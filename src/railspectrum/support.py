@@ -1,0 +1,137 @@
+"""Reduced force and moment, and the loads of the four rail wheels (eqs. 14, 15, 26–29).
+
+All the weights — machine and allowable load — reduce to the origin (the centre of the
+support plane) as a force F_o (eq. 14, the total weight) and a moment M_o (eq. 15), signs as
+in the paper: on level track F_o = −g·m·j, M_ox = g·Σ m·z, M_oz = −g·Σ m·x.
+
+The normal load W = −F_o·j meets the support plane at the resultant point
+
+    e_x = −M_oz / W,   e_z = M_ox / W,
+
+and the four wheels O11 (+a1, +b1), O12 (+a1, −b1), O13 (−a1, +b1), O14 (−a1, −b1) carry it.
+Wheel loads are reported as **compressive forces, positive** (the force each wheel puts on
+its rail): the paper's F11…F14 with the sign flipped.
+
+Two support models:
+
+``linear``
+    Eqs. (26)–(29) as printed (rigid frame on four equal springs that can pull):
+    ``f_k = W/4·(1 + x_k·e_x/a1² + z_k·e_z/b1²)``. Gives a negative (tensile) load at the
+    far corner when the resultant leaves the diamond |e_x|/a1 + |e_z|/b1 ≤ 1; negative values
+    are kept and mean that the wheel lifts.
+``no-tension`` (default)
+    A wheel cannot pull the rail down. Where the linear value at one corner is negative
+    that wheel lifts and the other three carry the machine (statically determinate; see
+    docs/model.md). With (sx, sz) the signs of the quadrant of the resultant: the nearest
+    corner carries W/2·(|e_x|/a1 + |e_z|/b1), the other corner on the same rail
+    W/2·(1 − |e_z|/b1), the corner on the other rail at the same end W/2·(1 − |e_x|/a1).
+    Where the resultant lies outside the rectangle there is no static solution (the
+    machine tips): NaN.
+
+Both balance W and the moments about the x and z axes exactly; the paper's remark that
+F13 = F14 = 0 over a zone cannot come from eqs. (20)–(29) and is not reproduced.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "SUPPORT_MODELS",
+    "WHEELS",
+    "WHEEL_SIGNS",
+    "SupportModel",
+    "reduced_force",
+    "reduced_moment",
+    "resultant_point",
+    "wheel_loads",
+]
+
+FloatArray = NDArray[np.float64]
+SupportModel = Literal["no-tension", "linear"]
+SUPPORT_MODELS: tuple[SupportModel, ...] = ("no-tension", "linear")
+
+#: The wheels, and the signs of their (x, z) corners: O1k = (sx·a1, sz·b1).
+WHEELS = ("O11", "O12", "O13", "O14")
+WHEEL_SIGNS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+def reduced_force(total_mass_kg: ArrayLike, gravity: ArrayLike) -> FloatArray:
+    """F_o = m·g, N, shape ``(3, ...)`` (eq. 14; on level track −g·m·j)."""
+    g = np.asarray(gravity, dtype=float)
+    m = np.asarray(total_mass_kg, dtype=float)
+    out: FloatArray = g.reshape((3,) + (1,) * m.ndim) * m
+    return out
+
+
+def reduced_moment(first_moment_kgmm: ArrayLike, gravity: ArrayLike) -> FloatArray:
+    """M_o = (Σ m·r) × g, N·mm, shape ``(3, ...)`` (eq. 15)."""
+    s = np.asarray(first_moment_kgmm, dtype=float)
+    g = np.asarray(gravity, dtype=float)
+    out: FloatArray = np.stack([
+        s[1] * g[2] - s[2] * g[1],
+        s[2] * g[0] - s[0] * g[2],
+        s[0] * g[1] - s[1] * g[0],
+    ])
+    return out
+
+
+def resultant_point(
+    force_n: ArrayLike, moment_nmm: ArrayLike
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Normal load W = −F_o·j (N) and where it meets the support plane, (e_x, e_z) mm."""
+    f = np.asarray(force_n, dtype=float)
+    m = np.asarray(moment_nmm, dtype=float)
+    w = -f[1]
+    return w, -m[2] / w, m[0] / w
+
+
+def wheel_loads(
+    normal_n: ArrayLike,
+    ex_mm: ArrayLike,
+    ez_mm: ArrayLike,
+    a1_mm: float,
+    b1_mm: float,
+    model: SupportModel = "no-tension",
+) -> FloatArray:
+    """Compressive loads of O11, O12, O13, O14, N, shape ``(4, ...)`` (eqs. 26–29).
+
+    Parameters
+    ----------
+    normal_n
+        W, the load normal to the support plane, N.
+    ex_mm, ez_mm
+        Where W meets the support plane, mm.
+    a1_mm, b1_mm
+        Half gauge and half wheelbase, mm.
+    model
+        ``"no-tension"`` (default) or ``"linear"`` (module docstring).
+    """
+    w = np.asarray(normal_n, dtype=float)
+    xi = np.asarray(ex_mm, dtype=float) / a1_mm
+    zeta = np.asarray(ez_mm, dtype=float) / b1_mm
+    if model == "linear":
+        quarter = 0.25 * w
+        return np.stack([quarter * (1 + sx * xi + sz * zeta) for sx, sz in WHEEL_SIGNS])
+    if model != "no-tension":
+        raise ValueError(f"unknown support model {model!r}; use one of {SUPPORT_MODELS}")
+    ax, az = np.abs(xi), np.abs(zeta)
+    half = 0.5 * w
+    lifts = ax + az > 1.0
+    outside = (ax > 1.0) | (az > 1.0)
+    near = half * (ax + az)
+    same_rail = half * (1.0 - az)
+    same_end = half * (1.0 - ax)
+    xpos = xi >= 0
+    zpos = zeta >= 0
+    out = []
+    for sx, sz in WHEEL_SIGNS:
+        on_x = xpos if sx > 0 else ~xpos
+        on_z = zpos if sz > 0 else ~zpos
+        three = np.where(on_x, np.where(on_z, near, same_rail), np.where(on_z, same_end, 0.0))
+        four = 0.25 * w * (1 + sx * xi + sz * zeta)
+        out.append(np.where(outside, np.nan, np.where(lifts, three, four)))
+    return np.stack(out)

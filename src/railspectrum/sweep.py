@@ -1,0 +1,428 @@
+"""The sweep of the whole working space (Section 3 of the paper).
+
+Slew angles φ2 from a start to a stop by a step, and for each the cylinder strokes over a
+grid of n values per cylinder, evenly spaced from ``length_min_mm`` to ``length_max_mm``
+inclusive (the paper's "5,000 positions" is n = 17: 4,913). Poses with the arm tip nearer
+the slew axis than ``working_field.min_reach_mm`` are left out.
+
+The arm poses and everything else that does not depend on φ2 are computed once
+(:class:`railspectrum.engine.Engine`); the slew angles are then evaluated in blocks, so
+that a fine sweep streams through memory (:func:`iter_blocks`). :func:`run_sweep` reduces
+the blocks to the per-slew spectrum and the headline results, and can keep or stream the
+table of every (slew angle, position).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+from numpy.typing import NDArray
+
+from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point
+from railspectrum.gravity import STANDARD_GRAVITY
+from railspectrum.kinematics import ArmPose, arm_pose
+from railspectrum.machine import Machine
+from railspectrum.support import SUPPORT_MODELS, WHEELS, SupportModel
+
+__all__ = [
+    "POSITIONS_SCHEMA",
+    "POSITION_COLUMNS",
+    "SPECTRUM_COLUMNS",
+    "PointResult",
+    "SweepResult",
+    "SweepSettings",
+    "evaluate_point",
+    "iter_blocks",
+    "parse_slew",
+    "per_cylinder",
+    "run_sweep",
+    "stroke_grid",
+    "working_positions",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Configurations evaluated at once (slew angles × positions); bounds the memory of a block.
+BLOCK_CONFIGURATIONS = 400_000
+
+#: Columns of ``positions.parquet`` (docs/interfaces.md).
+POSITION_COLUMNS = (
+    "slew_deg", "c3_mm", "c4_mm", "c5_mm", "theta3_deg", "theta4_deg", "theta5_deg",
+    "x6_mm", "y6_mm", "mts_kg", "mt3_kg", "mt4_kg", "mt5_kg", "mt_kg", "limited_by",
+    "payload_kg", "Fo_kN", "Mox_kNm", "Moz_kNm", "Mo_kNm", "F11_kN", "F12_kN", "F13_kN",
+    "F14_kN",
+)
+
+_SPECTRUM_QUANTITIES = ("mt_kg", "Gt_kN", "Fo_kN", "Mo_kNm", "Mox_kNm", "Moz_kNm",
+                        "F11_kN", "F12_kN", "F13_kN", "F14_kN")
+#: Columns of ``spectrum.csv`` (docs/interfaces.md).
+SPECTRUM_COLUMNS = ("slew_deg", "positions", *(
+    f"{q.split('_')[0]}_{end}_{q.split('_')[1]}" for q in _SPECTRUM_QUANTITIES
+    for end in ("min", "max")))
+
+
+def parse_slew(text: str) -> FloatArray:
+    """Slew angles from ``"START:STOP:STEP"`` (inclusive) or a single ``"ANGLE"``, degrees.
+
+    Raises
+    ------
+    ValueError
+        With a one-line reason, for anything else.
+    """
+    parts = text.split(":")
+    number = r"[+-]?(\d+(\.\d*)?|\.\d+)"
+    if len(parts) not in (1, 3) or not all(re.fullmatch(number, p.strip()) for p in parts):
+        raise ValueError(f"slew range {text!r} must be START:STOP:STEP or one ANGLE, in degrees "
+                         f"(for example 0:90:2)")
+    values = [float(p) for p in parts]
+    if len(values) == 1:
+        return np.array(values)
+    start, stop, step = values
+    if step <= 0:
+        raise ValueError(f"slew range {text!r}: the step must be positive")
+    if stop < start:
+        raise ValueError(f"slew range {text!r}: the stop must not be below the start")
+    count = math.floor((stop - start) / step + 1e-9) + 1
+    if count > 100_000:
+        raise ValueError(f"slew range {text!r} has {count} angles; at most 100000")
+    return np.round(start + step * np.arange(count), 9)
+
+
+def per_cylinder(positions: int) -> int:
+    """Stroke values per cylinder for about ``positions`` positions: round(N^(1/3))."""
+    if positions < 1:
+        raise ValueError(f"positions must be at least 1, got {positions}")
+    return max(1, int(round(positions ** (1.0 / 3.0))))
+
+
+def stroke_grid(machine: Machine, n: int) -> FloatArray:
+    """All combinations of n strokes per cylinder, shape ``(3, n³)``, mm (C5 fastest)."""
+    axes = [np.linspace(c.length_min_mm, c.length_max_mm, n) if n > 1
+            else np.array([0.5 * (c.length_min_mm + c.length_max_mm)])
+            for c in machine.cylinders]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.stack([m.ravel() for m in mesh])
+
+
+def working_positions(machine: Machine, n: int) -> tuple[ArmPose, int]:
+    """Arm poses of the stroke grid inside the working field, and the grid's size."""
+    strokes = stroke_grid(machine, n)
+    pose = arm_pose(machine, strokes)
+    inside = pose.u["O6"] >= machine.working_field.min_reach_mm
+    return pose.subset(inside), strokes.shape[1]
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """What a sweep covers.
+
+    Attributes
+    ----------
+    slew_deg
+        Slew angles φ2, degrees.
+    per_cylinder
+        n: stroke values per cylinder (n³ grid positions).
+    support
+        Support model for the wheel loads.
+    """
+
+    slew_deg: tuple[float, ...] = tuple(float(x) for x in range(0, 91, 2))
+    per_cylinder: int = 17
+    support: SupportModel = "no-tension"
+
+    def __post_init__(self) -> None:
+        if self.support not in SUPPORT_MODELS:
+            raise ValueError(f"support model must be one of {', '.join(SUPPORT_MODELS)}, "
+                             f"got {self.support!r}")
+        if self.per_cylinder < 1:
+            raise ValueError("per_cylinder must be at least 1")
+        if not self.slew_deg:
+            raise ValueError("at least one slew angle is needed")
+
+
+def _slews_per_block(positions: int) -> int:
+    return max(1, BLOCK_CONFIGURATIONS // max(positions, 1))
+
+
+def iter_blocks(engine: Engine, slew_deg: FloatArray) -> Iterator[Block]:
+    """Evaluate ``engine`` at the slew angles, a block of slew angles at a time."""
+    step = _slews_per_block(engine.size)
+    for start in range(0, slew_deg.size, step):
+        yield engine.evaluate(slew_deg[start:start + step])
+
+
+# --------------------------------------------------------------------------------------
+# Per-configuration columns
+
+
+def block_columns(engine: Engine, block: Block) -> dict[str, NDArray[Any]]:
+    """The quantities of ``positions.parquet`` for a block, each of shape ``(S, P)``.
+
+    Masses kg, forces kN, moments kNm, angles degrees, lengths mm. Unlimited m_ts and m_ti
+    are +inf here.
+    """
+    pose = engine.pose
+    s, p = block.mt_kg.shape
+    tile = (s, 1)
+    force, moment = block.force_n, block.moment_nmm
+    cols: dict[str, NDArray[Any]] = {
+        "slew_deg": np.repeat(block.slew_deg[:, None], p, axis=1),
+        "c3_mm": np.tile(pose.strokes_mm[0], tile),
+        "c4_mm": np.tile(pose.strokes_mm[1], tile),
+        "c5_mm": np.tile(pose.strokes_mm[2], tile),
+        "theta3_deg": np.tile(np.degrees(pose.theta_rad[0]), tile),
+        "theta4_deg": np.tile(np.degrees(pose.theta_rad[1]), tile),
+        "theta5_deg": np.tile(np.degrees(pose.theta_rad[2]), tile),
+        "x6_mm": np.tile(pose.u["O6"], tile),
+        "y6_mm": np.tile(pose.v["O6"], tile),
+        "mts_kg": block.mts_kg,
+        "mt3_kg": np.ascontiguousarray(block.mti_kg[0]),
+        "mt4_kg": np.ascontiguousarray(block.mti_kg[1]),
+        "mt5_kg": np.ascontiguousarray(block.mti_kg[2]),
+        "mt_kg": block.mt_kg,
+        "limited_by": block.limited_by,
+        "payload_kg": block.mt_kg - engine.machine.tool.mass_kg,
+        "Fo_kN": np.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2) / 1e3,
+        "Mox_kNm": moment[0] / 1e6,
+        "Moz_kNm": moment[2] / 1e6,
+        "Mo_kNm": np.sqrt(moment[0] ** 2 + moment[1] ** 2 + moment[2] ** 2) / 1e6,
+    }
+    for k, name in enumerate(WHEELS):
+        cols[f"F{name[1:]}_kN"] = block.wheel_n[k] / 1e3
+    return cols
+
+
+_LIMIT_DICTIONARY = pa.array(list(LIMITS), type=pa.string())
+
+#: Arrow schema of ``positions.parquet``.
+POSITIONS_SCHEMA = pa.schema([
+    pa.field(name, pa.dictionary(pa.int8(), pa.string()) if name == "limited_by"
+             else pa.float64())
+    for name in POSITION_COLUMNS
+])
+
+
+def columns_table(cols: dict[str, NDArray[Any]]) -> pa.Table:
+    """Flatten block columns (slew-major) into an Arrow table with ``POSITION_COLUMNS``."""
+    arrays = []
+    for name in POSITION_COLUMNS:
+        a = np.ravel(cols[name])
+        if name == "limited_by":
+            arrays.append(pa.DictionaryArray.from_arrays(pa.array(a, type=pa.int8()),
+                                                         _LIMIT_DICTIONARY))
+        elif name in ("mts_kg", "mt3_kg", "mt4_kg", "mt5_kg"):
+            arrays.append(pa.array(a, mask=~np.isfinite(a), type=pa.float64()))
+        else:
+            arrays.append(pa.array(a, type=pa.float64()))
+    return pa.Table.from_arrays(arrays, schema=POSITIONS_SCHEMA)
+
+
+# --------------------------------------------------------------------------------------
+# Reduction to spectra and headline results
+
+
+@dataclass
+class _Extreme:
+    """Where a quantity is largest (or smallest) so far."""
+
+    value: float = math.nan
+    where: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class _Reducer:
+    engine: Engine
+    rows: list[dict[str, float]] = field(default_factory=list)
+    limit_counts: NDArray[np.int64] = field(default_factory=lambda: np.zeros(len(LIMITS),
+                                                                             dtype=np.int64))
+    largest_wheel: _Extreme = field(default_factory=_Extreme)
+    smallest_mt: _Extreme = field(default_factory=_Extreme)
+    largest_mt: _Extreme = field(default_factory=_Extreme)
+    configurations: int = 0
+
+    def _where(self, slew: float, pos: Any) -> dict[str, Any]:
+        pose = self.engine.pose
+        pos = int(pos)
+        return {
+            "slew_deg": float(slew),
+            "strokes_mm": [float(x) for x in pose.strokes_mm[:, pos]],
+            "tip_mm": {"reach": float(pose.u["O6"][pos]), "height": float(pose.v["O6"][pos])},
+        }
+
+    def add(self, block: Block, cols: dict[str, NDArray[Any]]) -> None:
+        s, p = block.mt_kg.shape
+        self.configurations += s * p
+        if p == 0:
+            for slew in block.slew_deg:
+                self.rows.append({"slew_deg": float(slew), "positions": 0.0})
+            return
+        self.limit_counts += np.bincount(block.limited_by.ravel(),
+                                         minlength=len(LIMITS))[: len(LIMITS)]
+        gt = cols["mt_kg"] * STANDARD_GRAVITY / 1e3
+        quantities = {"mt_kg": cols["mt_kg"], "Gt_kN": gt}
+        for q in _SPECTRUM_QUANTITIES[2:]:
+            quantities[q] = cols[q]
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slice stays NaN
+            mins = {q: np.nanmin(a, axis=1) for q, a in quantities.items()}
+            maxs = {q: np.nanmax(a, axis=1) for q, a in quantities.items()}
+        for i, slew in enumerate(block.slew_deg):
+            row: dict[str, float] = {"slew_deg": float(slew), "positions": float(p)}
+            for q in _SPECTRUM_QUANTITIES:
+                head, unit = q.split("_")
+                row[f"{head}_min_{unit}"] = float(mins[q][i])
+                row[f"{head}_max_{unit}"] = float(maxs[q][i])
+            self.rows.append(row)
+        wheels = block.wheel_n / 1e3
+        if np.isfinite(wheels).any():
+            k, i, j = (int(x) for x in np.unravel_index(np.nanargmax(wheels), wheels.shape))
+            value = float(wheels[k, i, j])
+            if not value <= self.largest_wheel.value:
+                self.largest_wheel = _Extreme(value, {"support": WHEELS[k],
+                                                      **self._where(block.slew_deg[i], j)})
+        mt = block.mt_kg
+        i, j = (int(x) for x in np.unravel_index(np.argmin(mt), mt.shape))
+        if not float(mt[i, j]) >= self.smallest_mt.value:
+            self.smallest_mt = _Extreme(float(mt[i, j]), {
+                "limited_by": LIMITS[int(block.limited_by[i, j])],
+                **self._where(block.slew_deg[i], j)})
+        i, j = (int(x) for x in np.unravel_index(np.argmax(mt), mt.shape))
+        if not float(mt[i, j]) <= self.largest_mt.value:
+            self.largest_mt = _Extreme(float(mt[i, j]), {
+                "limited_by": LIMITS[int(block.limited_by[i, j])],
+                **self._where(block.slew_deg[i], j)})
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """The result of :func:`run_sweep`.
+
+    Attributes
+    ----------
+    machine, settings
+        What was swept.
+    engine
+        The slew-independent part, with the arm poses of the working field.
+    grid_positions
+        n³, the size of the stroke grid before the working field is applied.
+    spectrum
+        One row per slew angle, ``SPECTRUM_COLUMNS`` (min and max over the positions).
+    summary
+        The headline results (the ``summary.json`` document).
+    positions
+        Every (slew angle, position), ``POSITION_COLUMNS`` — or ``None`` when not kept.
+    """
+
+    machine: Machine
+    settings: SweepSettings
+    engine: Engine
+    grid_positions: int
+    spectrum: pa.Table
+    summary: dict[str, Any]
+    positions: pa.Table | None
+
+
+def run_sweep(
+    machine: Machine,
+    settings: SweepSettings | None = None,
+    *,
+    keep_positions: bool = True,
+    on_table: Callable[[pa.Table], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Sweep the machine over its working space.
+
+    Parameters
+    ----------
+    machine
+        The machine (:func:`railspectrum.load_machine`).
+    settings
+        Slew angles, grid and support model (default: the paper's sweep, 0°…90° by 2°,
+        17 strokes per cylinder, no-tension supports).
+    keep_positions
+        Keep the per-configuration table in the result (``False`` for sweeps too large to
+        hold; stream them with ``on_table`` instead).
+    on_table
+        Called with the per-configuration table of each block, in order.
+    progress
+        Called with (configurations done, configurations in all) after each block.
+
+    Returns
+    -------
+    SweepResult
+    """
+    settings = settings or SweepSettings()
+    pose, grid = working_positions(machine, settings.per_cylinder)
+    engine = Engine(machine, pose, support=settings.support)
+    slews = np.asarray(settings.slew_deg, dtype=float)
+    reducer = _Reducer(engine)
+    tables: list[pa.Table] = []
+    total = slews.size * engine.size
+    for block in iter_blocks(engine, slews):
+        cols = block_columns(engine, block)
+        reducer.add(block, cols)
+        if keep_positions or on_table is not None:
+            table = columns_table(cols)
+            if keep_positions:
+                tables.append(table)
+            if on_table is not None:
+                on_table(table)
+        if progress is not None:
+            progress(reducer.configurations, total)
+    spectrum = pa.table({c: pa.array([r.get(c, math.nan) for r in reducer.rows],
+                                     type=pa.float64())
+                         for c in SPECTRUM_COLUMNS})
+    spectrum = spectrum.set_column(1, "positions", spectrum["positions"].cast(pa.int64()))
+    summary = _summary(machine, settings, engine, grid, reducer)
+    positions = pa.concat_tables(tables) if keep_positions and tables else None
+    return SweepResult(machine, settings, engine, grid, spectrum, summary, positions)
+
+
+def _summary(machine: Machine, settings: SweepSettings, engine: Engine, grid: int,
+             reducer: _Reducer) -> dict[str, Any]:
+    from railspectrum import __version__
+
+    slews = settings.slew_deg
+    counts = reducer.limit_counts
+    total = int(counts.sum())
+    share = {name: (float(counts[k]) / total if total else 0.0)
+             for k, name in enumerate(LIMITS)}
+    return {
+        "program": f"railspectrum {__version__}",
+        "machine": {"name": machine.name, "file": machine.source_label,
+                    "sha256": machine.sha256},
+        "settings": {
+            "slew_deg": {"start": float(slews[0]), "stop": float(slews[-1]),
+                         "step": float(slews[1] - slews[0]) if len(slews) > 1 else 0.0,
+                         "count": len(slews)},
+            "strokes_per_cylinder": settings.per_cylinder,
+            "grid_positions": grid,
+            "positions_in_working_field": engine.size,
+            "min_reach_mm": machine.working_field.min_reach_mm,
+            "configurations": reducer.configurations,
+            "support_model": settings.support,
+            "gravity_m_s2": STANDARD_GRAVITY,
+            "stability_factor": machine.safety.stability_factor,
+            "hydraulic_factor": machine.safety.hydraulic_factor,
+        },
+        "results": {
+            "largest_wheel_load_kN": {"value": _num(reducer.largest_wheel.value),
+                                      **reducer.largest_wheel.where},
+            "smallest_allowable_mass_kg": {"value": _num(reducer.smallest_mt.value),
+                                           **reducer.smallest_mt.where},
+            "largest_allowable_mass_kg": {"value": _num(reducer.largest_mt.value),
+                                          **reducer.largest_mt.where},
+            "limited_by_share": share,
+        },
+    }
+
+
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
