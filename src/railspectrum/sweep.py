@@ -39,6 +39,7 @@ __all__ = [
     "SweepResult",
     "SweepSettings",
     "evaluate_point",
+    "field_mask",
     "iter_blocks",
     "parse_slew",
     "per_cylinder",
@@ -99,7 +100,7 @@ def per_cylinder(positions: int) -> int:
     """Stroke values per cylinder for about ``positions`` positions: round(N^(1/3))."""
     if positions < 1:
         raise ValueError(f"positions must be at least 1, got {positions}")
-    return max(1, int(round(positions ** (1.0 / 3.0))))
+    return max(1, math.floor(positions ** (1.0 / 3.0) + 0.5))
 
 
 def stroke_grid(machine: Machine, n: int) -> FloatArray:
@@ -111,12 +112,20 @@ def stroke_grid(machine: Machine, n: int) -> FloatArray:
     return np.stack([m.ravel() for m in mesh])
 
 
+def field_mask(machine: Machine, pose: ArmPose) -> NDArray[np.bool_]:
+    """True for the poses inside the machine's working field (``[working_field]``).
+
+    The arm tip O6 must be at least ``min_reach_mm`` from the slew axis.
+    """
+    inside: NDArray[np.bool_] = pose.u["O6"] >= machine.working_field.min_reach_mm
+    return inside
+
+
 def working_positions(machine: Machine, n: int) -> tuple[ArmPose, int]:
     """Arm poses of the stroke grid inside the working field, and the grid's size."""
     strokes = stroke_grid(machine, n)
     pose = arm_pose(machine, strokes)
-    inside = pose.u["O6"] >= machine.working_field.min_reach_mm
-    return pose.subset(inside), strokes.shape[1]
+    return pose.subset(field_mask(machine, pose)), strokes.shape[1]
 
 
 @dataclass(frozen=True)
