@@ -100,7 +100,7 @@ def per_cylinder(positions: int) -> int:
     """Stroke values per cylinder for about ``positions`` positions: round(N^(1/3))."""
     if positions < 1:
         raise ValueError(f"positions must be at least 1, got {positions}")
-    return max(1, math.floor(float(positions) ** (1.0 / 3.0) + 0.5))
+    return max(1, math.floor(math.pow(positions, 1.0 / 3.0) + 0.5))
 
 
 def stroke_grid(machine: Machine, n: int) -> FloatArray:
