@@ -38,6 +38,7 @@ __all__ = [
     "builtin_machines",
     "load_machine",
     "parse_machine",
+    "validate_machine",
 ]
 
 #: Names of the cylinders in chain order (the paper's C3, C4, C5).
@@ -172,10 +173,27 @@ class Tool(_Section):
 
 
 class WorkingField(_Section):
-    """Limits of the working field."""
+    """Limits of the working field (all optional).
+
+    Reach is the arm tip's horizontal distance from the slew axis, height its height above
+    the support plane; the slew range is inclusive, degrees, with ``slew_min_deg`` ≤
+    ``slew_max_deg`` (for example −30 to 30 for a neighbouring track on one side).
+    """
 
     min_reach_mm: NonNegative = 0.0
     """Poses with the arm tip nearer the slew axis than this are left out, mm."""
+    max_reach_mm: Positive | None = None
+    """Poses with the arm tip farther from the slew axis are left out, mm."""
+    min_height_mm: Finite | None = None
+    """Poses with the arm tip lower (formation, ballast) are left out, mm."""
+    max_height_mm: Finite | None = None
+    """Poses with the arm tip higher (overhead line) are left out, mm."""
+    slew_min_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-360, le=360)] \
+        | None = None
+    """Smallest slew angle the work may use, degrees."""
+    slew_max_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-360, le=360)] \
+        | None = None
+    """Largest slew angle the work may use, degrees."""
 
 
 class Machine(_Section):
@@ -196,6 +214,9 @@ class Machine(_Section):
     cylinders: Annotated[list[Cylinder], Len(3, 3)]
     tool: Tool
     working_field: WorkingField = WorkingField()
+    estimated_keys: list[str] = Field(default_factory=list)
+    """Keys (as ``section.key`` or ``links[2].com_mm``) whose values are estimates rather
+    than data; the report marks them."""
 
     # Set by parse_machine; not part of the file.
     source_label: str = Field(default="<memory>", exclude=True)
@@ -297,20 +318,30 @@ def parse_machine(data: bytes, source: str = "<memory>") -> Machine:
         raise MachineFileError(source, (("", "is not UTF-8 text"),)) from None
     except tomllib.TOMLDecodeError as exc:
         raise MachineFileError(source, (("", f"is not valid TOML: {exc}"),)) from None
+    return validate_machine(raw, source, hashlib.sha256(data).hexdigest())
+
+
+def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str = "") -> Machine:
+    """Validate a machine given as the dictionary a TOML file would give.
+
+    Raises
+    ------
+    MachineFileError
+        With every problem found, each as ``(key, reason)``.
+    """
     for hidden in ("source_label", "sha256"):
         if hidden in raw:
-            raise MachineFileError(source, ((hidden, "unknown key"),))
+            raise MachineFileError(source, ((hidden, "unknown key (a typo? see "
+                                             "docs/interfaces.md for the keys)"),))
     try:
         machine = Machine.model_validate(raw)
     except ValidationError as exc:
         raise MachineFileError(source, tuple(_describe(err, raw) for err in exc.errors())) \
             from None
-    problems = _relation_errors(machine)
+    problems = _relation_errors(machine, raw)
     if problems:
         raise MachineFileError(source, tuple(problems))
-    return machine.model_copy(
-        update={"source_label": source, "sha256": hashlib.sha256(data).hexdigest()}
-    )
+    return machine.model_copy(update={"source_label": source, "sha256": sha256})
 
 
 def _key(loc: tuple[int | str, ...]) -> str:
@@ -363,9 +394,46 @@ def _describe(err: Any, raw: dict[str, Any]) -> tuple[str, str]:
     return _key(loc), str(err.get("msg", kind))
 
 
-def _relation_errors(machine: Machine) -> list[tuple[str, str]]:
+def _has_key(raw: dict[str, Any], key: str) -> bool:
+    """Whether a dotted key such as ``cylinders[2].rod_mm`` names a key of the file."""
+    node: Any = raw
+    for part in key.split("."):
+        name, _, index = part.partition("[")
+        if not isinstance(node, dict) or name not in node:
+            return False
+        node = node[name]
+        if index:
+            try:
+                k = int(index.rstrip("]")) - 1
+            except ValueError:
+                return False
+            if not isinstance(node, list) or not 0 <= k < len(node):
+                return False
+            node = node[k]
+    return True
+
+
+def _relation_errors(machine: Machine, raw: dict[str, Any]) -> list[tuple[str, str]]:
     """Problems that involve more than one value."""
     problems: list[tuple[str, str]] = []
+    for key in machine.estimated_keys:
+        if not _has_key(raw, key):
+            problems.append(("estimated_keys", f"{key!r} is not a key of this file"))
+    wf = machine.working_field
+    if wf.max_reach_mm is not None and wf.max_reach_mm <= wf.min_reach_mm:
+        problems.append(("working_field.max_reach_mm",
+                         f"max_reach_mm ({wf.max_reach_mm:g}) must be greater than "
+                         f"min_reach_mm ({wf.min_reach_mm:g})"))
+    if wf.min_height_mm is not None and wf.max_height_mm is not None and \
+            wf.max_height_mm <= wf.min_height_mm:
+        problems.append(("working_field.max_height_mm",
+                         f"max_height_mm ({wf.max_height_mm:g}) must be greater than "
+                         f"min_height_mm ({wf.min_height_mm:g})"))
+    if wf.slew_min_deg is not None and wf.slew_max_deg is not None and \
+            wf.slew_max_deg < wf.slew_min_deg:
+        problems.append(("working_field.slew_max_deg",
+                         f"slew_max_deg ({wf.slew_max_deg:g}) must not be below "
+                         f"slew_min_deg ({wf.slew_min_deg:g})"))
     for k, cyl in enumerate(machine.cylinders):
         key = f"cylinders[{k + 1}]"
         cname = CYLINDER_NAMES[k]

@@ -44,6 +44,7 @@ __all__ = [
     "parse_slew",
     "per_cylinder",
     "run_sweep",
+    "slew_mask",
     "stroke_grid",
     "working_positions",
 ]
@@ -115,9 +116,30 @@ def stroke_grid(machine: Machine, n: int) -> FloatArray:
 def field_mask(machine: Machine, pose: ArmPose) -> NDArray[np.bool_]:
     """True for the poses inside the machine's working field (``[working_field]``).
 
-    The arm tip O6 must be at least ``min_reach_mm`` from the slew axis.
+    The arm tip O6 must be at least ``min_reach_mm`` and at most ``max_reach_mm`` from the
+    slew axis, and between ``min_height_mm`` and ``max_height_mm`` above the support plane
+    (limits that are not set do not apply).
     """
-    inside: NDArray[np.bool_] = pose.u["O6"] >= machine.working_field.min_reach_mm
+    wf = machine.working_field
+    reach, height = pose.u["O6"], pose.v["O6"]
+    inside: NDArray[np.bool_] = reach >= wf.min_reach_mm
+    if wf.max_reach_mm is not None:
+        inside &= reach <= wf.max_reach_mm
+    if wf.min_height_mm is not None:
+        inside &= height >= wf.min_height_mm
+    if wf.max_height_mm is not None:
+        inside &= height <= wf.max_height_mm
+    return inside
+
+
+def slew_mask(machine: Machine, slew_deg: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """True for the slew angles inside ``[working_field]`` ``slew_min_deg``…``slew_max_deg``."""
+    wf = machine.working_field
+    inside = np.ones(np.shape(slew_deg), dtype=bool)
+    if wf.slew_min_deg is not None:
+        inside &= slew_deg >= wf.slew_min_deg - 1e-9
+    if wf.slew_max_deg is not None:
+        inside &= slew_deg <= wf.slew_max_deg + 1e-9
     return inside
 
 
