@@ -36,6 +36,9 @@ __all__ = ["LIMITS", "Block", "Engine", "PointResult", "evaluate_point"]
 
 FloatArray = NDArray[np.float64]
 
+#: Configurations evaluated at once inside :meth:`Engine.evaluate` (sized for the cache).
+CHUNK_CONFIGURATIONS = 32_768
+
 #: Names of the limits of eq. (25), in the order of ``Block.limited_by`` codes.
 LIMITS = ("stability", *CYLINDER_NAMES)
 
@@ -57,13 +60,15 @@ class Block:
         Allowable total mass at the load point m_t (eq. 25), tool included, kg.
     limited_by
         Index into :data:`LIMITS` of the governing limit (ties go to the earlier name).
-    force_n
-        F_o (eq. 14), N, shape ``(3, S, P)``.
     moment_nmm
         M_o (eq. 15), N·mm, shape ``(3, S, P)``.
     wheel_n
         Compressive wheel loads of O11…O14, N, shape ``(4, S, P)``; NaN where no static
         solution exists (the machine tips).
+    machine_mass_kg
+        Mass of the machine without the load, kg.
+    gravity
+        Gravity in the machine frame, m/s².
     """
 
     slew_deg: FloatArray
@@ -71,9 +76,17 @@ class Block:
     mti_kg: FloatArray
     mt_kg: FloatArray
     limited_by: NDArray[np.int8]
-    force_n: FloatArray
     moment_nmm: FloatArray
     wheel_n: FloatArray
+    machine_mass_kg: float
+    gravity: FloatArray
+
+    @property
+    def force_n(self) -> FloatArray:
+        """F_o = (m + m_t)·g (eq. 14), N, shape ``(3, S, P)``."""
+        total = self.machine_mass_kg + self.mt_kg
+        return np.stack([total * self.gravity[0], total * self.gravity[1],
+                         total * self.gravity[2]])
 
 
 class Engine:
@@ -155,50 +168,115 @@ class Engine:
         return np.moveaxis(lim, 1, 0)
 
     def evaluate(self, slew_deg: ArrayLike) -> Block:
-        """Evaluate every position at each slew angle of ``slew_deg`` (degrees)."""
+        """Evaluate every position at each slew angle of ``slew_deg`` (degrees).
+
+        The work is done in chunks of positions small enough for the processor's cache
+        (about :data:`CHUNK_CONFIGURATIONS` configurations at a time), in place.
+        """
         slew = np.atleast_1d(np.asarray(slew_deg, dtype=float))
         rad = np.radians(slew)
+        n_s, n_p = slew.size, self.size
+        mti = self.hydraulic_limits(rad)
+        if self._mti_level is not None:
+            hyd_min = np.broadcast_to(np.min(self._mti_level, axis=0), (n_s, n_p))
+            hyd_code = np.broadcast_to(np.argmin(self._mti_level, axis=0).astype(np.int8) + 1,
+                                       (n_s, n_p))
+        else:
+            hyd_min = np.min(mti, axis=0)
+            hyd_code = (np.argmin(mti, axis=0) + 1).astype(np.int8)
+        out = Block(
+            slew_deg=slew,
+            mts_kg=np.empty((n_s, n_p)),
+            mti_kg=mti,
+            mt_kg=np.empty((n_s, n_p)),
+            limited_by=np.empty((n_s, n_p), dtype=np.int8),
+            moment_nmm=np.empty((3, n_s, n_p)),
+            wheel_n=np.empty((4, n_s, n_p)),
+            machine_mass_kg=self.mass,
+            gravity=self.gravity,
+        )
+        step = max(1, CHUNK_CONFIGURATIONS // max(n_s, 1))
         cos = np.cos(rad)[:, None]
         sin = np.sin(rad)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for p0 in range(0, n_p, step):
+                self._kernel(out, slice(p0, min(p0 + step, n_p)), cos, sin, hyd_min, hyd_code)
+        return out
+
+    def _kernel(self, out: Block, sl: slice, cos: FloatArray, sin: FloatArray,
+                hyd_min: FloatArray, hyd_code: NDArray[np.int8]) -> None:
+        """Evaluate positions ``sl`` at every slew angle of ``out``, writing into ``out``."""
         g = self.gravity
         w = self._w
-        U, ut = self.U[None, :], self.ut[None, :]
+        U, ut, vt = self.U[sl], self.ut[sl], self.vt[sl]
+        shape = (cos.shape[0], U.size)
+        restoring = np.empty(shape)
+        overturning = np.empty(shape)
+        ratio = np.empty(shape)
+        least_restoring = np.full(shape, np.inf)
+        mts = out.mts_kg[:, sl]
+        mts.fill(np.inf)
 
-        # 1. Stability limit m_ts (eqs. 20, 21), edge form.
-        shape = (slew.size, self.size)
-        mts = np.full(shape, np.inf)
-        tips = np.zeros(shape, dtype=bool)
+        # 1. Stability limit m_ts (eqs. 20, 21), edge form (see __init__):
+        #    restoring_k = beta_k − alpha_k·U, overturning_k = gamma_k + alpha_k·u_t.
         for k in range(4):
             alpha = w[k, 0] * cos + w[k, 2] * sin
-            restoring = self._beta[k] - alpha * U
-            overturning = self._gamma[k] + alpha * ut
-            tips |= restoring < 0
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = restoring / (self.k_s * overturning)
-            np.minimum(mts, np.where(overturning > 0, ratio, np.inf), out=mts)
-        mts[tips] = 0.0
+            np.multiply(alpha, U, out=restoring)
+            np.subtract(self._beta[k, sl], restoring, out=restoring)
+            np.multiply(alpha, ut, out=overturning)
+            np.add(overturning, self._gamma[k, sl], out=overturning)
+            np.minimum(least_restoring, restoring, out=least_restoring)
+            np.divide(restoring, overturning, out=ratio)
+            np.copyto(ratio, np.inf, where=overturning <= 0)
+            np.minimum(mts, ratio, out=mts)
+        mts /= self.k_s
+        mts[least_restoring < 0] = 0.0  # the empty machine tips
 
-        # 2. Eq. (25).
-        mti = self.hydraulic_limits(rad)
-        stacked = np.concatenate([mts[None], mti], axis=0)
-        limited = np.argmin(stacked, axis=0).astype(np.int8)
-        mt = np.min(stacked, axis=0)
+        # 2. Eq. (25): m_t = min(m_ts, m_t3, m_t4, m_t5); ties go to stability.
+        hmin = hyd_min[:, sl]
+        mt = out.mt_kg[:, sl]
+        np.minimum(mts, hmin, out=mt)
+        out.limited_by[:, sl] = np.where(mts <= hmin, np.int8(0), hyd_code[:, sl])
 
-        # 3. Eqs. (14), (15) with m_t at the load point.
-        total = self.mass + mt
-        hx = self.G0[0] + U * cos + mt * (self.axis_x + ut * cos)
-        hy = self.G0[1] + self.V[None, :] + mt * self.vt[None, :]
-        hz = self.G0[2] + U * sin + mt * (ut * sin)
-        force = np.stack([total * g[0], total * g[1], total * g[2]])
-        moment = np.stack([hy * g[2] - hz * g[1], hz * g[0] - hx * g[2], hx * g[1] - hy * g[0]])
+        # 3. Eqs. (14), (15) with m_t at the load point: H = Σ m·r (kg·mm), M_o = H × g.
+        hx = np.multiply(U, cos)
+        hx += self.G0[0]
+        tmp = np.multiply(ut, cos)
+        tmp += self.axis_x
+        tmp *= mt
+        hx += tmp
+        hy = np.multiply(mt, vt)
+        hy += self.G0[1] + self.V[sl]
+        hz = np.multiply(U, sin)
+        hz += self.G0[2]
+        np.multiply(ut, sin, out=tmp)
+        tmp *= mt
+        hz += tmp
+        mx, my, mz = out.moment_nmm[0, :, sl], out.moment_nmm[1, :, sl], out.moment_nmm[2, :, sl]
+        _cross_into(mx, hy, g[2], hz, g[1])
+        _cross_into(my, hz, g[0], hx, g[2])
+        _cross_into(mz, hx, g[1], hy, g[0])
 
-        # 4. Wheel loads (eqs. 26–29 or no-tension), from W and the resultant point.
-        normal = -force[1]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ex = -moment[2] / normal
-            ez = moment[0] / normal
-        wheels = wheel_loads(normal, ex, ez, self.a1, self.b1, self.support)
-        return Block(slew, mts, mti, mt, limited, force, moment, wheels)
+        # 4. Wheel loads from W = −F_o·j and the resultant point (e_x, e_z) = (−M_oz, M_ox)/W.
+        normal = np.add(mt, self.mass)
+        normal *= -g[1]
+        ex = np.divide(mz, normal)
+        ex *= -1.0
+        ez = np.divide(mx, normal)
+        out.wheel_n[:, :, sl] = wheel_loads(normal, ex, ez, self.a1, self.b1, self.support)
+
+
+def _cross_into(out: FloatArray, a: FloatArray, ga: float, b: FloatArray, gb: float) -> None:
+    """out = a·ga − b·gb, skipping terms whose gravity component is zero."""
+    if ga == 0.0 and gb == 0.0:
+        out.fill(0.0)
+    elif gb == 0.0:
+        np.multiply(a, ga, out=out)
+    elif ga == 0.0:
+        np.multiply(b, -gb, out=out)
+    else:
+        np.multiply(a, ga, out=out)
+        out -= b * gb
 
 
 # --------------------------------------------------------------------------------------

@@ -113,25 +113,34 @@ def wheel_loads(
     w = np.asarray(normal_n, dtype=float)
     xi = np.asarray(ex_mm, dtype=float) / a1_mm
     zeta = np.asarray(ez_mm, dtype=float) / b1_mm
-    if model == "linear":
-        quarter = 0.25 * w
-        return np.stack([quarter * (1 + sx * xi + sz * zeta) for sx, sz in WHEEL_SIGNS])
-    if model != "no-tension":
+    if model not in SUPPORT_MODELS:
         raise ValueError(f"unknown support model {model!r}; use one of {SUPPORT_MODELS}")
-    ax, az = np.abs(xi), np.abs(zeta)
-    half = 0.5 * w
-    lifts = ax + az > 1.0
-    outside = (ax > 1.0) | (az > 1.0)
-    near = half * (ax + az)
-    same_rail = half * (1.0 - az)
-    same_end = half * (1.0 - ax)
-    xpos = xi >= 0
-    zpos = zeta >= 0
-    out = []
-    for sx, sz in WHEEL_SIGNS:
-        on_x = xpos if sx > 0 else ~xpos
-        on_z = zpos if sz > 0 else ~zpos
-        three = np.where(on_x, np.where(on_z, near, same_rail), np.where(on_z, same_end, 0.0))
-        four = 0.25 * w * (1 + sx * xi + sz * zeta)
-        out.append(np.where(outside, np.nan, np.where(lifts, three, four)))
-    return np.stack(out)
+    # Linear distribution (eqs. 26-29): f = W/4 + (W/4)·sx·ξ + (W/4)·sz·ζ.
+    quarter = 0.25 * w
+    qx = quarter * xi
+    qz = quarter * zeta
+    base_p = quarter + qx
+    base_m = quarter - qx
+    out = np.stack([base_p + qz, base_p - qz, base_m + qz, base_m - qz])
+    if model == "linear":
+        return out
+    # No tension: where the linear load of a corner is negative (|ξ| + |ζ| > 1), that
+    # wheel lifts and the other three carry the machine.
+    lifts = np.abs(xi) + np.abs(zeta) > 1.0
+    if lifts.any():
+        xs, zs = xi[lifts], zeta[lifts]
+        half = 0.5 * np.broadcast_to(w, lifts.shape)[lifts]
+        ax, az = np.abs(xs), np.abs(zs)
+        outside = (ax > 1.0) | (az > 1.0)
+        near = half * (ax + az)
+        same_rail = half * (1.0 - az)
+        same_end = half * (1.0 - ax)
+        xpos, zpos = xs >= 0, zs >= 0
+        for k, (sx, sz) in enumerate(WHEEL_SIGNS):
+            on_x = xpos if sx > 0 else ~xpos
+            on_z = zpos if sz > 0 else ~zpos
+            three = np.where(on_x, np.where(on_z, near, same_rail),
+                             np.where(on_z, same_end, 0.0))
+            three[outside] = np.nan
+            out[k][lifts] = three
+    return out
