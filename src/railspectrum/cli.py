@@ -253,8 +253,8 @@ def main(argv: list[str] | None = None) -> int:
         return rv if isinstance(rv, int) else 0
     except SystemExit as exc:
         return int(exc.code or 0) if not isinstance(exc.code, str) else 1
-    except click.exceptions.Abort:
-        _error("interrupted")
+    except click.exceptions.Abort:  # click's form of KeyboardInterrupt
+        _error("interrupted; nothing was written")
         return 130
     except KeyboardInterrupt:
         _error("interrupted; nothing was written")

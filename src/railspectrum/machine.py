@@ -471,7 +471,7 @@ def _relation_errors(machine: Machine, raw: dict[str, Any]) -> list[tuple[str, s
                                      f"{cname}: the stroke reaches the dead centre at "
                                      f"{at:.1f} mm (pins and joint in line), where the cylinder "
                                      f"has no lever arm"))
-        if cyl.pull_force_n <= 0 or cyl.push_force_n <= 0:
+        if cyl.rod_mm < cyl.bore_mm and (cyl.pull_force_n <= 0 or cyl.push_force_n <= 0):
             problems.append((f"{key}.return_pressure_mpa",
                              f"{cname}: with return pressure {cyl.return_pressure_mpa:g} MPa "
                              f"against supply {cyl.supply_pressure_mpa:g} MPa the cylinder "
