@@ -205,7 +205,7 @@ def test_bad_input_is_one_line(args: list[str], expected: str, tmp_path: Path,
                                capsys: pytest.CaptureFixture[str],
                                monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
-    code, out, err = run_cli(args, capsys)
+    code, _, err = run_cli(args, capsys)
     assert code == 2
     assert err.splitlines() == [expected] or (
         expected.endswith("'--bogus'.") and err.startswith(expected[:-1]))

@@ -89,7 +89,8 @@ def test_builtin_by_name_and_by_path_agree(tmp_path: Path) -> None:
          ["m.toml: cylinders[1].length_min_mm: C3: the pins cannot reach 200 mm (with pins "
           "961.8 mm and 728.0 mm from the joint the length lies between 233.8 and 1689.8 mm)"]),
         # a dead centre inside the stroke (here at its end: pins and joint in line)
-        ("length_max_mm = 1535 ", f"length_max_mm = {math.hypot(950, 150) + math.hypot(200, 700)!r} ",
+        ("length_max_mm = 1535 ",
+         f"length_max_mm = {math.hypot(950, 150) + math.hypot(200, 700)!r} ",
          ["m.toml: cylinders[1].length_max_mm: C3: the stroke reaches the dead centre at "
           "1689.8 mm (pins and joint in line), where the cylinder has no lever arm"]),
         # a factor below 1
