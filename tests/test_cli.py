@@ -52,10 +52,11 @@ def test_run_writes_the_three_files(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "largest wheel load" in stdout and "kN on O1" in stdout
     with (out / "spectrum.csv").open(encoding="utf-8") as f:
         rows = list(csv.reader(f))
-    assert rows[0] == SPECTRUM_COLUMNS
+    # The contract's columns first, extensions after them (compatible).
+    assert rows[0][: len(SPECTRUM_COLUMNS)] == SPECTRUM_COLUMNS
     assert [float(r[0]) for r in rows[1:]] == [0.0, 30.0, 60.0, 90.0]
     table = pq.read_table(out / "positions.parquet")
-    assert table.column_names == POSITION_COLUMNS
+    assert table.column_names[: len(POSITION_COLUMNS)] == POSITION_COLUMNS
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     m = load_machine()
     assert summary["machine"]["sha256"] == m.sha256

@@ -23,6 +23,7 @@ from railspectrum.machine import (
     MachineFileError,
     builtin_machines,
     load_machine,
+    with_overrides,
 )
 from railspectrum.support import SUPPORT_MODELS
 
@@ -41,8 +42,47 @@ class InputError(Exception):
     """Bad input from the command line: reported as one line, exit 2."""
 
 
-def _load(machine: str | None) -> Machine:
-    return load_machine(machine)
+#: Command-line options that override a key of the machine file: option → (key, help).
+OVERRIDES: dict[str, tuple[str, str]] = {
+    "cant": ("track.cant_mm", "Cant, mm: positive raises the +x rail (O11, O12)."),
+    "gradient": ("track.gradient_permille", "Gradient, ‰: positive rises toward +z."),
+    "cant_base": ("track.cant_base_mm", "Distance between rail-head centres for the cant, mm."),
+    "max_wheel_load": ("track.max_wheel_load_kN", "Flag wheel loads above this, kN."),
+    "min_reach": ("working_field.min_reach_mm", "Leave out tip reach below this, mm."),
+    "max_reach": ("working_field.max_reach_mm", "Leave out tip reach above this, mm."),
+    "min_height": ("working_field.min_height_mm", "Leave out tip height below this, mm."),
+    "max_height": ("working_field.max_height_mm", "Leave out tip height above this, mm."),
+    "slew_min": ("working_field.slew_min_deg", "Smallest slew angle allowed, degrees."),
+    "slew_max": ("working_field.slew_max_deg", "Largest slew angle allowed, degrees."),
+}
+
+
+def _option_name(param: str) -> str:
+    return "--" + param.replace("_", "-")
+
+
+def overrides_options(func: Any) -> Any:
+    """Add the machine-file override options (OVERRIDES) to a command."""
+    for param, (_, text) in reversed(list(OVERRIDES.items())):
+        func = click.option(_option_name(param), param, type=float, default=None,
+                            help=text)(func)
+    return func
+
+
+def _load(machine: str | None, options: dict[str, Any] | None = None) -> Machine:
+    """Read the machine and apply the override options; bad values name the option."""
+    m = load_machine(machine)
+    if not options:
+        return m
+    values = {OVERRIDES[k][0]: v for k, v in options.items() if k in OVERRIDES}
+    try:
+        return with_overrides(m, values)
+    except MachineFileError as exc:
+        by_key = {OVERRIDES[k][0]: _option_name(k) for k, v in options.items()
+                  if k in OVERRIDES and v is not None}
+        raise MachineFileError(exc.source, tuple(
+            (f"{by_key[key]} ({key})" if key in by_key else key, reason)
+            for key, reason in exc.problems)) from None
 
 
 def _slew(text: str) -> Any:
@@ -106,9 +146,13 @@ def machines() -> None:
 @click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
               help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
 @SUPPORT_OPT
+@click.option("--payload", type=float, default=None,
+              help="Evaluate with this payload on the tool, kg, and show where it is "
+                   "permitted (default: at the allowable load, as the paper).")
+@overrides_options
 @click.option("--quiet", is_flag=True, help="Print nothing but errors.")
 def run(machine: str | None, out_dir: Path, slew_text: str, positions: int, support: str,
-        quiet: bool) -> None:
+        payload: float | None, quiet: bool, **options: Any) -> None:
     """Sweep the whole working space; write spectrum.csv, positions.parquet, summary.json."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -116,9 +160,11 @@ def run(machine: str | None, out_dir: Path, slew_text: str, positions: int, supp
     from railspectrum.sweep import SweepSettings, per_cylinder
 
     slews = _slew(slew_text)
-    m = _load(machine)
+    if payload is not None and not payload >= 0:
+        raise InputError(f"--payload: must be a number ≥ 0 kg, got {payload:g}")
+    m = _load(machine, options)
     settings = SweepSettings(tuple(float(s) for s in slews), per_cylinder(positions),
-                             support)  # type: ignore[arg-type]
+                             support, payload)  # type: ignore[arg-type]
     configurations = len(slews) * settings.per_cylinder ** 3
     show = not quiet and console.is_terminal and configurations > 1_000_000
     with Progress(TextColumn("sweeping"), BarColumn(), TextColumn("{task.percentage:>3.0f} %"),
@@ -159,6 +205,23 @@ def _print_run_summary(summary: dict[str, Any], out_dir: Path, written: list[Pat
                   f"tool included")
         share = ", ".join(f"{k} {v * 100:.1f} %" for k, v in r["limited_by_share"].items())
         t.add_row("governing limit", f"{share} of the working space")
+        tr = s["track"]
+        if tr["cant_mm"] or tr["gradient_permille"]:
+            f = r["largest_track_force_kN"]
+            t.add_row("track", f"cant {tr['cant_mm']:g} mm, gradient {tr['gradient_permille']:g} "
+                      f"‰; largest force on the track in its plane {f['value']:.1f} kN "
+                      f"(φ2 = {f['slew_deg']:g}°)")
+        if "payload" in r:
+            pay = r["payload"]
+            worst = min(pay["permitted_share_by_slew"], key=lambda x: x["share"])
+            t.add_row("payload", f"{pay['payload_kg']:g} kg (+ tool = {pay['total_mass_kg']:g} kg)"
+                      f" permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
+                      f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
+                      f"wheel loads are for the payload, where permitted")
+        if "wheel_load_limit" in r:
+            lim = r["wheel_load_limit"]
+            t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "
+                      f"{lim['within_share'] * 100:.1f} % of the working space stays within it")
     names = ", ".join(p.relative_to(out_dir).as_posix() for p in written)
     t.add_row("wrote", f"{out_dir}/: {names}")
     console.print(t)
@@ -171,15 +234,21 @@ def _print_run_summary(summary: dict[str, Any], out_dir: Path, written: list[Pat
               help="Cylinder lengths C3,C4,C5 in mm, e.g. 1200,1500,2000.")
 @click.option("--json", "as_json", is_flag=True, help="Print the JSON document instead.")
 @SUPPORT_OPT
+@click.option("--payload", type=float, default=None,
+              help="Loads with this payload on the tool, kg (default: the allowable load).")
+@overrides_options
 def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool,
-          support: str) -> None:
+          support: str, payload: float | None, **options: Any) -> None:
     """Evaluate one configuration: allowable load, reduced force and moment, wheel loads."""
     from railspectrum.engine import evaluate_point
     from railspectrum.outputs import json_text
 
-    m = _load(machine)
+    if payload is not None and not payload >= 0:
+        raise InputError(f"--payload: must be a number ≥ 0 kg, got {payload:g}")
+    m = _load(machine, options)
     strokes = _strokes(strokes_text, m)
-    res = evaluate_point(m, slew_deg, strokes, support=support)  # type: ignore[arg-type]
+    res = evaluate_point(m, slew_deg, strokes, support=support,  # type: ignore[arg-type]
+                         payload_kg=payload)
     if as_json:
         sys.stdout.write(json_text(res.to_json_dict()))
         return
@@ -204,8 +273,25 @@ def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool
               + ") kN")
     t.add_row("reduced moment M_o", "(" + ", ".join(f"{x:.2f}" for x in res.reduced_moment_knm)
               + ") kNm")
+    if res.given_payload_kg is not None:
+        verdict = "permitted" if res.permitted else f"NOT permitted (limited by {res.limited_by})"
+        t.add_row("loads evaluated with", f"payload {res.given_payload_kg:g} kg + tool = "
+                  f"{res.load_kg:g} kg: {verdict}")
+    else:
+        t.add_row("loads evaluated with", f"the allowable total mass {res.mt_kg:.0f} kg")
     loads = ", ".join(f"{k} {v:.1f}" for k, v in res.wheel_loads_kn.items())
     t.add_row(f"wheel loads ({res.support_model})", f"{loads} kN (compressive)")
+    limit = m.track.max_wheel_load_kN
+    if limit is not None:
+        worst = max(res.wheel_loads_kn.values())
+        t.add_row("wheel-load limit", f"{limit:g} kN: " + (
+            "within" if worst <= limit else f"EXCEEDED ({worst:.1f} kN)"))
+    if res.cant_mm or res.gradient_permille:
+        across, along = res.track_force_kn
+        t.add_row("track", f"cant {res.cant_mm:g} mm, gradient {res.gradient_permille:g} ‰")
+        t.add_row("force on the track, in its plane",
+                  f"{across:.2f} kN across, {along:.2f} kN along; twist "
+                  f"{res.reduced_moment_knm[1]:.2f} kNm")
     console.print(t)
 
 
@@ -213,12 +299,13 @@ def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool
 @MACHINE_ARG
 @click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
               help="Grid positions checked: round(N^(1/3)) strokes per cylinder.")
-def check(machine: str | None, positions: int) -> None:
+@overrides_options
+def check(machine: str | None, positions: int, **options: Any) -> None:
     """Check a machine: masses, forces, ranges, and whether it can work. Exit 1 if not."""
     from railspectrum.check import check_machine
     from railspectrum.sweep import per_cylinder
 
-    m = _load(machine)
+    m = _load(machine, options)
     rep = check_machine(m, per_cylinder(positions))
     console.print(f"[bold]{m.name}[/]  ({m.source_label}, sha256 {m.sha256[:12]})")
     t = Table(show_header=False, box=None, padding=(0, 2))

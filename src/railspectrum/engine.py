@@ -19,20 +19,20 @@ part vectorised over a block of slew angles × positions:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from railspectrum.gravity import level_gravity
+from railspectrum.gravity import gravity_vector
 from railspectrum.hydraulics import JointStatics, joint_statics
 from railspectrum.kinematics import ArmPose, arm_pose, lump_masses
 from railspectrum.machine import CYLINDER_NAMES, Machine
 from railspectrum.stability import edge_vectors
 from railspectrum.support import WHEELS, SupportModel, wheel_loads
 
-__all__ = ["LIMITS", "Block", "Engine", "PointResult", "evaluate_point"]
+__all__ = ["LIMITS", "Block", "Engine", "PointResult", "evaluate_point", "machine_gravity"]
 
 FloatArray = NDArray[np.float64]
 
@@ -69,6 +69,10 @@ class Block:
         Mass of the machine without the load, kg.
     gravity
         Gravity in the machine frame, m/s².
+    load_kg
+        The total mass at the load point that F_o, M_o and the wheel loads are evaluated
+        with: m_t itself (the paper's allowable-load mode) or a given mass (tool plus a
+        real payload), kg.
     """
 
     slew_deg: FloatArray
@@ -80,13 +84,20 @@ class Block:
     wheel_n: FloatArray
     machine_mass_kg: float
     gravity: FloatArray
+    load_kg: FloatArray
 
     @property
     def force_n(self) -> FloatArray:
-        """F_o = (m + m_t)·g (eq. 14), N, shape ``(3, S, P)``."""
-        total = self.machine_mass_kg + self.mt_kg
+        """F_o = (m + load)·g (eq. 14), N, shape ``(3, S, P)``."""
+        total = self.machine_mass_kg + self.load_kg
         return np.stack([total * self.gravity[0], total * self.gravity[1],
                          total * self.gravity[2]])
+
+    @property
+    def permitted(self) -> NDArray[np.bool_]:
+        """True where the load is at most the allowable mass m_t (always, at m_t itself)."""
+        out: NDArray[np.bool_] = self.load_kg <= self.mt_kg * (1.0 + 1e-12)
+        return out
 
 
 class Engine:
@@ -99,7 +110,8 @@ class Engine:
     pose
         Arm poses at P positions (:func:`railspectrum.kinematics.arm_pose`).
     gravity
-        Gravity in the machine frame, m/s² (default level: (0, −g, 0)).
+        Gravity in the machine frame, m/s²; default: from the machine's ``[track]`` cant
+        and gradient (:func:`railspectrum.gravity.gravity_vector`; level: (0, −g, 0)).
     support
         Support model for the wheel loads: ``"no-tension"`` or ``"linear"``.
     """
@@ -114,7 +126,8 @@ class Engine:
         self.machine = machine
         self.pose = pose
         self.support: SupportModel = support
-        self.gravity = level_gravity() if gravity is None else np.asarray(gravity, dtype=float)
+        self.gravity = machine_gravity(machine) if gravity is None else \
+            np.asarray(gravity, dtype=float)
         g = self.gravity
         self.a1 = machine.track.half_gauge_mm
         self.b1 = machine.track.half_wheelbase_mm
@@ -167,12 +180,23 @@ class Engine:
         lim = self.statics.limits(g_u, g[1])  # (S, 3, P)
         return np.moveaxis(lim, 1, 0)
 
-    def evaluate(self, slew_deg: ArrayLike) -> Block:
+    def evaluate(self, slew_deg: ArrayLike, load_kg: float | None = None) -> Block:
         """Evaluate every position at each slew angle of ``slew_deg`` (degrees).
+
+        Parameters
+        ----------
+        slew_deg
+            Slew angles φ2, degrees.
+        load_kg
+            ``None`` (default): F_o, M_o and the wheel loads at the allowable mass m_t, as
+            the paper does. A number: at that total mass at the load point (the tool's mass
+            plus a real payload), kg; ``Block.permitted`` then says where it is allowed.
 
         The work is done in chunks of positions small enough for the processor's cache
         (about :data:`CHUNK_CONFIGURATIONS` configurations at a time), in place.
         """
+        if load_kg is not None and not (math.isfinite(load_kg) and load_kg >= 0):
+            raise ValueError(f"load mass must be a finite number ≥ 0 kg, got {load_kg}")
         slew = np.atleast_1d(np.asarray(slew_deg, dtype=float))
         rad = np.radians(slew)
         n_s, n_p = slew.size, self.size
@@ -184,16 +208,18 @@ class Engine:
         else:
             hyd_min = np.min(mti, axis=0)
             hyd_code = (np.argmin(mti, axis=0) + 1).astype(np.int8)
+        mt_kg = np.empty((n_s, n_p))
         out = Block(
             slew_deg=slew,
             mts_kg=np.empty((n_s, n_p)),
             mti_kg=mti,
-            mt_kg=np.empty((n_s, n_p)),
+            mt_kg=mt_kg,
             limited_by=np.empty((n_s, n_p), dtype=np.int8),
             moment_nmm=np.empty((3, n_s, n_p)),
             wheel_n=np.empty((4, n_s, n_p)),
             machine_mass_kg=self.mass,
             gravity=self.gravity,
+            load_kg=mt_kg if load_kg is None else np.full((n_s, n_p), float(load_kg)),
         )
         step = max(1, CHUNK_CONFIGURATIONS // max(n_s, 1))
         cos = np.cos(rad)[:, None]
@@ -238,7 +264,9 @@ class Engine:
         np.minimum(mts, hmin, out=mt)
         out.limited_by[:, sl] = np.where(mts <= hmin, np.int8(0), hyd_code[:, sl])
 
-        # 3. Eqs. (14), (15) with m_t at the load point: H = Σ m·r (kg·mm), M_o = H × g.
+        # 3. Eqs. (14), (15) with m_t (or the given load) at the load point:
+        #    H = Σ m·r (kg·mm), M_o = H × g.
+        mt = out.load_kg[:, sl]
         hx = np.multiply(U, cos)
         hx += self.G0[0]
         tmp = np.multiply(ut, cos)
@@ -264,6 +292,12 @@ class Engine:
         ex *= -1.0
         ez = np.divide(mx, normal)
         out.wheel_n[:, :, sl] = wheel_loads(normal, ex, ez, self.a1, self.b1, self.support)
+
+
+def machine_gravity(machine: Machine) -> FloatArray:
+    """Gravity in the machine frame for the machine's ``[track]`` cant and gradient, m/s²."""
+    t = machine.track
+    return gravity_vector(t.cant_mm, t.gradient_permille, t.cant_base_mm)
 
 
 def _cross_into(out: FloatArray, a: FloatArray, ga: float, b: FloatArray, gb: float) -> None:
@@ -292,7 +326,9 @@ class PointResult:
     """Everything the model says about one configuration (slew angle, three strokes).
 
     Units are in the names. Masses are total masses at the load point (tool included)
-    unless named payload. ``mts_kg`` is ``None`` where stability sets no limit.
+    unless named payload. ``mts_kg`` is ``None`` where stability sets no limit. F_o, M_o,
+    the wheel loads and the track forces are evaluated with ``load_kg`` at the load point:
+    the allowable mass m_t, or the tool plus the payload asked for.
     """
 
     machine: str
@@ -308,19 +344,32 @@ class PointResult:
     mt_kg: float
     limited_by: str
     payload_kg: float
+    load_kg: float
+    given_payload_kg: float | None
+    permitted: bool
     reduced_force_kn: tuple[float, float, float]
     reduced_moment_knm: tuple[float, float, float]
     resultant_mm: tuple[float, float]
     wheel_loads_kn: dict[str, float]
     support_model: str
-    extra: dict[str, Any] = field(default_factory=dict)
+    cant_mm: float
+    gradient_permille: float
+
+    @property
+    def track_force_kn(self) -> tuple[float, float]:
+        """Force of the machine on the track in the track's plane, (across, along), kN.
+
+        The components of F_o in the support plane: zero on level track; on cant or a
+        gradient the flanges and brakes carry it.
+        """
+        return self.reduced_force_kn[0], self.reduced_force_kn[2]
 
     def to_json_dict(self) -> dict[str, Any]:
         """The ``point --json`` document of docs/interfaces.md (plus compatible extras)."""
         allowable: dict[str, float | None] = {"stability": self.mts_kg}
         allowable.update(self.mti_kg)
         allowable["total"] = self.mt_kg
-        return {
+        doc: dict[str, Any] = {
             "machine": self.machine,
             "slew_deg": self.slew_deg,
             "strokes_mm": list(self.strokes_mm),
@@ -336,7 +385,16 @@ class PointResult:
             "resultant_mm": {"x": self.resultant_mm[0], "z": self.resultant_mm[1]},
             "wheel_loads_kN": {k: _finite_or_none(v) for k, v in self.wheel_loads_kn.items()},
             "support_model": self.support_model,
+            "track": {"cant_mm": self.cant_mm, "gradient_permille": self.gradient_permille},
+            "track_force_kN": {"across": self.track_force_kn[0],
+                               "along": self.track_force_kn[1]},
+            "twist_moment_kNm": self.reduced_moment_knm[1],
         }
+        if self.given_payload_kg is not None:
+            doc["load"] = {"payload_kg": self.given_payload_kg, "total_kg": self.load_kg,
+                           "permitted": self.permitted,
+                           "forbidden_by": None if self.permitted else self.limited_by}
+        return doc
 
 
 def evaluate_point(
@@ -345,6 +403,7 @@ def evaluate_point(
     strokes_mm: ArrayLike,
     support: SupportModel = "no-tension",
     gravity: ArrayLike | None = None,
+    payload_kg: float | None = None,
 ) -> PointResult:
     """Evaluate one configuration.
 
@@ -359,12 +418,15 @@ def evaluate_point(
     support
         ``"no-tension"`` (default) or ``"linear"``.
     gravity
-        Gravity in the machine frame, m/s² (default level track).
+        Gravity in the machine frame, m/s² (default: the machine's cant and gradient).
+    payload_kg
+        ``None``: loads at the allowable mass m_t (the paper). A number: loads with the
+        tool plus this payload, kg, and whether it is permitted there.
 
     Raises
     ------
     ValueError
-        If a stroke lies outside its cylinder's range.
+        If a stroke lies outside its cylinder's range, or the payload is negative.
     """
     c = np.asarray(strokes_mm, dtype=float).reshape(3)
     for k, cyl in enumerate(machine.cylinders):
@@ -373,9 +435,12 @@ def evaluate_point(
                 f"stroke of {CYLINDER_NAMES[k]} ({c[k]:g} mm) is outside its range "
                 f"{cyl.length_min_mm:g}…{cyl.length_max_mm:g} mm"
             )
+    if payload_kg is not None and not (math.isfinite(payload_kg) and payload_kg >= 0):
+        raise ValueError(f"payload must be a finite number ≥ 0 kg, got {payload_kg:g}")
     pose = arm_pose(machine, c[:, None])
     engine = Engine(machine, pose, gravity, support)
-    b = engine.evaluate([slew_deg])
+    load = None if payload_kg is None else machine.tool.mass_kg + payload_kg
+    b = engine.evaluate([slew_deg], load_kg=load)
     rad = math.radians(slew_deg)
     ut, vt = float(pose.u["load"][0]), float(pose.v["load"][0])
     mt = float(b.mt_kg[0, 0])
@@ -386,20 +451,48 @@ def evaluate_point(
         machine=machine.name,
         slew_deg=float(slew_deg),
         strokes_mm=(float(c[0]), float(c[1]), float(c[2])),
-        joint_angles_deg=tuple(float(x) for x in np.degrees(pose.theta_rad[:, 0])),  # type: ignore[arg-type]
+        joint_angles_deg=_triple(np.degrees(pose.theta_rad[:, 0])),
         tip_reach_mm=float(pose.u["O6"][0]),
         tip_height_mm=float(pose.v["O6"][0]),
         load_point_mm=(engine.axis_x + ut * math.cos(rad), vt, ut * math.sin(rad)),
-        in_working_field=bool(pose.u["O6"][0] >= machine.working_field.min_reach_mm),
+        in_working_field=bool(field_mask(machine, pose)[0]),
         mts_kg=_finite_or_none(float(b.mts_kg[0, 0])),
         mti_kg={name: _finite_or_none(float(b.mti_kg[k, 0, 0]))
                 for k, name in enumerate(CYLINDER_NAMES)},
         mt_kg=mt,
         limited_by=LIMITS[int(b.limited_by[0, 0])],
         payload_kg=mt - machine.tool.mass_kg,
-        reduced_force_kn=tuple(float(x) / 1e3 for x in force),  # type: ignore[arg-type]
-        reduced_moment_knm=tuple(float(x) / 1e6 for x in moment),  # type: ignore[arg-type]
+        load_kg=float(b.load_kg[0, 0]),
+        given_payload_kg=payload_kg,
+        permitted=bool(b.permitted[0, 0]),
+        reduced_force_kn=_triple(force / 1e3),
+        reduced_moment_knm=_triple(moment / 1e6),
         resultant_mm=(float(-moment[2] / normal), float(moment[0] / normal)),
         wheel_loads_kn={name: float(b.wheel_n[k, 0, 0]) / 1e3 for k, name in enumerate(WHEELS)},
         support_model=support,
+        cant_mm=machine.track.cant_mm,
+        gradient_permille=machine.track.gradient_permille,
     )
+
+
+def _triple(a: NDArray[np.float64]) -> tuple[float, float, float]:
+    return float(a[0]), float(a[1]), float(a[2])
+
+
+def field_mask(machine: Machine, pose: ArmPose) -> NDArray[np.bool_]:
+    """True for the poses inside the machine's working field (``[working_field]``).
+
+    The arm tip O6 must be at least ``min_reach_mm`` and at most ``max_reach_mm`` from the
+    slew axis, and between ``min_height_mm`` and ``max_height_mm`` above the support plane
+    (limits that are not set do not apply).
+    """
+    wf = machine.working_field
+    reach, height = pose.u["O6"], pose.v["O6"]
+    inside: NDArray[np.bool_] = reach >= wf.min_reach_mm
+    if wf.max_reach_mm is not None:
+        inside &= reach <= wf.max_reach_mm
+    if wf.min_height_mm is not None:
+        inside &= height >= wf.min_height_mm
+    if wf.max_height_mm is not None:
+        inside &= height <= wf.max_height_mm
+    return inside

@@ -30,6 +30,8 @@ from typing import Annotated, Any, Literal
 from annotated_types import Len
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from railspectrum.gravity import MAX_GRADIENT_PERMILLE
+
 __all__ = [
     "Cylinder",
     "Link",
@@ -39,6 +41,7 @@ __all__ = [
     "load_machine",
     "parse_machine",
     "validate_machine",
+    "with_overrides",
 ]
 
 #: Names of the cylinders in chain order (the paper's C3, C4, C5).
@@ -66,6 +69,15 @@ class Track(_Section):
     """a1: half the distance between the two rail support lines, mm."""
     half_wheelbase_mm: Positive
     """b1: half the distance between front and rear rail wheels, mm."""
+    cant_mm: Finite = 0.0
+    """Cant h, mm: positive raises the +x rail (wheels O11, O12); see
+    :mod:`railspectrum.gravity`."""
+    gradient_permille: Finite = 0.0
+    """Gradient p, ‰: positive rises toward +z (the O11, O13 end)."""
+    cant_base_mm: Positive = 1500.0
+    """Distance between the rail-head centres over which cant is measured, mm."""
+    max_wheel_load_kN: Positive | None = None
+    """Largest wheel load the track may take, kN: positions above it are flagged."""
 
 
 class Safety(_Section):
@@ -344,6 +356,31 @@ def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str 
     return machine.model_copy(update={"source_label": source, "sha256": sha256})
 
 
+def with_overrides(machine: Machine, overrides: dict[str, Any]) -> Machine:
+    """The machine with some ``section.key`` values replaced (and validated again).
+
+    ``overrides`` maps keys such as ``"track.cant_mm"`` or ``"working_field.max_height_mm"``
+    to values; ``None`` values are skipped. The result keeps the file's ``sha256``; its
+    ``source_label`` says that values were replaced.
+
+    Raises
+    ------
+    MachineFileError
+        If a replaced value is impossible, as for a value read from a file.
+    """
+    given = {k: v for k, v in overrides.items() if v is not None}
+    if not given:
+        return machine
+    raw = machine.model_dump(exclude_unset=True)
+    for key, value in given.items():
+        section, _, name = key.partition(".")
+        if section not in ("track", "working_field", "safety", "tool") or not name:
+            raise ValueError(f"cannot override {key!r}")
+        raw.setdefault(section, {})[name] = value
+    return validate_machine(raw, f"{machine.source_label} (with command-line options)",
+                            machine.sha256)
+
+
 def _key(loc: tuple[int | str, ...]) -> str:
     """pydantic location → ``cylinders[2].rod_mm`` (list indices counted from 1)."""
     out = ""
@@ -419,6 +456,15 @@ def _relation_errors(machine: Machine, raw: dict[str, Any]) -> list[tuple[str, s
     for key in machine.estimated_keys:
         if not _has_key(raw, key):
             problems.append(("estimated_keys", f"{key!r} is not a key of this file"))
+    track = machine.track
+    if abs(track.cant_mm) >= track.cant_base_mm:
+        problems.append(("track.cant_mm",
+                         f"cant {track.cant_mm:g} mm must be smaller than its base "
+                         f"cant_base_mm = {track.cant_base_mm:g} mm"))
+    elif abs(track.gradient_permille) > MAX_GRADIENT_PERMILLE:
+        problems.append(("track.gradient_permille",
+                         f"gradient {track.gradient_permille:g} ‰ is steeper than any track "
+                         f"(at most {MAX_GRADIENT_PERMILLE:g} ‰)"))
     wf = machine.working_field
     if wf.max_reach_mm is not None and wf.max_reach_mm <= wf.min_reach_mm:
         problems.append(("working_field.max_reach_mm",

@@ -25,7 +25,7 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import NDArray
 
-from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point
+from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point, field_mask
 from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import Machine
@@ -67,7 +67,10 @@ _SPECTRUM_QUANTITIES = ("mt_kg", "Gt_kN", "Fo_kN", "Mo_kNm", "Mox_kNm", "Moz_kNm
 #: Columns of ``spectrum.csv`` (docs/interfaces.md).
 SPECTRUM_COLUMNS = ("slew_deg", "positions", *(
     f"{q.split('_')[0]}_{end}_{q.split('_')[1]}" for q in _SPECTRUM_QUANTITIES
-    for end in ("min", "max")))
+    for end in ("min", "max")),
+    # Extensions (appended): positions that permit the payload (all, at the allowable
+    # load), the largest in-plane track force, the share within the wheel-load limit.
+    "permitted_positions", "permitted_share", "Ft_max_kN", "within_wheel_limit_share")
 
 
 def parse_slew(text: str) -> FloatArray:
@@ -113,33 +116,25 @@ def stroke_grid(machine: Machine, n: int) -> FloatArray:
     return np.stack([m.ravel() for m in mesh])
 
 
-def field_mask(machine: Machine, pose: ArmPose) -> NDArray[np.bool_]:
-    """True for the poses inside the machine's working field (``[working_field]``).
+def slew_mask(machine: Machine, slew_deg: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """True for the slew angles inside ``[working_field]`` ``slew_min_deg``…``slew_max_deg``.
 
-    The arm tip O6 must be at least ``min_reach_mm`` and at most ``max_reach_mm`` from the
-    slew axis, and between ``min_height_mm`` and ``max_height_mm`` above the support plane
-    (limits that are not set do not apply).
+    Angles are compared on the circle: with the range −30°…30°, 350° is inside. A range
+    with only one end set is open on the other side (up to a full turn).
     """
     wf = machine.working_field
-    reach, height = pose.u["O6"], pose.v["O6"]
-    inside: NDArray[np.bool_] = reach >= wf.min_reach_mm
-    if wf.max_reach_mm is not None:
-        inside &= reach <= wf.max_reach_mm
-    if wf.min_height_mm is not None:
-        inside &= height >= wf.min_height_mm
-    if wf.max_height_mm is not None:
-        inside &= height <= wf.max_height_mm
-    return inside
-
-
-def slew_mask(machine: Machine, slew_deg: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """True for the slew angles inside ``[working_field]`` ``slew_min_deg``…``slew_max_deg``."""
-    wf = machine.working_field
-    inside = np.ones(np.shape(slew_deg), dtype=bool)
-    if wf.slew_min_deg is not None:
-        inside &= slew_deg >= wf.slew_min_deg - 1e-9
-    if wf.slew_max_deg is not None:
-        inside &= slew_deg <= wf.slew_max_deg + 1e-9
+    lo, hi = wf.slew_min_deg, wf.slew_max_deg
+    angles = np.asarray(slew_deg, dtype=float)
+    if lo is None and hi is None:
+        return np.ones(angles.shape, dtype=bool)
+    if lo is None:
+        assert hi is not None
+        lo = hi - 360.0
+    elif hi is None:
+        hi = lo + 360.0
+    if hi - lo >= 360.0:
+        return np.ones(angles.shape, dtype=bool)
+    inside: NDArray[np.bool_] = np.mod(angles - lo + 1e-9, 360.0) <= (hi - lo) + 2e-9
     return inside
 
 
@@ -167,8 +162,14 @@ class SweepSettings:
     slew_deg: tuple[float, ...] = tuple(float(x) for x in range(0, 91, 2))
     per_cylinder: int = 17
     support: SupportModel = "no-tension"
+    payload_kg: float | None = None
+    """``None``: the paper's mode, loads at the allowable mass. A number: loads with the tool
+    plus this payload, kg, and where it is permitted."""
 
     def __post_init__(self) -> None:
+        if self.payload_kg is not None and not (math.isfinite(self.payload_kg)
+                                                and self.payload_kg >= 0):
+            raise ValueError(f"payload must be a finite number ≥ 0 kg, got {self.payload_kg:g}")
         if self.support not in SUPPORT_MODELS:
             raise ValueError(f"support model must be one of {', '.join(SUPPORT_MODELS)}, "
                              f"got {self.support!r}")
@@ -182,11 +183,12 @@ def _slews_per_block(positions: int) -> int:
     return max(1, BLOCK_CONFIGURATIONS // max(positions, 1))
 
 
-def iter_blocks(engine: Engine, slew_deg: FloatArray) -> Iterator[Block]:
+def iter_blocks(engine: Engine, slew_deg: FloatArray, load_kg: float | None = None
+                ) -> Iterator[Block]:
     """Evaluate ``engine`` at the slew angles, a block of slew angles at a time."""
     step = _slews_per_block(engine.size)
     for start in range(0, slew_deg.size, step):
-        yield engine.evaluate(slew_deg[start:start + step])
+        yield engine.evaluate(slew_deg[start:start + step], load_kg=load_kg)
 
 
 # --------------------------------------------------------------------------------------
@@ -227,6 +229,18 @@ def block_columns(engine: Engine, block: Block) -> dict[str, NDArray[Any]]:
     }
     for k, name in enumerate(WHEELS):
         cols[f"F{name[1:]}_kN"] = block.wheel_n[k] / 1e3
+    cols["Fx_kN"] = force[0] / 1e3
+    cols["Fz_kN"] = force[2] / 1e3
+    cols["Moy_kNm"] = moment[1] / 1e6
+    cols["load_kg"] = block.load_kg
+    cols["permitted"] = block.permitted
+    with np.errstate(invalid="ignore"):
+        cols["wheel_max_kN"] = np.max(block.wheel_n, axis=0) / 1e3
+    limit = engine.machine.track.max_wheel_load_kN
+    if limit is None:
+        cols["within_wheel_limit"] = np.full((s, p), np.nan)  # no limit given: null
+    else:
+        cols["within_wheel_limit"] = (cols["wheel_max_kN"] <= limit).astype(float)
     return cols
 
 
@@ -235,7 +249,7 @@ _LIMIT_DICTIONARY = pa.array(list(LIMITS), type=pa.string())
 #: Arrow schema of ``positions.parquet``.
 POSITIONS_SCHEMA = pa.schema([
     pa.field(name, pa.dictionary(pa.int8(), pa.string()) if name == "limited_by"
-             else pa.float64())
+             else pa.bool_() if name in ("permitted", "within_wheel_limit") else pa.float64())
     for name in POSITION_COLUMNS
 ])
 
@@ -248,6 +262,10 @@ def columns_table(cols: dict[str, NDArray[Any]]) -> pa.Table:
         if name == "limited_by":
             arrays.append(pa.DictionaryArray.from_arrays(pa.array(a, type=pa.int8()),
                                                          _LIMIT_DICTIONARY))
+        elif name == "permitted":
+            arrays.append(pa.array(a, type=pa.bool_()))
+        elif name == "within_wheel_limit":
+            arrays.append(pa.array(a == 1.0, mask=np.isnan(a), type=pa.bool_()))
         elif name in ("mts_kg", "mt3_kg", "mt4_kg", "mt5_kg"):
             arrays.append(pa.array(a, mask=~np.isfinite(a), type=pa.float64()))
         else:
@@ -276,7 +294,12 @@ class _Reducer:
     largest_wheel: _Extreme = field(default_factory=_Extreme)
     smallest_mt: _Extreme = field(default_factory=_Extreme)
     largest_mt: _Extreme = field(default_factory=_Extreme)
+    largest_track: _Extreme = field(default_factory=_Extreme)
     configurations: int = 0
+    permitted_count: int = 0
+    within_count: int = 0
+    forbidden_counts: NDArray[np.int64] = field(
+        default_factory=lambda: np.zeros(len(LIMITS), dtype=np.int64))
 
     def _where(self, slew: float, pos: Any) -> dict[str, Any]:
         pose = self.engine.pose
@@ -288,36 +311,62 @@ class _Reducer:
         }
 
     def add(self, block: Block, cols: dict[str, NDArray[Any]]) -> None:
+        """Fold a block into the spectrum rows and the headline results.
+
+        The allowable mass (m_t, G_t) is reduced over every position; the quantities that
+        depend on the load (F_o, M_o, wheel loads, track force) over the positions that
+        permit it — all of them at the allowable load itself, in payload mode those where
+        the payload is at most m_t.
+        """
         s, p = block.mt_kg.shape
         self.configurations += s * p
+        permitted = block.permitted
+        self.permitted_count += int(permitted.sum())
+        within = cols["within_wheel_limit"]
         if p == 0:
             for slew in block.slew_deg:
-                self.rows.append({"slew_deg": float(slew), "positions": 0.0})
+                self.rows.append({"slew_deg": float(slew), "positions": 0.0,
+                                  "permitted_positions": 0.0})
             return
         self.limit_counts += np.bincount(block.limited_by.ravel(),
                                          minlength=len(LIMITS))[: len(LIMITS)]
-        gt = cols["mt_kg"] * STANDARD_GRAVITY / 1e3
-        quantities = {"mt_kg": cols["mt_kg"], "Gt_kN": gt}
+        self.within_count += int(np.nansum(within))
+        quantities = {"mt_kg": cols["mt_kg"], "Gt_kN": cols["mt_kg"] * STANDARD_GRAVITY / 1e3}
         for q in _SPECTRUM_QUANTITIES[2:]:
-            quantities[q] = cols[q]
+            quantities[q] = np.where(permitted, cols[q], np.nan)
+        track = np.where(permitted, np.hypot(cols["Fx_kN"], cols["Fz_kN"]), np.nan)
         with np.errstate(invalid="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slice stays NaN
             mins = {q: np.nanmin(a, axis=1) for q, a in quantities.items()}
             maxs = {q: np.nanmax(a, axis=1) for q, a in quantities.items()}
+            track_max = np.nanmax(track, axis=1)
+            within_share = np.nanmean(within, axis=1)
         for i, slew in enumerate(block.slew_deg):
+            n_ok = int(permitted[i].sum())
             row: dict[str, float] = {"slew_deg": float(slew), "positions": float(p)}
             for q in _SPECTRUM_QUANTITIES:
                 head, unit = q.split("_")
                 row[f"{head}_min_{unit}"] = float(mins[q][i])
                 row[f"{head}_max_{unit}"] = float(maxs[q][i])
+            row["permitted_positions"] = float(n_ok)
+            row["permitted_share"] = n_ok / p
+            row["Ft_max_kN"] = float(track_max[i])
+            row["within_wheel_limit_share"] = float(within_share[i])
             self.rows.append(row)
-        wheels = block.wheel_n / 1e3
+        wheels = np.where(permitted[None], block.wheel_n, np.nan) / 1e3
         if np.isfinite(wheels).any():
             k, i, j = (int(x) for x in np.unravel_index(np.nanargmax(wheels), wheels.shape))
             value = float(wheels[k, i, j])
             if not value <= self.largest_wheel.value:
                 self.largest_wheel = _Extreme(value, {"support": WHEELS[k],
                                                       **self._where(block.slew_deg[i], j)})
+        if np.isfinite(track).any():
+            i, j = (int(x) for x in np.unravel_index(np.nanargmax(track), track.shape))
+            if not float(track[i, j]) <= self.largest_track.value:
+                self.largest_track = _Extreme(float(track[i, j]), {
+                    "across_kN": float(cols["Fx_kN"][i, j]),
+                    "along_kN": float(cols["Fz_kN"][i, j]),
+                    **self._where(block.slew_deg[i], j)})
         mt = block.mt_kg
         i, j = (int(x) for x in np.unravel_index(np.argmin(mt), mt.shape))
         if not float(mt[i, j]) >= self.smallest_mt.value:
@@ -329,6 +378,10 @@ class _Reducer:
             self.largest_mt = _Extreme(float(mt[i, j]), {
                 "limited_by": LIMITS[int(block.limited_by[i, j])],
                 **self._where(block.slew_deg[i], j)})
+        forbidden = ~permitted
+        if forbidden.any():
+            self.forbidden_counts += np.bincount(block.limited_by[forbidden],
+                                                 minlength=len(LIMITS))[: len(LIMITS)]
 
 
 @dataclass(frozen=True)
@@ -392,11 +445,17 @@ def run_sweep(
     settings = settings or SweepSettings()
     pose, grid = working_positions(machine, settings.per_cylinder)
     engine = Engine(machine, pose, support=settings.support)
-    slews = np.asarray(settings.slew_deg, dtype=float)
+    asked = np.asarray(settings.slew_deg, dtype=float)
+    slews = asked[slew_mask(machine, asked)]
+    if slews.size == 0:
+        wf = machine.working_field
+        raise ValueError(f"no slew angle asked for ({asked[0]:g}° to {asked[-1]:g}°) lies in the "
+                         f"working field's slew range {wf.slew_min_deg}° to {wf.slew_max_deg}°")
+    load = None if settings.payload_kg is None else machine.tool.mass_kg + settings.payload_kg
     reducer = _Reducer(engine)
     tables: list[pa.Table] = []
     total = slews.size * engine.size
-    for block in iter_blocks(engine, slews):
+    for block in iter_blocks(engine, slews, load):
         cols = block_columns(engine, block)
         reducer.add(block, cols)
         if keep_positions or on_table is not None:
@@ -410,48 +469,80 @@ def run_sweep(
     spectrum = pa.table({c: pa.array([r.get(c, math.nan) for r in reducer.rows],
                                      type=pa.float64())
                          for c in SPECTRUM_COLUMNS})
-    spectrum = spectrum.set_column(1, "positions", spectrum["positions"].cast(pa.int64()))
-    summary = _summary(machine, settings, engine, grid, reducer)
+    for name in ("positions", "permitted_positions"):
+        k = SPECTRUM_COLUMNS.index(name)
+        spectrum = spectrum.set_column(k, name, spectrum[name].cast(pa.int64()))
+    summary = _summary(machine, settings, engine, grid, reducer, slews)
     positions = pa.concat_tables(tables) if keep_positions and tables else None
     return SweepResult(machine, settings, engine, grid, spectrum, summary, positions)
 
 
 def _summary(machine: Machine, settings: SweepSettings, engine: Engine, grid: int,
-             reducer: _Reducer) -> dict[str, Any]:
+             reducer: _Reducer, slews: FloatArray) -> dict[str, Any]:
     from railspectrum import __version__
 
-    slews = settings.slew_deg
+    asked = settings.slew_deg
     counts = reducer.limit_counts
     total = int(counts.sum())
     share = {name: (float(counts[k]) / total if total else 0.0)
              for k, name in enumerate(LIMITS)}
+    track, wf = machine.track, machine.working_field
+    results: dict[str, Any] = {
+        "largest_wheel_load_kN": {"value": _num(reducer.largest_wheel.value),
+                                  **reducer.largest_wheel.where},
+        "smallest_allowable_mass_kg": {"value": _num(reducer.smallest_mt.value),
+                                       **reducer.smallest_mt.where},
+        "largest_allowable_mass_kg": {"value": _num(reducer.largest_mt.value),
+                                      **reducer.largest_mt.where},
+        "limited_by_share": share,
+        "largest_track_force_kN": {"value": _num(reducer.largest_track.value),
+                                   **reducer.largest_track.where},
+    }
+    if settings.payload_kg is not None:
+        forbidden = int(reducer.forbidden_counts.sum())
+        results["payload"] = {
+            "payload_kg": settings.payload_kg,
+            "total_mass_kg": machine.tool.mass_kg + settings.payload_kg,
+            "permitted_share": reducer.permitted_count / total if total else 0.0,
+            "permitted_share_by_slew": [
+                {"slew_deg": r["slew_deg"], "share": r.get("permitted_share")}
+                for r in reducer.rows],
+            "forbidden_by_share": {
+                name: (float(reducer.forbidden_counts[k]) / forbidden if forbidden else 0.0)
+                for k, name in enumerate(LIMITS)},
+        }
+    if track.max_wheel_load_kN is not None:
+        results["wheel_load_limit"] = {
+            "max_wheel_load_kN": track.max_wheel_load_kN,
+            "within_share": reducer.within_count / total if total else 0.0,
+            "within_share_by_slew": [
+                {"slew_deg": r["slew_deg"], "share": r.get("within_wheel_limit_share")}
+                for r in reducer.rows],
+        }
     return {
         "program": f"railspectrum {__version__}",
         "machine": {"name": machine.name, "file": machine.source_label,
                     "sha256": machine.sha256},
         "settings": {
-            "slew_deg": {"start": float(slews[0]), "stop": float(slews[-1]),
-                         "step": float(slews[1] - slews[0]) if len(slews) > 1 else 0.0,
-                         "count": len(slews)},
+            "slew_deg": {"start": float(asked[0]), "stop": float(asked[-1]),
+                         "step": float(asked[1] - asked[0]) if len(asked) > 1 else 0.0,
+                         "count": int(slews.size),
+                         "left_out_by_slew_range": len(asked) - int(slews.size)},
             "strokes_per_cylinder": settings.per_cylinder,
             "grid_positions": grid,
             "positions_in_working_field": engine.size,
-            "min_reach_mm": machine.working_field.min_reach_mm,
+            "working_field": wf.model_dump(),
             "configurations": reducer.configurations,
             "support_model": settings.support,
-            "gravity_m_s2": STANDARD_GRAVITY,
+            "payload_kg": settings.payload_kg,
+            "track": {"cant_mm": track.cant_mm, "cant_base_mm": track.cant_base_mm,
+                      "gradient_permille": track.gradient_permille,
+                      "max_wheel_load_kN": track.max_wheel_load_kN},
+            "gravity_m_s2": [float(x) for x in engine.gravity],
             "stability_factor": machine.safety.stability_factor,
             "hydraulic_factor": machine.safety.hydraulic_factor,
         },
-        "results": {
-            "largest_wheel_load_kN": {"value": _num(reducer.largest_wheel.value),
-                                      **reducer.largest_wheel.where},
-            "smallest_allowable_mass_kg": {"value": _num(reducer.smallest_mt.value),
-                                           **reducer.smallest_mt.where},
-            "largest_allowable_mass_kg": {"value": _num(reducer.largest_mt.value),
-                                          **reducer.largest_mt.where},
-            "limited_by_share": share,
-        },
+        "results": results,
     }
 
 
