@@ -60,6 +60,9 @@ POSITION_COLUMNS = (
     "x6_mm", "y6_mm", "mts_kg", "mt3_kg", "mt4_kg", "mt5_kg", "mt_kg", "limited_by",
     "payload_kg", "Fo_kN", "Mox_kNm", "Moz_kNm", "Mo_kNm", "F11_kN", "F12_kN", "F13_kN",
     "F14_kN",
+    # Extensions (appended, docs/interfaces.md stays valid): the track's in-plane force and
+    # twist, the load the wheel loads are for, and the flags of payload mode and wheel limit.
+    "Fx_kN", "Fz_kN", "Moy_kNm", "load_kg", "permitted", "wheel_max_kN", "within_wheel_limit",
 )
 
 _SPECTRUM_QUANTITIES = ("mt_kg", "Gt_kN", "Fo_kN", "Mo_kNm", "Mox_kNm", "Moz_kNm",
