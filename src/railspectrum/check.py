@@ -1,7 +1,8 @@
 """The machine check: what an engineer looks at first, and whether the machine can work.
 
 :func:`check_machine` evaluates, over the full stroke grid (every pose the cylinders can
-take, inside the working field or not) and a full circle of slew angles:
+take, inside the working field or not) and a full circle of slew angles, on the machine's
+track (cant, gradient):
 
 * the total mass, and each cylinder's push and pull force (eq. 24);
 * the joint-angle range each stroke gives (the inverse cylinder law, docs/model.md);
@@ -22,7 +23,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from railspectrum.engine import Engine
-from railspectrum.gravity import level_gravity
 from railspectrum.kinematics import arm_pose, joint_angle
 from railspectrum.machine import CYLINDER_NAMES, Machine
 from railspectrum.stability import EDGES
@@ -76,11 +76,14 @@ def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float
     strokes = stroke_grid(machine, per_cylinder)
     pose = arm_pose(machine, strokes)
     engine = Engine(machine, pose)
-    g = level_gravity()
-    # Empty chain: the force each cylinder needs with m = 0 must lie within its range.
-    f0 = engine.statics.needed_force(0.0, 0.0, g[1])
+    # Empty chain: the force each cylinder needs with m = 0 must lie within its range, at
+    # every slew angle (on cant the in-plane gravity depends on it).
+    g = engine.gravity
+    check_slews = np.radians(np.arange(0.0, 360.0, slew_step_deg))[:, None, None]
+    g_u = g[0] * np.cos(check_slews) + g[2] * np.sin(check_slews)
+    f0 = engine.statics.needed_force(0.0, g_u, g[1])  # (S, 3, P)
     push, pull = engine.statics.push, engine.statics.pull
-    not_held = ~((f0 <= push) & (f0 >= -pull))
+    not_held = np.asarray(~((f0 <= push) & (f0 >= -pull))).any(axis=0)
     cylinders = []
     problems: list[str] = []
     for k, cyl in enumerate(machine.cylinders):
@@ -104,12 +107,18 @@ def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float
         problems.append(f"no grid position has the arm tip at or beyond min_reach_mm = "
                         f"{machine.working_field.min_reach_mm:g} mm: the working field is empty")
 
-    # Empty machine: distance of its centre of gravity inside each edge (level track).
+    # Empty machine: where its weight's line of action meets the support plane (the centre
+    # of gravity on level track; on cant or a gradient the point below it along g), and how
+    # far that point lies inside each edge.
     slews = np.arange(0.0, 360.0, slew_step_deg)
     rad = np.radians(slews)[:, None]
     gx = engine.G0[0] + engine.U[None, :] * np.cos(rad)
+    gy = engine.G0[1] + np.broadcast_to(engine.V[None, :], gx.shape)
     gz = engine.G0[2] + engine.U[None, :] * np.sin(rad)
-    cx, cz = gx / engine.mass, gz / engine.mass
+    g = engine.gravity
+    # Point on the line r = G/M + t·g with y = 0.
+    t = -(gy / engine.mass) / g[1]
+    cx, cz = gx / engine.mass + t * g[0], gz / engine.mass + t * g[2]
     a1, b1 = engine.a1, engine.b1
     margins = np.stack([a1 - cx, a1 + cx, b1 - cz, b1 + cz])  # order of EDGES
     flat = int(np.argmin(margins))

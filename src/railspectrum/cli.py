@@ -321,8 +321,26 @@ def check(machine: str | None, positions: int, **options: Any) -> None:
               f"reach {rep.reach_mm[0]:.0f} to {rep.reach_mm[1]:.0f} mm, height "
               f"{rep.height_mm[0]:.0f} to {rep.height_mm[1]:.0f} mm "
               f"({rep.field_positions} of {rep.grid_positions} grid positions)")
+    wf = m.working_field
+    limits = [f"reach ≥ {wf.min_reach_mm:g} mm"]
+    if wf.max_reach_mm is not None:
+        limits.append(f"reach ≤ {wf.max_reach_mm:g} mm")
+    if wf.min_height_mm is not None:
+        limits.append(f"height ≥ {wf.min_height_mm:g} mm")
+    if wf.max_height_mm is not None:
+        limits.append(f"height ≤ {wf.max_height_mm:g} mm")
+    if wf.slew_min_deg is not None or wf.slew_max_deg is not None:
+        limits.append(f"slew {wf.slew_min_deg if wf.slew_min_deg is not None else '…'}° to "
+                      f"{wf.slew_max_deg if wf.slew_max_deg is not None else '…'}°")
+    t.add_row("working-field limits", ", ".join(limits))
+    tr = m.track
+    track = f"cant {tr.cant_mm:g} mm over {tr.cant_base_mm:g} mm, gradient " \
+        f"{tr.gradient_permille:g} ‰"
+    if tr.max_wheel_load_kN is not None:
+        track += f", wheel-load limit {tr.max_wheel_load_kN:g} kN"
+    t.add_row("track", track)
     t.add_row("empty machine stability",
-              f"centre of gravity at least {rep.stability_margin_mm:.0f} mm inside the support "
+              f"centre of gravity (projected along g) at least {rep.stability_margin_mm:.0f} mm inside the support "
               f"rectangle (closest: edge {rep.margin_edge}, φ2 = {rep.margin_slew_deg:g}°)")
     console.print(t)
     if rep.problems:
