@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import NDArray
 
 from railspectrum.engine import Engine
 from railspectrum.kinematics import arm_pose, joint_angle
@@ -83,7 +84,8 @@ def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float
     g_u = g[0] * np.cos(check_slews) + g[2] * np.sin(check_slews)
     f0 = engine.statics.needed_force(0.0, g_u, g[1])  # (S, 3, P)
     push, pull = engine.statics.push, engine.statics.pull
-    not_held = np.asarray(~((f0 <= push) & (f0 >= -pull))).any(axis=0)
+    held: NDArray[np.bool_] = (f0 <= push) & (f0 >= -pull)
+    not_held: NDArray[np.bool_] = np.any(~held, axis=0)
     cylinders = []
     problems: list[str] = []
     for k, cyl in enumerate(machine.cylinders):
