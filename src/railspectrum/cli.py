@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 from rich.console import Console
 from rich.table import Table
 
@@ -297,6 +298,69 @@ def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool
 
 @cli.command()
 @MACHINE_ARG
+@click.option("--out", "out_dir", default="railspectrum-out", show_default=True,
+              type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
+@click.option("--heights", "heights_text", default="-3000:6000:1500", show_default=True,
+              help="Load-point heights above the rails, mm: START:STOP:STEP, A,B,C or one.")
+@click.option("--radii", "radii_text", default="3000:max:1500", show_default=True,
+              help="Load-point radii from the slew axis, mm ('max': the greatest reach).")
+@click.option("--all-round-step", default=2.0, show_default=True,
+              type=click.FloatRange(min=0.1, max=90.0),
+              help="Slew step of the all-round column, degrees.")
+@overrides_options
+def chart(machine: str | None, out_dir: Path, heights_text: str, radii_text: str,
+          all_round_step: float, **options: Any) -> None:
+    """Rated lift-capacity chart (ISO 10567): chart.csv and chart.png."""
+    from railspectrum.chart import (
+        curve_chart,
+        greatest_reach_mm,
+        lift_chart,
+        parse_range_mm,
+        write_chart,
+    )
+    from railspectrum.outputs import StagedOutput
+
+    m = _load(machine, options)
+    try:
+        heights = parse_range_mm(heights_text, what="--heights")
+        radii = parse_range_mm(radii_text, what="--radii", max_mm=greatest_reach_mm(m))
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    ch = lift_chart(m, heights, radii, all_round_step_deg=all_round_step)
+    with StagedOutput(out_dir) as stage:
+        write_chart(ch, stage.stage, curves=curve_chart(ch))
+        written = stage.commit()
+    console.print(f"[bold]{m.name}[/]  ({m.source_label})")
+    tr = m.track
+    console.print(f"  rated lift capacity, payload in kg (tool {m.tool.name} {m.tool.mass_kg:g} "
+                  f"kg not included); * = limited by the hydraulics; cant {tr.cant_mm:g} mm, "
+                  f"gradient {tr.gradient_permille:g} ‰")
+    for mode in ch.modes:
+        k = ch.modes.index(mode)
+        t = Table(title=_chart_title(mode.key), title_justify="left", box=None,
+                  padding=(0, 1))
+        t.add_column("height \\ radius")
+        for r in ch.radii_mm:
+            t.add_column(f"{r / 1000:g} m", justify="right")
+        for h_i, h in enumerate(ch.heights_mm[::-1]):
+            row = ch.heights_mm.size - 1 - h_i
+            cells = []
+            for r_i in range(ch.radii_mm.size):
+                v = ch.payload_kg[k, row, r_i]
+                star = "*" if ch.hydraulic[k, row, r_i] else ""
+                cells.append("" if not np.isfinite(v) else f"{v:.0f}{star}")
+            t.add_row(f"{h / 1000:+g} m", *cells)
+        console.print(t)
+    names = ", ".join(p.relative_to(out_dir).as_posix() for p in written)
+    console.print(f"  wrote {out_dir}/: {names}")
+
+
+def _chart_title(key: str) -> str:
+    return {"0": "over the side (φ2 = 0°)", "90": "over the end (φ2 = 90°)"}.get(key, key)
+
+
+@cli.command()
+@MACHINE_ARG
 @click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
               help="Grid positions checked: round(N^(1/3)) strokes per cylinder.")
 @overrides_options
@@ -340,8 +404,9 @@ def check(machine: str | None, positions: int, **options: Any) -> None:
         track += f", wheel-load limit {tr.max_wheel_load_kN:g} kN"
     t.add_row("track", track)
     t.add_row("empty machine stability",
-              f"centre of gravity (projected along g) at least {rep.stability_margin_mm:.0f} mm inside the support "
-              f"rectangle (closest: edge {rep.margin_edge}, φ2 = {rep.margin_slew_deg:g}°)")
+              f"centre of gravity (projected along g) at least {rep.stability_margin_mm:.0f} mm "
+              f"inside the support rectangle (closest: edge {rep.margin_edge}, "
+              f"φ2 = {rep.margin_slew_deg:g}°)")
     console.print(t)
     if rep.problems:
         for p in rep.problems:

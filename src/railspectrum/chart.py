@@ -1,0 +1,1258 @@
+"""The rated lift-capacity chart (ISO 10567): allowable load by load-point height and radius.
+
+Every excavator's manual carries this table: rows of load-point height, columns of radius
+from the slew axis, for the boom over the side, over the end and all round. Each cell of
+:func:`lift_chart` is the largest allowable load at that point **over every arm
+configuration that puts the load point exactly there**.
+
+The allowable load of one configuration is the engine's m_t (eq. 25):
+m_t = min(m_ts, m_t3, m_t4, m_t5), with the stability factor k_s and the hydraulic factor
+k_h of the machine file (ISO 10567 rates lift capacity at most 75 % of the tipping load
+and 87 % of the hydraulic capacity: k_s = 1/0.75, k_h = 1/0.87). m_t is the total mass at
+the load point, tool included; the payload is m_t minus the tool's mass m6.
+
+Where the point is
+------------------
+The load point hangs ``tool.load_offset_mm`` below the arm tip O6 (eq. 10 with
+φ6 = −90°). The chart's *radius* R is its horizontal distance from the slew axis, its
+*height* H is above the support plane (the plane of the wheel–rail contacts, the top of
+the rails), so a cell (R, H) puts the arm tip at (u, v) = (R, H + offset) in the boom
+plane (:mod:`railspectrum.kinematics`).
+
+The slew columns
+----------------
+``"0"``
+    Over the side: φ2 = 0°, the boom across the track over the rail at x = +a1.
+``"90"``
+    Over the end: φ2 = 90°, the boom along the track.
+``"all round"``
+    The whole slew circle, 0° to 360° by ``all_round_step_deg`` (0° and 90° always
+    included). The arm keeps one configuration while the load is slewed all round, so a
+    configuration's capacity is its smallest m_t over the angles, and the cell is the best
+    configuration's: max over configurations of min over φ2. This is never above the
+    over-side or over-end cell; ``governing_slew_deg`` says where the minimum is.
+
+If the machine file limits the slew (``working_field.slew_min_deg``/``slew_max_deg``),
+"all round" covers the allowed range (its ends included), and the 0° and 90° columns are
+empty unless that angle (or the same direction ±360°) is allowed. No symmetry is assumed:
+a canted track or an off-axis undercarriage is handled by the engine as it is.
+
+The redundancy
+--------------
+Three cylinders place the load point in two coordinates, so each cell is a
+one-parameter family of configurations. The parameter is the stroke c3 of the boom
+cylinders C3 (θ3 follows from it, monotonically): for each c3 the elbow O4 is fixed and
+the two-link chain O4 → O5 → O6 has two solutions (the two elbow branches), from which θ4
+and θ5 and their strokes follow (:func:`railspectrum.kinematics.cylinder_length`). A
+solution is feasible when both strokes are inside their cylinders' ranges (on the
+assembled side of the cylinder triangle) and the pose is inside the working field
+(:func:`railspectrum.sweep.field_mask`). The feasible set along c3 can be several disjoint
+intervals, down to single points at the edge of the workspace, so the search
+
+1. samples c3 densely over its stroke (``samples`` values per branch) and finds the
+   intervals where the branch is feasible; intervals that fall between two samples are
+   found by minimising the constraint violation between them, and every interval's ends
+   are located by bisection;
+2. samples m_t over every interval (``refine_samples`` points, both ends included) and
+   refines the best local maxima (interior maxima and interval ends alike) by
+   golden-section search on their brackets.
+
+The configurations of all cells are evaluated together: one vectorised
+:class:`railspectrum.engine.Engine` per slew column and step, at all the column's slew
+angles at once. The default chart (7 heights × 3 radii × 3 columns, all round by 2°)
+takes about 0.15 s.
+
+What governs
+------------
+``limit`` names the limit of eq. (25) that sets the value: ``"stability"``, or a cylinder
+``"C3"``, ``"C4"``, ``"C5"`` (a manual's asterisk: the hydraulics, not tipping, set the
+value). The best configuration often sits where two limits cross — along the redundancy
+the stability limit falls while a cylinder's rises — so both bind there; limits within
+:data:`TIE_RTOL` of the value all appear in ``binding`` (``"stability+C3"``) and ``limit``
+is the earlier of them in :data:`railspectrum.engine.LIMITS` (stability first, as the
+engine breaks ties), so such a cell carries no asterisk.
+
+Cells the arm cannot reach (or that lie outside the working field or the allowed slew)
+are empty: ``mass_kg``, ``payload_kg``, ``limit`` and the rest are null.
+
+``chart.csv`` (:func:`write_chart`) is the long form, one row per (slew column, height,
+radius), heights then radii ascending, columns :data:`CHART_COLUMNS`:
+
+``slew``
+    ``"0"``, ``"90"`` or ``"all round"``.
+``height_mm``, ``radius_mm``
+    The load point, mm.
+``mass_kg``, ``payload_kg``
+    The allowable total mass at the load point (tool included) and the payload
+    (``mass_kg`` minus the tool), kg.
+``limit``, ``binding``
+    What governs, as above.
+``governing_slew_deg``
+    The slew angle where the value holds: 0, 90, or the all-round column's worst angle.
+``c3_mm``, ``c4_mm``, ``c5_mm``
+    The cylinder lengths of the best configuration.
+"""
+
+from __future__ import annotations
+
+import html
+import io
+import math
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import pyarrow as pa
+from numpy.typing import ArrayLike, NDArray
+
+from railspectrum.engine import LIMITS, Engine
+from railspectrum.kinematics import ArmPose, arm_pose, cylinder_length, joint_angle
+from railspectrum.machine import Cylinder, Machine
+from railspectrum.outputs import atomic_path, format_number
+from railspectrum.sweep import field_mask, slew_mask, stroke_grid
+
+__all__ = [
+    "ALL_ROUND",
+    "CHART_COLUMNS",
+    "TIE_RTOL",
+    "ChartMode",
+    "LiftCapacity",
+    "LiftChart",
+    "binding_names",
+    "chart_csv_text",
+    "chart_html",
+    "chart_modes",
+    "curve_chart",
+    "default_heights_mm",
+    "default_radii_mm",
+    "greatest_reach_mm",
+    "lift_capacity",
+    "lift_chart",
+    "parse_range_mm",
+    "write_chart",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+#: The ``slew`` value of the all-round column.
+ALL_ROUND = "all round"
+
+#: Columns of ``chart.csv`` and of :attr:`LiftChart.table`, in order.
+CHART_COLUMNS = (
+    "slew", "height_mm", "radius_mm", "mass_kg", "payload_kg", "limit", "binding",
+    "governing_slew_deg", "c3_mm", "c4_mm", "c5_mm",
+)
+
+#: Constraint violation (mm) still counted as feasible: configurations at the very edge of
+#: the workspace (a stroke at its end, the arm stretched straight) are single points of the
+#: redundancy, found only to rounding. Their strokes are clipped into range.
+FEASIBILITY_TOL_MM = 1e-6
+
+#: Relative tolerance within which two limits count as equal at a chart cell. The best
+#: configuration often lies where two limits cross (stability falls and a cylinder's limit
+#: rises along the redundancy), so both bind there; such a cell is marked by the earlier
+#: name of :data:`railspectrum.engine.LIMITS` (stability: no asterisk, as the engine's
+#: ties), and ``binding`` names them all.
+TIE_RTOL = 1e-4
+
+_INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
+_GOLDEN_STEPS = 40
+_BISECT_STEPS = 44
+_TOP_CANDIDATES = 3
+
+
+# --------------------------------------------------------------------------------------
+# Ranges
+
+
+def parse_range_mm(text: str, *, what: str = "range", max_mm: float | None = None) -> FloatArray:
+    """Lengths from ``"START:STOP:STEP"`` (inclusive), ``"A,B,C"`` or one value, mm.
+
+    Parameters
+    ----------
+    text
+        The range. ``STOP`` may be ``max`` when ``max_mm`` is given (for example
+        ``3000:max:1500`` for radii up to the greatest reach).
+    what
+        What the values are (``"radii"``, ``"heights"``), for messages.
+    max_mm
+        The value ``max`` stands for, mm.
+
+    Returns
+    -------
+    numpy.ndarray
+        The values, mm, in the order given.
+
+    Raises
+    ------
+    ValueError
+        With a one-line reason, for anything else.
+    """
+    number = r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?"
+    example = "for example 3000:6000:1500 or 3000,4500,6000"
+    parts = [p.strip() for p in text.split(":")]
+    if len(parts) == 3:
+        start_s, stop_s, step_s = parts
+        if stop_s.lower() == "max":
+            if max_mm is None:
+                raise ValueError(f"{what} {text!r}: 'max' is not available here")
+            stop_s = repr(float(max_mm))
+        if not all(re.fullmatch(number, p) for p in (start_s, stop_s, step_s)):
+            raise ValueError(f"{what} {text!r} must be START:STOP:STEP, A,B,C or one value, "
+                             f"in mm ({example})")
+        start, stop, step = float(start_s), float(stop_s), float(step_s)
+        if step <= 0:
+            raise ValueError(f"{what} {text!r}: the step must be positive")
+        if stop < start:
+            raise ValueError(f"{what} {text!r}: the stop ({stop:g}) is below the start "
+                             f"({start:g})")
+        count = math.floor((stop - start) / step + 1e-9) + 1
+        if count > 10_000:
+            raise ValueError(f"{what} {text!r} has {count} values; at most 10000")
+        return np.round(start + step * np.arange(count), 6)
+    items = [p.strip() for p in text.split(",")]
+    if len(parts) != 1 or not all(re.fullmatch(number, p) for p in items):
+        raise ValueError(f"{what} {text!r} must be START:STOP:STEP, A,B,C or one value, "
+                         f"in mm ({example})")
+    return np.array([float(p) for p in items])
+
+
+def _axis(values: ArrayLike, what: str, *, nonnegative: bool) -> FloatArray:
+    a = np.asarray(values, dtype=float)
+    if a.ndim != 1 or a.size == 0:
+        raise ValueError(f"{what}: give at least one value, as a 1-D sequence (mm)")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{what}: every value must be a finite number of mm")
+    if nonnegative and np.any(a < 0):
+        raise ValueError(f"{what}: a radius is a distance from the slew axis and cannot be "
+                         f"negative (got {float(a.min()):g} mm)")
+    s = np.sort(a)
+    if np.any(np.diff(s) == 0):
+        raise ValueError(f"{what}: a value is given twice")
+    return s
+
+
+# --------------------------------------------------------------------------------------
+# Geometry of the redundancy
+
+
+def _wrap(angle: FloatArray) -> FloatArray:
+    """Wrap radians to (−π, π]."""
+    out: FloatArray = np.pi - np.mod(np.pi - angle, 2 * np.pi)
+    return out
+
+
+@dataclass(frozen=True)
+class _Cyl:
+    """Constants of one cylinder triangle for the stroke and its feasibility."""
+
+    cylinder: Cylinder
+    offset: float  # α − β: ψ = θ + α − β
+    c0: float  # |ra − rb|: the length at ψ = 0 (dead centre, folded)
+    cmin: float
+    cmax: float
+
+    @classmethod
+    def of(cls, cyl: Cylinder) -> _Cyl:
+        ra = math.hypot(*cyl.rod_pin_mm)
+        rb = math.hypot(*cyl.base_pin_mm)
+        alpha = math.atan2(cyl.rod_pin_mm[1], cyl.rod_pin_mm[0])
+        beta = math.atan2(cyl.base_pin_mm[1], cyl.base_pin_mm[0])
+        return cls(cyl, alpha - beta, abs(ra - rb), cyl.length_min_mm, cyl.length_max_mm)
+
+    def stroke(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Length (mm) at joint angle θ and how far outside the stroke it is (mm, ≤ 0 inside).
+
+        The cylinder law gives the same length for ψ and −ψ; only the side named by
+        ``assembly`` is the machine. On the other side the violation continues through
+        the dead centre (ψ = 0), so it stays continuous and positive there.
+        """
+        psi = self.cylinder.assembly * _wrap(theta + self.offset)
+        c = cylinder_length(self.cylinder, theta)
+        c_eff = np.where(psi >= 0, c, 2.0 * self.c0 - c)
+        violation: FloatArray = np.maximum(self.cmin - c_eff, c_eff - self.cmax)
+        return c, violation
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    machine: Machine
+    o3: tuple[float, float]
+    s3: float
+    s4: float
+    s5: float
+    c3: Cylinder
+    c4: _Cyl
+    c5: _Cyl
+
+    @classmethod
+    def of(cls, machine: Machine) -> _Geometry:
+        s1y = machine.undercarriage.slew_joint_mm[1]
+        s2 = machine.platform.boom_joint_mm
+        links, cyls = machine.links, machine.cylinders
+        return cls(machine, (s2[0], s1y + s2[1]), links[0].length_mm, links[1].length_mm,
+                   links[2].length_mm, cyls[0], _Cyl.of(cyls[1]), _Cyl.of(cyls[2]))
+
+    @property
+    def t_range(self) -> tuple[float, float]:
+        return self.c3.length_min_mm, self.c3.length_max_mm
+
+    def solve(self, t: FloatArray, tip_u: FloatArray, tip_v: FloatArray,
+              branch: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Strokes putting the arm tip at (tip_u, tip_v) with C3 at length t, and the violation.
+
+        All arguments broadcast. Returns the strokes, shape ``(3, ...)`` (clipped into their
+        ranges), and the largest constraint violation, mm (≤ 0: feasible).
+        """
+        th3 = joint_angle(self.c3, t)
+        o4u = self.o3[0] + self.s3 * np.cos(th3)
+        o4v = self.o3[1] + self.s3 * np.sin(th3)
+        du, dv = tip_u - o4u, tip_v - o4v
+        d = np.hypot(du, dv)
+        near, far = abs(self.s4 - self.s5), self.s4 + self.s5
+        violation = np.maximum(near - d, d - far)
+        dc = np.clip(d, max(near, 1e-9), far)
+        cos_b = np.clip((self.s4**2 + dc**2 - self.s5**2) / (2.0 * self.s4 * dc), -1.0, 1.0)
+        phi4 = np.arctan2(dv, du) + branch * np.arccos(cos_b)
+        o5u = o4u + self.s4 * np.cos(phi4)
+        o5v = o4v + self.s4 * np.sin(phi4)
+        phi5 = np.arctan2(tip_v - o5v, tip_u - o5u)
+        c4, v4 = self.c4.stroke(_wrap(phi4 - th3))
+        c5, v5 = self.c5.stroke(_wrap(phi5 - phi4))
+        violation = np.maximum(violation, np.maximum(v4, v5))
+        shape = np.broadcast(t, tip_u, tip_v, branch).shape
+        strokes = np.stack([
+            np.broadcast_to(t, shape).astype(float),
+            np.broadcast_to(np.clip(c4, self.c4.cmin, self.c4.cmax), shape),
+            np.broadcast_to(np.clip(c5, self.c5.cmin, self.c5.cmax), shape),
+        ])
+        return strokes, np.broadcast_to(violation, shape)
+
+    def feasible(self, t: FloatArray, tip_u: FloatArray, tip_v: FloatArray,
+                 branch: FloatArray) -> tuple[BoolArray, FloatArray, FloatArray]:
+        """Feasibility (strokes and working field), strokes and violation of configurations.
+
+        The working field (:func:`railspectrum.sweep.field_mask`) is judged on the pose with
+        its arm tip at the target itself, so that a cell on a limit of the field (a radius
+        equal to ``min_reach_mm``, say) is not cut into pieces by rounding.
+        """
+        strokes, violation = self.solve(t, tip_u, tip_v, branch)
+        shape = violation.shape
+        ok = violation <= FEASIBILITY_TOL_MM
+        pose = arm_pose(self.machine, strokes.reshape(3, -1))
+        tu = np.broadcast_to(tip_u, shape).ravel()
+        tv = np.broadcast_to(tip_v, shape).ravel()
+        offset = self.machine.tool.load_offset_mm
+        snapped = ArmPose(pose.strokes_mm, pose.theta_rad, pose.phi_rad,
+                          {**pose.u, "O6": tu, "load": tu},
+                          {**pose.v, "O6": tv, "load": tv - offset})
+        inside = field_mask(self.machine, snapped).reshape(shape)
+        return ok & inside, strokes, violation
+
+
+def _golden_max(fun: Callable[[FloatArray], FloatArray], a: FloatArray, b: FloatArray,
+                steps: int = _GOLDEN_STEPS) -> tuple[FloatArray, FloatArray]:
+    """Vectorised golden-section search for the maximum of ``fun`` on each [a, b].
+
+    Returns the best point seen and its value (−inf where every probe failed). Not-a-number
+    values count as −inf.
+    """
+    a = a.astype(float).copy()
+    b = b.astype(float).copy()
+
+    def f(x: FloatArray) -> FloatArray:
+        y = fun(x)
+        return np.where(np.isnan(y), -np.inf, y)
+
+    c = b - _INVPHI * (b - a)
+    d = a + _INVPHI * (b - a)
+    fc, fd = f(c), f(d)
+    best_x = np.where(fc >= fd, c, d)
+    best_f = np.maximum(fc, fd)
+    for _ in range(steps):
+        left = fc > fd  # the maximum is in [a, d]
+        b = np.where(left, d, b)
+        a = np.where(left, a, c)
+        new = np.where(left, b - _INVPHI * (b - a), a + _INVPHI * (b - a))
+        fn = f(new)
+        d, fd, c, fc = (np.where(left, c, new), np.where(left, fc, fn),
+                        np.where(left, new, d), np.where(left, fn, fd))
+        better = fn > best_f
+        best_x = np.where(better, new, best_x)
+        best_f = np.where(better, fn, best_f)
+    return best_x, best_f
+
+
+def _bisect(pred: Callable[[FloatArray], BoolArray], good: FloatArray, bad: FloatArray,
+            steps: int = _BISECT_STEPS) -> FloatArray:
+    """Vectorised bisection: the point nearest ``bad`` still known to satisfy ``pred``."""
+    good = good.astype(float).copy()
+    bad = bad.astype(float).copy()
+    for _ in range(steps):
+        mid = 0.5 * (good + bad)
+        ok = pred(mid)
+        good = np.where(ok, mid, good)
+        bad = np.where(ok, bad, mid)
+    return good
+
+
+@dataclass(frozen=True)
+class _Intervals:
+    """Feasible intervals [lo, hi] of the redundancy, each of a cell and an elbow branch."""
+
+    cell: IntArray
+    branch: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+
+
+def _feasible_intervals(geo: _Geometry, tip_u: FloatArray, tip_v: FloatArray,
+                        samples: int) -> _Intervals:
+    """Find every interval of c3 (per cell and branch) where the configuration is feasible."""
+    n_cells = tip_u.size
+    t_lo, t_hi = geo.t_range
+    ts = np.linspace(t_lo, t_hi, samples)
+    # rows: (cell, branch) pairs, branch +1 then −1 for each cell
+    cell = np.repeat(np.arange(n_cells), 2)
+    branch = np.tile(np.array([1.0, -1.0]), n_cells)
+    tu, tv = tip_u[cell][:, None], tip_v[cell][:, None]
+    br = branch[:, None]
+    ok, _, viol = geo.feasible(ts[None, :], tu, tv, br)
+
+    def pred_for(rows: IntArray) -> Callable[[FloatArray], BoolArray]:
+        def pred(t: FloatArray) -> BoolArray:
+            return geo.feasible(t, tip_u[cell[rows]], tip_v[cell[rows]], branch[rows])[0]
+        return pred
+
+    # Runs of feasible samples.
+    prev = np.concatenate([np.zeros((ok.shape[0], 1), bool), ok[:, :-1]], axis=1)
+    nxt = np.concatenate([ok[:, 1:], np.zeros((ok.shape[0], 1), bool)], axis=1)
+    r_start, j_start = np.nonzero(ok & ~prev)
+    r_end, j_end = np.nonzero(ok & ~nxt)
+    lo = ts[j_start].copy()
+    hi = ts[j_end].copy()
+    inner = j_start > 0
+    if inner.any():
+        rows = r_start[inner]
+        lo[inner] = _bisect(pred_for(rows), ts[j_start[inner]], ts[j_start[inner] - 1])
+    inner = j_end < samples - 1
+    if inner.any():
+        rows = r_end[inner]
+        hi[inner] = _bisect(pred_for(rows), ts[j_end[inner]], ts[j_end[inner] + 1])
+    rows_all = [r_start]
+    lo_all, hi_all = [lo], [hi]
+
+    # Intervals narrower than the sample spacing: local minima of the violation between
+    # infeasible samples, close enough to zero to dip below it.
+    spacing = (t_hi - t_lo) / max(samples - 1, 1)
+    v = np.where(ok, -np.inf, viol)
+    v_prev = np.concatenate([np.full((v.shape[0], 1), np.inf), v[:, :-1]], axis=1)
+    v_next = np.concatenate([v[:, 1:], np.full((v.shape[0], 1), np.inf)], axis=1)
+    dip = ~ok & (viol <= v_prev) & (viol <= v_next) & (viol < 20.0 * spacing + 1.0)
+    r_dip, j_dip = np.nonzero(dip)
+    if r_dip.size:
+        a = ts[np.maximum(j_dip - 1, 0)]
+        b = ts[np.minimum(j_dip + 1, samples - 1)]
+        tu_d, tv_d, br_d = tip_u[cell[r_dip]], tip_v[cell[r_dip]], branch[r_dip]
+
+        def neg_violation(t: FloatArray) -> FloatArray:
+            return -geo.solve(t, tu_d, tv_d, br_d)[1]
+
+        x, _ = _golden_max(neg_violation, a, b, steps=70)
+        found = geo.feasible(x, tu_d, tv_d, br_d)[0]
+        if found.any():
+            rows = r_dip[found]
+            seed = x[found]
+            pred = pred_for(rows)
+            rows_all.append(rows)
+            lo_all.append(_bisect(pred, seed, a[found]))
+            hi_all.append(_bisect(pred, seed, b[found]))
+    rows_cat = np.concatenate(rows_all)
+    return _Intervals(cell[rows_cat], branch[rows_cat], np.concatenate(lo_all),
+                      np.concatenate(hi_all))
+
+
+# --------------------------------------------------------------------------------------
+# Slew columns
+
+
+@dataclass(frozen=True)
+class ChartMode:
+    """One slew column of the chart.
+
+    Attributes
+    ----------
+    key
+        The ``slew`` value in the table: ``"0"``, ``"90"`` or ``"all round"``.
+    title
+        A heading: ``"over side"``, ``"over end"``, ``"all round"``.
+    slew_deg
+        The slew angles φ2 it covers, degrees (empty where the machine's slew range
+        allows none).
+    """
+
+    key: str
+    title: str
+    slew_deg: FloatArray
+
+
+def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[ChartMode, ...]:
+    """The three slew columns of the chart for ``machine`` (module docstring).
+
+    Parameters
+    ----------
+    machine
+        The machine; its ``working_field.slew_min_deg``/``slew_max_deg`` limit the angles.
+    all_round_step_deg
+        Step of the all-round slew angles, degrees (0 < step ≤ 90).
+
+    Raises
+    ------
+    ValueError
+        If the step is not in (0°, 90°].
+    """
+    if not (math.isfinite(all_round_step_deg) and 0 < all_round_step_deg <= 90):
+        raise ValueError(f"the all-round slew step must be more than 0° and at most 90°, "
+                         f"got {all_round_step_deg:g}°")
+    wf = machine.working_field
+    lo, hi = wf.slew_min_deg, wf.slew_max_deg
+    if lo is not None:
+        start = lo
+        stop = hi if hi is not None else lo + 360.0
+    elif hi is not None:
+        start, stop = hi - 360.0, hi
+    else:
+        start, stop = 0.0, 360.0
+    closed = stop - start < 360.0
+    stop = min(stop, start + 360.0)
+
+    def allowed(angle: float) -> float | None:
+        for a in (angle, angle - 360.0, angle + 360.0):
+            if bool(slew_mask(machine, np.array([a]))[0]):
+                return a
+        return None
+
+    count = math.floor((stop - start) / all_round_step_deg + 1e-9) + 1
+    ring: FloatArray = start + all_round_step_deg * np.arange(count, dtype=float)
+    if not closed:
+        ring = ring[ring < stop - 1e-9]
+    elif ring[-1] < stop - 1e-9:
+        ring = np.append(ring, stop)
+    side, end = allowed(0.0), allowed(90.0)
+    extra = [a for a in (side, end) if a is not None]
+    ring = np.unique(np.round(np.concatenate([ring, np.array(extra, dtype=float)]), 9))
+    ring = ring[slew_mask(machine, ring)]
+    empty = np.zeros(0)
+    return (
+        ChartMode("0", "over side", np.array([side]) if side is not None else empty),
+        ChartMode("90", "over end", np.array([end]) if end is not None else empty),
+        ChartMode(ALL_ROUND, ALL_ROUND, ring),
+    )
+
+
+# --------------------------------------------------------------------------------------
+# The chart
+
+
+@dataclass(frozen=True)
+class LiftChart:
+    """A rated lift-capacity chart (:func:`lift_chart`).
+
+    Arrays are indexed ``[mode, height, radius]`` (modes in the order of ``modes``).
+
+    Attributes
+    ----------
+    machine
+        The machine.
+    heights_mm, radii_mm
+        The load-point heights above the support plane and radii from the slew axis, mm,
+        ascending.
+    modes
+        The slew columns (:func:`chart_modes`).
+    mass_kg
+        Allowable total mass at the load point m_t (eq. 25, tool included), kg; NaN where
+        empty (unreachable, outside the working field or the allowed slew).
+    payload_kg
+        ``mass_kg`` minus the tool's mass, kg.
+    limit
+        Index into :data:`railspectrum.engine.LIMITS` of what governs (``"stability"``,
+        ``"C3"``…``"C5"``), −1 where empty. Where several limits are equal (within
+        :data:`TIE_RTOL`) the earlier name: stability before the cylinders.
+    binding
+        Bit mask of every limit equal to the value (bit k for ``LIMITS[k]``;
+        :func:`binding_names`), 0 where empty.
+    governing_slew_deg
+        The slew angle where the value holds (the mode's angle, or the all-round
+        minimum), degrees; NaN where empty.
+    strokes_mm
+        Cylinder lengths c3, c4, c5 of the best configuration, mm, shape
+        ``(3, modes, heights, radii)``; NaN where empty.
+    table
+        The long form (:data:`CHART_COLUMNS`), one row per (mode, height, radius), heights
+        then radii ascending; nulls where empty.
+    settings
+        What the chart was computed with (``gravity_m_s2``, ``all_round_step_deg``,
+        ``samples``, ``refine_samples``).
+    """
+
+    machine: Machine
+    heights_mm: FloatArray
+    radii_mm: FloatArray
+    modes: tuple[ChartMode, ...]
+    mass_kg: FloatArray
+    payload_kg: FloatArray
+    limit: NDArray[np.int8]
+    binding: NDArray[np.int8]
+    governing_slew_deg: FloatArray
+    strokes_mm: FloatArray
+    table: pa.Table
+    settings: dict[str, Any]
+
+    @property
+    def hydraulic(self) -> BoolArray:
+        """True where a cylinder (C3, C4 or C5) governs rather than stability (the asterisk)."""
+        out: BoolArray = self.limit > 0
+        return out
+
+    @property
+    def tool_mass_kg(self) -> float:
+        """The tool's mass m6, kg (``mass_kg − payload_kg``)."""
+        return float(self.machine.tool.mass_kg)
+
+    def cell(self, mode: str, height_mm: float, radius_mm: float) -> dict[str, Any]:
+        """One cell as a dictionary (``mass_kg`` etc. ``None`` where empty).
+
+        Raises
+        ------
+        KeyError
+            If the mode, height or radius is not in the chart.
+        """
+        keys = [m.key for m in self.modes]
+        if mode not in keys:
+            raise KeyError(f"no slew column {mode!r}; the chart has {', '.join(keys)}")
+        i = keys.index(mode)
+        hs = np.nonzero(np.isclose(self.heights_mm, height_mm, rtol=0, atol=1e-6))[0]
+        rs = np.nonzero(np.isclose(self.radii_mm, radius_mm, rtol=0, atol=1e-6))[0]
+        if hs.size == 0 or rs.size == 0:
+            raise KeyError(f"no cell at height {height_mm:g} mm, radius {radius_mm:g} mm")
+        h, r = int(hs[0]), int(rs[0])
+        code = int(self.limit[i, h, r])
+
+        def num(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "slew": mode, "height_mm": float(self.heights_mm[h]),
+            "radius_mm": float(self.radii_mm[r]),
+            "mass_kg": num(self.mass_kg[i, h, r]), "payload_kg": num(self.payload_kg[i, h, r]),
+            "limit": LIMITS[code] if code >= 0 else None,
+            "binding": binding_names(int(self.binding[i, h, r])) if code >= 0 else None,
+            "governing_slew_deg": num(self.governing_slew_deg[i, h, r]),
+            "strokes_mm": None if code < 0 else [float(x) for x in self.strokes_mm[:, i, h, r]],
+        }
+
+
+def greatest_reach_mm(machine: Machine) -> float:
+    """The greatest radius of the load point over the strokes and the working field, mm.
+
+    A dense stroke grid, then a pattern search (box-constrained, vectorised) from its best
+    pose, to about a micrometre.
+    """
+    lo = np.array([c.length_min_mm for c in machine.cylinders])
+    hi = np.array([c.length_max_mm for c in machine.cylinders])
+
+    def reach(strokes: FloatArray) -> FloatArray:
+        pose = arm_pose(machine, strokes)
+        out: FloatArray = np.where(field_mask(machine, pose), pose.u["load"], -np.inf)
+        return out
+
+    grid = stroke_grid(machine, 25)
+    r = reach(grid)
+    if not np.isfinite(r).any():
+        raise ValueError(f"{machine.source_label}: no stroke combination puts the arm tip "
+                         f"inside the working field")
+    best = grid[:, int(np.argmax(r))]
+    best_r = float(np.max(r))
+    step = (hi - lo) / 24.0
+    moves = np.stack(np.meshgrid(*[np.array([-1.0, 0.0, 1.0])] * 3, indexing="ij")).reshape(3, -1)
+    for _ in range(200):
+        cand = np.clip(best[:, None] + moves * step[:, None], lo[:, None], hi[:, None])
+        rc = reach(cand)
+        k = int(np.argmax(rc))
+        if rc[k] > best_r:
+            best, best_r = cand[:, k], float(rc[k])
+        else:
+            step = step / 2.0
+            if float(step.max()) < 1e-7:
+                break
+    return best_r
+
+
+def default_heights_mm() -> FloatArray:
+    """Load-point heights of the default chart: −3000 mm to 6000 mm by 1500 mm."""
+    return np.arange(-3000.0, 6000.0 + 1.0, 1500.0)
+
+
+def default_radii_mm(machine: Machine, start_mm: float = 3000.0,
+                     step_mm: float = 1500.0) -> FloatArray:
+    """Radii of the default chart: ``start_mm`` to the greatest reach by ``step_mm``.
+
+    If the greatest reach is below ``start_mm``, the one radius is the greatest reach
+    (rounded down to the millimetre).
+    """
+    reach = greatest_reach_mm(machine)
+    if reach < start_mm:
+        return np.array([float(math.floor(reach))])
+    count = math.floor((reach - start_mm) / step_mm + 1e-9) + 1
+    out: FloatArray = start_mm + step_mm * np.arange(count, dtype=float)
+    return out
+
+
+class _Objective:
+    """m_t of configurations for one slew column: min over its angles (eq. 25)."""
+
+    def __init__(self, geo: _Geometry, slew_deg: FloatArray, gravity: ArrayLike | None) -> None:
+        self.geo = geo
+        self.slew = slew_deg
+        self.gravity = gravity
+
+    def __call__(self, strokes: FloatArray, ok: BoolArray
+                 ) -> tuple[FloatArray, NDArray[np.int8], FloatArray, NDArray[np.int8]]:
+        """Evaluate configurations of any shape ``(...)`` (strokes ``(3, ...)``).
+
+        Returns the value (−inf where not ``ok``), the governing limit (index into
+        ``LIMITS``, −1 where not ok; within :data:`TIE_RTOL` the earlier name), the slew
+        angle where the value holds, and the binding limits as a bit mask (bit k for
+        ``LIMITS[k]``).
+        """
+        shape = ok.shape
+        flat = strokes.reshape(3, -1)
+        okf = ok.ravel()
+        value = np.full(okf.size, -np.inf)
+        limit = np.full(okf.size, -1, dtype=np.int8)
+        binding = np.zeros(okf.size, dtype=np.int8)
+        slew = np.full(okf.size, np.nan)
+        idx = np.nonzero(okf)[0]
+        if idx.size:
+            engine = Engine(self.geo.machine, arm_pose(self.geo.machine, flat[:, idx]),
+                            self.gravity)
+            block = engine.evaluate(self.slew)
+            worst = np.argmin(block.mt_kg, axis=0)
+            cols = np.arange(idx.size)
+            mt = block.mt_kg[worst, cols]
+            each = np.concatenate([block.mts_kg[None], block.mti_kg], axis=0)[:, worst, cols]
+            tied = each <= mt * (1.0 + TIE_RTOL)
+            value[idx] = mt
+            limit[idx] = np.argmax(tied, axis=0).astype(np.int8)
+            binding[idx] = np.sum(tied * (1 << np.arange(len(LIMITS)))[:, None],
+                                  axis=0).astype(np.int8)
+            slew[idx] = self.slew[worst]
+        return (value.reshape(shape), limit.reshape(shape), slew.reshape(shape),
+                binding.reshape(shape))
+
+
+def lift_chart(
+    machine: Machine,
+    heights_mm: ArrayLike | None = None,
+    radii_mm: ArrayLike | None = None,
+    *,
+    gravity: ArrayLike | None = None,
+    all_round_step_deg: float = 2.0,
+    samples: int = 256,
+    refine_samples: int = 25,
+) -> LiftChart:
+    """Compute the rated lift-capacity chart (module docstring).
+
+    Parameters
+    ----------
+    machine
+        The machine (:func:`railspectrum.load_machine`).
+    heights_mm
+        Load-point heights above the support plane, mm (default
+        :func:`default_heights_mm`: −3000 to 6000 by 1500).
+    radii_mm
+        Load-point radii from the slew axis, mm (default :func:`default_radii_mm`: 3000 to
+        the greatest reach by 1500).
+    gravity
+        Gravity in the machine frame, m/s² (default level track), as for
+        :class:`railspectrum.engine.Engine`.
+    all_round_step_deg
+        Step of the slew angles of the all-round column, degrees.
+    samples
+        Values of the C3 stroke sampled per elbow branch to find the feasible intervals.
+    refine_samples
+        Points sampled on each feasible interval before the golden-section refinement.
+
+    Returns
+    -------
+    LiftChart
+
+    Raises
+    ------
+    ValueError
+        For empty, non-finite, repeated or negative radii, repeated heights, a bad slew
+        step or too few samples.
+    """
+    heights = _axis(default_heights_mm() if heights_mm is None else heights_mm, "heights",
+                    nonnegative=False)
+    radii = _axis(default_radii_mm(machine) if radii_mm is None else radii_mm, "radii",
+                  nonnegative=True)
+    hh, rr = np.meshgrid(heights, radii, indexing="ij")
+    cap = lift_capacity(machine, rr.ravel(), hh.ravel(), gravity=gravity,
+                        all_round_step_deg=all_round_step_deg, samples=samples,
+                        refine_samples=refine_samples)
+    shape = (len(cap.modes), heights.size, radii.size)
+    mass3 = cap.mass_kg.reshape(shape)
+    payload3 = cap.payload_kg.reshape(shape)
+    limit3 = cap.limit.reshape(shape)
+    binding3 = cap.binding.reshape(shape)
+    slew3 = cap.governing_slew_deg.reshape(shape)
+    strokes3 = cap.strokes_mm.reshape((3, *shape))
+    table = _long_table(heights, radii, cap.modes, mass3, payload3, limit3, binding3, slew3,
+                        strokes3)
+    return LiftChart(machine, heights, radii, cap.modes, mass3, payload3, limit3, binding3,
+                     slew3, strokes3, table, cap.settings)
+
+
+@dataclass(frozen=True)
+class LiftCapacity:
+    """The chart's quantities at P separate load points (:func:`lift_capacity`).
+
+    Arrays are indexed ``[mode, point]``; ``strokes_mm`` is ``(3, modes, P)``. The
+    attributes mean what they mean in :class:`LiftChart`.
+    """
+
+    machine: Machine
+    radius_mm: FloatArray
+    height_mm: FloatArray
+    modes: tuple[ChartMode, ...]
+    mass_kg: FloatArray
+    payload_kg: FloatArray
+    limit: NDArray[np.int8]
+    binding: NDArray[np.int8]
+    governing_slew_deg: FloatArray
+    strokes_mm: FloatArray
+    settings: dict[str, Any]
+
+
+def lift_capacity(
+    machine: Machine,
+    radius_mm: ArrayLike,
+    height_mm: ArrayLike,
+    *,
+    gravity: ArrayLike | None = None,
+    all_round_step_deg: float = 2.0,
+    samples: int = 256,
+    refine_samples: int = 25,
+) -> LiftCapacity:
+    """The largest allowable load at given load points, over the arm's redundancy.
+
+    The same computation as one cell of :func:`lift_chart`, at points (radius, height)
+    taken in pairs rather than as a grid.
+
+    Parameters
+    ----------
+    machine
+        The machine.
+    radius_mm, height_mm
+        Load-point radii from the slew axis and heights above the support plane, mm; they
+        broadcast against each other (1-D after broadcasting).
+    gravity, all_round_step_deg, samples, refine_samples
+        As for :func:`lift_chart`.
+
+    Returns
+    -------
+    LiftCapacity
+
+    Raises
+    ------
+    ValueError
+        For a negative or non-finite radius, a non-finite height, a bad slew step or too
+        few samples.
+    """
+    if samples < 3 or refine_samples < 3:
+        raise ValueError("samples and refine_samples must be at least 3")
+    ru, hv = np.broadcast_arrays(np.atleast_1d(np.asarray(radius_mm, dtype=float)),
+                                 np.atleast_1d(np.asarray(height_mm, dtype=float)))
+    if ru.ndim != 1:
+        raise ValueError("radius_mm and height_mm must be numbers or 1-D sequences (mm)")
+    if not (np.all(np.isfinite(ru)) and np.all(np.isfinite(hv))):
+        raise ValueError("every radius and height must be a finite number of mm")
+    if np.any(ru < 0):
+        raise ValueError(f"a radius is a distance from the slew axis and cannot be negative "
+                         f"(got {float(ru.min()):g} mm)")
+    modes = chart_modes(machine, all_round_step_deg)
+    geo = _Geometry.of(machine)
+    tip_u = ru.astype(float).copy()
+    tip_v = hv + machine.tool.load_offset_mm
+    cells = _Cells.empty(len(modes), tip_u.size)
+    iv = _feasible_intervals(geo, tip_u, tip_v, samples)
+    if iv.cell.size:
+        frac = np.linspace(0.0, 1.0, refine_samples)
+        ts = iv.lo[:, None] + (iv.hi - iv.lo)[:, None] * frac[None, :]
+        tu, tv = tip_u[iv.cell][:, None], tip_v[iv.cell][:, None]
+        ok, strokes, _ = geo.feasible(ts, tu, tv, iv.branch[:, None])
+        for m, mode in enumerate(modes):
+            if mode.slew_deg.size == 0:
+                continue
+            objective = _Objective(geo, mode.slew_deg, gravity)
+            f = objective(strokes, ok)[0]
+            _best_per_cell(geo, objective, iv, ts, f, tip_u, tip_v, cells, m)
+    g = np.asarray(gravity, dtype=float) if gravity is not None else None
+    settings = {
+        "gravity_m_s2": None if g is None else [float(x) for x in g],
+        "all_round_step_deg": float(all_round_step_deg),
+        "samples": samples,
+        "refine_samples": refine_samples,
+    }
+    return LiftCapacity(machine, ru.astype(float), hv.astype(float), modes, cells.mass,
+                        cells.mass - machine.tool.mass_kg, cells.limit, cells.binding,
+                        cells.slew, cells.strokes, settings)
+
+
+@dataclass(frozen=True)
+class _Cells:
+    """Per (mode, cell) results being filled in; NaN / −1 / 0 where empty."""
+
+    mass: FloatArray
+    limit: NDArray[np.int8]
+    binding: NDArray[np.int8]
+    slew: FloatArray
+    strokes: FloatArray
+
+    @classmethod
+    def empty(cls, n_modes: int, n_cells: int) -> _Cells:
+        return cls(np.full((n_modes, n_cells), np.nan),
+                   np.full((n_modes, n_cells), -1, dtype=np.int8),
+                   np.zeros((n_modes, n_cells), dtype=np.int8),
+                   np.full((n_modes, n_cells), np.nan),
+                   np.full((3, n_modes, n_cells), np.nan))
+
+
+def _best_per_cell(geo: _Geometry, objective: _Objective, iv: _Intervals, ts: FloatArray,
+                   f: FloatArray, tip_u: FloatArray, tip_v: FloatArray, cells: _Cells,
+                   mode: int) -> None:
+    """Refine the best local maxima of ``f`` (intervals × samples); keep each cell's best.
+
+    A sample is a local maximum when no neighbour on its interval is higher (the interval
+    ends count, with one neighbour). The best :data:`_TOP_CANDIDATES` of each cell are
+    refined by golden-section search between their neighbours; a cell's value is the best
+    refined or sampled value, so it is never below any sample.
+    """
+    k = ts.shape[1]
+    fin = np.isfinite(f)
+    left = np.concatenate([np.full((f.shape[0], 1), -np.inf), f[:, :-1]], axis=1)
+    right = np.concatenate([f[:, 1:], np.full((f.shape[0], 1), -np.inf)], axis=1)
+    peak = fin & (f >= left) & (f >= right)
+    r_pk, j_pk = np.nonzero(peak)
+    if r_pk.size == 0:
+        return
+    cell = iv.cell[r_pk]
+    values = f[r_pk, j_pk]
+    order = np.lexsort((-values, cell))
+    cell_o = cell[order]
+    rank = np.arange(order.size) - np.searchsorted(cell_o, cell_o, side="left")
+    keep = order[rank < _TOP_CANDIDATES]
+    rows, js, cell, values = r_pk[keep], j_pk[keep], cell[keep], values[keep]
+    a = ts[rows, np.maximum(js - 1, 0)]
+    b = ts[rows, np.minimum(js + 1, k - 1)]
+    tu, tv, br = tip_u[cell], tip_v[cell], iv.branch[rows]
+
+    def fun(t: FloatArray) -> FloatArray:
+        ok, strokes, _ = geo.feasible(t, tu, tv, br)
+        return objective(strokes, ok)[0]
+
+    x, fx = _golden_max(fun, a, b)
+    use = fx > values
+    t_best = np.where(use, x, ts[rows, js])
+    v_best = np.where(use, fx, values)
+    # Each cell's best candidate.
+    order = np.lexsort((-v_best, cell))
+    cell_o = cell[order]
+    firsts = order[np.r_[True, cell_o[1:] != cell_o[:-1]]]
+    sel = cell[firsts]
+    ok, strokes, _ = geo.feasible(t_best[firsts], tip_u[sel], tip_v[sel], br[firsts])
+    value, lim, sl, bind = objective(strokes, ok)
+    cells.mass[mode, sel] = np.where(ok, value, np.nan)
+    cells.limit[mode, sel] = lim
+    cells.binding[mode, sel] = bind
+    cells.slew[mode, sel] = sl
+    cells.strokes[:, mode, sel] = np.where(ok, strokes, np.nan)
+
+
+def binding_names(mask: int) -> str:
+    """The limits of a ``binding`` bit mask, joined by ``+`` (``"stability+C3"``)."""
+    return "+".join(name for k, name in enumerate(LIMITS) if mask >> k & 1)
+
+
+def _long_table(heights: FloatArray, radii: FloatArray, modes: Sequence[ChartMode],
+                mass: FloatArray, payload: FloatArray, limit: NDArray[np.int8],
+                binding: NDArray[np.int8], slew: FloatArray, strokes: FloatArray) -> pa.Table:
+    n_m, n_h, n_r = mass.shape
+    mode_keys = [m.key for m in modes for _ in range(n_h * n_r)]
+    hh = np.tile(np.repeat(heights, n_r), n_m)
+    rr = np.tile(radii, n_m * n_h)
+    lim = limit.ravel()
+    empty = lim < 0
+
+    def col(a: FloatArray) -> pa.Array:
+        flat = np.ravel(a)
+        return pa.array(flat, mask=empty | ~np.isfinite(flat), type=pa.float64())
+
+    return pa.table({
+        "slew": pa.array(mode_keys, type=pa.string()),
+        "height_mm": pa.array(hh, type=pa.float64()),
+        "radius_mm": pa.array(rr, type=pa.float64()),
+        "mass_kg": col(mass),
+        "payload_kg": col(payload),
+        "limit": pa.array([None if c < 0 else LIMITS[c] for c in lim.tolist()],
+                          type=pa.string()),
+        "binding": pa.array([None if c < 0 else binding_names(int(bm))
+                             for c, bm in zip(lim.tolist(), binding.ravel().tolist(),
+                                              strict=True)], type=pa.string()),
+        "governing_slew_deg": col(slew),
+        "c3_mm": col(strokes[0]),
+        "c4_mm": col(strokes[1]),
+        "c5_mm": col(strokes[2]),
+    })
+
+
+def curve_chart(chart: LiftChart, step_mm: float = 250.0) -> LiftChart:
+    """The same chart at radii every ``step_mm`` (for smooth capacity curves).
+
+    Radii run from the smallest multiple of ``step_mm`` at or above the working field's
+    least reach (at least ``step_mm``) to the greatest reach; heights, slew columns and
+    settings are those of ``chart``.
+    """
+    if not (math.isfinite(step_mm) and step_mm > 0):
+        raise ValueError(f"the curve step must be a positive number of mm, got {step_mm:g}")
+    machine = chart.machine
+    reach = greatest_reach_mm(machine)
+    start = max(step_mm, math.ceil(machine.working_field.min_reach_mm / step_mm) * step_mm)
+    radii = np.arange(start, reach + 1e-9, step_mm)
+    if radii.size == 0:
+        radii = np.array([reach])
+    s = chart.settings
+    return lift_chart(machine, chart.heights_mm, radii,
+                      gravity=s["gravity_m_s2"], all_round_step_deg=s["all_round_step_deg"],
+                      samples=s["samples"], refine_samples=s["refine_samples"])
+
+
+# --------------------------------------------------------------------------------------
+# Output
+
+
+def chart_csv_text(chart: LiftChart) -> str:
+    """``chart.csv``: the long form (:data:`CHART_COLUMNS`), empty fields where empty."""
+    out = io.StringIO()
+    out.write(",".join(CHART_COLUMNS) + "\n")
+    table = chart.table
+    cols = {name: table[name].to_pylist() for name in CHART_COLUMNS}
+    for i in range(table.num_rows):
+        fields = []
+        for name in CHART_COLUMNS:
+            v = cols[name][i]
+            fields.append("" if v is None else (v if isinstance(v, str) else format_number(v)))
+        out.write(",".join(fields) + "\n")
+    return out.getvalue()
+
+
+Quantity = Literal["payload", "mass"]
+
+
+def _cell_text(chart: LiftChart, quantity: Quantity, m: int, h: int, r: int) -> str:
+    code = int(chart.limit[m, h, r])
+    if code < 0:
+        return ""
+    value = chart.payload_kg[m, h, r] if quantity == "payload" else chart.mass_kg[m, h, r]
+    if not math.isfinite(value):
+        return "—"
+    mark = "*" if code > 0 else ""
+    return f"{value:,.0f}{mark}".replace(",", "\u2009")
+
+
+def _quantity_words(chart: LiftChart, quantity: Quantity) -> str:
+    tool = chart.machine.tool
+    if quantity == "payload":
+        return (f"payload in kg: allowable total mass minus the tool "
+                f"({tool.name}, {tool.mass_kg:g} kg)")
+    return f"allowable total mass in kg, tool ({tool.name}, {tool.mass_kg:g} kg) included"
+
+
+def _legend(chart: LiftChart, quantity: Quantity) -> str:
+    s = chart.machine.safety
+    return (f"{_quantity_words(chart, quantity)}. Rated as in ISO 10567: the smaller of "
+            f"{100 / s.stability_factor:.0f} % of the tipping load and "
+            f"{100 / s.hydraulic_factor:.0f} % of the hydraulic capacity. "
+            f"* limited by the hydraulics, not by stability. Empty: out of reach. "
+            f"Height of the load point above the rails, radius from the slew axis.")
+
+
+def _mode_heading(mode: ChartMode) -> str:
+    if mode.key == ALL_ROUND:
+        return "all round"
+    return f"{mode.title} ({mode.key}°)"
+
+
+def chart_html(chart: LiftChart, quantity: Quantity = "payload") -> str:
+    """The chart as an HTML fragment (a ``<table class="lift-chart">`` and a note).
+
+    Rows are heights (highest first), columns radii, each split into the slew columns; a
+    hydraulically limited value carries an asterisk. All text is escaped.
+    """
+    esc = html.escape
+    n_m = len(chart.modes)
+    lines = ['<table class="lift-chart">',
+             f"<caption>Rated lift capacity, {esc(chart.machine.name)}</caption>",
+             "<thead>",
+             '<tr><th rowspan="2" scope="col">height<br>m</th>'
+             + "".join(f'<th colspan="{n_m}" scope="colgroup">{r / 1000:g} m</th>'
+                       for r in chart.radii_mm)
+             + "</tr>",
+             "<tr>" + "".join(f'<th scope="col">{esc(_mode_heading(m))}</th>'
+                              for _ in chart.radii_mm for m in chart.modes) + "</tr>",
+             "</thead>", "<tbody>"]
+    for h in range(chart.heights_mm.size - 1, -1, -1):
+        cells = []
+        for r in range(chart.radii_mm.size):
+            for m in range(n_m):
+                text = _cell_text(chart, quantity, m, h, r)
+                cls = ' class="hydraulic"' if int(chart.limit[m, h, r]) > 0 else ""
+                cells.append(f"<td{cls}>{esc(text)}</td>")
+        lines.append(f'<tr><th scope="row">{chart.heights_mm[h] / 1000:g}</th>'
+                     + "".join(cells) + "</tr>")
+    lines += ["</tbody>", "</table>",
+              f'<p class="lift-chart-note">{esc(_legend(chart, quantity))}</p>']
+    return "\n".join(lines) + "\n"
+
+
+def write_chart(chart: LiftChart, out_dir: str | Path, *, curves: LiftChart | None = None,
+                quantity: Quantity = "payload") -> list[Path]:
+    """Write ``chart.csv`` and ``chart.png`` into ``out_dir`` (each atomically).
+
+    Parameters
+    ----------
+    chart
+        The chart (:func:`lift_chart`).
+    out_dir
+        The output folder (created if missing).
+    curves
+        The same chart at finer radii for the capacity curves (:func:`curve_chart`);
+        without it the curves join the chart's own cells.
+    quantity
+        What the PNG shows: ``"payload"`` (default, as manuals print it) or ``"mass"``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(f"{out}: exists and is not a folder")
+    csv_path = out / "chart.csv"
+    with atomic_path(csv_path) as tmp:
+        tmp.write_text(chart_csv_text(chart), encoding="utf-8")
+    png_path = out / "chart.png"
+    with atomic_path(png_path) as tmp:
+        _render_png(chart, curves if curves is not None else chart, quantity, tmp)
+    return [csv_path, png_path]
+
+
+def _render_png(chart: LiftChart, curves: LiftChart, quantity: Quantity, path: Path) -> None:
+    """Draw the chart as a table (top) and as capacity curves (bottom) into a PNG file."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
+    n_m = len(chart.modes)
+    n_h, n_r = chart.heights_mm.size, chart.radii_mm.size
+    n_cols = 1 + n_r * n_m
+    width = max(10.0, 1.0 + 0.95 * n_r * n_m)
+    row_h = 0.3
+    # Layout from the top, inches: title, table, note, gap, curves, axis labels.
+    title_h, table_h, note_h, gap_h, curves_h, foot_h = (
+        0.45, row_h * (n_h + 2), 0.55, 0.35, 3.4, 0.55)
+    total = title_h + table_h + note_h + gap_h + curves_h + foot_h
+    fig = Figure(figsize=(width, total), dpi=110)
+    FigureCanvasAgg(fig)
+
+    def y_of(inches_from_top: float) -> float:
+        return 1.0 - inches_from_top / total
+
+    fig.text(0.5, y_of(0.12), f"Rated lift capacity — {chart.machine.name}", ha="center",
+             va="top", fontsize=12)
+
+    # --- the table: rows heights (highest first), columns radii × slew columns
+    rows = n_h + 2
+    margin = 0.25 / width
+    ax = fig.add_axes((margin, y_of(title_h + table_h), 1 - 2 * margin, table_h / total))
+    ax.set_axis_off()
+    ax.set_xlim(-0.01, n_cols + 0.01)
+    ax.set_ylim(rows + 0.02, -0.02)
+
+    def box(x: float, y: float, w: float, text: str, *, bold: bool = False,
+            face: str = "white", size: float = 8.5) -> None:
+        ax.add_patch(Rectangle((x, y), w, 1, facecolor=face, edgecolor="0.55", lw=0.6,
+                               clip_on=False))
+        ax.text(x + w / 2, y + 0.5, text, ha="center", va="center", fontsize=size,
+                fontweight="bold" if bold else "normal")
+
+    box(0, 0, 1, "height", bold=True, face="0.88")
+    box(0, 1, 1, "m", bold=True, face="0.88")
+    for r in range(n_r):
+        x0 = 1 + r * n_m
+        box(x0, 0, n_m, f"radius {chart.radii_mm[r] / 1000:g} m", bold=True, face="0.88")
+        for m, mode in enumerate(chart.modes):
+            box(x0 + m, 1, 1, _mode_heading(mode), face="0.94", size=7.5)
+    for row, h in enumerate(range(n_h - 1, -1, -1)):
+        y = 2 + row
+        box(0, y, 1, f"{chart.heights_mm[h] / 1000:g}", bold=True, face="0.94")
+        for r in range(n_r):
+            for m in range(n_m):
+                hyd = int(chart.limit[m, h, r]) > 0
+                box(1 + r * n_m + m, y, 1, _cell_text(chart, quantity, m, h, r),
+                    face="#fff3d6" if hyd else "white")
+    fig.text(margin, y_of(title_h + table_h + 0.08),
+             _legend(chart, quantity) + " Curves: filled markers stability, open markers "
+             "hydraulics.", fontsize=7.5, va="top", wrap=True)
+
+    # --- the curves: capacity against radius, one line per height
+    values = curves.payload_kg if quantity == "payload" else curves.mass_kg
+    ylabel = "payload, kg" if quantity == "payload" else "allowable total mass, kg"
+    finite = values[np.isfinite(values)]
+    top = float(finite.max()) * 1.05 if finite.size else 1.0
+    bottom = y_of(total - foot_h)
+    left0, span = 0.7 / width, 1.0 - 0.9 / width
+    panel = span / n_m
+    for m, mode in enumerate(curves.modes):
+        axc = fig.add_axes((left0 + m * panel, bottom, panel - 0.45 / width, curves_h / total))
+        x = curves.radii_mm / 1000.0
+        for h in range(curves.heights_mm.size):
+            y = values[m, h]
+            shown = np.isfinite(y)
+            if not shown.any():
+                continue
+            color = f"C{h % 10}"
+            axc.plot(x, y, "-", color=color, lw=1.4, label=f"{curves.heights_mm[h] / 1000:g} m")
+            hyd = (curves.limit[m, h] > 0) & shown
+            axc.plot(x[hyd], y[hyd], "o", color=color, ms=3.2, mfc="white", mew=1.0)
+            axc.plot(x[shown & ~hyd], y[shown & ~hyd], "o", color=color, ms=3.2)
+        axc.set_title(_mode_heading(mode), fontsize=9.5)
+        axc.set_xlabel("radius of the load point, m", fontsize=8.5)
+        if m == 0:
+            axc.set_ylabel(ylabel, fontsize=8.5)
+        axc.set_ylim(0, top)
+        if x.size:
+            axc.set_xlim(0, float(x.max()) * 1.04 + 0.1)
+        axc.grid(True, lw=0.4, color="0.85")
+        axc.tick_params(labelsize=7.5)
+        if m == n_m - 1:
+            axc.legend(title="height", fontsize=7, title_fontsize=7.5, loc="upper right",
+                       frameon=False)
+    fig.savefig(path, format="png", metadata={"Software": None})
