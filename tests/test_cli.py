@@ -256,3 +256,29 @@ def test_installed_command_runs_without_traceback(tmp_path: Path) -> None:
     assert proc.stderr.strip() == ("railspectrum: error: nothere.toml: no such file or "
                                    "built-in machine (built-in machines: default-22t)")
     assert "Traceback" not in proc.stderr
+
+
+def test_chart_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run_cli(["chart", "--out", str(tmp_path), "--heights", "0",
+                              "--radii", "3000,4500", "--all-round-step", "10"], capsys)
+    assert code == 0, err
+    assert "over the side (φ2 = 0°)" in out and "* = limited by the hydraulics" in out
+    with (tmp_path / "chart.csv").open(encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["slew"], float(r["radius_mm"])) for r in rows] == [
+        ("0", 3000.0), ("0", 4500.0), ("90", 3000.0), ("90", 4500.0),
+        ("all round", 3000.0), ("all round", 4500.0)]
+    for r in rows:
+        assert float(r["payload_kg"]) == pytest.approx(float(r["mass_kg"]) - 200.0)
+        # The printed table shows the same payloads.
+        assert f"{float(r['payload_kg']):.0f}" in out
+    assert (tmp_path / "chart.png").stat().st_size > 10_000
+
+
+def test_chart_bad_range(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["chart", "--out", str(tmp_path / "o"), "--radii", "6000:3000:500"],
+                           capsys)
+    assert code == 2
+    assert err.splitlines() == ["railspectrum: error: --radii '6000:3000:500': the stop (3000) "
+                                "is below the start (6000)"]
+    assert not (tmp_path / "o").exists()
