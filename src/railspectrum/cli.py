@@ -114,6 +114,8 @@ def _strokes(text: str, machine: Machine) -> list[float]:
 
 
 MACHINE_ARG = click.argument("machine", required=False, metavar="[MACHINE]")
+OUT_OPT = click.option("--out", "out_dir", default="railspectrum-out", show_default=True,
+                       type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
 SUPPORT_OPT = click.option(
     "--support", type=click.Choice(SUPPORT_MODELS), default="no-tension", show_default=True,
     help="Wheel-load model: no-tension (a lifted wheel carries nothing) or linear "
@@ -140,8 +142,7 @@ def machines() -> None:
 
 @cli.command()
 @MACHINE_ARG
-@click.option("--out", "out_dir", default="railspectrum-out", show_default=True,
-              type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
+@OUT_OPT
 @click.option("--slew", "slew_text", default="0:90:2", show_default=True,
               help="Slew angles START:STOP:STEP (inclusive) or one ANGLE, degrees.")
 @click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
@@ -298,8 +299,7 @@ def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool
 
 @cli.command()
 @MACHINE_ARG
-@click.option("--out", "out_dir", default="railspectrum-out", show_default=True,
-              type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
+@OUT_OPT
 @click.option("--heights", "heights_text", default="-3000:6000:1500", show_default=True,
               help="Load-point heights above the rails, mm: START:STOP:STEP, A,B,C or one.")
 @click.option("--radii", "radii_text", default="3000:max:1500", show_default=True,
