@@ -424,7 +424,8 @@ def wheel_loads_no_tension(machine: Machine, fo: np.ndarray, mo: np.ndarray) -> 
 
     If every linear load is ≥ 0 they stand. Otherwise the wheel with the negative load
     lifts, and the other three follow from ΣF = W, Σ f·x = W·e_x, Σ f·z = W·e_z. NaN when
-    the resultant lies outside the support rectangle (no static solution).
+    the resultant lies outside the support rectangle (no static solution); on its edge,
+    two wheels carry everything.
     """
     a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
     lin = wheel_loads_linear(machine, fo, mo)
@@ -432,7 +433,9 @@ def wheel_loads_no_tension(machine: Machine, fo: np.ndarray, mo: np.ndarray) -> 
         return lin
     w = -(fo @ J_)
     ex, ez = -(mo @ K_) / w, (mo @ I_) / w
-    if abs(ex) > a1 or abs(ez) > b1:
+    # On an edge (the tipping load with k_s = 1) the resultant may sit a rounding error
+    # outside: within 1e-9 of a1, b1 it is on the edge; beyond, the machine tips.
+    if abs(ex) > a1 * (1 + 1e-9) or abs(ez) > b1 * (1 + 1e-9):
         return np.full(4, math.nan)
     lifted = int(np.argmin(lin))
     rows = [k for k in range(4) if k != lifted]

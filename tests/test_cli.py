@@ -39,7 +39,7 @@ def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, s
 
 def small_run(out: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> str:
     code, stdout, err = run_cli(["run", "--out", str(out), "--slew", "0:90:30",
-                                 "--positions", "343", *extra], capsys)
+                                 "--positions", "343", "--no-figures", *extra], capsys)
     assert code == 0, err
     return stdout
 
@@ -85,16 +85,25 @@ def test_run_writes_the_three_files(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 
 def test_same_inputs_same_bytes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    small_run(tmp_path / "a", capsys)
-    small_run(tmp_path / "b", capsys)
-    for name in ("spectrum.csv", "positions.parquet", "summary.json"):
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    """Every file of a full run, figures and report included, byte for byte."""
+    for name in ("a", "b"):
+        code, _, err = run_cli(["run", "--out", str(tmp_path / name), "--slew", "0:90:45",
+                                "--positions", "125"], capsys)
+        assert code == 0, err
+    files = sorted(p.relative_to(tmp_path / "a") for p in (tmp_path / "a").rglob("*"))
+    assert {"spectrum.csv", "positions.parquet", "summary.json", "report.html",
+            "explorer.html", "chart.csv", "chart.png", "figures/fig7b.svg"} <= {
+        f.as_posix() for f in files}
+    assert files == sorted(p.relative_to(tmp_path / "b") for p in (tmp_path / "b").rglob("*"))
+    for f in files:
+        if (tmp_path / "a" / f).is_file():
+            assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
 
 
 def test_positions_option_and_working_field(tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run_cli(["run", "--out", str(tmp_path), "--slew", "38", "--positions", "729"],
-                           capsys)
+    code, _, err = run_cli(["run", "--out", str(tmp_path), "--slew", "38", "--positions", "729",
+                            "--no-figures"], capsys)
     assert code == 0, err
     summary = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
     assert summary["settings"]["strokes_per_cylinder"] == 9
@@ -233,7 +242,7 @@ def test_interrupted_run_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFi
 
     monkeypatch.setattr(outputs, "run_sweep", interrupted)
     code, _, err = run_cli(["run", "--out", str(out), "--slew", "0:90:2", "--positions", "343"],
-                           capsys)
+                           capsys)  # with figures: nothing of them may appear either
     assert code == 130
     assert err.strip() == "railspectrum: error: interrupted; nothing was written"
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before

@@ -139,8 +139,11 @@ def _check_no_tension(machine: Machine, lin: Block, nt: Block) -> int:
     all_pressed = (lin.wheel_n >= 0).all(axis=0)
     assert np.array_equal(lin.wheel_n[:, all_pressed], nt.wheel_n[:, all_pressed])
     lifted = ~all_pressed & ok
-    # Exactly one linear load is negative there (the far corner), and that wheel lifts.
-    assert ((lin.wheel_n[:, lifted] < 0).sum(axis=0) == 1).all()
+    # Exactly one linear load is negative there (the far corner), and that wheel lifts. (On
+    # an edge, at the tipping load with k_s = 1, the next corner's is zero but for rounding.)
+    clearly = lin.wheel_n[:, lifted] < -1e-9 * w[lifted]
+    assert (clearly.sum(axis=0) <= 1).all()
+    assert ((lin.wheel_n[:, lifted] < 0).sum(axis=0) >= 1).all()
     corner = np.argmin(lin.wheel_n, axis=0)
     for k in range(4):
         here = lifted & (corner == k)

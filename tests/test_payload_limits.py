@@ -53,7 +53,7 @@ def test_block_payload_mode() -> None:
 
 def test_run_with_payload(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code = cli.main(["run", "--out", str(tmp_path), "--slew", "0:90:45", "--positions", "343",
-                     "--payload", "3000"])
+                     "--payload", "3000", "--no-figures"])
     out = capsys.readouterr().out
     assert code == 0
     assert "payload" in out and "permitted in" in out
@@ -115,7 +115,7 @@ def test_slew_limits_and_wraparound() -> None:
 
 def test_wheel_load_limit_flags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code = cli.main(["run", "--out", str(tmp_path), "--slew", "0:90:30", "--positions", "343",
-                     "--max-wheel-load", "120"])
+                     "--max-wheel-load", "120", "--no-figures"])
     assert code == 0
     out = capsys.readouterr().out
     assert "wheel-load limit" in out

@@ -152,9 +152,15 @@ def machines() -> None:
               help="Evaluate with this payload on the tool, kg, and show where it is "
                    "permitted (default: at the allowable load, as the paper).")
 @overrides_options
+@click.option("--no-figures", is_flag=True,
+              help="Skip figures/, chart, report.html and explorer.html.")
+@click.option("--field-slew", type=float, default=None,
+              help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
+                   "wheel load occurs).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors.")
 def run(machine: str | None, out_dir: Path, slew_text: str, positions: int, support: str,
-        payload: float | None, quiet: bool, **options: Any) -> None:
+        payload: float | None, no_figures: bool, field_slew: float | None, quiet: bool,
+        **options: Any) -> None:
     """Sweep the whole working space; write spectrum.csv, positions.parquet, summary.json."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -177,7 +183,8 @@ def run(machine: str | None, out_dir: Path, slew_text: str, positions: int, supp
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=max(total, 1))
 
-        result, written = write_run(m, settings, out_dir, progress=progress)
+        result, written = write_run(m, settings, out_dir, progress=progress,
+                                    figures=not no_figures, field_slew_deg=field_slew)
     if not quiet:
         _print_run_summary(result.summary, out_dir, written)
 
@@ -224,8 +231,12 @@ def _print_run_summary(summary: dict[str, Any], out_dir: Path, written: list[Pat
             lim = r["wheel_load_limit"]
             t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "
                       f"{lim['within_share'] * 100:.1f} % of the working space stays within it")
-    names = ", ".join(p.relative_to(out_dir).as_posix() for p in written)
-    t.add_row("wrote", f"{out_dir}/: {names}")
+    top = [p.relative_to(out_dir) for p in written]
+    names = [p.as_posix() for p in top if len(p.parts) == 1]
+    figures = [p for p in top if len(p.parts) > 1]
+    if figures:
+        names.append(f"{figures[0].parts[0]}/ ({len(figures)} files)")
+    t.add_row("wrote", f"{out_dir}/: {', '.join(names)}")
     console.print(t)
 
 
@@ -361,15 +372,45 @@ def _chart_title(key: str) -> str:
 
 @cli.command()
 @MACHINE_ARG
+@click.option("--slew", "slew_deg", default=0.0, show_default=True, type=float,
+              help="Slew angle φ2, degrees.")
+@click.option("--strokes", "strokes_text", default=None,
+              help="Cylinder lengths C3,C4,C5 in mm (default: mid-stroke).")
+@click.option("--out", "out_path", default="machine.png", show_default=True,
+              type=click.Path(dir_okay=False, path_type=Path), help="PNG file to write.")
+@SUPPORT_OPT
+@overrides_options
+def draw(machine: str | None, slew_deg: float, strokes_text: str | None, out_path: Path,
+         support: str, **options: Any) -> None:
+    """Draw the machine: side view in the boom plane and plan of the wheels with their loads."""
+    from railspectrum.drawing import draw_machine, nominal_strokes
+
+    m = _load(machine, options)
+    strokes = nominal_strokes(m) if strokes_text is None else _strokes(strokes_text, m)
+    draw_machine(m, slew_deg, strokes, out_path, support=support)  # type: ignore[arg-type]
+    console.print(f"drew {m.name} at φ2 = {slew_deg:g}°, strokes "
+                  f"{', '.join(f'{c:g}' for c in strokes)} mm: {out_path}")
+
+
+@cli.command()
+@MACHINE_ARG
 @click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
               help="Grid positions checked: round(N^(1/3)) strokes per cylinder.")
+@click.option("--draw", "draw_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also draw the machine at mid-stroke into this PNG.")
 @overrides_options
-def check(machine: str | None, positions: int, **options: Any) -> None:
+def check(machine: str | None, positions: int, draw_path: Path | None,
+          **options: Any) -> None:
     """Check a machine: masses, forces, ranges, and whether it can work. Exit 1 if not."""
     from railspectrum.check import check_machine
     from railspectrum.sweep import per_cylinder
 
     m = _load(machine, options)
+    if draw_path is not None:
+        from railspectrum.drawing import draw_machine, nominal_strokes
+
+        draw_machine(m, 0.0, nominal_strokes(m), draw_path)
+        console.print(f"drew the machine at φ2 = 0°, mid-stroke: {draw_path}")
     rep = check_machine(m, per_cylinder(positions))
     console.print(f"[bold]{m.name}[/]  ({m.source_label}, sha256 {m.sha256[:12]})")
     t = Table(show_header=False, box=None, padding=(0, 2))

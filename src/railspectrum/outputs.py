@@ -45,6 +45,10 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".part", dir=target.parent)
     os.close(fd)
     tmp_path = Path(tmp)
+    # mkstemp makes the file private (0600); give it the mode a new file gets.
+    umask = os.umask(0)
+    os.umask(umask)
+    tmp_path.chmod(0o666 & ~umask)
     try:
         yield tmp_path
         os.replace(tmp_path, target)
@@ -157,12 +161,19 @@ def write_run(
     settings: SweepSettings,
     out_dir: str | Path,
     progress: Callable[[int, int], None] | None = None,
+    *,
+    figures: bool = True,
+    field_slew_deg: float | None = None,
 ) -> tuple[SweepResult, list[Path]]:
     """Run a sweep and write its files into ``out_dir``; what ``railspectrum run`` does.
 
     ``positions.parquet`` is streamed block by block (one row group per block of slew
-    angles), so a fine sweep never holds its whole table. Files appear in ``out_dir`` only
-    when all of them are complete.
+    angles), so a fine sweep never holds its whole table. With ``figures`` (default) the
+    folder also gets ``figures/`` (the paper's Figs. 3–7, :mod:`railspectrum.figures`), the
+    lift-capacity chart (``chart.csv``, ``chart.png``, :mod:`railspectrum.chart`),
+    ``report.html`` and ``explorer.html``; on canted track or a gradient the report compares
+    the headline results with a second sweep on level track. Files appear in ``out_dir``
+    only when all of them are complete.
 
     Returns
     -------
@@ -176,5 +187,28 @@ def write_run(
         stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),
                                               encoding="utf-8")
         stage.path("summary.json").write_text(json_text(result.summary), encoding="utf-8")
+        if figures:
+            _write_pictures(result, stage.stage, field_slew_deg)
         written = stage.commit()
     return result, written
+
+
+def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None) -> None:
+    """Figures, chart, report and explorer of a sweep, into ``folder``."""
+    from railspectrum.chart import chart_html, curve_chart, lift_chart, write_chart
+    from railspectrum.explorer import write_explorer
+    from railspectrum.figures import write_figures
+    from railspectrum.machine import with_overrides
+    from railspectrum.report import write_report
+
+    machine = result.machine
+    figure_files = write_figures(result, folder, field_slew_deg)
+    chart = lift_chart(machine)
+    chart_files = write_chart(chart, folder, curves=curve_chart(chart))
+    level = None
+    if machine.track.cant_mm or machine.track.gradient_permille:
+        flat = with_overrides(machine, {"track.cant_mm": 0.0, "track.gradient_permille": 0.0})
+        level = run_sweep(flat, result.settings, keep_positions=False).summary
+    write_report(result, folder, figure_files, chart_fragment=chart_html(chart),
+                 chart_png=chart_files[1], level_summary=level)
+    write_explorer(result, folder)

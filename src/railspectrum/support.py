@@ -54,6 +54,9 @@ FloatArray = NDArray[np.float64]
 SupportModel = Literal["no-tension", "linear"]
 SUPPORT_MODELS: tuple[SupportModel, ...] = ("no-tension", "linear")
 
+#: Relative distance (of a1, b1) beyond an edge still taken as on it.
+EDGE_TOLERANCE = 1e-9
+
 #: The wheels, and the signs of their (x, z) corners: O1k = (sx·a1, sz·b1).
 WHEELS = ("O11", "O12", "O13", "O14")
 WHEEL_SIGNS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
@@ -131,7 +134,10 @@ def wheel_loads(
         xs, zs = xi[lifts], zeta[lifts]
         half = 0.5 * np.broadcast_to(w, lifts.shape)[lifts]
         ax, az = np.abs(xs), np.abs(zs)
-        outside = (ax > 1.0) | (az > 1.0)
+        # On an edge (k_s = 1 at the stability limit) rounding may put the resultant a
+        # hair outside: within EDGE_TOLERANCE it is on the edge, beyond it the machine tips.
+        outside = (ax > 1.0 + EDGE_TOLERANCE) | (az > 1.0 + EDGE_TOLERANCE)
+        ax, az = np.minimum(ax, 1.0), np.minimum(az, 1.0)
         near = half * (ax + az)
         same_rail = half * (1.0 - az)
         same_end = half * (1.0 - ax)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point, field_mask
 from railspectrum.gravity import STANDARD_GRAVITY
@@ -415,6 +415,21 @@ class SweepResult:
     summary: dict[str, Any]
     positions: pa.Table | None
 
+    @property
+    def load_kg(self) -> float | None:
+        """The total mass the loads are evaluated with: ``None`` at the allowable mass (the
+        paper's mode), else the tool plus the settings' payload, kg."""
+        return _load_kg(self.machine, self.settings)
+
+    def columns(self, slew_deg: ArrayLike) -> dict[str, NDArray[Any]]:
+        """The columns of ``positions.parquet`` at the given slew angles, shape ``(S, P)``.
+
+        The engine evaluated again exactly as the sweep did (same positions, gravity,
+        support model and load), at angles inside or outside the sweep.
+        """
+        slews = np.atleast_1d(np.asarray(slew_deg, dtype=float))
+        return block_columns(self.engine, self.engine.evaluate(slews, load_kg=self.load_kg))
+
 
 def run_sweep(
     machine: Machine,
@@ -454,7 +469,7 @@ def run_sweep(
         wf = machine.working_field
         raise ValueError(f"no slew angle asked for ({asked[0]:g}° to {asked[-1]:g}°) lies in the "
                          f"working field's slew range {wf.slew_min_deg}° to {wf.slew_max_deg}°")
-    load = None if settings.payload_kg is None else machine.tool.mass_kg + settings.payload_kg
+    load = _load_kg(machine, settings)
     reducer = _Reducer(engine)
     tables: list[pa.Table] = []
     total = slews.size * engine.size
@@ -547,6 +562,10 @@ def _summary(machine: Machine, settings: SweepSettings, engine: Engine, grid: in
         },
         "results": results,
     }
+
+
+def _load_kg(machine: Machine, settings: SweepSettings) -> float | None:
+    return None if settings.payload_kg is None else machine.tool.mass_kg + settings.payload_kg
 
 
 def _num(x: float) -> float | None:

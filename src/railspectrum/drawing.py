@@ -1,0 +1,507 @@
+"""A drawing of the machine: what a machine file says, to the eye.
+
+:func:`draw_machine` writes one PNG with two views of a configuration (slew angle φ2 and
+the three cylinder lengths):
+
+* the **side view in the boom plane** (distance u from the slew axis along the boom, and
+  height v above the support plane, both mm): the undercarriage with its wheels projected
+  into the plane, the platform, the links L3…L5, the cylinders C3…C5 (barrel and rod), the
+  pins, the mass centres, the load point with the allowable total mass m_t, the support
+  plane, and the envelope of the working field (the outline of every arm-tip position the
+  strokes reach, :func:`working_field_outline`);
+* the **plan view** of the support rectangle, seen from above: the rails at x = ±a1, the
+  wheels O11 (+a1, +b1), O12 (+a1, −b1), O13 (−a1, +b1), O14 (−a1, −b1) with their
+  compressive loads (:func:`railspectrum.engine.evaluate_point`), the point where the
+  resultant weight meets the support plane, the central diamond inside which no wheel
+  lifts, and the boom direction at φ2 (measured from +x toward +z). The view is drawn
+  with z (along the track) to the right and x (across the track) up, which is the view
+  from above of the right-handed frame OXYZ with y up; φ2 therefore turns clockwise on
+  the page.
+
+:func:`nominal_strokes` gives the mid-stroke configuration (``railspectrum check --draw``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib import patches
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+
+from railspectrum.engine import PointResult, evaluate_point
+from railspectrum.kinematics import ArmPose, arm_pose
+from railspectrum.machine import CYLINDER_NAMES, Machine
+from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
+
+__all__ = [
+    "draw_machine",
+    "machine_figure",
+    "nominal_strokes",
+    "outline_of_points",
+    "working_field_outline",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: PNG resolution of the drawing, dots per inch.
+DPI = 150
+
+#: Keys of the Agg PNG metadata that carry no date and no version: same inputs, same bytes.
+PNG_METADATA: dict[str, str | None] = {"Software": "railspectrum (matplotlib Agg)"}
+
+_LINK_COLOURS = ("#f2c14e", "#f78154", "#4d9078")
+_INK = "#222222"
+
+
+def nominal_strokes(machine: Machine) -> tuple[float, float, float]:
+    """Mid-stroke cylinder lengths (c3, c4, c5), mm: halfway between each cylinder's limits."""
+    c = [0.5 * (cyl.length_min_mm + cyl.length_max_mm) for cyl in machine.cylinders]
+    return c[0], c[1], c[2]
+
+
+# --------------------------------------------------------------------------------------
+# The envelope of the working field
+
+
+def _dilate(mask: NDArray[np.bool_], steps: int) -> NDArray[np.bool_]:
+    out = mask.copy()
+    for _ in range(steps):
+        grown = out.copy()
+        grown[1:, :] |= out[:-1, :]
+        grown[:-1, :] |= out[1:, :]
+        grown[:, 1:] |= out[:, :-1]
+        grown[:, :-1] |= out[:, 1:]
+        out = grown
+    return out
+
+
+def _fill_holes(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``mask`` with every empty region not connected to the border filled in."""
+    outside = np.zeros_like(mask)
+    free = ~mask
+    outside[0, :], outside[-1, :] = free[0, :], free[-1, :]
+    outside[:, 0], outside[:, -1] = free[:, 0], free[:, -1]
+    while True:
+        grown = _dilate(outside, 8) & free
+        if np.array_equal(grown, outside):
+            return ~outside
+        outside = grown
+
+
+def outline_of_points(
+    x: ArrayLike, y: ArrayLike, resolution: float, close_px: int = 2
+) -> list[FloatArray]:
+    """Outer outline(s) of a dense cloud of points in the plane, as closed polylines.
+
+    The points are rasterised on square pixels of side ``resolution``, the raster is
+    closed morphologically (``close_px`` pixels), holes are filled, and the boundary of
+    what remains is traced at the pixel edges' midpoints.
+
+    Parameters
+    ----------
+    x, y
+        Point coordinates, mm.
+    resolution
+        Pixel side, mm: the outline is accurate to about this.
+    close_px
+        Gaps up to about twice this many pixels are bridged.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One ``(N, 2)`` array of (x, y) in mm per connected region, first point repeated
+        at the end.
+    """
+    from contourpy import contour_generator
+
+    px = np.asarray(x, dtype=float).ravel()
+    py = np.asarray(y, dtype=float).ravel()
+    keep = np.isfinite(px) & np.isfinite(py)
+    px, py = px[keep], py[keep]
+    if px.size == 0:
+        return []
+    pad = close_px + 2
+    x0 = px.min() - pad * resolution
+    y0 = py.min() - pad * resolution
+    nx = math.ceil(float(px.max() - x0) / resolution) + pad + 1
+    ny = math.ceil(float(py.max() - y0) / resolution) + pad + 1
+    mask = np.zeros((ny, nx), dtype=bool)
+    mask[((py - y0) / resolution).astype(int), ((px - x0) / resolution).astype(int)] = True
+    closed = _dilate(mask, close_px)
+    closed = _fill_holes(closed)
+    # Erode one pixel less than dilated: the outline lies about a pixel outside the points.
+    closed = ~_dilate(~closed, close_px - 1) if close_px > 1 else closed
+    centres_x = x0 + (np.arange(nx) + 0.5) * resolution
+    centres_y = y0 + (np.arange(ny) + 0.5) * resolution
+    gen = contour_generator(centres_x, centres_y, closed.astype(float), name="serial")
+    lines = gen.lines(0.5)
+    out: list[FloatArray] = []
+    for line in lines:
+        arr = np.asarray(line, dtype=float)
+        if np.array_equal(arr[0], arr[-1]):
+            arr = arr[:-1]
+        if arr.shape[0] < 4:
+            continue
+        # Smooth the pixel staircase (a closed three-point moving average, twice).
+        for _ in range(2):
+            arr = (np.roll(arr, 1, axis=0) + arr + np.roll(arr, -1, axis=0)) / 3.0
+        out.append(np.vstack([arr, arr[:1]]))
+    return out
+
+
+def _face_strokes(machine: Machine, n: int) -> FloatArray:
+    """Stroke triples on the six faces of the stroke box, n × n per face, shape (3, 6n²)."""
+    axes = [np.linspace(c.length_min_mm, c.length_max_mm, n) for c in machine.cylinders]
+    parts = []
+    for k in range(3):
+        others = [axes[j] for j in range(3) if j != k]
+        a, b = np.meshgrid(*others, indexing="ij")
+        for end in (axes[k][0], axes[k][-1]):
+            face = np.empty((3, a.size))
+            face[k] = end
+            rest = [j for j in range(3) if j != k]
+            face[rest[0]] = a.ravel()
+            face[rest[1]] = b.ravel()
+            parts.append(face)
+    return np.concatenate(parts, axis=1)
+
+
+def working_field_outline(machine: Machine, face_points: int = 90,
+                          resolution_mm: float | None = None) -> list[FloatArray]:
+    """The envelope of the arm tip O6 over the working field, in the boom plane.
+
+    The boundary of the region the tip reaches is the image of the faces of the box of
+    stroke triples (inside the box the map from strokes to the tip is a submersion away
+    from a fully stretched arm), so the faces are sampled densely (``face_points`` per
+    side per face), together with a coarse interior grid, the working-field limits of
+    the machine file are applied (:func:`railspectrum.sweep.field_mask`), and the outline
+    of the resulting cloud is traced (:func:`outline_of_points`).
+
+    Parameters
+    ----------
+    machine
+        The machine.
+    face_points
+        Samples per side of each face of the stroke box.
+    resolution_mm
+        Accuracy of the outline, mm (default: 1/250 of the larger extent).
+
+    Returns
+    -------
+    list of numpy.ndarray
+        Closed polylines of (u, v) = (reach X6, height Y6) in mm, one per connected part
+        of the working field.
+    """
+    from railspectrum.sweep import field_mask, stroke_grid
+
+    strokes = np.concatenate([_face_strokes(machine, face_points),
+                              stroke_grid(machine, 9)], axis=1)
+    pose = arm_pose(machine, strokes)
+    inside = field_mask(machine, pose) & np.isfinite(pose.u["O6"])
+    u, v = pose.u["O6"][inside], pose.v["O6"][inside]
+    if u.size == 0:
+        return []
+    if resolution_mm is None:
+        resolution_mm = max(float(np.ptp(u)), float(np.ptp(v)), 1.0) / 250.0
+    return outline_of_points(u, v, resolution_mm)
+
+
+# --------------------------------------------------------------------------------------
+# The drawing
+
+
+def _hull(points: FloatArray) -> FloatArray:
+    """Convex hull of a few points (monotone chain), counter-clockwise, shape (K, 2)."""
+    pts = sorted({(float(p[0]), float(p[1])) for p in points})
+    if len(pts) < 3:
+        return np.asarray(pts, dtype=float)
+
+    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple[float, float]] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list[tuple[float, float]] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.asarray(lower[:-1] + upper[:-1], dtype=float)
+
+
+def _pt(pose: ArmPose, name: str) -> tuple[float, float]:
+    return float(pose.u[name][0]), float(pose.v[name][0])
+
+
+def _mass_centre(ax: Axes, u: float, v: float, radius: float, label: str) -> None:
+    """The usual centre-of-mass symbol (a circle with two black quadrants) and a label."""
+    for start, colour in ((0, "white"), (90, _INK), (180, "white"), (270, _INK)):
+        ax.add_patch(patches.Wedge((u, v), radius, start, start + 90, facecolor=colour,
+                                   edgecolor=_INK, linewidth=0.6, zorder=6))
+    ax.annotate(label, (u, v), xytext=(4, 4), textcoords="offset points", fontsize=7,
+                color=_INK, zorder=7)
+
+
+def _side_view(ax: Axes, machine: Machine, pose: ArmPose, res: PointResult,
+               outline: Sequence[FloatArray]) -> None:
+    phi = math.radians(res.slew_deg)
+    cos, sin = math.cos(phi), math.sin(phi)
+    a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
+    axis_x = machine.undercarriage.slew_joint_mm[0]
+    s1y = machine.undercarriage.slew_joint_mm[1]
+    o2 = (0.0, s1y)
+    scale = max(machine.links[1].length_mm, 1000.0)
+    pin_r = 0.035 * scale
+    com_r = 0.05 * scale
+
+    # Working field envelope.
+    for k, line in enumerate(outline):
+        ax.plot(line[:, 0], line[:, 1], color="#1f77b4", linestyle="--", linewidth=0.9,
+                label="working-field envelope of the arm tip O6" if k == 0 else None,
+                zorder=1, gid="envelope")
+
+    # Support plane and slew axis.
+    wheel_u = [(sx * a1 - axis_x) * cos + sz * b1 * sin for sx, sz in WHEEL_SIGNS]
+    ax.axhline(0.0, color=_INK, linewidth=1.2, zorder=2)
+    ax.axvline(0.0, color="#777777", linestyle="-.", linewidth=0.8, zorder=1,
+               label="slew axis")
+    # Undercarriage: a box over the wheels' span, wheels at their contacts' projections.
+    wheel_r = min(0.3 * s1y, 420.0)
+    lo, hi = min(wheel_u) - wheel_r, max(wheel_u) + wheel_r
+    body_top = 0.82 * s1y
+    ax.add_patch(patches.Rectangle((lo, wheel_r), hi - lo, body_top - wheel_r,
+                                   facecolor="#d9d9d9", edgecolor=_INK, linewidth=0.8,
+                                   zorder=3, label="undercarriage L1"))
+    for u in wheel_u:
+        ax.add_patch(patches.Circle((u, wheel_r), wheel_r, facecolor="#9e9e9e",
+                                    edgecolor=_INK, linewidth=0.8, zorder=4))
+    # Wheels whose projections coincide share one label; close ones are staggered.
+    groups: dict[float, list[str]] = {}
+    for name, u in zip(WHEELS, wheel_u, strict=True):
+        groups.setdefault(round(u, 1), []).append(name)
+    previous, row = -math.inf, 0
+    for u in sorted(groups):
+        row = (row + 1) % 2 if u - previous < 0.3 * scale else 0
+        previous = u
+        ax.annotate(", ".join(groups[u]), (u, 0.0), xytext=(0, -11 - 9 * row),
+                    textcoords="offset points", ha="center", fontsize=7, color=_INK)
+    # Slew ring and platform.
+    ax.add_patch(patches.Rectangle((-0.3 * scale, body_top), 0.6 * scale, s1y - body_top,
+                                   facecolor="#bdbdbd", edgecolor=_INK, linewidth=0.6,
+                                   zorder=3))
+    o3 = _pt(pose, "O3")
+    b3 = _pt(pose, "B3")
+    g2 = _pt(pose, "G2")
+    tail = min(g2[0] - 0.35 * scale, -0.35 * scale)
+    front = max(o3[0], b3[0]) + 0.08 * scale
+    top = max(o3[1], g2[1]) + 0.12 * scale
+    ax.add_patch(patches.Rectangle((tail, s1y), front - tail, top - s1y,
+                                   facecolor="#e8e8e8", edgecolor=_INK, linewidth=0.8,
+                                   zorder=3, label="platform L2"))
+    ax.plot([o3[0], b3[0]], [o3[1], b3[1]], color=_INK, linewidth=1.4, zorder=4)
+
+    # Links as the hulls of their pins.
+    members = (("O3", "A3", "B4", "O4"), ("O4", "A4", "B5", "O5"), ("O5", "A5", "O6"))
+    for k, names in enumerate(members):
+        hull = _hull(np.array([_pt(pose, n) for n in names]))
+        link = machine.links[k]
+        ax.add_patch(patches.Polygon(hull, closed=True, facecolor=_LINK_COLOURS[k],
+                                     edgecolor=_INK, linewidth=0.9, alpha=0.9, zorder=5,
+                                     label=f"L{k + 3} {link.name}"))
+    # Cylinders: barrel from B, rod from A.
+    for k, cyl in enumerate(machine.cylinders):
+        i = k + 3
+        bu, bv = _pt(pose, f"B{i}")
+        au, av = _pt(pose, f"A{i}")
+        length = math.hypot(au - bu, av - bv)
+        barrel = min(0.62, max(0.3, 0.9 * cyl.length_min_mm / max(length, 1.0)))
+        mu, mv = bu + barrel * (au - bu), bv + barrel * (av - bv)
+        ax.plot([bu, mu], [bv, mv], color="#37474f", linewidth=5.0, solid_capstyle="butt",
+                zorder=6)
+        ax.plot([mu, au], [mv, av], color="#b0bec5", linewidth=2.2, solid_capstyle="butt",
+                zorder=6)
+        count = f"{cyl.count}× " if cyl.count > 1 else ""
+        ax.annotate(f"{CYLINDER_NAMES[k]} {count}{length:.0f} mm", ((bu + au) / 2, (bv + av) / 2),
+                    xytext=(5, -9), textcoords="offset points", fontsize=7, color="#37474f",
+                    zorder=8)
+    # Pins.
+    ax.add_patch(patches.Circle(o2, pin_r, facecolor="white", edgecolor=_INK, zorder=7))
+    ax.annotate("O2", o2, xytext=(4, 3), textcoords="offset points", fontsize=7, zorder=8)
+    for name in ("O3", "O4", "O5", "O6", "A3", "B3", "A4", "B4", "A5", "B5"):
+        u, v = _pt(pose, name)
+        ax.add_patch(patches.Circle((u, v), pin_r, facecolor="white", edgecolor=_INK,
+                                    linewidth=0.8, zorder=7))
+        if name.startswith("O"):
+            ax.annotate(name, (u, v), xytext=(4, 3), textcoords="offset points",
+                        fontsize=7, fontweight="bold", zorder=8)
+    # Mass centres: L1 projected into the plane, L2…L5.
+    t1 = machine.undercarriage.com_mm
+    _mass_centre(ax, (t1[0] - axis_x) * cos + t1[2] * sin, t1[1], com_r,
+                 f"G1 {machine.undercarriage.mass_kg:g} kg")
+    _mass_centre(ax, *g2, com_r, f"G2 {machine.platform.mass_kg:g} kg")
+    for k, link in enumerate(machine.links):
+        _mass_centre(ax, *_pt(pose, f"G{k + 3}"), com_r, f"G{k + 3} {link.mass_kg:g} kg")
+    # Tool and load point.
+    o6 = _pt(pose, "O6")
+    load = _pt(pose, "load")
+    if load != o6:
+        ax.plot([o6[0], load[0]], [o6[1], load[1]], color=_INK, linewidth=1.0, zorder=6)
+    arrow = 0.25 * scale
+    ax.annotate("", xy=load, xytext=(load[0], load[1] + arrow),
+                arrowprops={"arrowstyle": "-|>", "color": "#c62828", "linewidth": 1.6},
+                zorder=9)
+    ax.plot(*load, marker="o", color="#c62828", markersize=5, zorder=9, linestyle="none",
+            label="load point")
+    ax.annotate(f"m_t = {res.mt_kg:,.0f} kg\n(limited by {res.limited_by})", load,
+                xytext=(8, -22), textcoords="offset points", fontsize=8, color="#c62828",
+                zorder=9)
+
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("u, distance from the slew axis in the boom plane (mm)")
+    ax.set_ylabel("height above the support plane (mm)")
+    ax.set_title(f"Side view in the boom plane, φ2 = {res.slew_deg:g}°", fontsize=10)
+    ax.grid(True, color="#eeeeee", linewidth=0.6, zorder=0)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
+
+
+def _plan_view(ax: Axes, machine: Machine, res: PointResult) -> None:
+    a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
+    axis_x = machine.undercarriage.slew_joint_mm[0]
+    phi = math.radians(res.slew_deg)
+    lx, _, lz = res.load_point_mm
+    span_z = max(b1 + 1500.0, abs(lz) + 800.0)
+    # Rails (x = ±a1, along z): page coordinates are (z, x).
+    for sx in (1, -1):
+        ax.plot([-span_z, span_z], [sx * a1, sx * a1], color="#616161", linewidth=3.0,
+                solid_capstyle="butt", zorder=2, label="rails" if sx > 0 else None)
+    ax.add_patch(patches.Rectangle((-b1, -a1), 2 * b1, 2 * a1, fill=False, edgecolor=_INK,
+                                   linestyle="--", linewidth=0.9, zorder=3,
+                                   label="support rectangle (tipping edges)"))
+    ax.add_patch(patches.Polygon([(b1, 0), (0, a1), (-b1, 0), (0, -a1)], closed=True,
+                                 fill=False, edgecolor="#2e7d32", linestyle=":", linewidth=1.0,
+                                 zorder=3, label="no wheel lifts inside"))
+    finite = [v for v in res.wheel_loads_kn.values() if math.isfinite(v)]
+    biggest = max([abs(v) for v in finite] + [1.0])
+    for name, (sx, sz) in zip(WHEELS, WHEEL_SIGNS, strict=True):
+        load = res.wheel_loads_kn[name]
+        size = 6.0 + 14.0 * (abs(load) / biggest if math.isfinite(load) else 0.0)
+        colour = "#1565c0" if math.isfinite(load) and load > 0 else "#bdbdbd"
+        ax.plot(sz * b1, sx * a1, marker="o", markersize=size, color=colour,
+                markeredgecolor=_INK, zorder=5, linestyle="none")
+        if not math.isfinite(load):
+            text = f"{name}\nno static solution"
+        elif load > 0:
+            text = f"{name}\n{load:.1f} kN"
+        elif load == 0:
+            text = f"{name}\nlifts (0 kN)"
+        else:
+            text = f"{name}\nlifts ({load:.1f} kN)"
+        ax.annotate(text, (sz * b1, sx * a1), xytext=(14 * sz, 14 * sx),
+                    textcoords="offset points", ha="left" if sz > 0 else "right",
+                    va="bottom" if sx > 0 else "top", fontsize=8, zorder=8)
+    # Boom direction: from the slew axis to the load point.
+    ax.plot(0.0, axis_x, marker="+", markersize=10, color=_INK, zorder=6, linestyle="none")
+    ax.annotate("", xy=(lz, lx), xytext=(0.0, axis_x),
+                arrowprops={"arrowstyle": "-|>", "color": "#c62828", "linewidth": 1.5},
+                zorder=7)
+    ax.plot(lz, lx, marker="o", color="#c62828", markersize=5, zorder=7, linestyle="none",
+            label=f"load point, boom at φ2 = {res.slew_deg:g}° from +x toward +z")
+    arc_r = 0.6 * a1
+    arc = np.linspace(0.0, phi, 40)
+    ax.plot(arc_r * np.sin(arc), axis_x + arc_r * np.cos(arc), color="#c62828",
+            linewidth=0.8, zorder=7)
+    ex, ez = res.resultant_mm
+    if math.isfinite(ex) and math.isfinite(ez):
+        ax.plot(ez, ex, marker="X", markersize=9, color="#6a1b9a", zorder=9,
+                linestyle="none",
+                label=f"resultant W = {-res.reduced_force_kn[1]:.1f} kN at "
+                      f"(x {ex:.0f}, z {ez:.0f}) mm")
+    ymax = max(a1, abs(lx - axis_x) + abs(axis_x)) + 0.6 * a1 + 600.0
+    ax.set_xlim(-span_z, span_z)
+    ax.set_ylim(-ymax, ymax)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("z, along the track (mm)")
+    ax.set_ylabel("x, across the track (mm)")
+    ax.set_title(f"Plan view from above: wheel loads ({res.support_model} supports)",
+                 fontsize=10)
+    ax.grid(True, color="#eeeeee", linewidth=0.6, zorder=0)
+    ax.legend(loc="best", fontsize=7, framealpha=0.9)
+
+
+def machine_figure(
+    machine: Machine,
+    slew_deg: float,
+    strokes_mm: ArrayLike,
+    support: SupportModel = "no-tension",
+) -> tuple[Figure, PointResult]:
+    """The figure of :func:`draw_machine`, and the point result it shows.
+
+    Raises
+    ------
+    ValueError
+        If a stroke lies outside its cylinder's range.
+    """
+    res = evaluate_point(machine, slew_deg, strokes_mm, support=support)
+    pose = arm_pose(machine, np.asarray(res.strokes_mm, dtype=float)[:, None])
+    outline = working_field_outline(machine)
+    fig = Figure(figsize=(13.0, 6.2), layout="constrained")
+    grid = fig.add_gridspec(1, 2, width_ratios=(1.45, 1.0))
+    side = fig.add_subplot(grid[0, 0])
+    plan = fig.add_subplot(grid[0, 1])
+    _side_view(side, machine, pose, res, outline)
+    _plan_view(plan, machine, res)
+    strokes = ", ".join(f"{c:g}" for c in res.strokes_mm)
+    fig.suptitle(f"{machine.name} ({machine.source_label})\nφ2 = {res.slew_deg:g}°, "
+                 f"strokes C3, C4, C5 = {strokes} mm; tip reach {res.tip_reach_mm:.0f} mm, "
+                 f"height {res.tip_height_mm:.0f} mm", fontsize=10)
+    return fig, res
+
+
+def draw_machine(
+    machine: Machine,
+    slew_deg: float,
+    strokes_mm: ArrayLike,
+    path: str | Path,
+    support: SupportModel = "no-tension",
+) -> Path:
+    """Draw the machine at one configuration into a PNG file.
+
+    Parameters
+    ----------
+    machine
+        The machine (:func:`railspectrum.load_machine`).
+    slew_deg
+        Slew angle φ2, degrees from +x (across the track) toward +z (along it).
+    strokes_mm
+        Cylinder lengths (c3, c4, c5), mm, each within its cylinder's range
+        (:func:`nominal_strokes` gives mid-stroke).
+    path
+        The PNG file to write (atomically; its folder is created).
+    support
+        Support model of the wheel loads shown: ``"no-tension"`` or ``"linear"``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        If a stroke lies outside its cylinder's range.
+    """
+    from railspectrum.outputs import atomic_path
+
+    fig, _ = machine_figure(machine, slew_deg, strokes_mm, support)
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI, metadata=PNG_METADATA)
+    return target

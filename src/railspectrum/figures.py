@@ -1,0 +1,690 @@
+"""The paper's figures, drawn from a sweep: spectra against φ2 and fields over (X6, Y6).
+
+:func:`write_figures` writes ``figures/NAME.png`` and ``figures/NAME.svg`` for each figure
+of Section 3 of the paper (Figs. 3–7), from the same arrays as ``spectrum.csv`` and
+``positions.parquet``:
+
+=========  ==========================================================================
+fig3a      allowable load weight G_t = g·m_t and reduced force |F_o|, min and max, vs φ2
+fig3b      |M_o| and M_ox, min and max, vs φ2
+fig4a, b   |F_o| over the arm-tip coordinates (X6, Y6), at the slew angle of the sweep
+           nearest 0° (boom across the track) and nearest 90° (boom along the track)
+fig5a, b   |M_o| over (X6, Y6), at the same two slew angles
+fig6a–d    the wheel loads of O11, O12, O13, O14, min and max, vs φ2
+fig7a, b   the wheel load of the most loaded support and m_t over (X6, Y6), at the slew
+           angle of the largest wheel load of the sweep (or ``field_slew_deg``)
+=========  ==========================================================================
+
+The spectra are the columns of ``result.spectrum`` as they are. The fields are evaluated
+again by the engine at their slew angle (:meth:`railspectrum.engine.Engine.evaluate`,
+:func:`railspectrum.sweep.block_columns`: the same numbers as ``positions.parquet``).
+Many arm configurations reach nearly the same tip point, so a field is **reduced per
+cell**: the tip points are binned on square cells (:class:`CellGrid`, size chosen from the
+density of the tip points, stated on the figure) and each cell shows the **maximum** over
+the configurations whose tip lies in it; cells that no configuration reaches stay empty.
+The envelope of the working field (:func:`railspectrum.drawing.working_field_outline`)
+and the support plane Y6 = 0 are drawn on every field.
+
+Output is deterministic: the same result gives the same bytes (fixed SVG hash salt, no
+dates in the metadata). Each file carries its caption as metadata (PNG ``Description``,
+SVG ``dc:description``), which the report shows (:mod:`railspectrum.report`).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, cast
+
+import matplotlib
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import PolyCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import PathPatch
+from matplotlib.path import Path as MplPath
+from matplotlib.ticker import MultipleLocator
+from numpy.typing import NDArray
+
+from railspectrum.support import WHEELS
+from railspectrum.sweep import SweepResult
+
+__all__ = [
+    "FIGURE_NAMES",
+    "CellGrid",
+    "FigureSpec",
+    "build_figures",
+    "cell_grid",
+    "figure_specs",
+    "rc_params",
+    "write_figures",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: The figures, in the paper's order.
+FIGURE_NAMES = ("fig3a", "fig3b", "fig4a", "fig4b", "fig5a", "fig5b",
+                "fig6a", "fig6b", "fig6c", "fig6d", "fig7a", "fig7b")
+
+#: PNG resolution, dots per inch (a 16 cm wide figure is then 1260 px wide).
+DPI = 200
+
+#: Figure width, inches (16 cm: a printed page's text width).
+WIDTH_IN = 6.3
+
+_SPECTRUM_SIZE = (WIDTH_IN, 4.0)
+_FIELD_SIZE = (5.6, 6.6)
+
+
+def rc_params() -> dict[str, Any]:
+    """Matplotlib settings of every figure and drawing: readable at print size, reproducible."""
+    return {
+        "font.size": 9.0,
+        "axes.titlesize": 10.0,
+        "axes.labelsize": 9.0,
+        "legend.fontsize": 8.0,
+        "xtick.labelsize": 8.0,
+        "ytick.labelsize": 8.0,
+        "axes.linewidth": 0.8,
+        "lines.linewidth": 1.4,
+        "svg.hashsalt": "railspectrum",
+        "svg.fonttype": "path",
+        "path.simplify": False,
+        "image.cmap": "viridis",
+    }
+
+
+@contextmanager
+def _style() -> Iterator[None]:
+    with matplotlib.rc_context(cast(Any, rc_params())):
+        yield
+
+
+# --------------------------------------------------------------------------------------
+# Cells over (X6, Y6)
+
+
+_NICE_CELLS_MM = (25.0, 50.0, 100.0, 125.0, 150.0, 200.0, 250.0, 300.0, 400.0, 500.0,
+                  750.0, 1000.0, 1500.0, 2000.0)
+
+
+@dataclass(frozen=True)
+class CellGrid:
+    """Square cells over the arm-tip coordinates, and the cell of each position.
+
+    Attributes
+    ----------
+    cell_mm
+        Side of a cell, mm.
+    x_edges, y_edges
+        Cell edges in X6 (reach) and Y6 (height), mm, multiples of ``cell_mm``.
+    ix, iy
+        Column and row of each position's cell, shape ``(P,)``.
+    """
+
+    cell_mm: float
+    x_edges: FloatArray
+    y_edges: FloatArray
+    ix: NDArray[np.intp]
+    iy: NDArray[np.intp]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, columns): (Y6 cells, X6 cells)."""
+        return self.y_edges.size - 1, self.x_edges.size - 1
+
+    def reduce_max(self, values: NDArray[Any]) -> np.ma.MaskedArray[Any, Any]:
+        """The largest finite value of each cell, shape :attr:`shape`; empty cells masked.
+
+        NaN values are ignored; a cell whose values are all NaN is empty.
+        """
+        vals = np.asarray(values, dtype=float)
+        rows, cols = self.shape
+        flat = self.iy * cols + self.ix
+        out = np.full(rows * cols, -np.inf)
+        ok = np.isfinite(vals) | (vals == np.inf)
+        np.maximum.at(out, flat[ok], vals[ok])
+        grid = out.reshape(rows, cols)
+        return np.ma.masked_array(grid, mask=grid == -np.inf)
+
+    def reduce_any(self, flags: NDArray[np.bool_]) -> NDArray[np.bool_]:
+        """True for the cells where any position's flag is true, shape :attr:`shape`."""
+        rows, cols = self.shape
+        out = np.zeros(rows * cols, dtype=bool)
+        out[(self.iy * cols + self.ix)[np.asarray(flags, dtype=bool)]] = True
+        return out.reshape(rows, cols)
+
+    def occupied(self) -> NDArray[np.bool_]:
+        """True for the cells some position reaches."""
+        return self.reduce_any(np.ones(self.ix.size, dtype=bool))
+
+
+def cell_grid(x6_mm: NDArray[Any], y6_mm: NDArray[Any], cell_mm: float | None = None
+              ) -> CellGrid:
+    """Cells over the tip points (X6, Y6).
+
+    Parameters
+    ----------
+    x6_mm, y6_mm
+        Tip coordinates of the positions, mm.
+    cell_mm
+        Side of a cell, mm. Default: the smallest of a list of round sizes (25 mm … 2 m)
+        that is at least 2.2 times the mean spacing of the tip points (√(area / P) with the
+        area of the occupied bounding box), so that few cells inside the field are empty.
+    """
+    x = np.asarray(x6_mm, dtype=float)
+    y = np.asarray(y6_mm, dtype=float)
+    if x.size == 0:
+        cell = cell_mm or 250.0
+        edges = np.array([0.0, cell])
+        return CellGrid(cell, edges, edges.copy(), np.zeros(0, np.intp), np.zeros(0, np.intp))
+    if cell_mm is None:
+        area = max(float(np.ptp(x)), 1.0) * max(float(np.ptp(y)), 1.0)
+        spacing = math.sqrt(area / x.size)
+        cell_mm = next((c for c in _NICE_CELLS_MM if c >= 2.2 * spacing), _NICE_CELLS_MM[-1])
+    x0 = math.floor(float(x.min()) / cell_mm) * cell_mm
+    y0 = math.floor(float(y.min()) / cell_mm) * cell_mm
+    ix = np.floor((x - x0) / cell_mm).astype(np.intp)
+    iy = np.floor((y - y0) / cell_mm).astype(np.intp)
+    x_edges = np.asarray(x0 + cell_mm * np.arange(int(ix.max()) + 2), dtype=np.float64)
+    y_edges = np.asarray(y0 + cell_mm * np.arange(int(iy.max()) + 2), dtype=np.float64)
+    return CellGrid(float(cell_mm), x_edges, y_edges, ix, iy)
+
+
+# --------------------------------------------------------------------------------------
+# What each figure shows
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One figure: its name, what it plots, and its caption.
+
+    Attributes
+    ----------
+    name
+        ``fig3a`` … ``fig7b`` (:data:`FIGURE_NAMES`).
+    kind
+        ``"spectrum"`` (columns of ``spectrum.csv`` against φ2) or ``"field"`` (a column
+        of ``positions.parquet`` over (X6, Y6) at one slew angle, cell maxima).
+    columns
+        Spectrum columns plotted (for ``"spectrum"``), or the one position column (for
+        ``"field"``).
+    slew_deg
+        The slew angle of a field, degrees (None for spectra).
+    title
+        The figure's title.
+    caption
+        What the figure shows and where it differs from the paper's.
+    """
+
+    name: str
+    kind: str
+    columns: tuple[str, ...]
+    slew_deg: float | None
+    title: str
+    caption: str
+
+
+def _slews(result: SweepResult) -> FloatArray:
+    return np.asarray(result.spectrum["slew_deg"].to_numpy(zero_copy_only=False), dtype=float)
+
+
+def _nearest_slew(slews: FloatArray, target: float) -> float:
+    """The slew angle of the sweep nearest ``target`` on the circle."""
+    if slews.size == 0:
+        return target
+    diff = np.abs((slews - target + 180.0) % 360.0 - 180.0)
+    return float(slews[int(np.argmin(diff))])
+
+
+def _direction(slew: float) -> str:
+    c, s = math.cos(math.radians(slew)), math.sin(math.radians(slew))
+    if abs(s) < 1e-9:
+        return " (boom across the track)"
+    if abs(c) < 1e-9:
+        return " (boom along the track)"
+    return ""
+
+
+def _col(result: SweepResult, name: str) -> FloatArray:
+    return np.asarray(result.spectrum[name].to_numpy(zero_copy_only=False), dtype=float)
+
+
+def _largest_wheel(result: SweepResult) -> tuple[str, float | None, float | None]:
+    """(support, slew_deg, value_kN) of the largest wheel load in the summary."""
+    w = result.summary.get("results", {}).get("largest_wheel_load_kN", {}) or {}
+    support = w.get("support") or WHEELS[0]
+    return str(support), w.get("slew_deg"), w.get("value")
+
+
+def _fmt_angle(x: float) -> str:
+    return f"{x:g}°"
+
+
+def figure_specs(result: SweepResult, field_slew_deg: float | None = None) -> list[FigureSpec]:
+    """What each figure of :data:`FIGURE_NAMES` shows for this sweep, with its caption."""
+    slews = _slews(result)
+    n_pos = result.engine.size
+    support_model = result.settings.support
+    wheel, wheel_slew, wheel_value = _largest_wheel(result)
+    transverse = _nearest_slew(slews, 0.0)
+    longitudinal = _nearest_slew(slews, 90.0)
+    if field_slew_deg is None:
+        field_slew = float(wheel_slew) if wheel_slew is not None else transverse
+    else:
+        field_slew = float(field_slew_deg)
+    over = (f"over the {n_pos} positions of the working field at each slew angle φ2 "
+            f"({slews.size} angles from {_fmt_angle(float(slews.min()))} to "
+            f"{_fmt_angle(float(slews.max()))})" if slews.size else "")
+    n_est = len(result.machine.estimated_keys)
+    estimated = (f"{n_est} values of the machine file are estimates, not data (for the "
+                 f"built-in machine: centres of mass, cylinder pins, strokes, tool and safety "
+                 f"factors, which the paper's Table 1 does not give), so the numbers differ "
+                 f"from the paper's; compare shapes and trends, not values." if n_est else
+                 "The numbers are for this machine file; the paper's are for its own machine.")
+    cells = ("Each cell shows the maximum over the arm configurations whose tip lies in it "
+             "(the paper draws a smooth contour plot and does not state its reduction); empty "
+             "cells are not reached. The dashed line is the envelope of the working field, "
+             "the horizontal line the support plane Y6 = 0.")
+
+    load = result.load_kg
+    mode = ("" if load is None else
+            f"Payload mode: F_o, M_o and the wheel loads are for the tool and a payload of "
+            f"{load - result.machine.tool.mass_kg:g} kg (a total of {load:g} kg at the load point) "
+            f"wherever the machine stands; fields hatch the cells where no configuration "
+            f"permits that payload. G_t and m_t are the allowable load, as in the paper.")
+    estimated = f"{mode} {estimated}"
+    # Data-driven remarks.
+    remarks: dict[str, str] = {}
+    if slews.size:
+        gmax = _col(result, "Gt_max_kN")
+        t, lo = np.argmin(np.abs((slews - transverse + 180) % 360 - 180)), \
+            np.argmin(np.abs((slews - longitudinal + 180) % 360 - 180))
+        if transverse != longitudinal and np.isfinite(gmax[[t, lo]]).all():
+            trend = "lower" if gmax[t] < gmax[lo] else "higher"
+            agree = "as in the paper" if trend == "lower" else "unlike the paper, where it is lower"
+            remarks["fig3a"] = (f"Here the largest G_t across the track (φ2 = "
+                                f"{_fmt_angle(transverse)}, {gmax[t]:.1f} kN) is {trend} than "
+                                f"along it (φ2 = {_fmt_angle(longitudinal)}, {gmax[lo]:.1f} kN), "
+                                f"{agree}.")
+    where = (f"The largest wheel load of the sweep is {wheel_value:.1f} kN on {wheel} at "
+             f"φ2 = {_fmt_angle(float(wheel_slew))}" if wheel_value is not None
+             and wheel_slew is not None else "The sweep has no wheel load")
+    lift = ("Wheel loads are compressive, positive (−F of the paper's eqs. 26–29). "
+            + ("With the no-tension support model a wheel that would be in tension lifts and "
+               "carries 0, and the other three carry the machine; the paper's statement that "
+               "F13 = F14 = 0 over the transverse zone does not follow from its eqs. (20)–(29) "
+               "and is not reproduced." if support_model == "no-tension" else
+               "With the linear support model (eqs. 26–29 as printed) a negative value is a "
+               "tensile load that a wheel cannot carry: it lifts."))
+
+    specs = [
+        FigureSpec("fig3a", "spectrum", ("Gt_min_kN", "Gt_max_kN", "Fo_min_kN", "Fo_max_kN"),
+                   None, "Allowable load weight G_t and reduced force F_o",
+                   f"Fig. 3a. Allowable load weight G_t = g·m_t (the total mass at the load point, "
+                   f"tool included) and the reduced force F_o (the total weight of machine and "
+                   f"allowable load, eq. 14), minimum and maximum {over}. "
+                   f"{remarks.get('fig3a', '')} {estimated}"),
+        FigureSpec("fig3b", "spectrum", ("Mo_min_kNm", "Mo_max_kNm", "Mox_min_kNm",
+                                         "Mox_max_kNm"),
+                   None, "Reduced moment |M_o| and its component M_ox",
+                   f"Fig. 3b. Magnitude of the reduced moment M_o (eq. 15) about the centre of "
+                   f"the support plane and its component M_ox (about the axis across the "
+                   f"track), minimum and maximum {over}. M_ox = g·Σm·z grows as the boom turns "
+                   f"along the track, as in the paper. {estimated}"),
+    ]
+    for name, slew in (("fig4a", transverse), ("fig4b", longitudinal)):
+        specs.append(FigureSpec(
+            name, "field", ("Fo_kN",), slew,
+            f"Reduced force F_o at φ2 = {_fmt_angle(slew)}{_direction(slew)}",
+            f"Fig. {name[3:]}. Reduced force F_o (total weight of machine and allowable load) "
+            f"over the arm-tip coordinates X6 (reach from the slew axis) and Y6 (height above "
+            f"the support plane) at φ2 = {_fmt_angle(slew)}{_direction(slew)}; the paper's "
+            f"is at {'0°' if name == 'fig4a' else '90°'}. {cells} {estimated}"))
+    for name, slew in (("fig5a", transverse), ("fig5b", longitudinal)):
+        specs.append(FigureSpec(
+            name, "field", ("Mo_kNm",), slew,
+            f"Reduced moment |M_o| at φ2 = {_fmt_angle(slew)}{_direction(slew)}",
+            f"Fig. {name[3:]}. Magnitude of the reduced moment M_o over the arm-tip "
+            f"coordinates (X6, Y6) at φ2 = {_fmt_angle(slew)}{_direction(slew)}; the paper's "
+            f"is at {'0°' if name == 'fig5a' else '90°'}. {cells} {estimated}"))
+    for k, wheel_name in enumerate(WHEELS):
+        f = f"F{wheel_name[1:]}"
+        specs.append(FigureSpec(
+            f"fig6{'abcd'[k]}", "spectrum", (f"{f}_min_kN", f"{f}_max_kN"), None,
+            f"Wheel load on {wheel_name}",
+            f"Fig. 6{'abcd'[k]}. Load of wheel {wheel_name} on its rail, minimum and maximum "
+            f"{over}; support model {support_model}. {lift} {where} (paper: O11 at 38°). "
+            f"{estimated}"))
+    col = f"F{wheel[1:]}_kN"
+    specs.append(FigureSpec(
+        "fig7a", "field", (col,), field_slew,
+        f"Wheel load on {wheel} at φ2 = {_fmt_angle(field_slew)}",
+        f"Fig. 7a. Load of wheel {wheel}, the most loaded support of the sweep, over the "
+        f"arm-tip coordinates (X6, Y6) at φ2 = {_fmt_angle(field_slew)}"
+        f"{' (where the largest wheel load occurs)' if field_slew_deg is None else ''}; the "
+        f"paper's is O11 at 38°. {cells} {lift} {estimated}"))
+    specs.append(FigureSpec(
+        "fig7b", "field", ("mt_kg",), field_slew,
+        f"Allowable total mass m_t at φ2 = {_fmt_angle(field_slew)}",
+        f"Fig. 7b. Allowable total mass m_t at the load point (eq. 25, tool included) over "
+        f"the arm-tip coordinates (X6, Y6) at φ2 = {_fmt_angle(field_slew)}, the slew angle "
+        f"of Fig. 7a; the paper's is at 38°. {cells} {estimated}"))
+    return [FigureSpec(s.name, s.kind, s.columns, s.slew_deg, s.title,
+                       " ".join(s.caption.split())) for s in specs]
+
+
+# --------------------------------------------------------------------------------------
+# Drawing
+
+_LABELS = {
+    "Gt": ("G_t", "allowable load weight"),
+    "Fo": ("F_o", "reduced force"),
+    "Mo": ("|M_o|", "reduced moment"),
+    "Mox": ("M_ox", "moment component"),
+    "mt": ("m_t", "allowable total mass"),
+}
+_COLOURS = {"Gt": "#1f77b4", "Fo": "#d62728", "Mo": "#2ca02c", "Mox": "#9467bd",
+            "F11": "#1f77b4", "F12": "#ff7f0e", "F13": "#2ca02c", "F14": "#d62728"}
+_FIELD_UNITS = {"Fo_kN": ("F_o", "kN"), "Mo_kNm": ("|M_o|", "kNm"), "mt_kg": ("m_t", "kg")}
+
+
+def _slew_axis(ax: Axes, slews: FloatArray) -> None:
+    ax.set_xlabel("slew angle φ2 (°), from +x (across the track) toward +z (along it)")
+    if slews.size:
+        lo, hi = float(slews.min()), float(slews.max())
+        span = hi - lo
+        step = next((s for s in (1, 2, 5, 10, 15, 30, 45, 60, 90) if span / s <= 12), 90)
+        ax.xaxis.set_major_locator(MultipleLocator(step))
+        pad = max(span * 0.01, 0.5)
+        ax.set_xlim(lo - pad, hi + pad)
+    ax.grid(True, color="#e6e6e6", linewidth=0.6)
+
+
+def _spectrum_lines(ax: Axes, result: SweepResult, heads: tuple[str, ...], unit: str,
+                    names: dict[str, str]) -> None:
+    slews = _slews(result)
+    order = np.argsort(slews, kind="stable")
+    x = slews[order]
+    marker = "o" if x.size <= 24 else None
+    for head in heads:
+        lo = _col(result, f"{head}_min_{unit}")[order]
+        hi = _col(result, f"{head}_max_{unit}")[order]
+        colour = _COLOURS.get(head, "#333333")
+        ax.fill_between(x, lo, hi, color=colour, alpha=0.12, linewidth=0)
+        (line,) = ax.plot(x, hi, color=colour, linestyle="-", marker=marker, markersize=3,
+                          label=f"{names[head]}, maximum")
+        line.set_gid(f"{head}_max_{unit}")
+        (line,) = ax.plot(x, lo, color=colour, linestyle="--", marker=marker, markersize=3,
+                          label=f"{names[head]}, minimum")
+        line.set_gid(f"{head}_min_{unit}")
+
+
+def _spectrum_figure(result: SweepResult, spec: FigureSpec,
+                     wheel_ylim: tuple[float, float] | None) -> Figure:
+    fig = Figure(figsize=_SPECTRUM_SIZE, layout="constrained")
+    ax = fig.add_subplot()
+    slews = _slews(result)
+    heads = tuple(dict.fromkeys(c.split("_")[0] for c in spec.columns))
+    unit = spec.columns[0].split("_")[-1]
+    if spec.name == "fig3a":
+        names = {"Gt": "G_t = g·m_t", "Fo": "F_o"}
+        ax.set_ylabel("force (kN)")
+    elif spec.name == "fig3b":
+        names = {"Mo": "|M_o|", "Mox": "M_ox"}
+        ax.set_ylabel("moment (kNm)")
+    else:
+        wheel = f"O{heads[0][1:]}"
+        names = {heads[0]: f"{wheel}"}
+        ax.set_ylabel(f"wheel load on {wheel} (kN, compressive)")
+    _spectrum_lines(ax, result, heads, unit, names)
+    if spec.name.startswith("fig6"):
+        ax.axhline(0.0, color="#555555", linewidth=0.7)
+        if wheel_ylim is not None:
+            ax.set_ylim(*wheel_ylim)
+        support, wslew, wvalue = _largest_wheel(result)
+        if support == f"O{heads[0][1:]}" and wslew is not None and wvalue is not None:
+            ax.plot([wslew], [wvalue], marker="*", markersize=11, color="black",
+                    linestyle="none", label=f"largest wheel load, {wvalue:.1f} kN at "
+                                            f"φ2 = {wslew:g}°", gid="largest")
+        if result.settings.support == "linear":
+            ax.text(0.01, 0.02, "below 0: the wheel lifts (tension it cannot carry)",
+                    transform=ax.transAxes, fontsize=7, color="#555555")
+    _slew_axis(ax, slews)
+    ax.set_title(spec.title)
+    ax.legend(loc="best", framealpha=0.9)
+    return fig
+
+
+def _outside(outline: list[FloatArray], x_lo: float, x_hi: float, y_lo: float, y_hi: float
+             ) -> PathPatch:
+    """A white patch over the rectangle minus the regions inside ``outline``."""
+    outer = np.array([[x_lo, y_lo], [x_hi, y_lo], [x_hi, y_hi], [x_lo, y_hi], [x_lo, y_lo]])
+    paths = [MplPath(outer, closed=True)]
+    for line in outline:
+        x, y = line[:, 0], line[:, 1]
+        area = 0.5 * float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1]))
+        hole = line if area < 0 else line[::-1]  # clockwise: a hole under the nonzero rule
+        paths.append(MplPath(hole, closed=True))
+    patch = PathPatch(MplPath.make_compound_path(*paths), facecolor="white",
+                      edgecolor="none", zorder=1.5)
+    patch.set_gid("outside_mask")
+    return patch
+
+
+def _field_figure(result: SweepResult, spec: FigureSpec, cols: dict[str, NDArray[Any]],
+                  row: int, grid: CellGrid, outline: list[FloatArray],
+                  clim: tuple[float, float] | None) -> Figure:
+    column = spec.columns[0]
+    values = np.asarray(cols[column][row], dtype=float)
+    field = grid.reduce_max(values)
+    # Axes limits: the cells and the envelope, with a margin; the figure's height follows
+    # the field's aspect so that the field fills the width.
+    xs = [grid.x_edges[[0, -1]]] + [line[:, 0] for line in outline]
+    ys = [grid.y_edges[[0, -1]], np.zeros(1)] + [line[:, 1] for line in outline]
+    x_lo, x_hi = float(np.min(np.concatenate(xs))), float(np.max(np.concatenate(xs)))
+    y_lo, y_hi = float(np.min(np.concatenate(ys))), float(np.max(np.concatenate(ys)))
+    margin = 0.04 * max(x_hi - x_lo, y_hi - y_lo, 1.0)
+    x_lo, x_hi, y_lo, y_hi = x_lo - margin, x_hi + margin, y_lo - margin, y_hi + margin
+    aspect = (y_hi - y_lo) / max(x_hi - x_lo, 1.0)
+    axes_w = _FIELD_SIZE[0] - 1.9
+    height = min(max(axes_w * aspect + 1.9, 4.0), 9.0)
+    fig = Figure(figsize=(_FIELD_SIZE[0], height), layout="constrained")
+    ax = fig.add_subplot()
+    if column in _FIELD_UNITS:
+        symbol, unit = _FIELD_UNITS[column]
+    else:
+        symbol, unit = f"F{column[1:3]} on O{column[1:3]}", "kN"
+    vmin, vmax = clim if clim is not None else (None, None)
+    mesh = ax.pcolormesh(grid.x_edges, grid.y_edges, field, cmap="viridis", vmin=vmin,
+                         vmax=vmax, shading="flat", linewidth=0, antialiased=False)
+    mesh.set_gid("field")
+    if outline:
+        # Cells are square, the working field is not: cover what lies outside its envelope.
+        # (A mask, not a clip path: a clipped mesh costs a clip per cell in SVG.)
+        ax.add_patch(_outside(outline, x_lo, x_hi, y_lo, y_hi))
+    bar = fig.colorbar(mesh, ax=ax, shrink=0.85, pad=0.02)
+    bar.set_label(f"{symbol} ({unit}), cell maximum")
+    if "permitted" in cols:
+        # Payload mode: hatch the cells where no configuration permits the payload.
+        allowed = grid.reduce_any(np.asarray(cols["permitted"][row], dtype=bool))
+        blocked = grid.occupied() & ~allowed
+        if blocked.any():
+            rows_, cols_ = np.nonzero(blocked)
+            xe, ye = grid.x_edges, grid.y_edges
+            squares = [[(xe[c], ye[r]), (xe[c + 1], ye[r]), (xe[c + 1], ye[r + 1]),
+                        (xe[c], ye[r + 1])] for r, c in zip(rows_, cols_, strict=True)]
+            hatch = PolyCollection(squares, facecolors="none", edgecolors="#333333",
+                                   linewidths=0.0, hatch="////", zorder=1.2,
+                                   label="hatched: payload permitted nowhere in the cell")
+            hatch.set_gid("not_permitted")
+            ax.add_collection(hatch)
+    for k, line in enumerate(outline):
+        ax.plot(line[:, 0], line[:, 1], color="#222222", linestyle="--", linewidth=0.8,
+                label="envelope of the working field" if k == 0 else None, gid="envelope",
+                zorder=3)
+    ax.axhline(0.0, color="#8b4513", linewidth=1.2, label="support plane Y6 = 0", zorder=3)
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(y_lo, y_hi)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("X6, horizontal reach of the arm tip from the slew axis (mm)")
+    ax.set_ylabel("Y6, height of the arm tip above the support plane (mm)")
+    ax.set_title(spec.title)
+    ax.grid(True, color="#d9d9d9", linewidth=0.4)
+    ax.set_axisbelow(False)
+    if not field.mask.all():
+        best = np.unravel_index(int(np.argmax(field.filled(-np.inf))), field.shape)
+        xc = 0.5 * (grid.x_edges[best[1]] + grid.x_edges[best[1] + 1])
+        yc = 0.5 * (grid.y_edges[best[0]] + grid.y_edges[best[0] + 1])
+        ax.plot([xc], [yc], marker="P", markersize=9, markerfacecolor="white",
+                markeredgecolor="black", markeredgewidth=0.8, linestyle="none", zorder=4,
+                label=f"largest: {float(field.max()):,.1f} {unit}", gid="field_max")
+    legend = fig.legend(loc="outside lower center", ncol=2, frameon=False, fontsize=7.5,
+                        title=f"each {grid.cell_mm:g} mm × {grid.cell_mm:g} mm cell: the maximum "
+                              f"over the configurations whose tip is in it\n"
+                              f"({values.size} configurations in all); white: not reached")
+    legend.get_title().set_fontsize(7.5)
+    return fig
+
+
+def _field_columns(result: SweepResult, slews: list[float]) -> dict[float, dict[str, Any]]:
+    """Position columns at each slew angle of ``slews`` (one engine evaluation)."""
+    unique = sorted(set(slews))
+    cols = result.columns(unique)
+    return {s: {"cols": cols, "row": i} for i, s in enumerate(unique)}
+
+
+def build_figures(result: SweepResult, field_slew_deg: float | None = None
+                  ) -> dict[str, tuple[FigureSpec, Figure]]:
+    """Every figure of :data:`FIGURE_NAMES`, built but not saved.
+
+    Parameters
+    ----------
+    result
+        A sweep (:func:`railspectrum.sweep.run_sweep`).
+    field_slew_deg
+        Slew angle of Figs. 7a and 7b, degrees (default: where the largest wheel load
+        occurs).
+
+    Returns
+    -------
+    dict
+        Name → (its :class:`FigureSpec`, the matplotlib figure). Lines carry a ``gid``
+        naming the spectrum column they plot; a field's mesh has ``gid`` ``"field"``.
+    """
+    from railspectrum.drawing import working_field_outline
+
+    specs = figure_specs(result, field_slew_deg)
+    out: dict[str, tuple[FigureSpec, Figure]] = {}
+    with _style():
+        field_specs = [s for s in specs if s.kind == "field"]
+        at = _field_columns(result, [float(s.slew_deg) for s in field_specs
+                                     if s.slew_deg is not None])
+        pose = result.engine.pose
+        grid = cell_grid(pose.u["O6"], pose.v["O6"])
+        outline = working_field_outline(result.machine)
+        # Shared colour limits for the pairs the paper compares (4a/4b, 5a/5b).
+        clims: dict[str, tuple[float, float]] = {}
+        for column in ("Fo_kN", "Mo_kNm"):
+            vals = [np.asarray(at[float(s.slew_deg)]["cols"][column]  # type: ignore[arg-type]
+                               [at[float(s.slew_deg)]["row"]])  # type: ignore[arg-type]
+                    for s in field_specs if s.columns[0] == column]
+            if vals and np.concatenate(vals).size and np.isfinite(np.concatenate(vals)).any():
+                joined = np.concatenate(vals)
+                clims[column] = (float(np.nanmin(joined)), float(np.nanmax(joined)))
+        wheel_cols = [c for s in specs if s.name.startswith("fig6") for c in s.columns]
+        wvals = np.concatenate([_col(result, c) for c in wheel_cols])
+        wvals = wvals[np.isfinite(wvals)]
+        wheel_ylim = None
+        if wvals.size:
+            lo, hi = min(0.0, float(wvals.min())), float(wvals.max())
+            pad = 0.05 * max(hi - lo, 1.0)
+            wheel_ylim = (lo - (pad if lo < 0 else 0.0), hi + pad)
+        for spec in specs:
+            if spec.kind == "spectrum":
+                fig = _spectrum_figure(result, spec, wheel_ylim)
+            else:
+                entry = at[float(spec.slew_deg)]  # type: ignore[arg-type]
+                fig = _field_figure(result, spec, entry["cols"], entry["row"], grid, outline,
+                                    clims.get(spec.columns[0]))
+            out[spec.name] = (spec, fig)
+    return out
+
+
+def _save(fig: Figure, spec: FigureSpec, path: Path, fmt: str) -> None:
+    from railspectrum.outputs import atomic_path
+
+    with _style(), atomic_path(path) as tmp:
+        if fmt == "png":
+            fig.savefig(tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": 4},
+                        metadata={"Software": "railspectrum (matplotlib Agg)",
+                                  "Title": spec.title, "Description": spec.caption})
+        else:
+            fig.savefig(tmp, format="svg",
+                        metadata={"Date": None, "Creator": "railspectrum (matplotlib)",
+                                  "Title": spec.title, "Description": spec.caption})
+
+
+def write_figures(result: SweepResult, out_dir: Path, field_slew_deg: float | None = None
+                  ) -> list[Path]:
+    """Write every figure as ``out_dir/figures/NAME.png`` and ``NAME.svg``.
+
+    Parameters
+    ----------
+    result
+        A sweep (:func:`railspectrum.sweep.run_sweep`); ``result.positions`` is not needed.
+    out_dir
+        The run's output folder; the figures go into its ``figures/`` subfolder.
+    field_slew_deg
+        Slew angle of Figs. 7a and 7b, degrees (default: where the largest wheel load
+        occurs, ``summary["results"]["largest_wheel_load_kN"]["slew_deg"]``).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, PNG then SVG for each figure in :data:`FIGURE_NAMES` order.
+    """
+    global _PENDING
+    folder = Path(out_dir) / "figures"
+    figures = build_figures(result, field_slew_deg)
+    names = list(figures)
+    _PENDING = (figures, folder)
+    try:
+        workers = min(2, os.cpu_count() or 1)
+        if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+            # Rendering is the slow part and each figure is independent: render them in
+            # forked workers that inherit the built figures (the bytes do not change).
+            with multiprocessing.get_context("fork").Pool(workers) as pool:
+                done = pool.map(_render, names, chunksize=1)
+        else:
+            done = [_render(name) for name in names]
+    finally:
+        _PENDING = None
+    return [path for paths in done for path in paths]
+
+
+#: The figures being written by :func:`write_figures` (read by forked workers).
+_PENDING: tuple[dict[str, tuple[FigureSpec, Figure]], Path] | None = None
+
+
+def _render(name: str) -> list[Path]:
+    """Lay out figure ``name`` of :data:`_PENDING` once, then save it as PNG and SVG."""
+    assert _PENDING is not None
+    figures, folder = _PENDING
+    spec, fig = figures[name]
+    with _style():
+        fig.set_dpi(DPI)
+        fig.draw_without_rendering()
+    fig.set_layout_engine("none")
+    paths = []
+    for fmt in ("png", "svg"):
+        path = folder / f"{name}.{fmt}"
+        _save(fig, spec, path, fmt)
+        paths.append(path)
+    return paths
+

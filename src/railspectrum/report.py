@@ -1,0 +1,624 @@
+"""``report.html``: one self-contained page that documents a sweep.
+
+:func:`write_report` writes a single HTML file with everything inline (images as base64
+PNG data URIs, styles in the page, no scripts, no external resources), so that it can be
+mailed, archived and opened offline:
+
+1. the machine: its name, the machine file and its sha256 (from ``summary.json``), and its
+   parameters in the form of the paper's Table 1 (parameter, label, value, unit), with the
+   values that are estimates rather than data (the machine file's ``estimated_keys``)
+   marked;
+2. a drawing of the machine at the configuration of the largest wheel load
+   (:func:`railspectrum.drawing.machine_figure`);
+3. the sweep's settings and support model, and the headline results;
+4. every figure (:mod:`railspectrum.figures`) with its caption: what it shows and where
+   it differs from the paper's;
+5. a lift-capacity chart, if one is given (any long-form table with columns ``slew``,
+   ``height_mm``, ``radius_mm`` and ``payload_kg``, shown as one grid per slew angle;
+   other tables as they are);
+6. the model's assumptions and the errata of the paper it corrects.
+
+All text from the machine file, the summary and the chart is escaped.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
+
+from railspectrum.machine import Machine
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+
+    from railspectrum.sweep import SweepResult
+
+__all__ = ["Table1Row", "table1_rows", "write_report"]
+
+
+# --------------------------------------------------------------------------------------
+# Table 1
+
+
+@dataclass(frozen=True)
+class Table1Row:
+    """One row of the machine's parameter table.
+
+    Attributes
+    ----------
+    name
+        Parameter name, in the words of the paper's Table 1 where it has the parameter.
+    label
+        The paper's symbol.
+    value
+        The value as text (several values separated by ``/``, as in the paper).
+    unit
+        Unit (``-`` for none).
+    keys
+        The machine-file keys the value comes from.
+    estimated
+        The keys among ``keys`` whose values are estimates (``estimated_keys``).
+    """
+
+    name: str
+    label: str
+    value: str
+    unit: str
+    keys: tuple[str, ...]
+    estimated: tuple[str, ...]
+
+
+def _num(x: float) -> str:
+    if isinstance(x, int) or float(x).is_integer():
+        return f"{x:.0f}"
+    return f"{x:.6g}"
+
+
+def _vec(v: Sequence[float]) -> str:
+    return "/".join(_num(x) for x in v)
+
+
+def table1_rows(machine: Machine) -> list[Table1Row]:
+    """The machine's parameters in the form of the paper's Table 1, with estimates marked."""
+    est = set(machine.estimated_keys)
+    rows: list[Table1Row] = []
+
+    def add(name: str, label: str, value: str, unit: str, *keys: str) -> None:
+        rows.append(Table1Row(name, label, value, unit, keys,
+                              tuple(k for k in keys if k in est)))
+
+    u, p, t = machine.undercarriage, machine.platform, machine.track
+    add("Coordinates of the kinematic length s1 of the member L1", "s1x/s1y",
+        _vec(u.slew_joint_mm), "mm", "undercarriage.slew_joint_mm")
+    add("Track width", "2×a1", f"2×{_num(t.half_gauge_mm)}", "mm", "track.half_gauge_mm")
+    add("Railway wheel span", "2×b1", f"2×{_num(t.half_wheelbase_mm)}", "mm",
+        "track.half_wheelbase_mm")
+    cant = getattr(t, "cant_mm", None)
+    if cant is not None:
+        add("Cant of the track (positive raises the rail at +x)", "h", _num(cant), "mm",
+            "track.cant_mm")
+        if cant:
+            add("Cant base (distance of the rails' running surfaces)", "-",
+                _num(getattr(t, "cant_base_mm", 0.0)), "mm", "track.cant_base_mm")
+    gradient = getattr(t, "gradient_permille", None)
+    if gradient is not None:
+        add("Gradient of the track (positive rises toward +z)", "p", _num(gradient), "‰",
+            "track.gradient_permille")
+    limit = getattr(t, "max_wheel_load_kN", None)
+    if limit is not None:
+        add("Largest wheel load the track may take", "-", _num(limit), "kN",
+            "track.max_wheel_load_kN")
+    add("Member mass L1", "m1", _num(u.mass_kg), "kg", "undercarriage.mass_kg")
+    add("Centre of mass of L1 (absolute x across, y up, z along the track)", "t1x/t1y/t1z",
+        _vec(u.com_mm), "mm", "undercarriage.com_mm")
+    add("Coordinates of the kinematic length s2 of the member L2", "s2x/s2y",
+        _vec(p.boom_joint_mm), "mm", "platform.boom_joint_mm")
+    add("Member mass L2", "m2", _num(p.mass_kg), "kg", "platform.mass_kg")
+    add("Centre of mass of L2 (platform frame)", "t2x/t2y", _vec(p.com_mm), "mm",
+        "platform.com_mm")
+    for k, link in enumerate(machine.links):
+        i, key = k + 3, f"links[{k + 1}]"
+        add(f"Kinematic length s{i} of the member L{i} ({link.name})", f"s{i}",
+            _num(link.length_mm), "mm", f"{key}.length_mm")
+        add(f"Member mass L{i}", f"m{i}", _num(link.mass_kg), "kg", f"{key}.mass_kg")
+        add(f"Centre of mass of L{i} (link frame)", f"t{i}x/t{i}y", _vec(link.com_mm), "mm",
+            f"{key}.com_mm")
+    for k, cyl in enumerate(machine.cylinders):
+        i, key = k + 3, f"cylinders[{k + 1}]"
+        count = f"{cyl.count}×" if cyl.count > 1 else ""
+        add(f"Diameter of hydraulic cylinder piston/rod C{i} ({cyl.name})",
+            f"{count}d{i}1/d{i}2", f"{count}{_num(cyl.bore_mm)}/{_num(cyl.rod_mm)}", "mm",
+            f"{key}.count", f"{key}.bore_mm", f"{key}.rod_mm")
+        add(f"Mass of one cylinder C{i} (half at each pin)", f"mc{i}", _num(cyl.mass_kg),
+            "kg", f"{key}.mass_kg")
+        add(f"Pin B of C{i} on the preceding member (its frame, from O{i})", f"b{i}x/b{i}y",
+            _vec(cyl.base_pin_mm), "mm", f"{key}.base_pin_mm")
+        add(f"Pin A of C{i} on L{i} (its frame, from O{i})", f"a{i}x/a{i}y",
+            _vec(cyl.rod_pin_mm), "mm", f"{key}.rod_pin_mm")
+        add(f"Length of C{i}, retracted/extended (pin to pin)", f"c{i}p/c{i}k",
+            f"{_num(cyl.length_min_mm)}/{_num(cyl.length_max_mm)}", "mm",
+            f"{key}.length_min_mm", f"{key}.length_max_mm")
+        add(f"Assembly of C{i} (mirror solution of the cylinder triangle)", "-",
+            f"{cyl.assembly:+d}", "-", f"{key}.assembly")
+    cyls = machine.cylinders
+    same_eta = len({c.efficiency for c in cyls}) == 1
+    same_p = len({(c.supply_pressure_mpa, c.return_pressure_mpa) for c in cyls}) == 1
+    if same_eta:
+        add("Mechanical efficiency of hydraulic cylinders", "η_cm", _num(cyls[0].efficiency),
+            "-", *(f"cylinders[{k + 1}].efficiency" for k in range(3)))
+    else:
+        for k, c in enumerate(cyls):
+            add(f"Mechanical efficiency of C{k + 3}", f"η_cm{k + 3}", _num(c.efficiency), "-",
+                f"cylinders[{k + 1}].efficiency")
+    if same_p:
+        add("Pressure in the supply/return lines of hydraulic cylinders", "p_i1/p_i2",
+            f"{_num(cyls[0].supply_pressure_mpa)}/{_num(cyls[0].return_pressure_mpa)}", "MPa",
+            *(f"cylinders[{k + 1}].{n}" for k in range(3)
+              for n in ("supply_pressure_mpa", "return_pressure_mpa")))
+    else:
+        for k, c in enumerate(cyls):
+            add(f"Pressure in the supply/return lines of C{k + 3}", f"p{k + 3}1/p{k + 3}2",
+                f"{_num(c.supply_pressure_mpa)}/{_num(c.return_pressure_mpa)}", "MPa",
+                f"cylinders[{k + 1}].supply_pressure_mpa",
+                f"cylinders[{k + 1}].return_pressure_mpa")
+    tool = machine.tool
+    add(f"Mass of the tool L6 ({tool.name}), part of m_t", "m6", _num(tool.mass_kg), "kg",
+        "tool.mass_kg")
+    add("Load point below the arm tip O6", "-", _num(tool.load_offset_mm), "mm",
+        "tool.load_offset_mm")
+    s = machine.safety
+    add("Coefficient of static stability (eq. 20)", "k_s", _num(s.stability_factor), "-",
+        "safety.stability_factor")
+    add("Hydraulic safety factor (eq. 22)", "k_h", _num(s.hydraulic_factor), "-",
+        "safety.hydraulic_factor")
+    wf = machine.working_field
+    add("Working field: smallest reach of the arm tip", "-", _num(wf.min_reach_mm), "mm",
+        "working_field.min_reach_mm")
+    for attr, name, unit in (("max_reach_mm", "largest reach of the arm tip", "mm"),
+                             ("min_height_mm", "lowest arm tip", "mm"),
+                             ("max_height_mm", "highest arm tip", "mm"),
+                             ("slew_min_deg", "smallest slew angle", "°"),
+                             ("slew_max_deg", "largest slew angle", "°")):
+        value = getattr(wf, attr)
+        if value is not None:
+            add(f"Working field: {name}", "-", _num(value), unit, f"working_field.{attr}")
+    return rows
+
+
+# --------------------------------------------------------------------------------------
+# HTML pieces
+
+_E = html.escape
+
+_CSS = """
+body { font-family: Georgia, "Times New Roman", serif; color: #1a1a1a; max-width: 60em;
+       margin: 2em auto; padding: 0 1.2em; line-height: 1.45; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { font-size: 1.25em; margin-top: 2em; border-bottom: 1px solid #ccc; padding-bottom: 0.2em; }
+h3 { font-size: 1.05em; margin-top: 1.4em; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
+th, td { border: 1px solid #cfcfcf; padding: 0.25em 0.55em; text-align: left;
+         vertical-align: top; }
+th { background: #f1f1f1; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+tr.estimated td { background: #fff6e0; }
+span.badge { font-size: 0.78em; background: #e8a33d; color: white; border-radius: 3px;
+             padding: 0 0.35em; margin-left: 0.3em; font-family: sans-serif; }
+code, .mono { font-family: "DejaVu Sans Mono", Consolas, monospace; font-size: 0.88em;
+              word-break: break-all; }
+figure { margin: 1.6em 0; }
+figure img { max-width: 100%; height: auto; border: 1px solid #e3e3e3; }
+figcaption { font-size: 0.92em; color: #333; margin-top: 0.4em; }
+.meta { color: #555; }
+table.chart td { text-align: right; font-variant-numeric: tabular-nums; }
+"""
+
+
+def _b64_png(data: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+
+
+def _png_text(data: bytes) -> dict[str, str]:
+    """Text metadata of a PNG (tEXt, iTXt): the figures' Title and Description."""
+    from PIL import Image
+
+    try:
+        with Image.open(io.BytesIO(data)) as img:
+            text = getattr(img, "text", {}) or {}
+            return {str(k): str(v) for k, v in text.items()}
+    except Exception:  # a PNG that PIL cannot read still goes in, without a caption
+        return {}
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return "—"
+        if value.is_integer() and abs(value) < 1e15:
+            return f"{value:.0f}"
+        return f"{value:.6g}"
+    if isinstance(value, list | tuple):
+        return ", ".join(_fmt(v) for v in value)
+    if isinstance(value, dict):
+        return "; ".join(f"{k} {_fmt(v)}" for k, v in value.items())
+    return str(value)
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> Iterable[tuple[str, Any]]:
+    for key, value in d.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and key != "tip_mm":
+            yield from _flatten(value, f"{name}.")
+        else:
+            yield name, value
+
+
+def _kv_table(pairs: Iterable[tuple[str, Any]]) -> str:
+    rows = "".join(f"<tr><th>{_E(k)}</th><td>{_E(_fmt(v))}</td></tr>" for k, v in pairs)
+    return f"<table>{rows}</table>"
+
+
+def _table1(machine: Machine) -> str:
+    rows = []
+    for r in table1_rows(machine):
+        mark = ""
+        cls = ""
+        if r.estimated:
+            cls = ' class="estimated"'
+            which = "" if len(r.estimated) == len(r.keys) else \
+                " (" + ", ".join(r.estimated) + ")"
+            mark = f'<span class="badge">estimate</span>{_E(which)}'
+        keys = ", ".join(r.keys)
+        rows.append(f"<tr{cls}><td>{_E(r.name)}</td><td>{_E(r.label)}</td>"
+                    f'<td class="num">{_E(r.value)}</td><td>{_E(r.unit)}</td>'
+                    f'<td>{mark}</td><td><code>{_E(keys)}</code></td></tr>')
+    n_est = sum(1 for r in table1_rows(machine) if r.estimated)
+    return (f"<p>{n_est} of {len(rows)} rows hold values that the machine file marks as "
+            f"estimates (<code>estimated_keys</code>), shaded and labelled "
+            f'<span class="badge">estimate</span>; the others are data (for the built-in '
+            f"machine: the paper's Table 1).</p>"
+            "<table><tr><th>Parameter name</th><th>Label</th><th>Value</th><th>Unit</th>"
+            "<th>Source</th><th>Machine-file key</th></tr>" + "".join(rows) + "</table>")
+
+
+def _fixed(value: Any, digits: int) -> str:
+    """A number to ``digits`` decimals ("—" if missing); a list of them, comma-separated."""
+    if isinstance(value, list | tuple):
+        return ", ".join(_fixed(v, digits) for v in value)
+    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+        return f"{value:.{digits}f}"
+    return "—"
+
+
+def _where(m: dict[str, Any]) -> str:
+    tip = m.get("tip_mm") or {}
+    return (f"at φ2 = {_E(_fmt(m.get('slew_deg')))}°, strokes C3, C4, C5 = "
+            f"{_E(_fixed(m.get('strokes_mm'), 1))} mm, arm tip at reach "
+            f"{_E(_fixed(tip.get('reach'), 0))} mm, height {_E(_fixed(tip.get('height'), 0))} mm")
+
+
+def _results(summary: dict[str, Any]) -> str:
+    r = summary.get("results", {})
+    parts = []
+    w = r.get("largest_wheel_load_kN") or {}
+    if w.get("value") is not None:
+        parts.append(f"<li><b>Largest wheel load:</b> {_E(_fixed(w['value'], 1))} kN on "
+                     f"{_E(str(w.get('support')))} {_where(w)}.</li>")
+    else:
+        parts.append("<li><b>Largest wheel load:</b> none (no position in the working "
+                     "field).</li>")
+    for key, what in (("smallest_allowable_mass_kg", "Smallest allowable total mass"),
+                      ("largest_allowable_mass_kg", "Largest allowable total mass")):
+        m = r.get(key) or {}
+        if m.get("value") is None:
+            continue
+        parts.append(f"<li><b>{what}:</b> {_E(_fixed(m['value'], 0))} kg (tool included), "
+                     f"limited by {_E(str(m.get('limited_by')))}, {_where(m)}.</li>")
+    share = r.get("limited_by_share") or {}
+    if share:
+        text = ", ".join(f"{_E(str(k))} {100 * float(v):.1f} %" for k, v in share.items())
+        parts.append(f"<li><b>Governing limit</b> (share of all configurations): {text}.</li>")
+    shown = {"largest_wheel_load_kN", "smallest_allowable_mass_kg",
+             "largest_allowable_mass_kg", "limited_by_share"}
+    others = {k: v for k, v in r.items() if k not in shown}
+    more = f"<p>Further results of <code>summary.json</code>:</p>{_kv_table(_flatten(others))}" \
+        if others else ""
+    return "<ul>" + "".join(parts) + "</ul>" + more
+
+
+def _figures(figures: Sequence[Path]) -> str:
+    out = []
+    pngs = [Path(p) for p in figures if Path(p).suffix.lower() == ".png"]
+    for path in pngs:
+        data = path.read_bytes()
+        text = _png_text(data)
+        title = text.get("Title", path.stem)
+        caption = text.get("Description", "")
+        svg = path.with_suffix(".svg")
+        files = f"figures/{path.name}" + (f", figures/{svg.name}" if svg in
+                                          [Path(f) for f in figures] else "")
+        out.append(f'<figure id="{_E(path.stem)}"><img src="{_b64_png(data)}" '
+                   f'alt="{_E(title)}"><figcaption><b>{_E(path.stem)}: {_E(title)}.</b> '
+                   f"{_E(caption)} <span class=\"meta\">({_E(files)})</span>"
+                   f"</figcaption></figure>")
+    if not out:
+        return "<p>No figures were written.</p>"
+    return "".join(out)
+
+
+def _drawing(result: SweepResult) -> str:
+    """The machine at the configuration of the largest wheel load (or mid-stroke)."""
+    import matplotlib
+
+    from railspectrum.drawing import machine_figure, nominal_strokes
+    from railspectrum.figures import rc_params
+
+    w = result.summary.get("results", {}).get("largest_wheel_load_kN") or {}
+    if w.get("strokes_mm") and w.get("slew_deg") is not None:
+        slew, strokes = float(w["slew_deg"]), [float(x) for x in w["strokes_mm"]]
+        what = ("at the configuration of the largest wheel load of the sweep "
+                f"(φ2 = {slew:g}°)")
+    else:
+        slew, strokes = 0.0, list(nominal_strokes(result.machine))
+        what = "at mid-stroke, φ2 = 0°"
+    with matplotlib.rc_context(cast(Any, rc_params())):
+        fig, _ = machine_figure(result.machine, slew, strokes, result.settings.support)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=100, metadata={"Software": "railspectrum"})
+    return (f'<figure id="machine"><img src="{_b64_png(buf.getvalue())}" alt="drawing of the '
+            f'machine"><figcaption><b>The machine</b> {_E(what)}: side view in the boom plane '
+            f"(links, cylinders, pins, mass centres, the load point with its allowable total "
+            f"mass, the envelope of the working field) and plan view of the support "
+            f"rectangle with the wheel loads and the point where the resultant weight meets "
+            f"the support plane. Drawn from the machine file: check that it is the machine "
+            f"you meant.</figcaption></figure>")
+
+
+def _chart(chart: pa.Table) -> str:
+    names = list(chart.column_names)
+    rows = chart.to_pylist()
+    head = (f"<p>{len(rows)} rows, columns {_E(', '.join(names))}. Payload = allowable "
+            f"total mass minus the tool.</p>")
+    if {"slew", "height_mm", "radius_mm", "payload_kg"} <= set(names):
+        by_slew: dict[Any, list[dict[str, Any]]] = {}
+        for row in rows:
+            by_slew.setdefault(row["slew"], []).append(row)
+        parts = [head]
+        for slew, items in by_slew.items():
+            radii = sorted({float(r["radius_mm"]) for r in items if r["radius_mm"] is not None})
+            heights = sorted({float(r["height_mm"]) for r in items
+                              if r["height_mm"] is not None}, reverse=True)
+            cell = {(float(r["height_mm"]), float(r["radius_mm"])): r for r in items
+                    if r["height_mm"] is not None and r["radius_mm"] is not None}
+            header = "".join(f"<th>{_E(_fmt(x))}</th>" for x in radii)
+            body = []
+            for h in heights:
+                tds = []
+                for x in radii:
+                    r = cell.get((h, x))
+                    if r is None or r.get("payload_kg") is None:
+                        tds.append("<td></td>")
+                        continue
+                    why = ""
+                    if r.get("limit") is not None:
+                        why = f"limited by {r['limit']}"
+                        if r.get("governing_slew_deg") is not None:
+                            why += f" at φ2 = {_fmt(r['governing_slew_deg'])}°"
+                    tip = f' title="{_E(why)}"' if why else ""
+                    tds.append(f"<td{tip}>{_E(_fmt(round(float(r['payload_kg']))))}</td>")
+                body.append(f"<tr><th>{_E(_fmt(h))}</th>{''.join(tds)}</tr>")
+            text = str(slew) if isinstance(slew, str) else _fmt(slew)
+            label = f"{text}°" if re.fullmatch(r"[+-]?\d+(\.\d+)?", text) else text
+            parts.append(f"<h3>Slew {_E(str(label))}</h3><p>Payload (kg) by height (rows, mm) "
+                         f"and radius (columns, mm); hover a value for its governing "
+                         f"limit.</p><table class=\"chart\"><tr><th>height \\ radius</th>"
+                         f"{header}</tr>{''.join(body)}</table>")
+        return "".join(parts)
+    header = "".join(f"<th>{_E(n)}</th>" for n in names)
+    table_body = "".join("<tr>" + "".join(f"<td>{_E(_fmt(r[n]))}</td>" for n in names)
+                         + "</tr>" for r in rows)
+    return head + f"<table class=\"chart\"><tr>{header}</tr>{table_body}</table>"
+
+
+_ASSUMPTIONS = [
+    ("Frames and signs",
+     "Absolute frame OXYZ with its origin at the centre of the support plane (the plane of "
+     "the four wheel–rail contacts): x across the track, y up, z along the track. The wheels "
+     "are O11 (+a1, +b1), O12 (+a1, −b1), O13 (−a1, +b1), O14 (−a1, −b1). The slew angle φ2 "
+     "is measured from +x toward +z: 0° is the boom across the track, 90° along it."),
+    ("Track geometry",
+     "Level track unless the machine file gives a cant or a gradient; then gravity is "
+     "tilted in the machine's frame and every weight's moment uses its mass centre's height. "
+     "The paper assumes a horizontal track."),
+    ("Wheel loads are compressive, positive",
+     "The paper's F11…F14 (eqs. 26–29) are signed components along +y, negative for a wheel "
+     "pressing on its rail. This report gives the force each wheel puts on its rail, "
+     "positive: −F of the paper."),
+    ("Support model",
+     "no-tension (default): a wheel cannot pull the rail; where the linear distribution of "
+     "eqs. 26–29 would put a wheel in tension, that wheel lifts and the other three carry "
+     "the machine (statically determinate). linear: eqs. 26–29 as printed, negative values "
+     "kept and meaning lift-off. Both balance the total weight and moments exactly. The "
+     "paper's statement that F13 = F14 = 0 over the transverse zone does not follow from its "
+     "eqs. 20–29 and is not reproduced."),
+    ("Stability",
+     "The tipping lines are the four edges of the support rectangle; for each edge the "
+     "machine's restoring moment must be at least k_s times the load's tipping moment "
+     "(eq. 20), which gives the same m_ts as the paper's projection onto the boom-plane "
+     "normal through S (eqs. 12, 16, 21) when all masses lie in the boom plane, and stays "
+     "right when they do not. A load point inside the support rectangle cannot tip the "
+     "machine: stability sets no limit there (unlimited, not a large number)."),
+    ("Hydraulics",
+     "The force a cylinder must give is linear in the load mass; m_ti is the largest load "
+     "for which it stays between the cylinder's full pull and full push (eq. 22–24). Where a "
+     "cylinder cannot hold even the empty chain the allowable load is 0. m_t = min(m_ts, "
+     "m_t3, m_t4, m_t5) (eq. 25) is the total mass at the load point, tool included."),
+    ("Erratum, eq. (12)",
+     "The switch angle between the two branches of the point S is arctan(b1/a1) (73.4° for "
+     "Table 1), not arctan(a1/b1) as printed: the ray at φ2 meets the edge x = a1 at "
+     "(a1, a1·tan φ2) while a1·tan φ2 ≤ b1."),
+    ("Erratum, eq. (24)",
+     "In the pull force π/4·[(d_i1² − d_i2²)·p_i1 − d_i1²·p_i2]·η·n the printed d_3l is "
+     "d_i1."),
+    ("Erratum, eq. (22)",
+     "The printed (e_ci × a_i)·e_i is the moment of a unit pull; the moment of the extending "
+     "force applied at pin A is (a_i × e_ci)·e_i, which the code uses with push positive. "
+     "With the printed order the terms of eq. (22) cannot balance for a boom held up by a "
+     "pushing cylinder."),
+    ("Estimated parameters",
+     "Table 1 gives lengths, masses, cylinder sizes and pressures but no centres of mass, "
+     "cylinder pins, stroke limits, cylinder masses, tool, k_s or k_h. The built-in machine "
+     "completes it with engineering estimates (marked in the table above), so its numbers "
+     "differ from the paper's; the paper's shapes and trends are the comparison."),
+    ("The sweep",
+     "The cylinder strokes over a grid of n values per cylinder (n³ positions; the paper's "
+     "5,000 positions are n = 17) for each slew angle; poses with the arm tip nearer the "
+     "slew axis than the working field's smallest reach are left out. Spectra are the "
+     "minimum and maximum over the positions at each slew angle; fields over (X6, Y6) show "
+     "the maximum per cell."),
+]
+
+
+def _assumptions() -> str:
+    items = "".join(f"<li><b>{_E(t)}.</b> {_E(x)}</li>" for t, x in _ASSUMPTIONS)
+    return f"<ul>{items}</ul>"
+
+
+def _headline(value: Any, where: dict[str, Any], unit: str, digits: int) -> str:
+    if value is None:
+        return "—"
+    at = f"{where['support']}, " if "support" in where else ""
+    return f"{_fixed(value, digits)} {unit} ({at}φ2 = {_fmt(where.get('slew_deg'))}°)"
+
+
+def _comparison(summary: dict[str, Any], level: dict[str, Any]) -> str:
+    """Headline results on level track beside those on the track of the sweep."""
+    track = summary.get("settings", {}).get("track", {})
+    here = (f"cant {_fmt(track.get('cant_mm'))} mm, gradient "
+            f"{_fmt(track.get('gradient_permille'))} ‰")
+    rows = []
+    for key, what, unit, digits in (
+            ("largest_wheel_load_kN", "largest wheel load", "kN", 1),
+            ("smallest_allowable_mass_kg", "smallest allowable total mass", "kg", 0),
+            ("largest_allowable_mass_kg", "largest allowable total mass", "kg", 0),
+            ("largest_track_force_kN", "largest force on the track in its plane", "kN", 1)):
+        a = (level.get("results", {}).get(key) or {})
+        b = (summary.get("results", {}).get(key) or {})
+        va, vb = a.get("value"), b.get("value")
+        change = ""
+        if va and vb is not None:
+            change = f"{100.0 * (vb - va) / va:+.1f} %"
+        rows.append(f"<tr><th>{_E(what)}</th><td>{_E(_headline(va, a, unit, digits))}</td>"
+                    f"<td>{_E(_headline(vb, b, unit, digits))}</td><td>{_E(change)}</td></tr>")
+    return (f"<p>The same sweep on level track and on the track asked for ({_E(here)}).</p>"
+            f"<table class=\"kv\"><tr><th></th><th>level track</th><th>{_E(here)}</th>"
+            f"<th>change</th></tr>{''.join(rows)}</table>")
+
+
+def report_html(result: SweepResult, figures: Sequence[Path],
+                chart: pa.Table | None = None, drawing: bool = True, *,
+                chart_fragment: str | None = None, chart_png: Path | None = None,
+                level_summary: dict[str, Any] | None = None) -> str:
+    """The text of ``report.html`` (see :func:`write_report`)."""
+    summary = result.summary
+    mach = summary.get("machine", {})
+    machine = result.machine
+    name = str(mach.get("name", machine.name))
+    settings = summary.get("settings", {})
+    program = str(summary.get("program", "railspectrum"))
+    sections = [
+        f"<h1>Load spectrum of the railway track: {_E(name)}</h1>",
+        f"<p class=\"meta\">{_E(program)}. Machine file <code>{_E(str(mach.get('file', '')))}"
+        f"</code>, sha256 <code class=\"mono\">{_E(str(mach.get('sha256', '')))}</code>; "
+        f"support model <b>{_E(str(settings.get('support_model', result.settings.support)))}"
+        f"</b>.</p>",
+        "<h2>The machine</h2>",
+    ]
+    for label, value in (("Source", machine.source), ("Notes", machine.notes)):
+        if value:
+            sections.append(f"<p><b>{label}:</b> {_E(value)}</p>")
+    sections.append(_table1(machine))
+    if drawing:
+        sections.append(_drawing(result))
+    sections += [
+        "<h2>The sweep</h2>",
+        _kv_table(_flatten(settings)),
+        "<h2>Results</h2>",
+        _results(summary),
+        *(["<h3>Level track and the track asked for</h3>", _comparison(summary, level_summary)]
+          if level_summary is not None else []),
+        "<h2>Figures</h2>",
+        "<p>The figures of Section 3 of the paper (Figs. 3–7), drawn from the same numbers as "
+        "<code>spectrum.csv</code> and <code>positions.parquet</code>.</p>",
+        _figures(figures),
+    ]
+    if chart_fragment is not None or chart is not None:
+        sections.append("<h2>Lift-capacity chart</h2>")
+        sections.append(chart_fragment if chart_fragment is not None else
+                        _chart(chart))
+        if chart_png is not None and chart_png.exists():
+            sections.append(f'<figure id="chart"><img src="{_b64_png(chart_png.read_bytes())}" '
+                            f'alt="lift-capacity chart"><figcaption>The chart as a table and '
+                            f"as capacity curves against the radius (chart.png).</figcaption>"
+                            f"</figure>")
+    sections += ["<h2>Assumptions and errata</h2>", _assumptions()]
+    body = "\n".join(sections)
+    return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+            f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+            f"<title>railspectrum report: {_E(name)}</title>\n<style>{_CSS}</style>\n"
+            f"</head>\n<body>\n{body}\n</body>\n</html>\n")
+
+
+def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
+                 chart: pa.Table | None = None, *, chart_fragment: str | None = None,
+                 chart_png: Path | None = None,
+                 level_summary: dict[str, Any] | None = None) -> Path:
+    """Write ``out_dir/report.html``, one self-contained page documenting the sweep.
+
+    Parameters
+    ----------
+    result
+        A sweep (:func:`railspectrum.sweep.run_sweep`).
+    out_dir
+        The run's output folder.
+    figures
+        The figure files (:func:`railspectrum.figures.write_figures`); the PNGs are
+        embedded, with the captions they carry.
+    chart
+        A lift-capacity table (long form: ``slew``, ``height_mm``, ``radius_mm``,
+        ``mass_kg``, ``payload_kg``, ``limit``), or None.
+    chart_fragment
+        The chart as an HTML fragment (:func:`railspectrum.chart.chart_html`, escaped,
+        with the asterisks of hydraulic limits); used instead of ``chart``.
+    chart_png
+        ``chart.png`` to embed below the chart.
+    level_summary
+        The summary of the same sweep on level track, when the sweep's track has cant or
+        a gradient: the report compares the headline results.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written (atomically).
+    """
+    from railspectrum.outputs import atomic_path
+
+    text = report_html(result, figures, chart, chart_fragment=chart_fragment,
+                       chart_png=chart_png, level_summary=level_summary)
+    target = Path(out_dir) / "report.html"
+    with atomic_path(target) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return target

@@ -1,0 +1,328 @@
+"""report.html and explorer.html in a real browser: headless Chromium through Selenium.
+
+Needs Debian's ``chromium`` and ``chromedriver`` (``apt-get install chromium
+chromium-driver``; ``.ci/run`` installs them), or the executables named by
+``$RAILSPECTRUM_CHROMIUM`` and ``$RAILSPECTRUM_CHROMEDRIVER``. Where they are missing the
+tests skip with that message — except under CI (the environment variable ``CI`` set), where
+they fail.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from railspectrum import load_machine
+from railspectrum.explorer import QUANTITIES, explorer_data, write_explorer
+from railspectrum.figures import cell_grid, write_figures
+from railspectrum.report import write_report
+from railspectrum.sweep import SweepResult, SweepSettings, block_columns, run_sweep
+
+SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
+
+_CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
+_DRIVER = ("chromedriver",)
+
+
+def _unavailable(reason: str) -> None:
+    if "CI" in os.environ:
+        pytest.fail(f"browser tests cannot run under CI: {reason}")
+    pytest.skip(f"no browser for the browser tests: {reason} "
+                f"(install Debian's chromium and chromium-driver)")
+
+
+def _find(names: tuple[str, ...], fallback: str, env: str) -> str | None:
+    """An executable: ``$env`` if set (it must exist), else the first of ``names`` on PATH."""
+    chosen = os.environ.get(env)
+    if chosen:
+        return chosen if Path(chosen).exists() else None
+    for name in names:
+        path = shutil.which(name)
+        if path:
+            return path
+    return fallback if Path(fallback).exists() else None
+
+
+@pytest.fixture(scope="module")
+def driver() -> Iterator[Any]:
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+    except ImportError as exc:
+        _unavailable(f"selenium is not installed ({exc})")
+    browser = _find(_CHROMIUM, "/usr/bin/chromium", "RAILSPECTRUM_CHROMIUM")
+    chromedriver = _find(_DRIVER, "/usr/bin/chromedriver", "RAILSPECTRUM_CHROMEDRIVER")
+    if browser is None or chromedriver is None:
+        _unavailable("chromium or chromedriver not found (looked for "
+                     f"{', '.join(_CHROMIUM)} and {', '.join(_DRIVER)}, or "
+                     "$RAILSPECTRUM_CHROMIUM and $RAILSPECTRUM_CHROMEDRIVER)")
+    profile = tempfile.mkdtemp(prefix="railspectrum-chromium-")
+    options = webdriver.ChromeOptions()
+    options.binary_location = str(browser)
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                "--disable-background-networking", "--disable-component-update",
+                "--disable-sync", "--no-first-run", "--window-size=1400,1200",
+                f"--user-data-dir={profile}"):
+        options.add_argument(arg)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    try:
+        drv = webdriver.Chrome(service=Service(executable_path=str(chromedriver)),
+                               options=options)
+    except Exception as exc:
+        shutil.rmtree(profile, ignore_errors=True)
+        _unavailable(f"chromium did not start: {exc}")
+    drv.set_page_load_timeout(60)
+    try:
+        yield drv
+    finally:
+        drv.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def pages(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResult]:
+    out = tmp_path_factory.mktemp("browser")
+    result = run_sweep(load_machine(), SMALL, keep_positions=False)
+    figures = write_figures(result, out)
+    write_report(result, out, figures)
+    write_explorer(result, out)
+    return out, result
+
+
+def _wait(condition: Callable[[], Any], timeout: float = 30.0) -> Any:
+    end = time.monotonic() + timeout
+    while True:
+        value = condition()
+        if value:
+            return value
+        if time.monotonic() > end:
+            raise AssertionError("timed out waiting for the page")
+        time.sleep(0.05)
+
+
+def _errors(drv: Any) -> list[dict[str, Any]]:
+    return [e for e in drv.get_log("browser") if e.get("level") == "SEVERE"]
+
+
+def _open(drv: Any, path: Path) -> None:
+    drv.get_log("browser")  # forget earlier pages' messages
+    drv.get(path.resolve().as_uri())
+    _wait(lambda: drv.execute_script("return document.readyState") == "complete")
+
+
+def test_report_images_decode_without_errors(driver: Any, pages: Any) -> None:
+    out, _ = pages
+    _open(driver, out / "report.html")
+    images = driver.execute_script(
+        "return Array.from(document.images).map(i => [i.complete, i.naturalWidth, "
+        "i.naturalHeight, i.alt]);")
+    assert len(images) == 13  # 12 figures and the drawing of the machine
+    for complete, width, height, alt in images:
+        assert complete and width > 0 and height > 0, alt
+    assert _errors(driver) == []
+
+
+def _field_z(drv: Any) -> list[list[float | None]]:
+    z: list[list[float | None]] = drv.execute_script(
+        "return document.getElementById('field').data[0].z;")
+    return z
+
+
+def _expected_field(result: SweepResult, slew: float, column: str) -> np.ma.MaskedArray:
+    block = result.engine.evaluate([slew])
+    cols = block_columns(result.engine, block)
+    pose = result.engine.pose
+    grid = cell_grid(pose.u["O6"], pose.v["O6"])
+    return grid.reduce_max(cols[column][0])
+
+
+def _as_masked(z: list[list[float | None]]) -> np.ma.MaskedArray:
+    arr = np.array([[np.nan if v is None else v for v in row] for row in z], dtype=float)
+    return np.ma.masked_invalid(arr)
+
+
+def test_explorer_slider_changes_the_field(driver: Any, pages: Any) -> None:
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+    from selenium.webdriver.support.ui import Select
+
+    out, result = pages
+    _open(driver, out / "explorer.html")
+    _wait(lambda: driver.execute_script("return document.body.dataset.ready === '1';"))
+    data = explorer_data(result)
+    slews = data["slews"]
+    slider = driver.find_element(By.ID, "slew")
+    start = int(slider.get_attribute("value"))
+    wheel_slew = result.summary["results"]["largest_wheel_load_kN"]["slew_deg"]
+    assert slews[start] == wheel_slew  # opens at the slew angle of the largest wheel load
+
+    def check(index: int, q: int) -> None:
+        column, _, label, _, _ = QUANTITIES[q]
+        shown = _as_masked(_field_z(driver))
+        expected = _expected_field(result, slews[index], column)
+        assert shown.shape == expected.shape
+        np.testing.assert_array_equal(np.ma.getmaskarray(shown), np.ma.getmaskarray(expected))
+        tol = data["quantities"][q]["scale"]
+        np.testing.assert_allclose(shown.compressed(), expected.compressed(), rtol=0, atol=tol)
+        title = driver.execute_script(
+            "return document.getElementById('field').layout.title.text;")
+        assert title == f"{label} at φ2 = {slews[index]:g}°"
+
+    check(start, 0)
+    before = _field_z(driver)
+    slider.send_keys(Keys.ARROW_LEFT if start > 0 else Keys.ARROW_RIGHT)
+    moved = int(slider.get_attribute("value"))
+    assert moved != start
+    _wait(lambda: _field_z(driver) != before)
+    check(moved, 0)
+    assert driver.find_element(By.ID, "slew-value").text.startswith(f"φ2 = {slews[moved]:g}°")
+    # The spectrum's marker follows the slider.
+    marker = driver.execute_script(
+        "return document.getElementById('spectrum').layout.shapes[0].x0;")
+    assert marker == slews[moved]
+    # Another quantity: a wheel load.
+    q = next(i for i, item in enumerate(QUANTITIES) if item[0] == "F11_kN")
+    Select(driver.find_element(By.ID, "quantity")).select_by_value(str(q))
+    _wait(lambda: "O11" in driver.execute_script(
+        "return document.getElementById('field').layout.title.text;"))
+    check(moved, q)
+    spectrum = driver.execute_script("return document.getElementById('spectrum').data[0].y;")
+    np.testing.assert_allclose(spectrum, result.spectrum["F11_max_kN"].to_numpy())
+    assert _errors(driver) == []
+
+
+def test_explorer_hover_reads_out_the_configuration(driver: Any, pages: Any) -> None:
+    out, result = pages
+    _open(driver, out / "explorer.html")
+    _wait(lambda: driver.execute_script("return document.body.dataset.ready === '1';"))
+    z = _as_masked(_field_z(driver))
+    r, c = np.unravel_index(int(np.argmax(z.filled(-np.inf))), z.shape)
+    text = driver.execute_script(
+        "const gd = document.getElementById('field');"
+        "const t = gd.data[0];"
+        "Plotly.Fx.hover(gd, {xval: t.x[arguments[1]], yval: t.y[arguments[0]]}, 'xy');"
+        "const h = gd.querySelector('.hoverlayer');"
+        "return h ? h.textContent : '';", int(r), int(c))
+    assert "cell maximum" in text
+    for part in ("tip X6", "strokes C3", "m_t", "limited by", "O11", "O12", "O13", "O14"):
+        assert part in text, (part, text)
+    # The read-out is the configuration with the largest m_t in that cell.
+    slew = result.summary["results"]["largest_wheel_load_kN"]["slew_deg"]
+    cols = block_columns(result.engine, result.engine.evaluate([slew]))
+    pose = result.engine.pose
+    grid = cell_grid(pose.u["O6"], pose.v["O6"])
+    in_cell = np.nonzero((grid.iy == r) & (grid.ix == c))[0]
+    best = in_cell[int(np.argmax(cols["mt_kg"][0][in_cell]))]
+    assert f"{pose.strokes_mm[0][best]:.0f}" in text
+    assert f"{cols['mt_kg'][0][best]:.0f} kg" in text
+    assert _errors(driver) == []
+
+
+def test_explorer_hover_says_where_a_payload_is_permitted(driver: Any, tmp_path: Path) -> None:
+    settings = SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=7, payload_kg=3000.0)
+    result = run_sweep(load_machine(), settings, keep_positions=False)
+    page = write_explorer(result, tmp_path)
+    _open(driver, page)
+    _wait(lambda: driver.execute_script("return document.body.dataset.ready === '1';"))
+    slew = driver.execute_script("return Number(document.getElementById('slew').value);")
+    slew_deg = explorer_data(result)["slews"][slew]
+    cols = block_columns(result.engine, result.engine.evaluate(
+        [slew_deg], load_kg=result.machine.tool.mass_kg + 3000.0))
+    pose = result.engine.pose
+    grid = cell_grid(pose.u["O6"], pose.v["O6"])
+    z = _as_masked(_field_z(driver))
+    custom = driver.execute_script("return document.getElementById('field').data[0].customdata;")
+    answers: dict[str, tuple[int, int]] = {}
+    for r, c in zip(*np.nonzero(~np.ma.getmaskarray(z)), strict=True):
+        in_cell = np.nonzero((grid.iy == r) & (grid.ix == c))[0]
+        best = in_cell[int(np.argmax(cols["mt_kg"][0][in_cell]))]
+        answer = "yes" if cols["permitted"][0][best] else "no"
+        assert custom[r][c][11] == answer, (r, c)
+        answers.setdefault(answer, (int(r), int(c)))
+    assert set(answers) == {"yes", "no"}
+    for answer, (r, c) in answers.items():
+        time.sleep(0.1)  # plotly drops hover events that follow each other within 50 ms
+        text = driver.execute_script(
+            "const gd = document.getElementById('field'); const t = gd.data[0];"
+            "Plotly.Fx.unhover(gd);"
+            "Plotly.Fx.hover(gd, {xval: t.x[arguments[1]], yval: t.y[arguments[0]]}, 'xy');"
+            "const h = gd.querySelector('.hoverlayer'); return h ? h.textContent : '';", r, c)
+        assert f"payload 3000 kg permitted: {answer}" in text
+    assert _errors(driver) == []
+
+
+# --------------------------------------------------------------------------------------
+# The explorer's data, without a browser
+
+
+def _decode(q: dict[str, Any]) -> np.ndarray:
+    raw = np.frombuffer(base64.b64decode(q["data"]), dtype="<u2")
+    out: np.ndarray = float(q["lo"]) + raw.astype(float) * float(q["scale"])
+    out[raw == 65535] = np.nan
+    return out
+
+
+def test_explorer_data_round_trips_within_its_resolution(pages: Any) -> None:
+    _, result = pages
+    data = explorer_data(result)
+    assert data["slews"] == data["slews_all"] == list(SMALL.slew_deg)
+    assert not data["thinned"]
+    block = result.engine.evaluate(data["slews"])
+    cols = block_columns(result.engine, block)
+    for q, (column, *_rest) in zip(data["quantities"], QUANTITIES, strict=True):
+        assert q["column"] == column
+        expected = np.asarray(cols[column], dtype=float).ravel()
+        got = _decode(q)
+        assert got.shape == expected.shape
+        np.testing.assert_array_equal(np.isnan(got), ~np.isfinite(expected))
+        ok = np.isfinite(expected)
+        np.testing.assert_allclose(got[ok], expected[ok], rtol=0, atol=0.5 * q["scale"] + 1e-9)
+        assert q["spectrum_max"] == list(result.spectrum[f"{q['column'].split('_')[0]}_max_"
+                                                          f"{q['unit']}"].to_numpy())
+    limits = np.frombuffer(base64.b64decode(data["limited_by"]), dtype=np.uint8)
+    np.testing.assert_array_equal(limits, np.asarray(cols["limited_by"]).ravel())
+    pose = result.engine.pose
+    grid = cell_grid(pose.u["O6"], pose.v["O6"])
+    assert data["cell"] == list(grid.iy * grid.shape[1] + grid.ix)
+
+
+def test_explorer_thins_large_sweeps(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import railspectrum.explorer as explorer
+
+    result = run_sweep(load_machine(), SweepSettings(
+        slew_deg=tuple(float(x) for x in range(0, 360, 10)), per_cylinder=5),
+        keep_positions=False)
+    monkeypatch.setattr(explorer, "MAX_CONFIGURATIONS", 5 * result.engine.size)
+    data = explorer.explorer_data(result)
+    assert data["thinned"]
+    assert len(data["slews_all"]) == 36
+    wheel = result.summary["results"]["largest_wheel_load_kN"]["slew_deg"]
+    assert wheel in data["slews"]
+    assert 5 <= len(data["slews"]) <= 6
+    assert data["slews"][0] == 0.0 and data["slews"][-1] == 350.0
+    for q in data["quantities"]:
+        assert len(base64.b64decode(q["data"])) == 2 * len(data["slews"]) * result.engine.size
+    page = explorer.write_explorer(result, tmp_path).read_text(encoding="utf-8")
+    assert f"shows {len(data['slews'])} of the 36 slew angles" in page
+
+
+def test_explorer_is_self_contained_and_deterministic(pages: Any, tmp_path: Path) -> None:
+    out, result = pages
+    again = write_explorer(result, tmp_path)
+    first = (out / "explorer.html").read_bytes()
+    assert again.read_bytes() == first
+    text = first.decode("utf-8")
+    assert "<script src" not in text and "<link" not in text
+    from plotly.offline import get_plotlyjs  # type: ignore[import-untyped]
+
+    assert get_plotlyjs() in text  # plotly.js is inline, whole
+    assert len(first) < 12_000_000

@@ -1,0 +1,211 @@
+"""report.html: self-contained, names the machine file's hash, marks estimates, escapes text."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import os
+import stat
+import tomllib
+from html.parser import HTMLParser
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pytest
+from PIL import Image
+
+from railspectrum import load_machine
+from railspectrum.figures import FIGURE_NAMES, figure_specs, write_figures
+from railspectrum.machine import validate_machine
+from railspectrum.outputs import write_run
+from railspectrum.report import report_html, table1_rows, write_report
+from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
+
+SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
+
+
+class _Page(HTMLParser):
+    """Collects what a self-containment check needs."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: list[tuple[str, dict[str, str | None]]] = []
+        self.rows: list[tuple[str | None, list[str]]] = []
+        self._row: list[str] | None = None
+        self._row_class: str | None = None
+        self._cell: list[str] | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append((tag, dict(attrs)))
+        if tag == "tr":
+            self._row, self._row_class = [], dict(attrs).get("class")
+        elif tag in ("td", "th") and self._row is not None:
+            self._cell = []
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag in ("td", "th") and self._row is not None and self._cell is not None:
+            self._row.append("".join(self._cell))
+            self._cell = None
+        elif tag == "tr" and self._row is not None:
+            self.rows.append((self._row_class, self._row))
+            self._row = None
+
+    def handle_data(self, data: str) -> None:
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+def _parse(text: str) -> _Page:
+    page = _Page()
+    page.feed(text)
+    return page
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResult, list[Path]]:
+    out = tmp_path_factory.mktemp("run")
+    result, _ = write_run(load_machine(), SMALL, out)
+    figures = write_figures(result, out)
+    write_report(result, out, figures)
+    return out, result, figures
+
+
+def test_report_names_the_machine_files_hash(run_dir: Any) -> None:
+    out, _, _ = run_dir
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    text = (out / "report.html").read_text(encoding="utf-8")
+    assert len(summary["machine"]["sha256"]) == 64
+    assert summary["machine"]["sha256"] in text
+    assert summary["machine"]["file"] in text
+
+
+def test_report_is_self_contained(run_dir: Any) -> None:
+    out, _, figures = run_dir
+    text = (out / "report.html").read_text(encoding="utf-8")
+    assert "http://" not in text and "https://" not in text
+    page = _parse(text)
+    for tag, attrs in page.tags:
+        assert tag not in ("link", "iframe", "object", "embed", "script"), tag
+        for name in ("src", "href", "data"):
+            value = attrs.get(name)
+            if value is not None:
+                assert value.startswith("data:image/png;base64,"), (tag, name, value[:60])
+    assert "url(" not in text and "@import" not in text
+    # Every figure's PNG is embedded, byte for byte, plus the drawing of the machine.
+    images = [attrs["src"] for tag, attrs in page.tags if tag == "img"]
+    pngs = [p for p in figures if p.suffix == ".png"]
+    assert len(images) == len(pngs) + 1
+    embedded = {base64.b64decode(src.split(",", 1)[1]) for src in images if src}
+    for p in pngs:
+        assert p.read_bytes() in embedded, p.name
+    for data in embedded:
+        with Image.open(io.BytesIO(data)) as img:
+            img.load()
+            assert img.width > 0
+
+
+def test_report_has_every_caption_and_the_headline_results(run_dir: Any) -> None:
+    out, result, _ = run_dir
+    text = (out / "report.html").read_text(encoding="utf-8")
+    from html import escape
+
+    for spec in figure_specs(result):
+        assert escape(spec.caption) in text, spec.name
+    assert [f'id="{n}"' in text for n in FIGURE_NAMES] == [True] * len(FIGURE_NAMES)
+    wheel = result.summary["results"]["largest_wheel_load_kN"]
+    assert f"{wheel['value']:.1f} kN on {wheel['support']}" in text
+    low = result.summary["results"]["smallest_allowable_mass_kg"]
+    assert f"{low['value']:.0f} kg (tool included), limited by {low['limited_by']}" in text
+    for section in ("Assumptions and errata", "arctan(b1/a1)", "d_3l", "a_i × e_ci",
+                    "no-tension", "linear", "unlimited", "−F of the paper"):
+        assert escape(section) in text, section
+    assert "Lift-capacity chart" not in text
+
+
+def test_table1_marks_exactly_the_estimated_values(run_dir: Any) -> None:
+    out, result, _ = run_dir
+    machine = result.machine
+    page = _parse((out / "report.html").read_text(encoding="utf-8"))
+    table = [(cls, cells) for cls, cells in page.rows if len(cells) == 6 and cells[0] !=
+             "Parameter name"]
+    rows = table1_rows(machine)
+    assert len(table) == len(rows)
+    marked_keys: set[str] = set()
+    for (cls, cells), row in zip(table, rows, strict=True):
+        keys = cells[5].split(", ")
+        assert tuple(keys) == row.keys
+        is_estimate = any(k in machine.estimated_keys for k in keys)
+        assert (cls == "estimated") == is_estimate, cells
+        assert ("estimate" in cells[4]) == is_estimate, cells
+        if is_estimate:
+            marked_keys.update(k for k in keys if k in machine.estimated_keys)
+    # Every estimated key of the machine file has its row, and the paper's values are
+    # unmarked: a1 = 717, b1 = 2400 (Table 1).
+    assert marked_keys == set(machine.estimated_keys)
+    gauge = next(cells for cls, cells in table if cells[5] == "track.half_gauge_mm")
+    assert gauge[2] == "2×717" and gauge[3] == "mm"
+    assert next(cls for cls, cells in table if cells[5] == "track.half_gauge_mm") is None
+
+
+def _hostile_machine() -> Any:
+    data = resources.files("railspectrum.machines").joinpath("default-22t.toml").read_bytes()
+    raw = tomllib.loads(data.decode("utf-8"))
+    raw["name"] = "<script>alert('x')</script> & <b>Co</b>"
+    raw["notes"] = "<img src=http://example.invalid/x.png>"
+    raw["links"][0]["name"] = "<i>boom</i>"
+    return validate_machine(raw, "<evil>.toml", "f" * 64)
+
+
+def test_report_escapes_all_text(tmp_path: Path) -> None:
+    machine = _hostile_machine()
+    result = run_sweep(machine, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
+                       keep_positions=False)
+    chart = pa.table({"slew": ["<u>0</u>"], "height_mm": [0.0], "radius_mm": [3000.0],
+                      "mass_kg": [1200.0], "payload_kg": [1000.0],
+                      "limit": ["<script>x</script>"]})
+    text = report_html(result, [], chart, drawing=False)
+    assert "<script" not in text
+    assert "<img" not in text
+    assert "<i>boom" not in text and "<u>0" not in text
+    assert "&lt;script&gt;alert(&#x27;x&#x27;)&lt;/script&gt; &amp; &lt;b&gt;Co&lt;/b&gt;" in text
+    assert "&lt;evil&gt;.toml" in text
+
+
+def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
+    result = run_sweep(load_machine(), SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
+                       keep_positions=False)
+    chart = pa.table({
+        "slew": [0.0, 0.0, 0.0, 90.0],
+        "height_mm": [0.0, 0.0, 1500.0, 0.0],
+        "radius_mm": [3000.0, 4500.0, 3000.0, 3000.0],
+        "mass_kg": [3200.0, 2100.0, 2900.0, 5200.0],
+        "payload_kg": [3000.0, 1900.0, 2700.0, 5000.0],
+        "limit": ["stability", "stability", "C3", "C5"],
+    })
+    text = report_html(result, [], chart, drawing=False)
+    assert "Lift-capacity chart" in text
+    assert "Slew 0°" in text and "Slew 90°" in text
+    page = _parse(text)
+    grid = [cells for _, cells in page.rows if cells and cells[0] in ("1500", "0")]
+    # Slew 0°: heights 1500 and 0 (top down), radii 3000 and 4500; slew 90°: one cell.
+    assert grid[0] == ["1500", "2700", ""]
+    assert grid[1] == ["0", "3000", "1900"]
+    assert grid[2] == ["0", "5000"]
+    assert 'title="limited by C3"' in text
+    # A table of another shape is shown as it is.
+    other = pa.table({"a": [1, 2], "b": ["x", "y"]})
+    text = report_html(result, [], other, drawing=False)
+    assert [cells for _, cells in _parse(text).rows][-2:] == [["1", "x"], ["2", "y"]]
+
+
+def test_report_is_deterministic(run_dir: Any, tmp_path: Path) -> None:
+    out, result, figures = run_dir
+    again = write_report(result, tmp_path, figures)
+    assert again == tmp_path / "report.html"
+    assert again.read_bytes() == (out / "report.html").read_bytes()
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(again.stat().st_mode) == 0o666 & ~umask  # shareable, not 0600
