@@ -372,6 +372,24 @@ def _side_view(ax: Axes, machine: Machine, pose: ArmPose, res: PointResult,
     ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
 
 
+def _track_words(machine: Machine) -> str:
+    """The track's cant and gradient with the sign convention (:mod:`railspectrum.gravity`)."""
+    t = machine.track
+    if t.cant_mm > 0:
+        cant = f"cant {t.cant_mm:g} mm over {t.cant_base_mm:g} mm: high rail x = +a1 (O11, O12)"
+    elif t.cant_mm < 0:
+        cant = f"cant {t.cant_mm:g} mm over {t.cant_base_mm:g} mm: high rail x = −a1 (O13, O14)"
+    else:
+        cant = "no cant (cant > 0 raises the rail x = +a1, O11–O12)"
+    if t.gradient_permille > 0:
+        grad = f"gradient {t.gradient_permille:g} ‰: rises toward +z, falls toward −z"
+    elif t.gradient_permille < 0:
+        grad = f"gradient {t.gradient_permille:g} ‰: falls toward +z, rises toward −z"
+    else:
+        grad = "no gradient (gradient > 0 rises toward +z)"
+    return f"{cant}\n{grad}"
+
+
 def _plan_view(ax: Axes, machine: Machine, res: PointResult) -> None:
     a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
     axis_x = machine.undercarriage.slew_joint_mm[0]
@@ -428,7 +446,7 @@ def _plan_view(ax: Axes, machine: Machine, res: PointResult) -> None:
     ax.set_xlim(-span_z, span_z)
     ax.set_ylim(-ymax, ymax)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("z, along the track (mm)")
+    ax.set_xlabel("z, along the track (mm)\n" + _track_words(machine), fontsize=9)
     ax.set_ylabel("x, across the track (mm)")
     ax.set_title(f"Plan view from above: wheel loads ({res.support_model} supports)",
                  fontsize=10)
