@@ -219,3 +219,17 @@ def test_point_reports_the_track_force(capsys: pytest.CaptureFixture[str]) -> No
     assert doc["track_force_kN"]["across"] == pytest.approx(-0.1 * np.hypot(
         weight, 0) / math.sqrt(1 - 0.01 - (10 / math.hypot(1000, 10)) ** 2), rel=1e-9)
     assert doc["track_force_kN"]["along"] < 0
+
+
+def test_chart_for_a_stated_cant() -> None:
+    """Over the high rail (φ2 = 0°, cant > 0) capacity grows; all round it falls."""
+    from railspectrum.chart import lift_chart
+
+    heights, radii = [0.0, 1500.0], [4500.0, 6000.0]
+    level = lift_chart(MACHINE, heights, radii, all_round_step_deg=10.0)
+    canted = lift_chart(tilted(150.0), heights, radii, all_round_step_deg=10.0)
+    side, ring = 0, len(level.modes) - 1  # over the side, all round
+    stab = level.limit[side] == 0  # index into LIMITS: stability
+    assert stab.any()
+    assert (canted.mass_kg[side][stab] > level.mass_kg[side][stab]).all()
+    assert (canted.mass_kg[ring] < level.mass_kg[ring]).all()
