@@ -779,8 +779,8 @@ def lift_chart(
         Load-point radii from the slew axis, mm (default :func:`default_radii_mm`: 3000 to
         the greatest reach by 1500).
     gravity
-        Gravity in the machine frame, m/s² (default level track), as for
-        :class:`railspectrum.engine.Engine`.
+        Gravity in the machine frame, m/s² (default: the machine's ``[track]`` cant and
+        gradient), as for :class:`railspectrum.engine.Engine`.
     all_round_step_deg
         Step of the slew angles of the all-round column, degrees.
     samples

@@ -165,7 +165,9 @@ def stability_limit_projection(
     """m_ts in the paper's own form (eqs. 16 and 21), for level track, φ2 ∈ [0, π/2].
 
     ``masses_kg`` (N,) at ``points_mm`` (N, 3) are the machine without the load.
-    Equal to :func:`stability_limit` only when every mass lies in the boom plane.
+    Equal to :func:`stability_limit` only when every mass lies in the boom plane and the
+    load point lies beyond S (nearer the slew axis the printed formula turns negative:
+    there the load cannot tip the machine over that edge).
     """
     m = np.asarray(masses_kg, dtype=float)
     pts = np.asarray(points_mm, dtype=float)
