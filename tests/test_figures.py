@@ -255,3 +255,19 @@ def test_captions_say_what_differs_from_the_paper(result: SweepResult) -> None:
     assert f"{len(result.machine.estimated_keys)} values of the machine file are estimates" \
         in specs["fig3a"].caption
     assert "maximum" in specs["fig4a"].caption
+
+
+def test_wheel_load_limit_is_drawn_on_the_wheel_spectra() -> None:
+    from railspectrum.figures import build_figures
+    from railspectrum.machine import load_machine, with_overrides
+    from railspectrum.sweep import SweepSettings, run_sweep
+
+    m = with_overrides(load_machine(), {"track.max_wheel_load_kN": 130.0})
+    r = run_sweep(m, SweepSettings((0.0, 45.0, 90.0), 5), keep_positions=False)
+    figs = build_figures(r)
+    for name in ("fig6a", "fig6b", "fig6c", "fig6d"):
+        _, fig = figs[name]
+        (line,) = [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "limit"]
+        assert list(line.get_ydata()) == [130.0, 130.0]
+    _, fig = figs["fig3a"]
+    assert not [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "limit"]

@@ -452,6 +452,12 @@ def _spectrum_figure(result: SweepResult, spec: FigureSpec,
             ax.plot([wslew], [wvalue], marker="*", markersize=11, color="black",
                     linestyle="none", label=f"largest wheel load, {wvalue:.1f} kN at "
                                             f"φ2 = {wslew:g}°", gid="largest")
+        limit = result.machine.track.max_wheel_load_kN
+        if limit is not None:
+            ax.axhline(limit, color="#c62828", linewidth=1.2, linestyle="-.", gid="limit",
+                       label=f"wheel-load limit {limit:g} kN (track.max_wheel_load_kN)")
+            if wheel_ylim is not None:
+                ax.set_ylim(wheel_ylim[0], max(wheel_ylim[1], 1.05 * limit))
         if result.settings.support == "linear":
             ax.text(0.01, 0.02, "below 0: the wheel lifts (tension it cannot carry)",
                     transform=ax.transAxes, fontsize=7, color="#555555")
