@@ -158,6 +158,7 @@ def explorer_data(result: SweepResult) -> dict[str, Any]:
         "largest_wheel": summary.get("results", {}).get("largest_wheel_load_kN"),
         "payload_kg": None if load is None else load - result.machine.tool.mass_kg,
         "permitted": allowed,
+        "max_wheel_load_kN": result.machine.track.max_wheel_load_kN,
     }
 
 
@@ -263,7 +264,11 @@ _SCRIPT = r"""
                  fmt(mtQ.values[i], 0), D.limits[limited[i]],
                  fmt(wheelQ[0].values[i], 1), fmt(wheelQ[1].values[i], 1),
                  fmt(wheelQ[2].values[i], 1), fmt(wheelQ[3].values[i], 1),
-                 permitted === null ? "" : (permitted[i] ? "yes" : "no")]);
+                 permitted === null ? "" : (permitted[i] ? "yes" : "no"),
+                 D.max_wheel_load_kN === null ? "" :
+                   (Math.max(wheelQ[0].values[i], wheelQ[1].values[i], wheelQ[2].values[i],
+                             wheelQ[3].values[i]) <= D.max_wheel_load_kN
+                    ? "within" : "EXCEEDED")]);
       }
       z.push(zr); custom.push(cr);
     }
@@ -286,7 +291,9 @@ _SCRIPT = r"""
       "wheel loads (kN): " + w[0] + " %{customdata[7]}, " + w[1] + " %{customdata[8]}, " +
       w[2] + " %{customdata[9]}, " + w[3] + " %{customdata[10]}" +
       (permitted === null ? "" : "<br>payload " + D.payload_kg + " kg permitted: " +
-       "%{customdata[11]}") + "<extra></extra>";
+       "%{customdata[11]}") +
+      (D.max_wheel_load_kN === null ? "" : "<br>wheel-load limit " + D.max_wheel_load_kN +
+       " kN: %{customdata[12]}") + "<extra></extra>";
     const traces = [{
       type: "heatmap", x: D.x_centres, y: D.y_centres, z: f.z, customdata: f.customdata,
       zmin: q.lo, zmax: q.hi, colorscale: "Viridis", hoverongaps: false,
