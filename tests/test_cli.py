@@ -92,7 +92,7 @@ def test_same_inputs_same_bytes(tmp_path: Path, capsys: pytest.CaptureFixture[st
         assert code == 0, err
     files = sorted(p.relative_to(tmp_path / "a") for p in (tmp_path / "a").rglob("*"))
     assert {"spectrum.csv", "positions.parquet", "summary.json", "report.html",
-            "explorer.html", "chart.csv", "chart.png", "figures/fig7b.svg"} <= {
+            "explorer.html", "chart.csv", "figures/fig7b.svg"} <= {
         f.as_posix() for f in files}
     assert files == sorted(p.relative_to(tmp_path / "b") for p in (tmp_path / "b").rglob("*"))
     for f in files:

@@ -166,7 +166,7 @@ def test_report_escapes_all_text(tmp_path: Path) -> None:
     chart = pa.table({"slew": ["<u>0</u>"], "height_mm": [0.0], "radius_mm": [3000.0],
                       "mass_kg": [1200.0], "payload_kg": [1000.0],
                       "limit": ["<script>x</script>"]})
-    text = report_html(result, [], chart, drawing=False)
+    text = report_html(result, [], chart, with_drawing=False)
     assert "<script" not in text
     assert "<img" not in text
     assert "<i>boom" not in text and "<u>0" not in text
@@ -185,7 +185,7 @@ def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
         "payload_kg": [3000.0, 1900.0, 2700.0, 5000.0],
         "limit": ["stability", "stability", "C3", "C5"],
     })
-    text = report_html(result, [], chart, drawing=False)
+    text = report_html(result, [], chart, with_drawing=False)
     assert "Lift-capacity chart" in text
     assert "Slew 0°" in text and "Slew 90°" in text
     page = _parse(text)
@@ -197,7 +197,7 @@ def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
     assert 'title="limited by C3"' in text
     # A table of another shape is shown as it is.
     other = pa.table({"a": [1, 2], "b": ["x", "y"]})
-    text = report_html(result, [], other, drawing=False)
+    text = report_html(result, [], other, with_drawing=False)
     assert [cells for _, cells in _parse(text).rows][-2:] == [["1", "x"], ["2", "y"]]
 
 

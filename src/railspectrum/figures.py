@@ -61,6 +61,7 @@ __all__ = [
     "build_figures",
     "cell_grid",
     "figure_specs",
+    "figures_in_background",
     "rc_params",
     "write_figures",
 ]
@@ -655,23 +656,48 @@ def write_figures(result: SweepResult, out_dir: Path, field_slew_deg: float | No
     list of pathlib.Path
         The files written, PNG then SVG for each figure in :data:`FIGURE_NAMES` order.
     """
+    with figures_in_background(result, out_dir, field_slew_deg) as job:
+        pass
+    return job.files
+
+
+class FigureJob:
+    """Figures being rendered by :func:`figures_in_background`; ``files`` once it is done."""
+
+    def __init__(self) -> None:
+        self.files: list[Path] = []
+
+
+@contextmanager
+def figures_in_background(result: SweepResult, out_dir: Path,
+                          field_slew_deg: float | None = None) -> Iterator[FigureJob]:
+    """Build the figures, render them in the background, and wait for them on exit.
+
+    The figures are built here (fast); rendering them (the slow part, each figure
+    independent) happens in two forked worker processes that inherit the built figures,
+    while the caller's block runs — the bytes are the same as rendering them in turn. Where
+    processes cannot be forked, or there is one core, they are rendered on exit.
+    Arguments as :func:`write_figures`; ``job.files`` holds the files after the block.
+    """
     global _PENDING
     folder = Path(out_dir) / "figures"
     figures = build_figures(result, field_slew_deg)
     names = list(figures)
+    job = FigureJob()
     _PENDING = (figures, folder)
+    workers = min(2, os.cpu_count() or 1)
     try:
-        workers = min(2, os.cpu_count() or 1)
         if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
-            # Rendering is the slow part and each figure is independent: render them in
-            # forked workers that inherit the built figures (the bytes do not change).
             with multiprocessing.get_context("fork").Pool(workers) as pool:
-                done = pool.map(_render, names, chunksize=1)
+                pending = pool.map_async(_render, names, chunksize=1)
+                yield job
+                done = pending.get()
         else:
+            yield job
             done = [_render(name) for name in names]
     finally:
         _PENDING = None
-    return [path for paths in done for path in paths]
+    job.files = [path for paths in done for path in paths]
 
 
 #: The figures being written by :func:`write_figures` (read by forked workers).

@@ -170,10 +170,10 @@ def write_run(
     ``positions.parquet`` is streamed block by block (one row group per block of slew
     angles), so a fine sweep never holds its whole table. With ``figures`` (default) the
     folder also gets ``figures/`` (the paper's Figs. 3–7, :mod:`railspectrum.figures`), the
-    lift-capacity chart (``chart.csv``, ``chart.png``, :mod:`railspectrum.chart`),
-    ``report.html`` and ``explorer.html``; on canted track or a gradient the report compares
-    the headline results with a second sweep on level track. Files appear in ``out_dir``
-    only when all of them are complete.
+    lift-capacity chart (``chart.csv``, :mod:`railspectrum.chart`; its picture is made by
+    ``railspectrum chart``), ``report.html`` and ``explorer.html``; on canted track or a
+    gradient the report compares the headline results with a second sweep on level track.
+    Files appear in ``out_dir`` only when all of them are complete.
 
     Returns
     -------
@@ -194,21 +194,25 @@ def write_run(
 
 
 def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None) -> None:
-    """Figures, chart, report and explorer of a sweep, into ``folder``."""
-    from railspectrum.chart import chart_html, curve_chart, lift_chart, write_chart
+    """Figures, chart table, report and explorer of a sweep, into ``folder``."""
+    from railspectrum.chart import chart_csv_text, chart_html, lift_chart
     from railspectrum.explorer import write_explorer
-    from railspectrum.figures import write_figures
+    from railspectrum.figures import figures_in_background
     from railspectrum.machine import with_overrides
-    from railspectrum.report import write_report
+    from railspectrum.report import drawing_html, write_report
 
     machine = result.machine
-    figure_files = write_figures(result, folder, field_slew_deg)
-    chart = lift_chart(machine)
-    chart_files = write_chart(chart, folder, curves=curve_chart(chart))
-    level = None
-    if machine.track.cant_mm or machine.track.gradient_permille:
-        flat = with_overrides(machine, {"track.cant_mm": 0.0, "track.gradient_permille": 0.0})
-        level = run_sweep(flat, result.settings, keep_positions=False).summary
-    write_report(result, folder, figure_files, chart_fragment=chart_html(chart),
-                 chart_png=chart_files[1], level_summary=level)
-    write_explorer(result, folder)
+    with figures_in_background(result, folder, field_slew_deg) as figures:
+        # While the figures render: the chart, the level-track comparison, the explorer
+        # and the drawing of the machine.
+        chart = lift_chart(machine)
+        (folder / "chart.csv").write_text(chart_csv_text(chart), encoding="utf-8")
+        level = None
+        if machine.track.cant_mm or machine.track.gradient_permille:
+            flat = with_overrides(machine, {"track.cant_mm": 0.0,
+                                            "track.gradient_permille": 0.0})
+            level = run_sweep(flat, result.settings, keep_positions=False).summary
+        write_explorer(result, folder)
+        drawing = drawing_html(result)
+    write_report(result, folder, figures.files, chart_fragment=chart_html(chart),
+                 level_summary=level, drawing=drawing)

@@ -40,7 +40,7 @@ if TYPE_CHECKING:
 
     from railspectrum.sweep import SweepResult
 
-__all__ = ["Table1Row", "table1_rows", "write_report"]
+__all__ = ["Table1Row", "drawing_html", "report_html", "table1_rows", "write_report"]
 
 
 # --------------------------------------------------------------------------------------
@@ -359,8 +359,9 @@ def _figures(figures: Sequence[Path]) -> str:
     return "".join(out)
 
 
-def _drawing(result: SweepResult) -> str:
-    """The machine at the configuration of the largest wheel load (or mid-stroke)."""
+def drawing_html(result: SweepResult) -> str:
+    """The report's drawing of the machine at the configuration of the largest wheel load
+    (or at mid-stroke), as an HTML figure with the PNG embedded."""
     import matplotlib
 
     from railspectrum.drawing import machine_figure, nominal_strokes
@@ -529,9 +530,10 @@ def _comparison(summary: dict[str, Any], level: dict[str, Any]) -> str:
 
 
 def report_html(result: SweepResult, figures: Sequence[Path],
-                chart: pa.Table | None = None, drawing: bool = True, *,
+                chart: pa.Table | None = None, with_drawing: bool = True, *,
                 chart_fragment: str | None = None, chart_png: Path | None = None,
-                level_summary: dict[str, Any] | None = None) -> str:
+                level_summary: dict[str, Any] | None = None,
+                drawing: str | None = None) -> str:
     """The text of ``report.html`` (see :func:`write_report`)."""
     summary = result.summary
     mach = summary.get("machine", {})
@@ -551,8 +553,8 @@ def report_html(result: SweepResult, figures: Sequence[Path],
         if value:
             sections.append(f"<p><b>{label}:</b> {_E(value)}</p>")
     sections.append(_table1(machine))
-    if drawing:
-        sections.append(_drawing(result))
+    if with_drawing:
+        sections.append(drawing if drawing is not None else drawing_html(result))
     sections += [
         "<h2>The sweep</h2>",
         _kv_table(_flatten(settings)),
@@ -585,7 +587,8 @@ def report_html(result: SweepResult, figures: Sequence[Path],
 def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
                  chart: pa.Table | None = None, *, chart_fragment: str | None = None,
                  chart_png: Path | None = None,
-                 level_summary: dict[str, Any] | None = None) -> Path:
+                 level_summary: dict[str, Any] | None = None,
+                 drawing: str | None = None) -> Path:
     """Write ``out_dir/report.html``, one self-contained page documenting the sweep.
 
     Parameters
@@ -608,6 +611,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
     level_summary
         The summary of the same sweep on level track, when the sweep's track has cant or
         a gradient: the report compares the headline results.
+    drawing
+        The machine drawing's HTML (:func:`drawing_html`) if already made.
 
     Returns
     -------
@@ -617,7 +622,7 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
     from railspectrum.outputs import atomic_path
 
     text = report_html(result, figures, chart, chart_fragment=chart_fragment,
-                       chart_png=chart_png, level_summary=level_summary)
+                       chart_png=chart_png, level_summary=level_summary, drawing=drawing)
     target = Path(out_dir) / "report.html"
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
