@@ -155,6 +155,7 @@ class Engine:
         #   overturning_k = w_k·r_t − c_k      = gamma_k + alpha_k(φ2)·u_t
         # with alpha_k(φ2) = w_kx·cos φ2 + w_kz·sin φ2.
         w, c = edge_vectors(self.a1, self.b1, g)
+        assert np.allclose(w[1], -w[0]) and np.allclose(w[3], -w[2])  # see _kernel
         self._w = w
         self._beta = (self.mass * c - w @ self.G0)[:, None] - w[:, 1:2] * self.V[None, :]
         self._gamma = (w[:, 0] * self.axis_x - c)[:, None] + w[:, 1:2] * self.vt[None, :]
@@ -245,16 +246,25 @@ class Engine:
 
         # 1. Stability limit m_ts (eqs. 20, 21), edge form (see __init__):
         #    restoring_k = beta_k − alpha_k·U, overturning_k = gamma_k + alpha_k·u_t.
-        for k in range(4):
-            alpha = w[k, 0] * cos + w[k, 2] * sin
-            np.multiply(alpha, U, out=restoring)
-            np.subtract(self._beta[k, sl], restoring, out=restoring)
-            np.multiply(alpha, ut, out=overturning)
-            np.add(overturning, self._gamma[k, sl], out=overturning)
-            np.minimum(least_restoring, restoring, out=least_restoring)
-            np.divide(restoring, overturning, out=ratio)
-            np.copyto(ratio, np.inf, where=overturning <= 0)
-            np.minimum(mts, ratio, out=mts)
+        # Opposite edges (x+ and x−, z+ and z−) have w_k of opposite sign, so they share
+        # alpha·U and alpha·u_t.
+        alpha_u = np.empty(shape)
+        alpha_ut = np.empty(shape)
+        for first in (0, 2):
+            alpha = w[first, 0] * cos + w[first, 2] * sin
+            np.multiply(alpha, U, out=alpha_u)
+            np.multiply(alpha, ut, out=alpha_ut)
+            for k, sign in ((first, 1.0), (first + 1, -1.0)):
+                if sign > 0:
+                    np.subtract(self._beta[k, sl], alpha_u, out=restoring)
+                    np.add(self._gamma[k, sl], alpha_ut, out=overturning)
+                else:
+                    np.add(self._beta[k, sl], alpha_u, out=restoring)
+                    np.subtract(self._gamma[k, sl], alpha_ut, out=overturning)
+                np.minimum(least_restoring, restoring, out=least_restoring)
+                np.divide(restoring, overturning, out=ratio)
+                np.copyto(ratio, np.inf, where=overturning <= 0)
+                np.minimum(mts, ratio, out=mts)
         mts /= self.k_s
         mts[least_restoring < 0] = 0.0  # the empty machine tips
 
@@ -291,7 +301,7 @@ class Engine:
         ex = np.divide(mz, normal)
         ex *= -1.0
         ez = np.divide(mx, normal)
-        out.wheel_n[:, :, sl] = wheel_loads(normal, ex, ez, self.a1, self.b1, self.support)
+        wheel_loads(normal, ex, ez, self.a1, self.b1, self.support, out=out.wheel_n[:, :, sl])
 
 
 def machine_gravity(machine: Machine) -> FloatArray:

@@ -99,6 +99,7 @@ def wheel_loads(
     a1_mm: float,
     b1_mm: float,
     model: SupportModel = "no-tension",
+    out: FloatArray | None = None,
 ) -> FloatArray:
     """Compressive loads of O11, O12, O13, O14, N, shape ``(4, ...)`` (eqs. 26–29).
 
@@ -112,6 +113,8 @@ def wheel_loads(
         Half gauge and half wheelbase, mm.
     model
         ``"no-tension"`` (default) or ``"linear"`` (module docstring).
+    out
+        An array of shape ``(4, ...)`` to write the loads into (returned).
     """
     w = np.asarray(normal_n, dtype=float)
     xi = np.asarray(ex_mm, dtype=float) / a1_mm
@@ -124,7 +127,12 @@ def wheel_loads(
     qz = quarter * zeta
     base_p = quarter + qx
     base_m = quarter - qx
-    out = np.stack([base_p + qz, base_p - qz, base_m + qz, base_m - qz])
+    if out is None:
+        out = np.empty((4, *np.shape(base_p)))
+    np.add(base_p, qz, out=out[0])
+    np.subtract(base_p, qz, out=out[1])
+    np.add(base_m, qz, out=out[2])
+    np.subtract(base_m, qz, out=out[3])
     if model == "linear":
         return out
     # No tension: where the linear load of a corner is negative (|ξ| + |ζ| > 1), that
