@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+import reference as ref
+import strategies as S
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -233,3 +235,100 @@ def test_chart_for_a_stated_cant() -> None:
     assert stab.any()
     assert (canted.mass_kg[side][stab] > level.mass_kg[side][stab]).all()
     assert (canted.mass_kg[ring] < level.mass_kg[ring]).all()
+
+
+@settings(max_examples=30, deadline=None)
+@given(machine=S.machines(), cant=st.floats(-170, 170), gradient=st.floats(-60, 60),
+       seed=st.integers(0, 2**32 - 1))
+def test_tilted_gravity_on_random_machines(machine, cant: float, gradient: float,  # type: ignore[no-untyped-def]
+                                           seed: int) -> None:
+    """Equilibrium and the tipping moments about each edge, for random machines on cant."""
+    m = with_overrides(machine, {"track.cant_mm": cant, "track.gradient_permille": gradient})
+    g = gravity_vector(cant, gradient)
+    a1, b1 = m.track.half_gauge_mm, m.track.half_wheelbase_mm
+    corners = {"O11": (a1, b1), "O12": (a1, -b1), "O13": (-a1, b1), "O14": (-a1, -b1)}
+    rng = np.random.default_rng(seed)
+    for slew, strokes in S.random_configurations(m, rng, 4):
+        res = evaluate_point(m, slew, strokes)
+        pose = arm_pose(m, np.asarray(strokes)[:, None])
+        phi = math.radians(slew)
+        ax = m.undercarriage.slew_joint_mm[0]
+
+        def at(u: float, v: float, phi: float = phi, ax: float = ax) -> np.ndarray:
+            return np.array([ax + u * math.cos(phi), v, u * math.sin(phi)])
+
+        lumps = [(mass, at(pose.u[p][0], pose.v[p][0])) for p, mass in lump_masses(m).items()]
+        lumps.append((m.undercarriage.mass_kg, np.asarray(m.undercarriage.com_mm, dtype=float)))
+        load_point = at(pose.u["load"][0], pose.v["load"][0])
+        # Tipping moments about each edge line, from its two corners (right-hand rule).
+        edges = {"x+": ("O11", "O12"), "x-": ("O14", "O13"), "z+": ("O13", "O11"),
+                 "z-": ("O12", "O14")}
+        machine_t, load_t = {}, {}
+        for e, (pn, qn) in edges.items():
+            p_ = np.array([corners[pn][0], 0.0, corners[pn][1]])
+            q_ = np.array([corners[qn][0], 0.0, corners[qn][1]])
+            axis = (q_ - p_) / np.linalg.norm(q_ - p_)
+            machine_t[e] = sum(float(np.dot(np.cross(r - p_, mass * g), axis))
+                               for mass, r in lumps)
+            load_t[e] = float(np.dot(np.cross(load_point - p_, g), axis))
+        k_s = m.safety.stability_factor
+        if any(t > 0 for t in machine_t.values()):
+            assert res.mts_kg == 0.0
+        else:
+            ratios = [-machine_t[e] / (k_s * load_t[e]) for e in edges if load_t[e] > 0]
+            if ratios:
+                assert res.mts_kg == pytest.approx(min(ratios), rel=1e-9)
+            else:
+                assert res.mts_kg is None
+        # Equilibrium at the allowable load: normal loads and the moments about x and z.
+        total = sum(mass for mass, _ in lumps) + res.mt_kg
+        first = sum(mass * r for mass, r in lumps) + res.mt_kg * load_point
+        moment = np.cross(first, g) / 1e6  # kNm
+        np.testing.assert_allclose(res.reduced_moment_knm, moment, rtol=1e-9,
+                                   atol=1e-9 * total * 9.81 * (a1 + b1) / 1e6)
+        loads = res.wheel_loads_kn
+        if all(math.isfinite(v) for v in loads.values()):
+            w = -total * g[1] / 1e3
+            assert sum(loads.values()) == pytest.approx(w, rel=1e-9)
+            assert sum(loads[k] * corners[k][1] for k in loads) == pytest.approx(
+                moment[0] * 1e3, rel=1e-7, abs=1e-6 * w * b1)
+            assert sum(loads[k] * corners[k][0] for k in loads) == pytest.approx(
+                -moment[2] * 1e3, rel=1e-7, abs=1e-6 * w * a1)
+            assert min(loads.values()) >= -1e-9 * w
+        assert res.track_force_kn == pytest.approx((total * g[0] / 1e3, total * g[2] / 1e3),
+                                                   rel=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(machine=S.machines(), cant=st.floats(-170, 170), gradient=st.floats(-60, 60),
+       seed=st.integers(0, 2**32 - 1))
+def test_hydraulic_limits_with_tilted_gravity(machine, cant: float,  # type: ignore[no-untyped-def]
+                                              gradient: float, seed: int) -> None:
+    """At m_ti the cylinder force equals its push or pull limit, with the joint torque of the
+    tilted gravity computed in 3-D from the reference's geometry (eqs. 6-11)."""
+    m = with_overrides(machine, {"track.cant_mm": cant, "track.gradient_permille": gradient})
+    g = gravity_vector(cant, gradient)
+    k_h = m.safety.hydraulic_factor
+    rng = np.random.default_rng(seed)
+    for slew, strokes in S.random_configurations(m, rng, 4):
+        res = evaluate_point(m, slew, strokes)
+        geo = ref.geometry(m, slew, strokes)
+        for i, name in ((3, "C3"), (4, "C4"), (5, "C5")):
+            mti = res.mti_kg[name]
+            axis = geo.e[i]
+            chain = sum(float(np.cross(p - geo.r[i], mass * g) @ axis)
+                        for mass, p in ref.distal_lumps(m, geo, i))
+            per_kg = float(np.cross(geo.r_load - geo.r[i], g) @ axis)
+            lever = ref.lever_arm(geo, i)
+            push, pull = ref.push_pull(m.cylinders[i - 3])
+            empty = -chain / lever
+            if mti is None:
+                assert abs(per_kg) < 1e-9 * max(abs(chain), 1.0)
+            elif mti == 0.0:
+                assert not (-pull <= empty <= push) or empty == pytest.approx(
+                    push if per_kg * lever < 0 else -pull, rel=1e-9)
+            else:
+                force = -(chain + k_h * mti * per_kg) / lever
+                limit = push if abs(force - push) < abs(force + pull) else -pull
+                assert force == pytest.approx(limit, rel=1e-9)
+                assert -pull * (1 + 1e-9) <= empty <= push * (1 + 1e-9)
