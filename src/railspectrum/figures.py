@@ -296,9 +296,11 @@ def figure_specs(result: SweepResult, field_slew_deg: float | None = None) -> li
     load = result.load_kg
     mode = ("" if load is None else
             f"Payload mode: F_o, M_o and the wheel loads are for the tool and a payload of "
-            f"{load - result.machine.tool.mass_kg:g} kg (a total of {load:g} kg at the load point) "
-            f"wherever the machine stands; fields hatch the cells where no configuration "
-            f"permits that payload. G_t and m_t are the allowable load, as in the paper.")
+            f"{load - result.machine.tool.mass_kg:g} kg (a total of {load:g} kg at the load point);"
+            f" their spectra against φ2 are over the positions that permit the payload (where "
+            f"it is at most m_t), their fields over every position where the machine stands, "
+            f"with the cells hatched where no configuration permits it. G_t and m_t are the "
+            f"allowable load, as in the paper.")
     estimated = f"{mode} {estimated}"
     # Data-driven remarks.
     remarks: dict[str, str] = {}
