@@ -209,6 +209,16 @@ def test_machines_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:
          "(built-in:default-22t)"),
         (["point", "--strokes", "1200,1500,2000"], "railspectrum: error: Missing option "
          "'--slew'."),
+        (["point", "--slew", "nan", "--strokes", "1200,1500,2000"], "railspectrum: error: "
+         "--slew: must be a finite angle in degrees, got nan"),
+        (["run", "--payload", "inf"], "railspectrum: error: --payload: must be a finite "
+         "number ≥ 0 kg, got inf"),
+        (["run", "--field-slew", "nan"], "railspectrum: error: --field-slew: must be a finite "
+         "angle in degrees, got nan"),
+        (["run", "--cant", "nan"], "railspectrum: error: built-in:default-22t (with "
+         "command-line options): --cant (track.cant_mm): must be a finite number"),
+        (["draw", "--strokes", "1,2,3"], "railspectrum: error: --strokes: C3 length 1 mm is "
+         "outside its range 930…1535 mm (built-in:default-22t)"),
     ],
 )
 def test_bad_input_is_one_line(args: list[str], expected: str, tmp_path: Path,

@@ -163,7 +163,7 @@ def test_bad_payload(capsys: pytest.CaptureFixture[str]) -> None:
     code = cli.main(["run", "--payload", "-3"])
     assert code == 2
     assert capsys.readouterr().err.strip() == (
-        "railspectrum: error: --payload: must be a number ≥ 0 kg, got -3")
+        "railspectrum: error: --payload: must be a finite number ≥ 0 kg, got -3")
 
 
 def test_override_keeps_the_file_hash() -> None:

@@ -7,6 +7,7 @@ interrupted); no traceback unless ``RAILSPECTRUM_DEBUG=1``.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 from pathlib import Path
@@ -161,15 +162,21 @@ def machines() -> None:
 def run(machine: str | None, out_dir: Path, slew_text: str, positions: int, support: str,
         payload: float | None, no_figures: bool, field_slew: float | None, quiet: bool,
         **options: Any) -> None:
-    """Sweep the whole working space; write spectrum.csv, positions.parquet, summary.json."""
+    """Sweep the whole working space: tables, figures, lift chart, report and explorer.
+
+    Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
+    --no-figures also figures/, chart.csv, report.html and explorer.html.
+    """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from railspectrum.outputs import write_run
     from railspectrum.sweep import SweepSettings, per_cylinder
 
     slews = _slew(slew_text)
-    if payload is not None and not payload >= 0:
-        raise InputError(f"--payload: must be a number ≥ 0 kg, got {payload:g}")
+    if field_slew is not None and not math.isfinite(field_slew):
+        raise InputError(f"--field-slew: must be a finite angle in degrees, got {field_slew:g}")
+    if payload is not None and not (math.isfinite(payload) and payload >= 0):
+        raise InputError(f"--payload: must be a finite number ≥ 0 kg, got {payload:g}")
     m = _load(machine, options)
     settings = SweepSettings(tuple(float(s) for s in slews), per_cylinder(positions),
                              support, payload)  # type: ignore[arg-type]
@@ -256,8 +263,10 @@ def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool
     from railspectrum.engine import evaluate_point
     from railspectrum.outputs import json_text
 
-    if payload is not None and not payload >= 0:
-        raise InputError(f"--payload: must be a number ≥ 0 kg, got {payload:g}")
+    if payload is not None and not (math.isfinite(payload) and payload >= 0):
+        raise InputError(f"--payload: must be a finite number ≥ 0 kg, got {payload:g}")
+    if not math.isfinite(slew_deg):
+        raise InputError(f"--slew: must be a finite angle in degrees, got {slew_deg:g}")
     m = _load(machine, options)
     strokes = _strokes(strokes_text, m)
     res = evaluate_point(m, slew_deg, strokes, support=support,  # type: ignore[arg-type]
@@ -385,6 +394,8 @@ def draw(machine: str | None, slew_deg: float, strokes_text: str | None, out_pat
     """Draw the machine: side view in the boom plane and plan of the wheels with their loads."""
     from railspectrum.drawing import draw_machine, nominal_strokes
 
+    if not math.isfinite(slew_deg):
+        raise InputError(f"--slew: must be a finite angle in degrees, got {slew_deg:g}")
     m = _load(machine, options)
     strokes = nominal_strokes(m) if strokes_text is None else _strokes(strokes_text, m)
     draw_machine(m, slew_deg, strokes, out_path, support=support)  # type: ignore[arg-type]
