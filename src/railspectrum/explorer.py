@@ -178,6 +178,7 @@ h1 { font-size: 1.35em; margin: 0 0 0.2em 0; }
 .controls label { font-weight: 600; }
 #slew { width: 28em; }
 .plots { display: flex; flex-wrap: wrap; gap: 1em; }
+.plots { display: flex; flex-wrap: wrap; gap: 1em; align-items: flex-start; }
 #field { width: 640px; height: 760px; }
 #spectrum { width: 680px; height: 460px; }
 .note { color: #555; font-size: 0.85em; max-width: 1300px; }
@@ -393,8 +394,8 @@ support model {html.escape(str(data['support_model']))}.</div>
 <span id="slew-value"></span></div>
 </div>
 <div class="plots">
-<div id="field"></div>
-<div id="spectrum"></div>
+<div class="plots"><div id="field"></div>
+<div id="spectrum"></div></div>
 </div>
 <p class="note">The field: square cells of {data['cell_mm']:g} mm over the arm-tip
 coordinates X6 (reach from the slew axis) and Y6 (height above the support plane); each
