@@ -332,3 +332,25 @@ def test_hydraulic_limits_with_tilted_gravity(machine, cant: float,  # type: ign
                 limit = push if abs(force - push) < abs(force + pull) else -pull
                 assert force == pytest.approx(limit, rel=1e-9)
                 assert -pull * (1 + 1e-9) <= empty <= push * (1 + 1e-9)
+
+
+@pytest.mark.parametrize(("cant", "gradient"), [(0.0, 0.0), (150.0, -30.0)])
+def test_stability_limit_function_matches_the_engine(cant: float, gradient: float) -> None:
+    """The public edge-form function and the engine's split form give the same m_ts."""
+    from railspectrum.stability import stability_limit
+
+    m = tilted(cant, gradient)
+    engine = Engine(m, POSE)
+    slews = np.array([0.0, 37.0, 90.0, 200.0, 311.0])
+    b = engine.evaluate(slews)
+    rad = np.radians(slews)[:, None]
+    first = np.stack([engine.G0[0] + engine.U * np.cos(rad),
+                      np.broadcast_to(engine.G0[1] + engine.V, b.mt_kg.shape),
+                      engine.G0[2] + engine.U * np.sin(rad)])
+    load = np.stack([engine.axis_x + POSE.u["load"] * np.cos(rad),
+                     np.broadcast_to(POSE.v["load"], b.mt_kg.shape),
+                     POSE.u["load"] * np.sin(rad)])
+    mts, edge = stability_limit(first, engine.mass, load, A1, B1, engine.gravity,
+                                m.safety.stability_factor)
+    np.testing.assert_allclose(mts, b.mts_kg, rtol=1e-10)
+    assert set(np.unique(edge)) <= {-1, 0, 1, 2, 3}

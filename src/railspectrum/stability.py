@@ -13,7 +13,9 @@ asks, for every edge the load lies beyond,
 
     restoring moment of the machine ≥ k_s · tipping moment of the load,
 
-so m_ts is the smallest ratio over those edges (:func:`stability_limit`). A load point on
+so m_ts is the smallest ratio over those edges (:func:`stability_limit`; the engine,
+:class:`railspectrum.engine.Engine`, evaluates the same expression split into its
+slew-independent and slew-dependent parts). A load point on
 the inner side of every edge cannot tip the machine: m_ts = +inf (unlimited). Where the
 empty machine already tips over an edge, m_ts = 0.
 
@@ -42,7 +44,6 @@ __all__ = [
     "penetration_point",
     "stability_limit",
     "stability_limit_projection",
-    "tipping_moment",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -67,20 +68,6 @@ def edge_vectors(a1_mm: float, b1_mm: float, gravity: ArrayLike) -> tuple[FloatA
     points = _NORMALS * np.array([a1_mm, 0.0, b1_mm])
     c = np.einsum("kj,kj->k", points, w)
     return w, c
-
-
-def tipping_moment(
-    r_mm: ArrayLike, mass_kg: ArrayLike, a1_mm: float, b1_mm: float, gravity: ArrayLike
-) -> FloatArray:
-    """Tipping moment of a mass about each edge, N·mm, shape ``(4, ...)``.
-
-    Positive tips the machine outward over that edge. ``r_mm`` has shape ``(3, ...)``.
-    """
-    w, c = edge_vectors(a1_mm, b1_mm, gravity)
-    r = np.asarray(r_mm, dtype=float)
-    out: FloatArray = np.asarray(mass_kg) * (np.tensordot(w, r, axes=(1, 0))
-                                             - c.reshape((4,) + (1,) * (r.ndim - 1)))
-    return out
 
 
 def stability_limit(
