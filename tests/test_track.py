@@ -354,3 +354,29 @@ def test_stability_limit_function_matches_the_engine(cant: float, gradient: floa
                                 m.safety.stability_factor)
     np.testing.assert_allclose(mts, b.mts_kg, rtol=1e-10)
     assert set(np.unique(edge)) <= {-1, 0, 1, 2, 3}
+
+
+def test_public_per_model_functions_match_the_engine() -> None:
+    """support.reduced_force / reduced_moment / resultant_point and kinematics.to_absolute,
+    composed by hand, give the engine's F_o, M_o and resultant (cant and gradient on)."""
+    from railspectrum.kinematics import to_absolute
+    from railspectrum.support import reduced_force, reduced_moment, resultant_point
+
+    m = tilted(120.0, 25.0)
+    engine = Engine(m, POSE)
+    slews = np.array([15.0, 100.0, 260.0])
+    b = engine.evaluate(slews)
+    rad = np.radians(slews)[:, None]
+    first = m.undercarriage.mass_kg * np.asarray(m.undercarriage.com_mm)[:, None, None]
+    for point, mass in lump_masses(m).items():
+        first = first + mass * np.stack(to_absolute(POSE.u[point], POSE.v[point], rad))
+    first = first + b.mt_kg * np.stack(to_absolute(POSE.u["load"], POSE.v["load"], rad))
+    force = reduced_force(m.mass_kg + b.mt_kg, engine.gravity)
+    moment = reduced_moment(first, engine.gravity)
+    np.testing.assert_allclose(force, b.force_n, rtol=1e-12)
+    np.testing.assert_allclose(moment, b.moment_nmm, rtol=1e-9, atol=1e-3)
+    res = evaluate_point(m, 100.0, POSE.strokes_mm[:, 7])
+    w, ex, ez = resultant_point(np.asarray(res.reduced_force_kn) * 1e3,
+                                np.asarray(res.reduced_moment_knm) * 1e6)
+    assert (float(ex), float(ez)) == pytest.approx(res.resultant_mm, rel=1e-12)
+    assert float(w) == pytest.approx(sum(res.wheel_loads_kn.values()) * 1e3, rel=1e-12)
