@@ -173,3 +173,15 @@ def test_override_keeps_the_file_hash() -> None:
     with pytest.raises(MachineFileError):
         with_overrides(MACHINE, {"working_field.max_height_mm": 1.0,
                                  "working_field.min_height_mm": 2.0})
+
+
+def test_an_empty_working_field_is_an_error(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    code = cli.main(["run", "--out", str(tmp_path / "o"), "--min-reach", "9000",
+                     "--no-figures"])
+    assert code == 2
+    assert capsys.readouterr().err.splitlines() == [
+        "railspectrum: error: built-in:default-22t (with command-line options): none of the "
+        "4913 positions of the stroke grid puts the arm tip inside the working field (see "
+        "[working_field] and the --min-/--max-reach and -height options)"]
+    assert not (tmp_path / "o").exists()

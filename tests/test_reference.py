@@ -244,13 +244,18 @@ DOCUMENTED_COLUMNS = (
 
 def _compare_table(machine: Machine, slews: tuple[float, ...], n: int, support: str,
                    require_rows: bool = True) -> None:
-    result = run_sweep(machine, SweepSettings(slew_deg=slews, per_cylinder=n,
-                                              support=support))  # type: ignore[arg-type]
+    expected = _reference_rows(machine, slews, n, support)
+    settings = SweepSettings(slew_deg=slews, per_cylinder=n, support=support)  # type: ignore[arg-type]
+    if not expected and not require_rows:
+        # No position in the working field: the sweep refuses rather than writing nothing.
+        with pytest.raises(ValueError, match=r"none of the \d+ positions of the stroke grid"):
+            run_sweep(machine, settings)
+        return
+    result = run_sweep(machine, settings)
     assert result.positions is not None
     table = result.positions
     assert tuple(table.column_names) == POSITION_COLUMNS
     assert POSITION_COLUMNS[:len(DOCUMENTED_COLUMNS)] == DOCUMENTED_COLUMNS
-    expected = _reference_rows(machine, slews, n, support)
     assert table.num_rows == len(expected), "the working field keeps other positions"
     assert table.num_rows > 0 or not require_rows
     got = table.to_pylist()

@@ -61,13 +61,14 @@ class StagedOutput:
     """A staging folder inside the output folder whose files are moved in on :meth:`commit`.
 
     Use as a context manager: on an exception (or Ctrl-C) the staging folder is removed and
-    the output folder keeps only what it had before.
+    the output folder keeps only what it had before (a folder it had to create is removed).
     """
 
     def __init__(self, out_dir: str | Path) -> None:
         self.out_dir = Path(out_dir)
         if self.out_dir.exists() and not self.out_dir.is_dir():
             raise NotADirectoryError(f"{self.out_dir}: exists and is not a folder")
+        self._created = not self.out_dir.exists()
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.stage = Path(tempfile.mkdtemp(prefix=".railspectrum-", dir=self.out_dir))
         self.written: list[Path] = []
@@ -94,6 +95,9 @@ class StagedOutput:
 
     def __exit__(self, *exc: object) -> None:
         shutil.rmtree(self.stage, ignore_errors=True)
+        if self._created and not self.written:
+            with contextlib.suppress(OSError):  # only if still empty
+                self.out_dir.rmdir()
 
 
 def format_number(x: Any) -> str:

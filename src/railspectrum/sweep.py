@@ -459,9 +459,18 @@ def run_sweep(
     Returns
     -------
     SweepResult
+
+    Raises
+    ------
+    ValueError
+        If no position lies in the working field, or no slew angle in its slew range.
     """
     settings = settings or SweepSettings()
     pose, grid = working_positions(machine, settings.per_cylinder)
+    if pose.size == 0:
+        raise ValueError(f"{machine.source_label}: none of the {grid} positions of the stroke "
+                         f"grid puts the arm tip inside the working field (see "
+                         f"[working_field] and the --min-/--max-reach and -height options)")
     engine = Engine(machine, pose, support=settings.support)
     asked = np.asarray(settings.slew_deg, dtype=float)
     slews = asked[slew_mask(machine, asked)]
