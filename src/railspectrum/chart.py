@@ -109,7 +109,13 @@ import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
 from railspectrum.engine import LIMITS, Engine
-from railspectrum.kinematics import ArmPose, arm_pose, cylinder_length, joint_angle
+from railspectrum.kinematics import (
+    ArmPose,
+    arm_pose,
+    cylinder_length,
+    joint_angle,
+    wrap_angle,
+)
 from railspectrum.machine import Cylinder, Machine
 from railspectrum.outputs import atomic_path, format_number
 from railspectrum.sweep import field_mask, slew_mask, stroke_grid
@@ -241,12 +247,6 @@ def _axis(values: ArrayLike, what: str, *, nonnegative: bool) -> FloatArray:
 # Geometry of the redundancy
 
 
-def _wrap(angle: FloatArray) -> FloatArray:
-    """Wrap radians to (−π, π]."""
-    out: FloatArray = np.pi - np.mod(np.pi - angle, 2 * np.pi)
-    return out
-
-
 @dataclass(frozen=True)
 class _Cyl:
     """Constants of one cylinder triangle for the stroke and its feasibility."""
@@ -272,7 +272,7 @@ class _Cyl:
         ``assembly`` is the machine. On the other side the violation continues through
         the dead centre (ψ = 0), so it stays continuous and positive there.
         """
-        psi = self.cylinder.assembly * _wrap(theta + self.offset)
+        psi = self.cylinder.assembly * wrap_angle(theta + self.offset)
         c = cylinder_length(self.cylinder, theta)
         c_eff = np.where(psi >= 0, c, 2.0 * self.c0 - c)
         violation: FloatArray = np.maximum(self.cmin - c_eff, c_eff - self.cmax)
@@ -322,8 +322,8 @@ class _Geometry:
         o5u = o4u + self.s4 * np.cos(phi4)
         o5v = o4v + self.s4 * np.sin(phi4)
         phi5 = np.arctan2(tip_v - o5v, tip_u - o5u)
-        c4, v4 = self.c4.stroke(_wrap(phi4 - th3))
-        c5, v5 = self.c5.stroke(_wrap(phi5 - phi4))
+        c4, v4 = self.c4.stroke(wrap_angle(phi4 - th3))
+        c5, v5 = self.c5.stroke(wrap_angle(phi5 - phi4))
         violation = np.maximum(violation, np.maximum(v4, v5))
         shape = np.broadcast(t, tip_u, tip_v, branch).shape
         strokes = np.stack([

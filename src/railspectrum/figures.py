@@ -486,9 +486,8 @@ def _outside(outline: list[FloatArray], x_lo: float, x_hi: float, y_lo: float, y
     return patch
 
 
-def _field_figure(result: SweepResult, spec: FigureSpec, cols: dict[str, NDArray[Any]],
-                  row: int, grid: CellGrid, outline: list[FloatArray],
-                  clim: tuple[float, float] | None) -> Figure:
+def _field_figure(spec: FigureSpec, cols: dict[str, NDArray[Any]], row: int, grid: CellGrid,
+                  outline: list[FloatArray], clim: tuple[float, float] | None) -> Figure:
     column = spec.columns[0]
     values = np.asarray(cols[column][row], dtype=float)
     field = grid.reduce_max(values)
@@ -619,7 +618,7 @@ def build_figures(result: SweepResult, field_slew_deg: float | None = None
                 fig = _spectrum_figure(result, spec, wheel_ylim)
             else:
                 entry = at[float(spec.slew_deg)]  # type: ignore[arg-type]
-                fig = _field_figure(result, spec, entry["cols"], entry["row"], grid, outline,
+                fig = _field_figure(spec, entry["cols"], entry["row"], grid, outline,
                                     clims.get(spec.columns[0]))
             out[spec.name] = (spec, fig)
     return out

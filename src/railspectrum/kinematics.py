@@ -42,6 +42,7 @@ __all__ = [
     "joint_angle",
     "lump_masses",
     "to_absolute",
+    "wrap_angle",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -51,7 +52,7 @@ def _polar(vec: list[float]) -> tuple[float, float]:
     return math.hypot(vec[0], vec[1]), math.atan2(vec[1], vec[0])
 
 
-def _wrap(angle: FloatArray) -> FloatArray:
+def wrap_angle(angle: FloatArray) -> FloatArray:
     """Wrap radians to (−π, π]."""
     out: FloatArray = np.pi - np.mod(np.pi - angle, 2 * np.pi)
     return out
@@ -80,7 +81,7 @@ def joint_angle(cylinder: Cylinder, length_mm: ArrayLike) -> FloatArray:
     cos_psi = (ra * ra + rb * rb - c * c) / (2.0 * ra * rb)
     with np.errstate(invalid="ignore"):
         psi = cylinder.assembly * np.arccos(np.where(np.abs(cos_psi) <= 1.0, cos_psi, np.nan))
-    return _wrap(psi - alpha + beta)
+    return wrap_angle(psi - alpha + beta)
 
 
 def cylinder_length(cylinder: Cylinder, theta_rad: ArrayLike) -> FloatArray:

@@ -348,7 +348,7 @@ def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str 
     try:
         machine = Machine.model_validate(raw)
     except ValidationError as exc:
-        raise MachineFileError(source, tuple(_describe(err, raw) for err in exc.errors())) \
+        raise MachineFileError(source, tuple(_describe(err) for err in exc.errors())) \
             from None
     problems = _relation_errors(machine, raw)
     if problems:
@@ -392,7 +392,7 @@ def _key(loc: tuple[int | str, ...]) -> str:
     return out
 
 
-def _describe(err: Any, raw: dict[str, Any]) -> tuple[str, str]:
+def _describe(err: Any) -> tuple[str, str]:
     """Turn one pydantic error into ``(key, reason)`` in an engineer's words."""
     kind = err["type"]
     loc = tuple(err["loc"])
