@@ -355,8 +355,7 @@ def chart(machine: str | None, out_dir: Path, heights_text: str, radii_text: str
     console.print(f"  rated lift capacity, payload in kg (tool {m.tool.name} {m.tool.mass_kg:g} "
                   f"kg not included); * = limited by the hydraulics; cant {tr.cant_mm:g} mm, "
                   f"gradient {tr.gradient_permille:g} ‰")
-    for mode in ch.modes:
-        k = ch.modes.index(mode)
+    for k, mode in enumerate(ch.modes):
         t = Table(title=_chart_title(mode.key), title_justify="left", box=None,
                   padding=(0, 1))
         t.add_column("height \\ radius")
