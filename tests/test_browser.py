@@ -22,9 +22,10 @@ import numpy as np
 import pytest
 
 from railspectrum import load_machine
-from railspectrum.explorer import QUANTITIES, explorer_data, write_explorer
-from railspectrum.figures import cell_grid, write_figures
-from railspectrum.report import write_report
+from railspectrum.field import cell_grid
+from railspectrum.render.explorer import QUANTITIES, explorer_data, write_explorer
+from railspectrum.render.figures import write_figures
+from railspectrum.render.report import write_report
 from railspectrum.sweep import SweepResult, SweepSettings, block_columns, run_sweep
 
 SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
@@ -296,7 +297,7 @@ def test_explorer_data_round_trips_within_its_resolution(pages: Any) -> None:
 
 
 def test_explorer_thins_large_sweeps(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    import railspectrum.explorer as explorer
+    import railspectrum.render.explorer as explorer
 
     result = run_sweep(load_machine(), SweepSettings(
         slew_deg=tuple(float(x) for x in range(0, 360, 10)), per_cylinder=5),

@@ -18,8 +18,6 @@ from railspectrum.chart import (
     ALL_ROUND,
     CHART_COLUMNS,
     LiftChart,
-    chart_csv_text,
-    chart_html,
     chart_modes,
     curve_chart,
     default_radii_mm,
@@ -27,11 +25,11 @@ from railspectrum.chart import (
     lift_capacity,
     lift_chart,
     parse_range_mm,
-    write_chart,
 )
 from railspectrum.engine import LIMITS, Engine, evaluate_point
 from railspectrum.kinematics import arm_pose, cylinder_length, joint_angle
 from railspectrum.machine import Machine, validate_machine
+from railspectrum.render.chart import chart_csv_text, chart_html, write_chart
 from railspectrum.sweep import field_mask, stroke_grid
 
 FloatArray = NDArray[np.float64]

@@ -236,7 +236,7 @@ def test_bad_input_is_one_line(args: list[str], expected: str, tmp_path: Path,
 def test_interrupted_run_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                         monkeypatch: pytest.MonkeyPatch) -> None:
     """A run stopped half-way (Ctrl-C) leaves the output folder as it was."""
-    import railspectrum.outputs as outputs
+    import railspectrum.run as outputs
 
     out = tmp_path / "out"
     small_run(out, capsys)

@@ -13,16 +13,11 @@ from matplotlib.path import Path as MplPath
 from PIL import Image
 
 from railspectrum import load_machine
-from railspectrum.drawing import (
-    draw_machine,
-    machine_figure,
-    nominal_strokes,
-    outline_of_points,
-    working_field_outline,
-)
 from railspectrum.engine import evaluate_point
+from railspectrum.field import nominal_strokes, outline_of_points, working_field_outline
 from railspectrum.kinematics import arm_pose
 from railspectrum.machine import Machine
+from railspectrum.render.drawing import draw_machine, machine_figure
 from railspectrum.support import WHEEL_SIGNS, WHEELS
 from railspectrum.sweep import field_mask, stroke_grid
 

@@ -14,13 +14,8 @@ import pytest
 from PIL import Image
 
 from railspectrum import load_machine
-from railspectrum.figures import (
-    FIGURE_NAMES,
-    build_figures,
-    cell_grid,
-    figure_specs,
-    write_figures,
-)
+from railspectrum.field import cell_grid
+from railspectrum.render.figures import FIGURE_NAMES, build_figures, figure_specs, write_figures
 from railspectrum.sweep import SPECTRUM_COLUMNS, SweepResult, SweepSettings, run_sweep
 
 SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
@@ -258,8 +253,8 @@ def test_captions_say_what_differs_from_the_paper(result: SweepResult) -> None:
 
 
 def test_wheel_load_limit_is_drawn_on_the_wheel_spectra() -> None:
-    from railspectrum.figures import build_figures
     from railspectrum.machine import load_machine, with_overrides
+    from railspectrum.render.figures import build_figures
     from railspectrum.sweep import SweepSettings, run_sweep
 
     m = with_overrides(load_machine(), {"track.max_wheel_load_kN": 130.0})

@@ -18,10 +18,10 @@ import pytest
 from PIL import Image
 
 from railspectrum import load_machine
-from railspectrum.figures import FIGURE_NAMES, figure_specs, write_figures
 from railspectrum.machine import validate_machine
-from railspectrum.outputs import write_run
-from railspectrum.report import report_html, table1_rows, write_report
+from railspectrum.render.figures import FIGURE_NAMES, figure_specs, write_figures
+from railspectrum.render.report import report_html, table1_rows, write_report
+from railspectrum.run import write_run
 from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
 
 SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)

@@ -8,6 +8,7 @@ The package follows the data: :mod:`~railspectrum.machine` (the machine file) â†
 (per-slew spectra) â†’ :mod:`~railspectrum.outputs` (files).
 """
 
+from railspectrum._version import __version__
 from railspectrum.machine import Machine, MachineFileError, builtin_machines, load_machine
 from railspectrum.sweep import (
     PointResult,
@@ -16,8 +17,6 @@ from railspectrum.sweep import (
     evaluate_point,
     run_sweep,
 )
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Machine",

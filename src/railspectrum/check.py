@@ -24,10 +24,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from railspectrum.engine import Engine
+from railspectrum.field import stroke_grid
 from railspectrum.kinematics import arm_pose, joint_angle
 from railspectrum.machine import CYLINDER_NAMES, Machine
 from railspectrum.stability import EDGES
-from railspectrum.sweep import stroke_grid
 
 __all__ = ["CheckReport", "CylinderCheck", "check_machine"]
 

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from railspectrum.field import field_mask
 from railspectrum.gravity import gravity_vector
 from railspectrum.hydraulics import JointStatics, joint_statics
 from railspectrum.kinematics import ArmPose, arm_pose, lump_masses
@@ -487,22 +488,3 @@ def evaluate_point(
 
 def _triple(a: NDArray[np.float64]) -> tuple[float, float, float]:
     return float(a[0]), float(a[1]), float(a[2])
-
-
-def field_mask(machine: Machine, pose: ArmPose) -> NDArray[np.bool_]:
-    """True for the poses inside the machine's working field (``[working_field]``).
-
-    The arm tip O6 must be at least ``min_reach_mm`` and at most ``max_reach_mm`` from the
-    slew axis, and between ``min_height_mm`` and ``max_height_mm`` above the support plane
-    (limits that are not set do not apply).
-    """
-    wf = machine.working_field
-    reach, height = pose.u["O6"], pose.v["O6"]
-    inside: NDArray[np.bool_] = reach >= wf.min_reach_mm
-    if wf.max_reach_mm is not None:
-        inside &= reach <= wf.max_reach_mm
-    if wf.min_height_mm is not None:
-        inside &= height >= wf.min_height_mm
-    if wf.max_height_mm is not None:
-        inside &= height <= wf.max_height_mm
-    return inside

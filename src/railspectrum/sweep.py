@@ -25,7 +25,9 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
-from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point, field_mask
+from railspectrum._version import __version__
+from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point
+from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import Machine
@@ -108,37 +110,6 @@ def per_cylinder(positions: int) -> int:
     if positions < 1:
         raise ValueError(f"positions must be at least 1, got {positions}")
     return max(1, math.floor(math.pow(positions, 1.0 / 3.0) + 0.5))
-
-
-def stroke_grid(machine: Machine, n: int) -> FloatArray:
-    """All combinations of n strokes per cylinder, shape ``(3, n³)``, mm (C5 fastest)."""
-    axes = [np.linspace(c.length_min_mm, c.length_max_mm, n) if n > 1
-            else np.array([0.5 * (c.length_min_mm + c.length_max_mm)])
-            for c in machine.cylinders]
-    mesh = np.meshgrid(*axes, indexing="ij")
-    return np.stack([m.ravel() for m in mesh])
-
-
-def slew_mask(machine: Machine, slew_deg: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """True for the slew angles inside ``[working_field]`` ``slew_min_deg``…``slew_max_deg``.
-
-    Angles are compared on the circle: with the range −30°…30°, 350° is inside. A range
-    with only one end set is open on the other side (up to a full turn).
-    """
-    wf = machine.working_field
-    lo, hi = wf.slew_min_deg, wf.slew_max_deg
-    angles = np.asarray(slew_deg, dtype=float)
-    if lo is None and hi is None:
-        return np.ones(angles.shape, dtype=bool)
-    if lo is None:
-        assert hi is not None
-        lo = hi - 360.0
-    elif hi is None:
-        hi = lo + 360.0
-    if hi - lo >= 360.0:
-        return np.ones(angles.shape, dtype=bool)
-    inside: NDArray[np.bool_] = np.mod(angles - lo + 1e-9, 360.0) <= (hi - lo) + 2e-9
-    return inside
 
 
 def working_positions(machine: Machine, n: int) -> tuple[ArmPose, int]:
@@ -506,8 +477,6 @@ def run_sweep(
 
 def _summary(machine: Machine, settings: SweepSettings, engine: Engine, grid: int,
              reducer: _Reducer, slews: FloatArray) -> dict[str, Any]:
-    from railspectrum import __version__
-
     asked = settings.slew_deg
     counts = reducer.limit_counts
     total = int(counts.sum())

@@ -5,7 +5,7 @@ The page shows
 * a field over the arm-tip coordinates (X6, Y6) of a quantity chosen from a list (m_t,
   |F_o|, |M_o|, the four wheel loads), at the slew angle chosen with a slider; each square
   cell shows the **maximum** over the configurations whose tip lies in it (the cells of the
-  figures, :func:`railspectrum.figures.cell_grid`), and hovering a cell reads out the
+  figures, :func:`railspectrum.field.cell_grid`), and hovering a cell reads out the
   configuration that gives that maximum: its tip position, strokes, m_t and the limit that
   governs it, and the four wheel loads;
 * the spectrum of the same quantity against φ2 (minimum and maximum over the working
@@ -86,8 +86,7 @@ def _round_list(a: NDArray[Any], digits: int) -> list[float]:
 
 def explorer_data(result: SweepResult) -> dict[str, Any]:
     """The data the page embeds (JSON-ready): grid, positions, quantities, spectra, notes."""
-    from railspectrum.drawing import working_field_outline
-    from railspectrum.figures import cell_grid
+    from railspectrum.field import cell_grid, working_field_outline
 
     engine = result.engine
     pose = engine.pose
@@ -430,7 +429,7 @@ def write_explorer(result: SweepResult, out_dir: Path) -> Path:
     """
     from plotly.offline import get_plotlyjs  # type: ignore[import-untyped]
 
-    from railspectrum.outputs import atomic_path
+    from railspectrum.io import atomic_path
 
     data = explorer_data(result)
     text = _page(data, get_plotlyjs())

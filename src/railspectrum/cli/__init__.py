@@ -169,7 +169,7 @@ def run(machine: str | None, out_dir: Path, slew_text: str, positions: int, supp
     """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from railspectrum.outputs import write_run
+    from railspectrum.run import write_run
     from railspectrum.sweep import SweepSettings, per_cylinder
 
     slews = _slew(slew_text)
@@ -261,7 +261,7 @@ def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool
           support: str, payload: float | None, **options: Any) -> None:
     """Evaluate one configuration: allowable load, reduced force and moment, wheel loads."""
     from railspectrum.engine import evaluate_point
-    from railspectrum.outputs import json_text
+    from railspectrum.io import json_text
 
     if payload is not None and not (math.isfinite(payload) and payload >= 0):
         raise InputError(f"--payload: must be a finite number ≥ 0 kg, got {payload:g}")
@@ -331,14 +331,9 @@ def point(machine: str | None, slew_deg: float, strokes_text: str, as_json: bool
 def chart(machine: str | None, out_dir: Path, heights_text: str, radii_text: str,
           all_round_step: float, **options: Any) -> None:
     """Rated lift-capacity chart (ISO 10567): chart.csv and chart.png."""
-    from railspectrum.chart import (
-        curve_chart,
-        greatest_reach_mm,
-        lift_chart,
-        parse_range_mm,
-        write_chart,
-    )
-    from railspectrum.outputs import StagedOutput
+    from railspectrum.chart import curve_chart, greatest_reach_mm, lift_chart, parse_range_mm
+    from railspectrum.io import StagedOutput
+    from railspectrum.render.chart import write_chart
 
     m = _load(machine, options)
     try:
@@ -391,7 +386,8 @@ def _chart_title(key: str) -> str:
 def draw(machine: str | None, slew_deg: float, strokes_text: str | None, out_path: Path,
          support: str, **options: Any) -> None:
     """Draw the machine: side view in the boom plane and plan of the wheels with their loads."""
-    from railspectrum.drawing import draw_machine, nominal_strokes
+    from railspectrum.field import nominal_strokes
+    from railspectrum.render.drawing import draw_machine
 
     if not math.isfinite(slew_deg):
         raise InputError(f"--slew: must be a finite angle in degrees, got {slew_deg:g}")
@@ -417,7 +413,8 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
 
     m = _load(machine, options)
     if draw_path is not None:
-        from railspectrum.drawing import draw_machine, nominal_strokes
+        from railspectrum.field import nominal_strokes
+        from railspectrum.render.drawing import draw_machine
 
         draw_machine(m, 0.0, nominal_strokes(m), draw_path)
         console.print(f"drew the machine at φ2 = 0°, mid-stroke: {draw_path}")

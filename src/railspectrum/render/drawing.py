@@ -8,7 +8,7 @@ the three cylinder lengths):
   into the plane, the platform, the links L3…L5, the cylinders C3…C5 (barrel and rod), the
   pins, the mass centres, the load point with the allowable total mass m_t, the support
   plane, and the envelope of the working field (the outline of every arm-tip position the
-  strokes reach, :func:`working_field_outline`);
+  strokes reach, :func:`railspectrum.field.working_field_outline`);
 * the **plan view** of the support rectangle, seen from above: the rails at x = ±a1, the
   wheels O11 (+a1, +b1), O12 (+a1, −b1), O13 (−a1, +b1), O14 (−a1, −b1) with their
   compressive loads (:func:`railspectrum.engine.evaluate_point`), the point where the
@@ -18,7 +18,8 @@ the three cylinder lengths):
   from above of the right-handed frame OXYZ with y up; φ2 therefore turns clockwise on
   the page.
 
-:func:`nominal_strokes` gives the mid-stroke configuration (``railspectrum check --draw``).
+:func:`railspectrum.field.nominal_strokes` gives the mid-stroke configuration
+(``railspectrum check --draw``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
 from railspectrum.engine import PointResult, evaluate_point
+from railspectrum.field import working_field_outline
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import CYLINDER_NAMES, Machine
 from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
@@ -41,9 +43,6 @@ from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
 __all__ = [
     "draw_machine",
     "machine_figure",
-    "nominal_strokes",
-    "outline_of_points",
-    "working_field_outline",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -56,159 +55,6 @@ PNG_METADATA: dict[str, str | None] = {"Software": "railspectrum (matplotlib Agg
 
 _LINK_COLOURS = ("#f2c14e", "#f78154", "#4d9078")
 _INK = "#222222"
-
-
-def nominal_strokes(machine: Machine) -> tuple[float, float, float]:
-    """Mid-stroke cylinder lengths (c3, c4, c5), mm: halfway between each cylinder's limits."""
-    c = [0.5 * (cyl.length_min_mm + cyl.length_max_mm) for cyl in machine.cylinders]
-    return c[0], c[1], c[2]
-
-
-# --------------------------------------------------------------------------------------
-# The envelope of the working field
-
-
-def _dilate(mask: NDArray[np.bool_], steps: int) -> NDArray[np.bool_]:
-    out = mask.copy()
-    for _ in range(steps):
-        grown = out.copy()
-        grown[1:, :] |= out[:-1, :]
-        grown[:-1, :] |= out[1:, :]
-        grown[:, 1:] |= out[:, :-1]
-        grown[:, :-1] |= out[:, 1:]
-        out = grown
-    return out
-
-
-def _fill_holes(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    """``mask`` with every empty region not connected to the border filled in."""
-    outside = np.zeros_like(mask)
-    free = ~mask
-    outside[0, :], outside[-1, :] = free[0, :], free[-1, :]
-    outside[:, 0], outside[:, -1] = free[:, 0], free[:, -1]
-    while True:
-        grown = _dilate(outside, 8) & free
-        if np.array_equal(grown, outside):
-            return ~outside
-        outside = grown
-
-
-def outline_of_points(
-    x: ArrayLike, y: ArrayLike, resolution: float, close_px: int = 2
-) -> list[FloatArray]:
-    """Outer outline(s) of a dense cloud of points in the plane, as closed polylines.
-
-    The points are rasterised on square pixels of side ``resolution``, the raster is
-    closed morphologically (``close_px`` pixels), holes are filled, and the boundary of
-    what remains is traced at the pixel edges' midpoints.
-
-    Parameters
-    ----------
-    x, y
-        Point coordinates, mm.
-    resolution
-        Pixel side, mm: the outline is accurate to about this.
-    close_px
-        Gaps up to about twice this many pixels are bridged.
-
-    Returns
-    -------
-    list of numpy.ndarray
-        One ``(N, 2)`` array of (x, y) in mm per connected region, first point repeated
-        at the end.
-    """
-    from contourpy import contour_generator
-
-    px = np.asarray(x, dtype=float).ravel()
-    py = np.asarray(y, dtype=float).ravel()
-    keep = np.isfinite(px) & np.isfinite(py)
-    px, py = px[keep], py[keep]
-    if px.size == 0:
-        return []
-    pad = close_px + 2
-    x0 = px.min() - pad * resolution
-    y0 = py.min() - pad * resolution
-    nx = math.ceil(float(px.max() - x0) / resolution) + pad + 1
-    ny = math.ceil(float(py.max() - y0) / resolution) + pad + 1
-    mask = np.zeros((ny, nx), dtype=bool)
-    mask[((py - y0) / resolution).astype(int), ((px - x0) / resolution).astype(int)] = True
-    closed = _dilate(mask, close_px)
-    closed = _fill_holes(closed)
-    # Erode one pixel less than dilated: the outline lies about a pixel outside the points.
-    closed = ~_dilate(~closed, close_px - 1) if close_px > 1 else closed
-    centres_x = x0 + (np.arange(nx) + 0.5) * resolution
-    centres_y = y0 + (np.arange(ny) + 0.5) * resolution
-    gen = contour_generator(centres_x, centres_y, closed.astype(float), name="serial")
-    lines = gen.lines(0.5)
-    out: list[FloatArray] = []
-    for line in lines:
-        arr = np.asarray(line, dtype=float)
-        if np.array_equal(arr[0], arr[-1]):
-            arr = arr[:-1]
-        if arr.shape[0] < 4:
-            continue
-        # Smooth the pixel staircase (a closed three-point moving average, twice).
-        for _ in range(2):
-            arr = (np.roll(arr, 1, axis=0) + arr + np.roll(arr, -1, axis=0)) / 3.0
-        out.append(np.vstack([arr, arr[:1]]))
-    return out
-
-
-def _face_strokes(machine: Machine, n: int) -> FloatArray:
-    """Stroke triples on the six faces of the stroke box, n × n per face, shape (3, 6n²)."""
-    axes = [np.linspace(c.length_min_mm, c.length_max_mm, n) for c in machine.cylinders]
-    parts = []
-    for k in range(3):
-        others = [axes[j] for j in range(3) if j != k]
-        a, b = np.meshgrid(*others, indexing="ij")
-        for end in (axes[k][0], axes[k][-1]):
-            face = np.empty((3, a.size))
-            face[k] = end
-            rest = [j for j in range(3) if j != k]
-            face[rest[0]] = a.ravel()
-            face[rest[1]] = b.ravel()
-            parts.append(face)
-    return np.concatenate(parts, axis=1)
-
-
-def working_field_outline(machine: Machine, face_points: int = 90,
-                          resolution_mm: float | None = None) -> list[FloatArray]:
-    """The envelope of the arm tip O6 over the working field, in the boom plane.
-
-    The boundary of the region the tip reaches is the image of the faces of the box of
-    stroke triples (inside the box the map from strokes to the tip is a submersion away
-    from a fully stretched arm), so the faces are sampled densely (``face_points`` per
-    side per face), together with a coarse interior grid, the working-field limits of
-    the machine file are applied (:func:`railspectrum.sweep.field_mask`), and the outline
-    of the resulting cloud is traced (:func:`outline_of_points`).
-
-    Parameters
-    ----------
-    machine
-        The machine.
-    face_points
-        Samples per side of each face of the stroke box.
-    resolution_mm
-        Accuracy of the outline, mm (default: 1/250 of the larger extent).
-
-    Returns
-    -------
-    list of numpy.ndarray
-        Closed polylines of (u, v) = (reach X6, height Y6) in mm, one per connected part
-        of the working field.
-    """
-    from railspectrum.sweep import field_mask, stroke_grid
-
-    strokes = np.concatenate([_face_strokes(machine, face_points),
-                              stroke_grid(machine, 9)], axis=1)
-    pose = arm_pose(machine, strokes)
-    inside = field_mask(machine, pose) & np.isfinite(pose.u["O6"])
-    u, v = pose.u["O6"][inside], pose.v["O6"][inside]
-    if u.size == 0:
-        return []
-    if resolution_mm is None:
-        resolution_mm = max(float(np.ptp(u)), float(np.ptp(v)), 1.0) / 250.0
-    return outline_of_points(u, v, resolution_mm)
 
 
 # --------------------------------------------------------------------------------------
@@ -500,7 +346,7 @@ def draw_machine(
         Slew angle φ2, degrees from +x (across the track) toward +z (along it).
     strokes_mm
         Cylinder lengths (c3, c4, c5), mm, each within its cylinder's range
-        (:func:`nominal_strokes` gives mid-stroke).
+        (:func:`railspectrum.field.nominal_strokes` gives mid-stroke).
     path
         The PNG file to write (atomically; its folder is created).
     support
@@ -516,7 +362,7 @@ def draw_machine(
     ValueError
         If a stroke lies outside its cylinder's range.
     """
-    from railspectrum.outputs import atomic_path
+    from railspectrum.io import atomic_path
 
     fig, _ = machine_figure(machine, slew_deg, strokes_mm, support)
     target = Path(path)

@@ -9,9 +9,9 @@ mailed, archived and opened offline:
    values that are estimates rather than data (the machine file's ``estimated_keys``)
    marked;
 2. a drawing of the machine at the configuration of the largest wheel load
-   (:func:`railspectrum.drawing.machine_figure`);
+   (:func:`railspectrum.render.drawing.machine_figure`);
 3. the sweep's settings and support model, and the headline results;
-4. every figure (:mod:`railspectrum.figures`) with its caption: what it shows and where
+4. every figure (:mod:`railspectrum.render.figures`) with its caption: what it shows and where
    it differs from the paper's;
 5. a lift-capacity chart, if one is given (any long-form table with columns ``slew``,
    ``height_mm``, ``radius_mm`` and ``payload_kg``, shown as one grid per slew angle;
@@ -364,8 +364,9 @@ def drawing_html(result: SweepResult) -> str:
     (or at mid-stroke), as an HTML figure with the PNG embedded."""
     import matplotlib
 
-    from railspectrum.drawing import machine_figure, nominal_strokes
-    from railspectrum.figures import rc_params
+    from railspectrum.field import nominal_strokes
+    from railspectrum.render.drawing import machine_figure
+    from railspectrum.render.figures import rc_params
 
     w = result.summary.get("results", {}).get("largest_wheel_load_kN") or {}
     if w.get("strokes_mm") and w.get("slew_deg") is not None:
@@ -598,13 +599,13 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
     out_dir
         The run's output folder.
     figures
-        The figure files (:func:`railspectrum.figures.write_figures`); the PNGs are
+        The figure files (:func:`railspectrum.render.figures.write_figures`); the PNGs are
         embedded, with the captions they carry.
     chart
         A lift-capacity table (long form: ``slew``, ``height_mm``, ``radius_mm``,
         ``mass_kg``, ``payload_kg``, ``limit``), or None.
     chart_fragment
-        The chart as an HTML fragment (:func:`railspectrum.chart.chart_html`, escaped,
+        The chart as an HTML fragment (:func:`railspectrum.render.chart.chart_html`, escaped,
         with the asterisks of hydraulic limits); used instead of ``chart``.
     chart_png
         ``chart.png`` to embed below the chart.
@@ -619,7 +620,7 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
     pathlib.Path
         The file written (atomically).
     """
-    from railspectrum.outputs import atomic_path
+    from railspectrum.io import atomic_path
 
     text = report_html(result, figures, chart, chart_fragment=chart_fragment,
                        chart_png=chart_png, level_summary=level_summary, drawing=drawing)

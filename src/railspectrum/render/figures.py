@@ -19,15 +19,16 @@ The spectra are the columns of ``result.spectrum`` as they are. The fields are e
 again by the engine at their slew angle (:meth:`railspectrum.engine.Engine.evaluate`,
 :func:`railspectrum.sweep.block_columns`: the same numbers as ``positions.parquet``).
 Many arm configurations reach nearly the same tip point, so a field is **reduced per
-cell**: the tip points are binned on square cells (:class:`CellGrid`, size chosen from the
-density of the tip points, stated on the figure) and each cell shows the **maximum** over
-the configurations whose tip lies in it; cells that no configuration reaches stay empty.
-The envelope of the working field (:func:`railspectrum.drawing.working_field_outline`)
+cell**: the tip points are binned on square cells (:class:`railspectrum.field.CellGrid`,
+size chosen from the density of the tip points, stated on the figure) and each cell
+shows the **maximum** over the configurations whose tip lies in it; cells that no
+configuration reaches stay empty.
+The envelope of the working field (:func:`railspectrum.field.working_field_outline`)
 and the support plane Y6 = 0 are drawn on every field.
 
 Output is deterministic: the same result gives the same bytes (fixed SVG hash salt, no
 dates in the metadata). Each file carries its caption as metadata (PNG ``Description``,
-SVG ``dc:description``), which the report shows (:mod:`railspectrum.report`).
+SVG ``dc:description``), which the report shows (:mod:`railspectrum.render.report`).
 """
 
 from __future__ import annotations
@@ -51,15 +52,14 @@ from matplotlib.path import Path as MplPath
 from matplotlib.ticker import MultipleLocator
 from numpy.typing import NDArray
 
+from railspectrum.field import CellGrid, cell_grid, working_field_outline
 from railspectrum.support import WHEELS
 from railspectrum.sweep import SweepResult
 
 __all__ = [
     "FIGURE_NAMES",
-    "CellGrid",
     "FigureSpec",
     "build_figures",
-    "cell_grid",
     "figure_specs",
     "figures_in_background",
     "rc_params",
@@ -104,97 +104,6 @@ def rc_params() -> dict[str, Any]:
 def _style() -> Iterator[None]:
     with matplotlib.rc_context(cast(Any, rc_params())):
         yield
-
-
-# --------------------------------------------------------------------------------------
-# Cells over (X6, Y6)
-
-
-_NICE_CELLS_MM = (25.0, 50.0, 100.0, 125.0, 150.0, 200.0, 250.0, 300.0, 400.0, 500.0,
-                  750.0, 1000.0, 1500.0, 2000.0)
-
-
-@dataclass(frozen=True)
-class CellGrid:
-    """Square cells over the arm-tip coordinates, and the cell of each position.
-
-    Attributes
-    ----------
-    cell_mm
-        Side of a cell, mm.
-    x_edges, y_edges
-        Cell edges in X6 (reach) and Y6 (height), mm, multiples of ``cell_mm``.
-    ix, iy
-        Column and row of each position's cell, shape ``(P,)``.
-    """
-
-    cell_mm: float
-    x_edges: FloatArray
-    y_edges: FloatArray
-    ix: NDArray[np.intp]
-    iy: NDArray[np.intp]
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(rows, columns): (Y6 cells, X6 cells)."""
-        return self.y_edges.size - 1, self.x_edges.size - 1
-
-    def reduce_max(self, values: NDArray[Any]) -> np.ma.MaskedArray[Any, Any]:
-        """The largest finite value of each cell, shape :attr:`shape`; empty cells masked.
-
-        NaN values are ignored; a cell whose values are all NaN is empty.
-        """
-        vals = np.asarray(values, dtype=float)
-        rows, cols = self.shape
-        flat = self.iy * cols + self.ix
-        out = np.full(rows * cols, -np.inf)
-        ok = np.isfinite(vals) | (vals == np.inf)
-        np.maximum.at(out, flat[ok], vals[ok])
-        grid = out.reshape(rows, cols)
-        return np.ma.masked_array(grid, mask=grid == -np.inf)
-
-    def reduce_any(self, flags: NDArray[np.bool_]) -> NDArray[np.bool_]:
-        """True for the cells where any position's flag is true, shape :attr:`shape`."""
-        rows, cols = self.shape
-        out = np.zeros(rows * cols, dtype=bool)
-        out[(self.iy * cols + self.ix)[np.asarray(flags, dtype=bool)]] = True
-        return out.reshape(rows, cols)
-
-    def occupied(self) -> NDArray[np.bool_]:
-        """True for the cells some position reaches."""
-        return self.reduce_any(np.ones(self.ix.size, dtype=bool))
-
-
-def cell_grid(x6_mm: NDArray[Any], y6_mm: NDArray[Any], cell_mm: float | None = None
-              ) -> CellGrid:
-    """Cells over the tip points (X6, Y6).
-
-    Parameters
-    ----------
-    x6_mm, y6_mm
-        Tip coordinates of the positions, mm.
-    cell_mm
-        Side of a cell, mm. Default: the smallest of a list of round sizes (25 mm … 2 m)
-        that is at least 2.2 times the mean spacing of the tip points (√(area / P) with the
-        area of the occupied bounding box), so that few cells inside the field are empty.
-    """
-    x = np.asarray(x6_mm, dtype=float)
-    y = np.asarray(y6_mm, dtype=float)
-    if x.size == 0:
-        cell = cell_mm or 250.0
-        edges = np.array([0.0, cell])
-        return CellGrid(cell, edges, edges.copy(), np.zeros(0, np.intp), np.zeros(0, np.intp))
-    if cell_mm is None:
-        area = max(float(np.ptp(x)), 1.0) * max(float(np.ptp(y)), 1.0)
-        spacing = math.sqrt(area / x.size)
-        cell_mm = next((c for c in _NICE_CELLS_MM if c >= 2.2 * spacing), _NICE_CELLS_MM[-1])
-    x0 = math.floor(float(x.min()) / cell_mm) * cell_mm
-    y0 = math.floor(float(y.min()) / cell_mm) * cell_mm
-    ix = np.floor((x - x0) / cell_mm).astype(np.intp)
-    iy = np.floor((y - y0) / cell_mm).astype(np.intp)
-    x_edges = np.asarray(x0 + cell_mm * np.arange(int(ix.max()) + 2), dtype=np.float64)
-    y_edges = np.asarray(y0 + cell_mm * np.arange(int(iy.max()) + 2), dtype=np.float64)
-    return CellGrid(float(cell_mm), x_edges, y_edges, ix, iy)
 
 
 # --------------------------------------------------------------------------------------
@@ -585,8 +494,6 @@ def build_figures(result: SweepResult, field_slew_deg: float | None = None
         Name → (its :class:`FigureSpec`, the matplotlib figure). Lines carry a ``gid``
         naming the spectrum column they plot; a field's mesh has ``gid`` ``"field"``.
     """
-    from railspectrum.drawing import working_field_outline
-
     specs = figure_specs(result, field_slew_deg)
     out: dict[str, tuple[FigureSpec, Figure]] = {}
     with _style():
@@ -625,7 +532,7 @@ def build_figures(result: SweepResult, field_slew_deg: float | None = None
 
 
 def _save(fig: Figure, spec: FigureSpec, path: Path, fmt: str) -> None:
-    from railspectrum.outputs import atomic_path
+    from railspectrum.io import atomic_path
 
     with _style(), atomic_path(path) as tmp:
         if fmt == "png":

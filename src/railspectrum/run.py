@@ -1,0 +1,85 @@
+"""Writing a run: what ``railspectrum run`` does, as one function.
+
+:func:`write_run` sweeps the working space (:func:`railspectrum.sweep.run_sweep`), streams
+``positions.parquet`` and writes ``spectrum.csv`` and ``summary.json``
+(:mod:`railspectrum.io`), and with the pictures the figures, the chart table, the report
+and the explorer (:mod:`railspectrum.render`). Files appear in the output folder only when
+all of them are complete (:class:`railspectrum.io.StagedOutput`).
+
+This module sits above the computing modules, ``io`` and ``render``; only the command line
+sits above it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from railspectrum.io import StagedOutput, json_text, spectrum_csv_text, write_parquet_stream
+from railspectrum.machine import Machine
+from railspectrum.sweep import POSITIONS_SCHEMA, SweepResult, SweepSettings, run_sweep
+
+__all__ = ["write_run"]
+
+
+def write_run(
+    machine: Machine,
+    settings: SweepSettings,
+    out_dir: str | Path,
+    progress: Callable[[int, int], None] | None = None,
+    *,
+    figures: bool = True,
+    field_slew_deg: float | None = None,
+) -> tuple[SweepResult, list[Path]]:
+    """Run a sweep and write its files into ``out_dir``; what ``railspectrum run`` does.
+
+    ``positions.parquet`` is streamed block by block (one row group per block of slew
+    angles), so a fine sweep never holds its whole table. With ``figures`` (default) the
+    folder also gets ``figures/`` (the paper's Figs. 3–7, :mod:`railspectrum.render.figures`), the
+    lift-capacity chart (``chart.csv``, :mod:`railspectrum.chart`; its picture is made by
+    ``railspectrum chart``), ``report.html`` and ``explorer.html``; on canted track or a
+    gradient the report compares the headline results with a second sweep on level track.
+    Files appear in ``out_dir`` only when all of them are complete.
+
+    Returns
+    -------
+    (SweepResult, list of Path)
+        The result (without the per-configuration table) and the files written.
+    """
+    with StagedOutput(out_dir) as stage:
+        with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA) as write:
+            result = run_sweep(machine, settings, keep_positions=False, on_table=write,
+                               progress=progress)
+        stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),
+                                              encoding="utf-8")
+        stage.path("summary.json").write_text(json_text(result.summary), encoding="utf-8")
+        if figures:
+            _write_pictures(result, stage.stage, field_slew_deg)
+        written = stage.commit()
+    return result, written
+
+
+def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None) -> None:
+    """Figures, chart table, report and explorer of a sweep, into ``folder``."""
+    from railspectrum.chart import lift_chart
+    from railspectrum.machine import with_overrides
+    from railspectrum.render.chart import chart_csv_text, chart_html
+    from railspectrum.render.explorer import write_explorer
+    from railspectrum.render.figures import figures_in_background
+    from railspectrum.render.report import drawing_html, write_report
+
+    machine = result.machine
+    with figures_in_background(result, folder, field_slew_deg) as figures:
+        # While the figures render: the chart, the level-track comparison, the explorer
+        # and the drawing of the machine.
+        chart = lift_chart(machine)
+        (folder / "chart.csv").write_text(chart_csv_text(chart), encoding="utf-8")
+        level = None
+        if machine.track.cant_mm or machine.track.gradient_permille:
+            flat = with_overrides(machine, {"track.cant_mm": 0.0,
+                                            "track.gradient_permille": 0.0})
+            level = run_sweep(flat, result.settings, keep_positions=False).summary
+        write_explorer(result, folder)
+        drawing = drawing_html(result)
+    write_report(result, folder, figures.files, chart_fragment=chart_html(chart),
+                 level_summary=level, drawing=drawing)
