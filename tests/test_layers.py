@@ -62,7 +62,7 @@ def test_no_import_circle() -> None:
         path.append(node)
         for nxt in sorted(graph[node]):
             if state.get(nxt) == 1:
-                cycle = path[path.index(nxt):] + [nxt]
+                cycle = [*path[path.index(nxt):], nxt]
                 raise AssertionError("import circle: " + " → ".join(cycle))
             if nxt not in state:
                 visit(nxt)
