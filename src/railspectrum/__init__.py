@@ -9,7 +9,8 @@ The package follows the data: :mod:`~railspectrum.machine` (the machine file) â†
 """
 
 from railspectrum._version import __version__
-from railspectrum.machine import Machine, MachineFileError, builtin_machines, load_machine
+from railspectrum.errors import CheckFailed, InputError, MachineFileError
+from railspectrum.machine import Machine, builtin_machines, load_machine
 from railspectrum.sweep import (
     PointResult,
     SweepResult,
@@ -19,6 +20,8 @@ from railspectrum.sweep import (
 )
 
 __all__ = [
+    "CheckFailed",
+    "InputError",
     "Machine",
     "MachineFileError",
     "PointResult",

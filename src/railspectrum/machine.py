@@ -30,6 +30,7 @@ from typing import Annotated, Any, Literal
 from annotated_types import Len
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from railspectrum.errors import MachineFileError
 from railspectrum.gravity import MAX_GRADIENT_PERMILLE
 
 __all__ = [
@@ -247,23 +248,6 @@ class Machine(_Section):
     def mass_kg(self) -> float:
         """Mass of the machine without the tool, kg (eq. 14 without m_t)."""
         return self.undercarriage.mass_kg + self.slewing_mass_kg
-
-
-class MachineFileError(Exception):
-    """A machine file that cannot be used; ``problems`` holds one ``(key, reason)`` each."""
-
-    def __init__(self, source: str, problems: tuple[tuple[str, str], ...]) -> None:
-        super().__init__(source, problems)
-        self.source = source
-        self.problems = problems
-
-    def lines(self) -> list[str]:
-        """One ``FILE: KEY: REASON`` line per problem."""
-        return [f"{self.source}: {key}: {reason}" if key else f"{self.source}: {reason}"
-                for key, reason in self.problems]
-
-    def __str__(self) -> str:
-        return "\n".join(self.lines())
 
 
 # --------------------------------------------------------------------------------------
