@@ -1,11 +1,36 @@
 """railspectrum: allowable loads and rail-wheel load spectra of railroad excavators.
 
-The package follows the data: :mod:`~railspectrum.machine` (the machine file) →
-:mod:`~railspectrum.kinematics` (strokes → joint angles → points) →
-:mod:`~railspectrum.stability` and :mod:`~railspectrum.hydraulics` (allowable load) →
-:mod:`~railspectrum.support` (reduced force and moment, wheel loads) →
-:mod:`~railspectrum.sweep` (the whole working space) → :mod:`~railspectrum.spectra`
-(per-slew spectra) → :mod:`~railspectrum.outputs` (files).
+The model (frames, signs, equations, errata of the paper) is described in ``docs/model.md``.
+The package is built in layers, and imports go one way (``tests/test_layers.py``): the
+computing modules import none of ``io``, ``render``, ``run``, ``cli``; ``io`` imports nothing
+else of railspectrum's; ``render`` uses the computing modules and ``io``; ``run`` uses those;
+``cli`` sits on top.
+
+Computing modules (no files, no pictures), in the order the data flows:
+:mod:`~railspectrum.machine` (the machine file → a validated model) →
+:mod:`~railspectrum.kinematics` (strokes → joint angles → points, eqs. 4–11) →
+:mod:`~railspectrum.stability` (m_ts, eqs. 12, 16, 20, 21) and
+:mod:`~railspectrum.hydraulics` (m_t3…m_t5, eqs. 17–19, 22–24) →
+:mod:`~railspectrum.support` (F_o, M_o and the wheel loads, eqs. 14, 15, 26–29) →
+:mod:`~railspectrum.gravity` (cant and gradient → the gravity vector; standard gravity) →
+:mod:`~railspectrum.engine` (all of it vectorised over slew angles × positions, eq. 25) →
+:mod:`~railspectrum.field` (stroke grid, working-field limits, envelope, cells over X6, Y6) →
+:mod:`~railspectrum.sweep` (the working space: spectra and headline results) →
+:mod:`~railspectrum.chart` (the lift-capacity chart) and :mod:`~railspectrum.check` (the
+machine check).
+
+Around them:
+
+* :mod:`railspectrum.io` — files: atomic writes, staged output, the table writers (the
+  bottom layer);
+* :mod:`railspectrum.render` — the figures, the machine drawing, the report, the explorer
+  and the chart's table and picture (matplotlib and plotly live here only);
+* :mod:`railspectrum.run` — writes a run (what ``railspectrum run`` does);
+* :mod:`railspectrum.cli` — the command line, on top;
+* :mod:`railspectrum.errors` — the error model (bad input, a bad machine file, a failed
+  check) and the exit statuses; it imports nothing of railspectrum's.
+
+The names below are the Python API: load a machine, evaluate one configuration, sweep.
 """
 
 from railspectrum._version import __version__
