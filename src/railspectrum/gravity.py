@@ -8,9 +8,10 @@ track base").
 
 Sign convention (stated once, shown on the drawing):
 
-* **cant** ``h`` (mm) over ``base`` (mm, the distance between the rail-head centres, 1500 mm
-  for standard gauge): positive cant means the rail on the **+x side** (wheels O11, O12) is
-  the **high rail**, by ``h`` over ``base``; negative cant raises the −x rail (O13, O14).
+* **cant** ``h`` (mm) over ``base`` (mm, the distance between the rail-head centres,
+  :data:`DEFAULT_CANT_BASE_MM` = 1500 mm for standard gauge): positive cant means the rail
+  on the **+x side** (wheels O11, O12) is the **high rail**, by ``h`` over ``base``;
+  negative cant raises the −x rail (O13, O14).
 * **gradient** ``p`` (‰): positive means the track **rises toward +z** (the O11, O13 end is
   higher) and falls toward −z.
 
@@ -20,7 +21,8 @@ The world's "up" seen in the machine frame then has the components
 
 (the first is the definition of cant — the height difference of the rail heads over their
 distance —, the second the sine of the slope angle whose tangent is p/1000), and gravity is
-``−g·up``: on canted track it pulls toward the low rail, on a gradient downhill.
+``−g·up``: on canted track it pulls toward the low rail, on a gradient downhill. What each
+part of the model does with the vector: docs/model.md, "Tilted gravity: cant and gradient".
 """
 
 from __future__ import annotations

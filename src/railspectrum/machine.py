@@ -31,7 +31,7 @@ from annotated_types import Len
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from railspectrum.errors import MachineFileError
-from railspectrum.gravity import MAX_GRADIENT_PERMILLE
+from railspectrum.gravity import DEFAULT_CANT_BASE_MM, MAX_GRADIENT_PERMILLE
 
 __all__ = [
     "Cylinder",
@@ -75,7 +75,7 @@ class Track(_Section):
     :mod:`railspectrum.gravity`."""
     gradient_permille: Finite = 0.0
     """Gradient p, ‰: positive rises toward +z (the O11, O13 end)."""
-    cant_base_mm: Positive = 1500.0
+    cant_base_mm: Positive = DEFAULT_CANT_BASE_MM
     """Distance between the rail-head centres over which cant is measured, mm."""
     max_wheel_load_kN: Positive | None = None
     """Largest wheel load the track may take, kN: positions above it are flagged."""
