@@ -106,6 +106,7 @@ import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
 from railspectrum.engine import LIMITS, Engine
+from railspectrum.errors import InputError
 from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.kinematics import (
     ArmPose,
@@ -189,7 +190,7 @@ def parse_range_mm(text: str, *, what: str = "range", max_mm: float | None = Non
 
     Raises
     ------
-    ValueError
+    InputError
         With a one-line reason, for anything else.
     """
     number = r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?"
@@ -199,24 +200,24 @@ def parse_range_mm(text: str, *, what: str = "range", max_mm: float | None = Non
         start_s, stop_s, step_s = parts
         if stop_s.lower() == "max":
             if max_mm is None:
-                raise ValueError(f"{what} {text!r}: 'max' is not available here")
+                raise InputError(f"{what} {text!r}: 'max' is not available here")
             stop_s = repr(float(max_mm))
         if not all(re.fullmatch(number, p) for p in (start_s, stop_s, step_s)):
-            raise ValueError(f"{what} {text!r} must be START:STOP:STEP, A,B,C or one value, "
+            raise InputError(f"{what} {text!r} must be START:STOP:STEP, A,B,C or one value, "
                              f"in mm ({example})")
         start, stop, step = float(start_s), float(stop_s), float(step_s)
         if step <= 0:
-            raise ValueError(f"{what} {text!r}: the step must be positive")
+            raise InputError(f"{what} {text!r}: the step must be positive")
         if stop < start:
-            raise ValueError(f"{what} {text!r}: the stop ({stop:g}) is below the start "
+            raise InputError(f"{what} {text!r}: the stop ({stop:g}) is below the start "
                              f"({start:g})")
         count = math.floor((stop - start) / step + 1e-9) + 1
         if count > 10_000:
-            raise ValueError(f"{what} {text!r} has {count} values; at most 10000")
+            raise InputError(f"{what} {text!r} has {count} values; at most 10000")
         return np.round(start + step * np.arange(count), 6)
     items = [p.strip() for p in text.split(",")]
     if len(parts) != 1 or not all(re.fullmatch(number, p) for p in items):
-        raise ValueError(f"{what} {text!r} must be START:STOP:STEP, A,B,C or one value, "
+        raise InputError(f"{what} {text!r} must be START:STOP:STEP, A,B,C or one value, "
                          f"in mm ({example})")
     return np.array([float(p) for p in items])
 
@@ -224,15 +225,15 @@ def parse_range_mm(text: str, *, what: str = "range", max_mm: float | None = Non
 def _axis(values: ArrayLike, what: str, *, nonnegative: bool) -> FloatArray:
     a = np.asarray(values, dtype=float)
     if a.ndim != 1 or a.size == 0:
-        raise ValueError(f"{what}: give at least one value, as a 1-D sequence (mm)")
+        raise InputError(f"{what}: give at least one value, as a 1-D sequence (mm)")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{what}: every value must be a finite number of mm")
+        raise InputError(f"{what}: every value must be a finite number of mm")
     if nonnegative and np.any(a < 0):
-        raise ValueError(f"{what}: a radius is a distance from the slew axis and cannot be "
+        raise InputError(f"{what}: a radius is a distance from the slew axis and cannot be "
                          f"negative (got {float(a.min()):g} mm)")
     s = np.sort(a)
     if np.any(np.diff(s) == 0):
-        raise ValueError(f"{what}: a value is given twice")
+        raise InputError(f"{what}: a value is given twice")
     return s
 
 
@@ -506,11 +507,11 @@ def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[Char
 
     Raises
     ------
-    ValueError
+    InputError
         If the step is not in (0°, 90°].
     """
     if not (math.isfinite(all_round_step_deg) and 0 < all_round_step_deg <= 90):
-        raise ValueError(f"the all-round slew step must be more than 0° and at most 90°, "
+        raise InputError(f"the all-round slew step must be more than 0° and at most 90°, "
                          f"got {all_round_step_deg:g}°")
     wf = machine.working_field
     lo, hi = wf.slew_min_deg, wf.slew_max_deg
@@ -667,7 +668,7 @@ def greatest_reach_mm(machine: Machine) -> float:
     grid = stroke_grid(machine, 25)
     r = reach(grid)
     if not np.isfinite(r).any():
-        raise ValueError(f"{machine.source_label}: no stroke combination puts the arm tip "
+        raise InputError(f"{machine.source_label}: no stroke combination puts the arm tip "
                          f"inside the working field")
     best = grid[:, int(np.argmax(r))]
     best_r = float(np.max(r))
@@ -787,7 +788,7 @@ def lift_chart(
 
     Raises
     ------
-    ValueError
+    InputError
         For empty, non-finite, repeated or negative radii, repeated heights, a bad slew
         step or too few samples.
     """
@@ -864,20 +865,20 @@ def lift_capacity(
 
     Raises
     ------
-    ValueError
+    InputError
         For a negative or non-finite radius, a non-finite height, a bad slew step or too
         few samples.
     """
     if samples < 3 or refine_samples < 3:
-        raise ValueError("samples and refine_samples must be at least 3")
+        raise InputError("samples and refine_samples must be at least 3")
     ru, hv = np.broadcast_arrays(np.atleast_1d(np.asarray(radius_mm, dtype=float)),
                                  np.atleast_1d(np.asarray(height_mm, dtype=float)))
     if ru.ndim != 1:
-        raise ValueError("radius_mm and height_mm must be numbers or 1-D sequences (mm)")
+        raise InputError("radius_mm and height_mm must be numbers or 1-D sequences (mm)")
     if not (np.all(np.isfinite(ru)) and np.all(np.isfinite(hv))):
-        raise ValueError("every radius and height must be a finite number of mm")
+        raise InputError("every radius and height must be a finite number of mm")
     if np.any(ru < 0):
-        raise ValueError(f"a radius is a distance from the slew axis and cannot be negative "
+        raise InputError(f"a radius is a distance from the slew axis and cannot be negative "
                          f"(got {float(ru.min()):g} mm)")
     modes = chart_modes(machine, all_round_step_deg)
     geo = _Geometry.of(machine)
@@ -1023,7 +1024,7 @@ def curve_chart(chart: LiftChart, step_mm: float = 250.0) -> LiftChart:
     settings are those of ``chart``.
     """
     if not (math.isfinite(step_mm) and step_mm > 0):
-        raise ValueError(f"the curve step must be a positive number of mm, got {step_mm:g}")
+        raise InputError(f"the curve step must be a positive number of mm, got {step_mm:g}")
     machine = chart.machine
     reach = greatest_reach_mm(machine)
     start = max(step_mm, math.ceil(machine.working_field.min_reach_mm / step_mm) * step_mm)

@@ -30,6 +30,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from railspectrum.errors import InputError
+
 __all__ = [
     "DEFAULT_CANT_BASE_MM",
     "MAX_GRADIENT_PERMILLE",
@@ -74,24 +76,24 @@ def gravity_vector(
 
     Raises
     ------
-    ValueError
+    InputError
         If |cant| is not smaller than its base or the gradient is steeper than
         :data:`MAX_GRADIENT_PERMILLE`.
     """
     if cant_base_mm <= 0:
-        raise ValueError(f"cant base must be positive, got {cant_base_mm:g} mm")
+        raise InputError(f"cant base must be positive, got {cant_base_mm:g} mm")
     if abs(cant_mm) >= cant_base_mm:
-        raise ValueError(f"cant {cant_mm:g} mm must be smaller than its base "
+        raise InputError(f"cant {cant_mm:g} mm must be smaller than its base "
                          f"{cant_base_mm:g} mm")
     if abs(gradient_permille) > MAX_GRADIENT_PERMILLE:
-        raise ValueError(f"gradient {gradient_permille:g} ‰ is steeper than any track "
+        raise InputError(f"gradient {gradient_permille:g} ‰ is steeper than any track "
                          f"(at most {MAX_GRADIENT_PERMILLE:g} ‰)")
     if cant_mm == 0.0 and gradient_permille == 0.0:
         return level_gravity(g)
     ux = cant_mm / cant_base_mm
     uz = gradient_permille / math.hypot(1000.0, gradient_permille)
     if ux * ux + uz * uz >= 1.0:
-        raise ValueError(f"cant {cant_mm:g} mm with gradient {gradient_permille:g} ‰ tilts the "
+        raise InputError(f"cant {cant_mm:g} mm with gradient {gradient_permille:g} ‰ tilts the "
                          f"track past vertical")
     uy = math.sqrt(1.0 - ux * ux - uz * uz)
     return np.array([-g * ux, -g * uy, -g * uz])

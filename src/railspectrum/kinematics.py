@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from railspectrum.errors import InputError
 from railspectrum.machine import Cylinder, Machine
 
 __all__ = [
@@ -147,12 +148,17 @@ def arm_pose(machine: Machine, strokes_mm: ArrayLike) -> ArmPose:
     Returns
     -------
     ArmPose
+
+    Raises
+    ------
+    InputError
+        If ``strokes_mm`` has another shape.
     """
     c = np.atleast_2d(np.asarray(strokes_mm, dtype=float))
     if c.shape[0] != 3:
         c = c.T
     if c.ndim != 2 or c.shape[0] != 3:
-        raise ValueError("strokes_mm must have shape (3,) or (3, P)")
+        raise InputError("strokes_mm must have shape (3,) or (3, P)")
     theta = np.stack([joint_angle(cyl, c[k]) for k, cyl in enumerate(machine.cylinders)])
     phi = np.cumsum(theta, axis=0)
 

@@ -30,7 +30,7 @@ from typing import Annotated, Any, Literal
 from annotated_types import Len
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from railspectrum.errors import MachineFileError
+from railspectrum.errors import InputError, MachineFileError
 from railspectrum.gravity import MAX_GRADIENT_PERMILLE
 
 __all__ = [
@@ -351,6 +351,9 @@ def with_overrides(machine: Machine, overrides: dict[str, Any]) -> Machine:
     ------
     MachineFileError
         If a replaced value is impossible, as for a value read from a file.
+    InputError
+        If a key is not one that can be replaced (``track``, ``working_field``, ``safety``
+        and ``tool`` keys can).
     """
     given = {k: v for k, v in overrides.items() if v is not None}
     if not given:
@@ -359,7 +362,7 @@ def with_overrides(machine: Machine, overrides: dict[str, Any]) -> Machine:
     for key, value in given.items():
         section, _, name = key.partition(".")
         if section not in ("track", "working_field", "safety", "tool") or not name:
-            raise ValueError(f"cannot override {key!r}")
+            raise InputError(f"cannot override {key!r}")
         raw.setdefault(section, {})[name] = value
     return validate_machine(raw, f"{machine.source_label} (with command-line options)",
                             machine.sha256)

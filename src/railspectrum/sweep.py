@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from railspectrum._version import __version__
 from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point
+from railspectrum.errors import InputError
 from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
@@ -83,32 +84,32 @@ def parse_slew(text: str) -> FloatArray:
 
     Raises
     ------
-    ValueError
+    InputError
         With a one-line reason, for anything else.
     """
     parts = text.split(":")
     number = r"[+-]?(\d+(\.\d*)?|\.\d+)"
     if len(parts) not in (1, 3) or not all(re.fullmatch(number, p.strip()) for p in parts):
-        raise ValueError(f"slew range {text!r} must be START:STOP:STEP or one ANGLE, in degrees "
+        raise InputError(f"slew range {text!r} must be START:STOP:STEP or one ANGLE, in degrees "
                          f"(for example 0:90:2)")
     values = [float(p) for p in parts]
     if len(values) == 1:
         return np.array(values)
     start, stop, step = values
     if step <= 0:
-        raise ValueError(f"slew range {text!r}: the step must be positive")
+        raise InputError(f"slew range {text!r}: the step must be positive")
     if stop < start:
-        raise ValueError(f"slew range {text!r}: the stop must not be below the start")
+        raise InputError(f"slew range {text!r}: the stop must not be below the start")
     count = math.floor((stop - start) / step + 1e-9) + 1
     if count > 100_000:
-        raise ValueError(f"slew range {text!r} has {count} angles; at most 100000")
+        raise InputError(f"slew range {text!r} has {count} angles; at most 100000")
     return np.round(start + step * np.arange(count), 9)
 
 
 def per_cylinder(positions: int) -> int:
     """Stroke values per cylinder for about ``positions`` positions: round(N^(1/3))."""
     if positions < 1:
-        raise ValueError(f"positions must be at least 1, got {positions}")
+        raise InputError(f"positions must be at least 1, got {positions}")
     return max(1, math.floor(math.pow(positions, 1.0 / 3.0) + 0.5))
 
 
@@ -131,6 +132,12 @@ class SweepSettings:
         n: stroke values per cylinder (n³ grid positions).
     support
         Support model for the wheel loads.
+
+    Raises
+    ------
+    InputError
+        For a payload that is not a finite number ≥ 0 kg, an unknown support model, fewer
+        than one stroke per cylinder or no slew angle.
     """
 
     slew_deg: tuple[float, ...] = tuple(float(x) for x in range(0, 91, 2))
@@ -143,14 +150,14 @@ class SweepSettings:
     def __post_init__(self) -> None:
         if self.payload_kg is not None and not (math.isfinite(self.payload_kg)
                                                 and self.payload_kg >= 0):
-            raise ValueError(f"payload must be a finite number ≥ 0 kg, got {self.payload_kg:g}")
+            raise InputError(f"payload must be a finite number ≥ 0 kg, got {self.payload_kg:g}")
         if self.support not in SUPPORT_MODELS:
-            raise ValueError(f"support model must be one of {', '.join(SUPPORT_MODELS)}, "
+            raise InputError(f"support model must be one of {', '.join(SUPPORT_MODELS)}, "
                              f"got {self.support!r}")
         if self.per_cylinder < 1:
-            raise ValueError("per_cylinder must be at least 1")
+            raise InputError("per_cylinder must be at least 1")
         if not self.slew_deg:
-            raise ValueError("at least one slew angle is needed")
+            raise InputError("at least one slew angle is needed")
 
 
 def _slews_per_block(positions: int) -> int:
@@ -433,13 +440,13 @@ def run_sweep(
 
     Raises
     ------
-    ValueError
+    InputError
         If no position lies in the working field, or no slew angle in its slew range.
     """
     settings = settings or SweepSettings()
     pose, grid = working_positions(machine, settings.per_cylinder)
     if pose.size == 0:
-        raise ValueError(f"{machine.source_label}: none of the {grid} positions of the stroke "
+        raise InputError(f"{machine.source_label}: none of the {grid} positions of the stroke "
                          f"grid puts the arm tip inside the working field (see "
                          f"[working_field] and the --min-/--max-reach and -height options)")
     engine = Engine(machine, pose, support=settings.support)
@@ -447,7 +454,7 @@ def run_sweep(
     slews = asked[slew_mask(machine, asked)]
     if slews.size == 0:
         wf = machine.working_field
-        raise ValueError(f"no slew angle asked for ({asked[0]:g}° to {asked[-1]:g}°) lies in the "
+        raise InputError(f"no slew angle asked for ({asked[0]:g}° to {asked[-1]:g}°) lies in the "
                          f"working field's slew range {wf.slew_min_deg}° to {wf.slew_max_deg}°")
     load = _load_kg(machine, settings)
     reducer = _Reducer(engine)

@@ -310,7 +310,7 @@ def machine_figure(
 
     Raises
     ------
-    ValueError
+    InputError
         If a stroke lies outside its cylinder's range.
     """
     res = evaluate_point(machine, slew_deg, strokes_mm, support=support)
@@ -359,7 +359,7 @@ def draw_machine(
 
     Raises
     ------
-    ValueError
+    InputError
         If a stroke lies outside its cylinder's range.
     """
     from railspectrum.io import atomic_path
