@@ -188,11 +188,11 @@ def test_machines_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:
     ("args", "expected"),
     [
         (["run", "--slew", "0:90"], "railspectrum: error: --slew: slew range '0:90' must be "
-         "START:STOP:STEP or one ANGLE, in degrees (for example 0:90:2)"),
+         "START:STOP:STEP (inclusive), A,B,C or one value, in degrees (for example 0:90:2)"),
         (["run", "--slew", "0:90:0"], "railspectrum: error: --slew: slew range '0:90:0': the "
-         "step must be positive"),
+         "step must be positive, got 0"),
         (["run", "--slew", "90:0:2"], "railspectrum: error: --slew: slew range '90:0:2': the "
-         "stop must not be below the start"),
+         "stop (0) is below the start (90)"),
         (["run", "--support", "elastic"], "railspectrum: error: Invalid value for '--support': "
          "'elastic' is not one of 'no-tension', 'linear'."),
         (["run", "--positions", "0"], "railspectrum: error: Invalid value for '--positions': 0 "

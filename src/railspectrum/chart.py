@@ -96,7 +96,6 @@ are empty: ``mass_kg``, ``payload_kg``, ``limit`` and the rest are null.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -116,10 +115,15 @@ from railspectrum.kinematics import (
     wrap_angle,
 )
 from railspectrum.machine import Cylinder, Machine
+from railspectrum.ranges import RangeSpec, parse_range
 
 __all__ = [
     "ALL_ROUND",
     "CHART_COLUMNS",
+    "DEFAULT_RADII_START_MM",
+    "DEFAULT_RADII_STEP_MM",
+    "MAX_RANGE_VALUES",
+    "RANGE_DECIMALS",
     "TIE_RTOL",
     "ChartMode",
     "LiftCapacity",
@@ -133,6 +137,7 @@ __all__ = [
     "lift_capacity",
     "lift_chart",
     "parse_range_mm",
+    "range_mm",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -170,8 +175,35 @@ _TOP_CANDIDATES = 3
 # Ranges
 
 
-def parse_range_mm(text: str, *, what: str = "range", max_mm: float | None = None) -> FloatArray:
+#: Lengths of a range (heights, radii) are rounded to this many decimals (of a mm).
+RANGE_DECIMALS = 6
+#: The most values a range of lengths may have.
+MAX_RANGE_VALUES = 10_000
+
+
+def range_mm(text: str, *, what: str | None = "range", allow_max: bool = False) -> RangeSpec:
+    """Read a range of lengths (:mod:`railspectrum.ranges`), mm.
+
+    ``START:STOP:STEP`` (inclusive), ``A,B,C`` or one value; at most
+    :data:`MAX_RANGE_VALUES` values, those of ``START:STOP:STEP`` rounded to
+    :data:`RANGE_DECIMALS` decimals. With ``allow_max`` the stop may be ``max``, whose value
+    :meth:`~railspectrum.ranges.RangeSpec.values` is then given. ``what`` begins the
+    messages (``"--radii"``).
+
+    Raises
+    ------
+    InputError
+        With a one-line reason, for anything else.
+    """
+    return parse_range(text, what=what, unit="mm", example="3000:6000:1500 or 3000,4500,6000",
+                       decimals=RANGE_DECIMALS, max_count=MAX_RANGE_VALUES, allow_max=allow_max)
+
+
+def parse_range_mm(text: str, *, what: str | None = "range",
+                   max_mm: float | None = None) -> FloatArray:
     """Lengths from ``"START:STOP:STEP"`` (inclusive), ``"A,B,C"`` or one value, mm.
+
+    The grammar of :mod:`railspectrum.ranges` (:func:`range_mm`).
 
     Parameters
     ----------
@@ -179,47 +211,21 @@ def parse_range_mm(text: str, *, what: str = "range", max_mm: float | None = Non
         The range. ``STOP`` may be ``max`` when ``max_mm`` is given (for example
         ``3000:max:1500`` for radii up to the greatest reach).
     what
-        What the values are (``"radii"``, ``"heights"``), for messages.
+        What the values are (``"radii"``, ``"--heights"``), for messages.
     max_mm
         The value ``max`` stands for, mm.
 
     Returns
     -------
     numpy.ndarray
-        The values, mm, in the order given.
+        The values, mm, increasing.
 
     Raises
     ------
     InputError
         With a one-line reason, for anything else.
     """
-    number = r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?"
-    example = "for example 3000:6000:1500 or 3000,4500,6000"
-    parts = [p.strip() for p in text.split(":")]
-    if len(parts) == 3:
-        start_s, stop_s, step_s = parts
-        if stop_s.lower() == "max":
-            if max_mm is None:
-                raise InputError(f"{what} {text!r}: 'max' is not available here")
-            stop_s = repr(float(max_mm))
-        if not all(re.fullmatch(number, p) for p in (start_s, stop_s, step_s)):
-            raise InputError(f"{what} {text!r} must be START:STOP:STEP, A,B,C or one value, "
-                             f"in mm ({example})")
-        start, stop, step = float(start_s), float(stop_s), float(step_s)
-        if step <= 0:
-            raise InputError(f"{what} {text!r}: the step must be positive")
-        if stop < start:
-            raise InputError(f"{what} {text!r}: the stop ({stop:g}) is below the start "
-                             f"({start:g})")
-        count = math.floor((stop - start) / step + 1e-9) + 1
-        if count > 10_000:
-            raise InputError(f"{what} {text!r} has {count} values; at most 10000")
-        return np.round(start + step * np.arange(count), 6)
-    items = [p.strip() for p in text.split(",")]
-    if len(parts) != 1 or not all(re.fullmatch(number, p) for p in items):
-        raise InputError(f"{what} {text!r} must be START:STOP:STEP, A,B,C or one value, "
-                         f"in mm ({example})")
-    return np.array([float(p) for p in items])
+    return range_mm(text, what=what, allow_max=max_mm is not None).values(max_mm)
 
 
 def _axis(values: ArrayLike, what: str, *, nonnegative: bool) -> FloatArray:
@@ -692,8 +698,14 @@ def default_heights_mm() -> FloatArray:
     return np.arange(-3000.0, 6000.0 + 1.0, 1500.0)
 
 
-def default_radii_mm(machine: Machine, start_mm: float = 3000.0,
-                     step_mm: float = 1500.0) -> FloatArray:
+#: First radius of the default chart, mm.
+DEFAULT_RADII_START_MM = 3000.0
+#: Step of the radii of the default chart, mm.
+DEFAULT_RADII_STEP_MM = 1500.0
+
+
+def default_radii_mm(machine: Machine, start_mm: float = DEFAULT_RADII_START_MM,
+                     step_mm: float = DEFAULT_RADII_STEP_MM) -> FloatArray:
     """Radii of the default chart: ``start_mm`` to the greatest reach by ``step_mm``.
 
     If the greatest reach is below ``start_mm``, the one radius is the greatest reach

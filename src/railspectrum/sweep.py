@@ -15,7 +15,6 @@ table of every (slew angle, position).
 from __future__ import annotations
 
 import math
-import re
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -32,11 +31,14 @@ from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import Machine
+from railspectrum.ranges import RangeSpec, parse_range
 from railspectrum.support import SUPPORT_MODELS, WHEELS, SupportModel
 
 __all__ = [
+    "MAX_SLEW_ANGLES",
     "POSITIONS_SCHEMA",
     "POSITION_COLUMNS",
+    "SLEW_DECIMALS",
     "SPECTRUM_COLUMNS",
     "PointResult",
     "SweepResult",
@@ -48,6 +50,7 @@ __all__ = [
     "per_cylinder",
     "run_sweep",
     "slew_mask",
+    "slew_range",
     "stroke_grid",
     "working_positions",
 ]
@@ -79,31 +82,51 @@ SPECTRUM_COLUMNS = ("slew_deg", "positions", *(
     "permitted_positions", "permitted_share", "Ft_max_kN", "within_wheel_limit_share")
 
 
-def parse_slew(text: str) -> FloatArray:
-    """Slew angles from ``"START:STOP:STEP"`` (inclusive) or a single ``"ANGLE"``, degrees.
+#: Slew angles of a range are rounded to this many decimals (of a degree).
+SLEW_DECIMALS = 9
+#: The most slew angles a range may have.
+MAX_SLEW_ANGLES = 100_000
+
+
+def slew_range(text: str, *, what: str | None = "slew range") -> RangeSpec:
+    """Read a range of slew angles (:mod:`railspectrum.ranges`), degrees.
+
+    ``START:STOP:STEP`` (inclusive), ``A,B,C`` or one angle; at most
+    :data:`MAX_SLEW_ANGLES` angles, those of ``START:STOP:STEP`` rounded to
+    :data:`SLEW_DECIMALS` decimals. ``what`` begins the messages (``"--slew"``).
 
     Raises
     ------
     InputError
         With a one-line reason, for anything else.
     """
-    parts = text.split(":")
-    number = r"[+-]?(\d+(\.\d*)?|\.\d+)"
-    if len(parts) not in (1, 3) or not all(re.fullmatch(number, p.strip()) for p in parts):
-        raise InputError(f"slew range {text!r} must be START:STOP:STEP or one ANGLE, in degrees "
-                         f"(for example 0:90:2)")
-    values = [float(p) for p in parts]
-    if len(values) == 1:
-        return np.array(values)
-    start, stop, step = values
-    if step <= 0:
-        raise InputError(f"slew range {text!r}: the step must be positive")
-    if stop < start:
-        raise InputError(f"slew range {text!r}: the stop must not be below the start")
-    count = math.floor((stop - start) / step + 1e-9) + 1
-    if count > 100_000:
-        raise InputError(f"slew range {text!r} has {count} angles; at most 100000")
-    return np.round(start + step * np.arange(count), 9)
+    return parse_range(text, what=what, unit="degrees", example="0:90:2", decimals=SLEW_DECIMALS,
+                       max_count=MAX_SLEW_ANGLES)
+
+
+def parse_slew(text: str, *, what: str | None = "slew range") -> FloatArray:
+    """Slew angles from ``"START:STOP:STEP"`` (inclusive), ``"A,B,C"`` or one ``"ANGLE"``, deg.
+
+    The grammar of :mod:`railspectrum.ranges` (:func:`slew_range`).
+
+    Parameters
+    ----------
+    text
+        The range, for example ``"0:90:2"``, ``"0,45,90"`` or ``"38"``.
+    what
+        What the range is, for messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        The angles, degrees, increasing.
+
+    Raises
+    ------
+    InputError
+        With a one-line reason, for anything else.
+    """
+    return slew_range(text, what=what).values()
 
 
 def per_cylinder(positions: int) -> int:
