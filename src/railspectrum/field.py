@@ -3,8 +3,9 @@
 The computing side of the (X6, Y6) pictures, with no drawing in it:
 
 * :func:`stroke_grid` — the sweep's grid of cylinder strokes (n per cylinder, inclusive);
-* :func:`field_mask`, :func:`slew_mask` — the ``[working_field]`` limits of the machine
-  file on tip reach and height, and on the slew angle;
+* :func:`field_mask`, :func:`tip_limits_violated`, :func:`slew_mask` — the
+  ``[working_field]`` limits of the machine file on tip reach and height (and which of
+  them a pose violates), and on the slew angle;
 * :func:`working_field_outline` — the envelope of every arm-tip position the strokes reach
   (drawn on the machine drawing and on every field figure);
 * :func:`cell_grid` — square cells over the arm-tip coordinates and the per-cell
@@ -33,6 +34,7 @@ __all__ = [
     "outline_of_points",
     "slew_mask",
     "stroke_grid",
+    "tip_limits_violated",
     "working_field_outline",
 ]
 
@@ -52,22 +54,49 @@ def stroke_grid(machine: Machine, n: int) -> FloatArray:
     return np.stack([m.ravel() for m in mesh])
 
 
+def tip_limits_violated(machine: Machine, reach_mm: ArrayLike, height_mm: ArrayLike
+                        ) -> dict[str, NDArray[np.bool_]]:
+    """Where an arm tip violates each limit of ``[working_field]`` on its reach and height.
+
+    Parameters
+    ----------
+    machine
+        The machine; its ``working_field`` holds the limits.
+    reach_mm, height_mm
+        The arm tip O6: horizontal distance from the slew axis and height above the support
+        plane, mm (arrays of one shape, or numbers).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        For each limit that is set, in the order ``min_reach_mm``, ``max_reach_mm``,
+        ``min_height_mm``, ``max_height_mm``: True where the tip lies beyond it (nearer,
+        farther, below, above; a NaN coordinate violates every limit on it).
+    """
+    wf = machine.working_field
+    reach, height = np.asarray(reach_mm, dtype=float), np.asarray(height_mm, dtype=float)
+    out: dict[str, NDArray[np.bool_]] = {"min_reach_mm": ~(reach >= wf.min_reach_mm)}
+    if wf.max_reach_mm is not None:
+        out["max_reach_mm"] = ~(reach <= wf.max_reach_mm)
+    if wf.min_height_mm is not None:
+        out["min_height_mm"] = ~(height >= wf.min_height_mm)
+    if wf.max_height_mm is not None:
+        out["max_height_mm"] = ~(height <= wf.max_height_mm)
+    return out
+
+
 def field_mask(machine: Machine, pose: ArmPose) -> NDArray[np.bool_]:
     """True for the poses inside the machine's working field (``[working_field]``).
 
     The arm tip O6 must be at least ``min_reach_mm`` and at most ``max_reach_mm`` from the
     slew axis, and between ``min_height_mm`` and ``max_height_mm`` above the support plane
-    (limits that are not set do not apply).
+    (limits that are not set do not apply; :func:`tip_limits_violated` says which a pose
+    violates).
     """
-    wf = machine.working_field
-    reach, height = pose.u["O6"], pose.v["O6"]
-    inside: NDArray[np.bool_] = reach >= wf.min_reach_mm
-    if wf.max_reach_mm is not None:
-        inside &= reach <= wf.max_reach_mm
-    if wf.min_height_mm is not None:
-        inside &= height >= wf.min_height_mm
-    if wf.max_height_mm is not None:
-        inside &= height <= wf.max_height_mm
+    violated = iter(tip_limits_violated(machine, pose.u["O6"], pose.v["O6"]).values())
+    inside: NDArray[np.bool_] = ~next(violated)
+    for beyond in violated:
+        inside &= ~beyond
     return inside
 
 
