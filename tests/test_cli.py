@@ -1,4 +1,5 @@
-"""The command line: outputs as docs/interfaces.md specifies, and one clear line for bad input."""
+"""The command line: outputs as docs/interfaces.md specifies, one clear line for bad input,
+an exit status for each kind of failure (railspectrum.errors), one grammar for ranges."""
 
 from __future__ import annotations
 
@@ -6,16 +7,28 @@ import csv
 import json
 import subprocess
 import sys
+import threading
+from collections.abc import Callable
 from importlib import resources
+from io import StringIO
 from pathlib import Path
+from typing import Any
 
+import click
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from conftest import RunCli
+from rich.console import Console
 
-from railspectrum import cli
+from railspectrum.chart import default_heights_mm, greatest_reach_mm
+from railspectrum.cli import cli
 from railspectrum.engine import evaluate_point
+from railspectrum.errors import ExitStatus
 from railspectrum.machine import load_machine
+from railspectrum.ranges import RangeSpec
+
+SmallRun = Callable[..., str]
 
 # The contract, copied from docs/interfaces.md (not imported, so that drift is caught).
 SPECTRUM_COLUMNS = (
@@ -31,22 +44,9 @@ DEFAULT_TEXT = (resources.files("railspectrum.machines") / "default-22t.toml").r
     encoding="utf-8")
 
 
-def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    code = cli.main(args)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def small_run(out: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> str:
-    code, stdout, err = run_cli(["run", "--out", str(out), "--slew", "0:90:30",
-                                 "--positions", "343", "--no-figures", *extra], capsys)
-    assert code == 0, err
-    return stdout
-
-
-def test_run_writes_the_three_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_run_writes_the_three_files(tmp_path: Path, small_run: SmallRun) -> None:
     out = tmp_path / "out"
-    stdout = small_run(out, capsys)
+    stdout = small_run(out)
     assert sorted(p.name for p in out.iterdir()) == ["positions.parquet", "spectrum.csv",
                                                      "summary.json"]
     assert "largest wheel load" in stdout and "kN on O1" in stdout
@@ -84,11 +84,11 @@ def test_run_writes_the_three_files(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert not list(out.glob(".*"))
 
 
-def test_same_inputs_same_bytes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_same_inputs_same_bytes(tmp_path: Path, run_cli: RunCli) -> None:
     """Every file of a full run, figures and report included, byte for byte."""
     for name in ("a", "b"):
         code, _, err = run_cli(["run", "--out", str(tmp_path / name), "--slew", "0:90:45",
-                                "--positions", "125"], capsys)
+                                "--positions", "125"])
         assert code == 0, err
     files = sorted(p.relative_to(tmp_path / "a") for p in (tmp_path / "a").rglob("*"))
     assert {"spectrum.csv", "positions.parquet", "summary.json", "report.html",
@@ -100,10 +100,9 @@ def test_same_inputs_same_bytes(tmp_path: Path, capsys: pytest.CaptureFixture[st
             assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
 
 
-def test_positions_option_and_working_field(tmp_path: Path,
-                                            capsys: pytest.CaptureFixture[str]) -> None:
+def test_positions_option_and_working_field(tmp_path: Path, run_cli: RunCli) -> None:
     code, _, err = run_cli(["run", "--out", str(tmp_path), "--slew", "38", "--positions", "729",
-                            "--no-figures"], capsys)
+                            "--no-figures"])
     assert code == 0, err
     summary = json.loads((tmp_path / "summary.json").read_text(encoding="utf-8"))
     assert summary["settings"]["strokes_per_cylinder"] == 9
@@ -113,9 +112,9 @@ def test_positions_option_and_working_field(tmp_path: Path,
     assert set(np.unique(table["c3_mm"].to_numpy())) == set(np.linspace(930, 1535, 9))
 
 
-def test_linear_support_keeps_lift_off(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    small_run(tmp_path / "nt", capsys)
-    small_run(tmp_path / "lin", capsys, "--support", "linear")
+def test_linear_support_keeps_lift_off(tmp_path: Path, small_run: SmallRun) -> None:
+    small_run(tmp_path / "nt")
+    small_run(tmp_path / "lin", "--support", "linear")
     nt = pq.read_table(tmp_path / "nt" / "positions.parquet")
     lin = pq.read_table(tmp_path / "lin" / "positions.parquet")
     f_nt = np.stack([nt[f"F1{k}_kN"].to_numpy() for k in range(1, 5)])
@@ -126,9 +125,8 @@ def test_linear_support_keeps_lift_off(tmp_path: Path, capsys: pytest.CaptureFix
     np.testing.assert_allclose(f_nt.sum(axis=0), f_lin.sum(axis=0), rtol=1e-12)
 
 
-def test_point_json_matches_the_api(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run_cli(["point", "--slew", "38", "--strokes", "1200,1500,2000", "--json"],
-                             capsys)
+def test_point_json_matches_the_api(run_cli: RunCli) -> None:
+    code, out, err = run_cli(["point", "--slew", "38", "--strokes", "1200,1500,2000", "--json"])
     assert code == 0, err
     doc = json.loads(out)
     for key in ("slew_deg", "strokes_mm", "joint_angles_deg", "tip_mm", "allowable_mass_kg",
@@ -144,14 +142,14 @@ def test_point_json_matches_the_api(capsys: pytest.CaptureFixture[str]) -> None:
     assert all(-180 < a <= 180 for a in doc["joint_angles_deg"])
 
 
-def test_point_table(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run_cli(["point", "--slew", "0", "--strokes", "930,1163,1662"], capsys)
+def test_point_table(run_cli: RunCli) -> None:
+    code, out, _ = run_cli(["point", "--slew", "0", "--strokes", "930,1163,1662"])
     assert code == 0
     assert "allowable total mass m_t" in out and "kN (compressive)" in out
 
 
-def test_check_passes_the_default(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run_cli(["check"], capsys)
+def test_check_passes_the_default(run_cli: RunCli) -> None:
+    code, out, _ = run_cli(["check"])
     assert code == 0
     assert "20745 kg without tool" in out
     assert "push 489.9 kN, pull 238.7 kN" in out
@@ -169,30 +167,55 @@ def test_check_passes_the_default(capsys: pytest.CaptureFixture[str]) -> None:
     ],
 )
 def test_check_fails_a_machine_that_cannot_work(old: str, new: str, message: str,
-                                                tmp_path: Path,
-                                                capsys: pytest.CaptureFixture[str]) -> None:
+                                                tmp_path: Path, run_cli: RunCli) -> None:
     path = tmp_path / "m.toml"
     text = DEFAULT_TEXT.replace(old, new, 1).replace("rod_mm = 70 ", "rod_mm = 30 ", 1)
     path.write_text(text, encoding="utf-8")
-    code, _, err = run_cli(["check", str(path)], capsys)
-    assert code == 1
+    code, _, err = run_cli(["check", str(path)])
+    assert code == ExitStatus.FAILED == 1
     assert err.startswith(message)
+    assert all(line.startswith("railspectrum: check failed: ") for line in err.splitlines())
 
 
-def test_machines_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run_cli(["machines"], capsys)
+def test_machines_lists_builtins(run_cli: RunCli) -> None:
+    code, out, _ = run_cli(["machines"])
     assert code == 0 and out.startswith("default-22t (default)")
 
 
 @pytest.mark.parametrize(
     ("args", "expected"),
     [
-        (["run", "--slew", "0:90"], "railspectrum: error: --slew: slew range '0:90' must be "
+        (["run", "--slew", "0:90"], "railspectrum: error: --slew '0:90' must be "
          "START:STOP:STEP (inclusive), A,B,C or one value, in degrees (for example 0:90:2)"),
-        (["run", "--slew", "0:90:0"], "railspectrum: error: --slew: slew range '0:90:0': the "
-         "step must be positive, got 0"),
-        (["run", "--slew", "90:0:2"], "railspectrum: error: --slew: slew range '90:0:2': the "
-         "stop (0) is below the start (90)"),
+        (["run", "--slew", "0:90:0"], "railspectrum: error: --slew '0:90:0': the step must be "
+         "positive, got 0"),
+        (["run", "--slew", "90:0:2"], "railspectrum: error: --slew '90:0:2': the stop (0) is "
+         "below the start (90)"),
+        (["run", "--slew", "0:90:2:4"], "railspectrum: error: --slew '0:90:2:4' must be "
+         "START:STOP:STEP (inclusive), A,B,C or one value, in degrees (for example 0:90:2)"),
+        (["run", "--slew", "0,,90"], "railspectrum: error: --slew '0,,90' must be "
+         "START:STOP:STEP (inclusive), A,B,C or one value, in degrees (for example 0:90:2)"),
+        (["run", "--slew", "0,90,45"], "railspectrum: error: --slew '0,90,45': the values must "
+         "increase, each given once"),
+        (["run", "--slew", "0:1e9:1"], "railspectrum: error: --slew '0:1e9:1' has 1000000001 "
+         "values; at most 100000"),
+        (["run", "--slew", "0:90:1e-320"], "railspectrum: error: --slew '0:90:1e-320' has too "
+         "many values; at most 100000"),
+        (["run", "--slew", "1e400"], "railspectrum: error: --slew '1e400': 1e400 is not a "
+         "finite number"),
+        (["run", "--slew", "0:nan:1"], "railspectrum: error: --slew '0:nan:1': nan is not a "
+         "finite number"),
+        (["run", "--slew", "0:max:2"], "railspectrum: error: --slew '0:max:2': 'max' is not "
+         "available here"),
+        (["chart", "--heights", "-3000:max:1500"], "railspectrum: error: --heights "
+         "'-3000:max:1500': 'max' is not available here"),
+        (["chart", "--radii", "3000:max:-1500"], "railspectrum: error: --radii "
+         "'3000:max:-1500': the step must be positive, got -1500"),
+        (["chart", "--radii", "3 m"], "railspectrum: error: --radii '3 m' must be "
+         "START:STOP:STEP (inclusive), A,B,C or one value, in mm (for example 3000:6000:1500 or "
+         "3000,4500,6000)"),
+        (["chart", "--all-round-step", "nan"], "railspectrum: error: --all-round-step: must be "
+         "an angle from 0.1° to 90°, got nan"),
         (["run", "--support", "elastic"], "railspectrum: error: Invalid value for '--support': "
          "'elastic' is not one of 'no-tension', 'linear'."),
         (["run", "--positions", "0"], "railspectrum: error: Invalid value for '--positions': 0 "
@@ -215,31 +238,40 @@ def test_machines_lists_builtins(capsys: pytest.CaptureFixture[str]) -> None:
          "number ≥ 0 kg, got inf"),
         (["run", "--field-slew", "nan"], "railspectrum: error: --field-slew: must be a finite "
          "angle in degrees, got nan"),
-        (["run", "--cant", "nan"], "railspectrum: error: built-in:default-22t (with "
-         "command-line options): --cant (track.cant_mm): must be a finite number"),
+        (["run", "--payload", "nan"], "railspectrum: error: --payload: must be a finite "
+         "number ≥ 0 kg, got nan"),
+        (["run", "--payload", "-1"], "railspectrum: error: --payload: must be a finite "
+         "number ≥ 0 kg, got -1"),
+        (["point", "--slew", "0", "--strokes", "1200,1500,2000", "--payload", "heavy"],
+         "railspectrum: error: --payload: must be a finite number ≥ 0 kg, got 'heavy'"),
+        (["run", "--cant", "nan"], "railspectrum: error: --cant: must be a finite number, got "
+         "nan"),
+        (["run", "--cant", "1e400"], "railspectrum: error: --cant: must be a finite number, got "
+         "inf"),
+        (["point", "--slew", "0", "--strokes", "1200,inf,2000"], "railspectrum: error: "
+         "--strokes '1200,inf,2000': inf is not a finite number"),
         (["draw", "--strokes", "1,2,3"], "railspectrum: error: --strokes: C3 length 1 mm is "
          "outside its range 930…1535 mm (built-in:default-22t)"),
     ],
 )
 def test_bad_input_is_one_line(args: list[str], expected: str, tmp_path: Path,
-                               capsys: pytest.CaptureFixture[str],
-                               monkeypatch: pytest.MonkeyPatch) -> None:
+                               run_cli: RunCli, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
-    code, _, err = run_cli(args, capsys)
-    assert code == 2
+    code, _, err = run_cli(args)
+    assert code == ExitStatus.BAD_INPUT == 2
     assert err.splitlines() == [expected] or (
         expected.endswith("'--bogus'.") and err.startswith(expected[:-1]))
     assert len(err.splitlines()) == 1
     assert not (tmp_path / "railspectrum-out").exists()
 
 
-def test_interrupted_run_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+def test_interrupted_run_leaves_nothing(tmp_path: Path, run_cli: RunCli, small_run: SmallRun,
                                         monkeypatch: pytest.MonkeyPatch) -> None:
     """A run stopped half-way (Ctrl-C) leaves the output folder as it was."""
     import railspectrum.run as outputs
 
     out = tmp_path / "out"
-    small_run(out, capsys)
+    small_run(out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     real = outputs.run_sweep
 
@@ -251,17 +283,17 @@ def test_interrupted_run_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFi
         return real(*args, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(outputs, "run_sweep", interrupted)
-    code, _, err = run_cli(["run", "--out", str(out), "--slew", "0:90:2", "--positions", "343"],
-                           capsys)  # with figures: nothing of them may appear either
-    assert code == 130
+    # With figures: nothing of them may appear either.
+    code, _, err = run_cli(["run", "--out", str(out), "--slew", "0:90:2", "--positions", "343"])
+    assert code == ExitStatus.interrupted() == 130
     assert err.strip() == "railspectrum: error: interrupted; nothing was written"
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
-def test_unwritable_output_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_unwritable_output_is_one_line(tmp_path: Path, run_cli: RunCli) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("x", encoding="utf-8")
-    code, _, err = run_cli(["run", "--out", str(blocker), "--slew", "0"], capsys)
+    code, _, err = run_cli(["run", "--out", str(blocker), "--slew", "0"])
     assert code == 2
     assert err.splitlines() == [f"railspectrum: error: Invalid value for '--out': Directory "
                                 f"'{blocker}' is a file."]
@@ -277,9 +309,9 @@ def test_installed_command_runs_without_traceback(tmp_path: Path) -> None:
     assert "Traceback" not in proc.stderr
 
 
-def test_chart_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_chart_command(tmp_path: Path, run_cli: RunCli) -> None:
     code, out, err = run_cli(["chart", "--out", str(tmp_path), "--heights", "0",
-                              "--radii", "3000,4500", "--all-round-step", "10"], capsys)
+                              "--radii", "3000,4500", "--all-round-step", "10"])
     assert code == 0, err
     assert "over the side (φ2 = 0°)" in out and "* = limited by the hydraulics" in out
     with (tmp_path / "chart.csv").open(encoding="utf-8") as f:
@@ -294,10 +326,246 @@ def test_chart_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     assert (tmp_path / "chart.png").stat().st_size > 10_000
 
 
-def test_chart_bad_range(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run_cli(["chart", "--out", str(tmp_path / "o"), "--radii", "6000:3000:500"],
-                           capsys)
+def test_chart_bad_range(tmp_path: Path, run_cli: RunCli) -> None:
+    code, _, err = run_cli(["chart", "--out", str(tmp_path / "o"), "--radii", "6000:3000:500"])
     assert code == 2
     assert err.splitlines() == ["railspectrum: error: --radii '6000:3000:500': the stop (3000) "
                                 "is below the start (6000)"]
     assert not (tmp_path / "o").exists()
+
+
+def test_chart_radii_beyond_the_reach(tmp_path: Path, run_cli: RunCli) -> None:
+    """'max' is the machine's greatest reach; a start beyond it is refused once, by name."""
+    reach = greatest_reach_mm(load_machine())
+    code, _, err = run_cli(["chart", "--out", str(tmp_path / "o"), "--radii", "9000:max:1500"])
+    assert code == 2
+    assert err.splitlines() == [f"railspectrum: error: --radii '9000:max:1500': the stop "
+                                f"({reach:g}) is below the start (9000)"]
+    assert not (tmp_path / "o").exists()
+
+
+# --------------------------------------------------------------------------------------
+# One grammar for the ranges: the values the commands are given
+
+
+def _params(command: str, args: list[str]) -> dict[str, Any]:
+    """The values click gives ``command`` for ``args`` (parsed, not run)."""
+    cmd = cli.commands[command]
+    with cmd.make_context(command, args) as ctx:
+        return dict(ctx.params)
+
+
+@pytest.mark.parametrize(("text", "expected"), [
+    ("0:90:4.5e1", [0.0, 45.0, 90.0]),
+    ("0,45,90", [0.0, 45.0, 90.0]),
+    ("-.5", [-0.5]),
+    ("+2", [2.0]),
+    (" 0 : 1e1 : 2.5 ", [0.0, 2.5, 5.0, 7.5, 10.0]),
+    ("0:1:0.3", [0.0, 0.3, 0.6, 0.9]),
+])
+def test_slew_grammar(text: str, expected: list[float]) -> None:
+    assert _params("run", ["--slew", text])["slews"].tolist() == expected
+
+
+def test_default_slew_is_the_papers() -> None:
+    """The default angles, bit for bit those the sweep was recorded with (test_golden)."""
+    slews = _params("run", [])["slews"]
+    np.testing.assert_array_equal(slews, np.round(2.0 * np.arange(46), 9))
+    assert tuple(float(s) for s in slews) == tuple(float(x) for x in range(0, 91, 2))
+
+
+def test_chart_grammar() -> None:
+    params = _params("chart", ["--radii", "3e3,4500", "--heights", "-3000:6000:1500"])
+    assert params["heights_mm"].tolist() == [-3000.0, -1500.0, 0.0, 1500.0, 3000.0, 4500.0,
+                                             6000.0]
+    assert isinstance(params["radii"], RangeSpec)
+    assert params["radii"].values().tolist() == [3000.0, 4500.0]
+    spec = _params("chart", ["--radii", "3000:MAX:1500"])["radii"]
+    assert spec.needs_max and spec.values(6902.8).tolist() == [3000.0, 4500.0, 6000.0]
+
+
+def test_chart_defaults_come_from_the_chart() -> None:
+    """Without --heights and --radii the chart's own defaults apply, and the help says which."""
+    params = _params("chart", [])
+    assert params["heights_mm"] is None and params["radii"] is None
+    help_text = cli.commands["chart"].get_help(click.Context(cli.commands["chart"]))
+    heights = default_heights_mm()
+    step = heights[1] - heights[0]
+    assert f"[default: {heights[0]:g}:{heights[-1]:g}:{step:g}]" in " ".join(help_text.split())
+
+
+def test_strokes_are_three_finite_lengths() -> None:
+    assert _params("point", ["--slew", "0", "--strokes", "1.2e3, 1500,2e3"])["strokes"] == (
+        1200.0, 1500.0, 2000.0)
+
+
+@pytest.mark.parametrize("text", ["1e400", "0:" + "9" * 400 + ":1", "-1e309,0"])
+def test_huge_numbers_are_refused_in_one_line(text: str, run_cli: RunCli) -> None:
+    """Numbers beyond a float are not finite: one line, no OverflowError traceback."""
+    code, _, err = run_cli(["run", "--slew", text])
+    assert code == 2
+    assert len(err.splitlines()) == 1
+    assert err.startswith(f"railspectrum: error: --slew {text!r}: ")
+    assert err.rstrip().endswith("is not a finite number")
+    assert "Traceback" not in err and "Overflow" not in err
+
+
+@pytest.mark.parametrize("payload", ["nan", "-1"])
+def test_payload_is_checked_once_before_anything_else(payload: str, run_cli: RunCli,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """The option type refuses the payload: the machine is not even read."""
+    import railspectrum.cli.common as common
+
+    def no_machine(*args: object, **kwargs: object) -> object:
+        raise AssertionError("the machine was read before --payload was checked")
+
+    monkeypatch.setattr(common, "load_machine", no_machine)
+    for command in (["run"], ["point", "--slew", "0", "--strokes", "1200,1500,2000"]):
+        code, _, err = run_cli([*command, "--payload", payload])
+        assert code == 2
+        assert err.splitlines() == [f"railspectrum: error: --payload: must be a finite number "
+                                    f"≥ 0 kg, got {float(payload):g}"]
+
+
+# --------------------------------------------------------------------------------------
+# The working field of `point`
+
+
+@pytest.mark.parametrize(("options", "note"), [
+    (["--min-height", "0"], "below min_height_mm = 0 mm"),
+    (["--max-height", "-2000"], "above max_height_mm = -2000 mm"),
+    (["--min-reach", "3000"], "nearer than min_reach_mm = 3000 mm"),
+    (["--max-reach", "2000", "--min-height", "-1000"],
+     "farther than max_reach_mm = 2000 mm and below min_height_mm = -1000 mm"),
+])
+def test_point_names_the_working_field_limits_it_violates(options: list[str], note: str,
+                                                          run_cli: RunCli) -> None:
+    # This pose has its tip at reach 2507 mm, height -1296 mm.
+    code, out, err = run_cli(["point", "--slew", "0", "--strokes", "1200,1500,2000", *options])
+    assert code == 0, err
+    words = " ".join(out.split())  # the table may wrap the row
+    assert (f"arm tip reach 2507 mm, height -1296 mm (outside the working field: {note}) "
+            f"allowable mass, stability") in words
+
+
+def test_point_inside_the_working_field_says_nothing_of_it(run_cli: RunCli) -> None:
+    code, out, _ = run_cli(["point", "--slew", "0", "--strokes", "1200,1500,2000",
+                            "--min-height", "-1500", "--max-reach", "3000"])
+    assert code == 0
+    assert "outside the working field" not in out
+
+
+# --------------------------------------------------------------------------------------
+# How failures end: exit statuses, internal errors, --traceback
+
+
+def _break_the_sweep(monkeypatch: pytest.MonkeyPatch, exc: BaseException) -> None:
+    import railspectrum.run as run_module
+
+    def broken(*args: object, **kwargs: object) -> object:
+        raise exc
+
+    monkeypatch.setattr(run_module, "run_sweep", broken)
+
+
+@pytest.mark.parametrize(("exc", "what"), [
+    (ValueError("operands could not be broadcast"), "ValueError: operands could not be broadcast"),
+    (RuntimeError("boom\nsecond line"), "RuntimeError: boom second line"),
+    (ZeroDivisionError(), "ZeroDivisionError"),
+])
+def test_internal_error_is_one_line_and_exit_70(exc: BaseException, what: str, tmp_path: Path,
+                                                run_cli: RunCli,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """A defect (even a ValueError) is not reported as bad input, and shows no traceback."""
+    _break_the_sweep(monkeypatch, exc)
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "o"), "--no-figures"])
+    assert code == ExitStatus.INTERNAL == 70
+    assert err.splitlines() == [f"railspectrum: internal error, please report: {what} (run "
+                                f"again with --traceback for the details)"]
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("how", ["option", "environment"])
+def test_traceback_shows_the_traceback(how: str, tmp_path: Path, run_cli: RunCli,
+                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    _break_the_sweep(monkeypatch, ValueError("operands could not be broadcast"))
+    args = ["run", "--out", str(tmp_path / "o"), "--no-figures"]
+    if how == "option":
+        args.insert(0, "--traceback")
+    else:
+        monkeypatch.setenv("RAILSPECTRUM_DEBUG", "1")
+    code, _, err = run_cli(args)
+    assert code == 70
+    lines = err.splitlines()
+    assert lines[0] == "Traceback (most recent call last):"
+    assert "in broken" in err and "ValueError: operands could not be broadcast" in lines
+    assert lines[-1] == ("railspectrum: internal error, please report: ValueError: operands "
+                         "could not be broadcast")
+
+
+def test_traceback_keeps_the_exit_status_of_bad_input(run_cli: RunCli) -> None:
+    code, _, err = run_cli(["--traceback", "run", "missing.toml"])
+    assert code == 2
+    assert "Traceback (most recent call last):" in err
+    assert err.splitlines()[-1] == ("railspectrum: error: missing.toml: no such file or "
+                                    "built-in machine (built-in machines: default-22t)")
+
+
+def test_unwritable_file_names_it_and_exits_1(tmp_path: Path, run_cli: RunCli,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    target = tmp_path / "o" / "summary.json"
+    _break_the_sweep(monkeypatch, PermissionError(13, "Permission denied", str(target)))
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "o"), "--no-figures"])
+    assert code == ExitStatus.FAILED == 1
+    assert err.splitlines() == [f"railspectrum: error: {target}: Permission denied"]
+
+
+def test_no_literal_exit_status_in_the_command_line() -> None:
+    """Exit statuses are ExitStatus members (railspectrum.errors), not numbers in cli/."""
+    import re
+
+    import railspectrum.cli
+
+    folder = Path(railspectrum.cli.__file__).parent
+    for path in folder.glob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        assert not re.search(r"\breturn\s+\d+\b|SystemExit\(\d+\)|exit\(\d+\)", text), path
+
+
+def test_progress_bar_runs_no_thread(tmp_path: Path, run_cli: RunCli,
+                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """The bar is redrawn from the progress callback: no refresh thread (figures fork)."""
+    import railspectrum.cli.run as run_command
+    import railspectrum.run as run_module
+
+    screen = StringIO()
+    monkeypatch.setattr(run_command, "console", Console(file=screen, force_terminal=True,
+                                                        width=80))
+    monkeypatch.setattr(run_command, "PROGRESS_CONFIGURATIONS", 0)
+    before = set(threading.enumerate())
+    seen: list[set[threading.Thread]] = []
+    real = run_module.run_sweep
+
+    def watched(*args: Any, **kwargs: Any) -> Any:
+        report = kwargs["progress"]
+
+        def progress(done: int, total: int) -> None:
+            seen.append(set(threading.enumerate()) - before)
+            report(done, total)
+
+        kwargs["progress"] = progress
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(run_module, "run_sweep", watched)
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "o"), "--slew", "0:90:30",
+                            "--positions", "343", "--no-figures"])
+    assert code == 0, err
+    assert seen and all(not new for new in seen)
+    assert "sweeping" in screen.getvalue() and "100 %" in screen.getvalue()
+
+
+def test_no_command_shows_the_help(run_cli: RunCli) -> None:
+    code, out, err = run_cli([])
+    assert code in (ExitStatus.OK, ExitStatus.BAD_INPUT)  # by click's version
+    assert "Commands:" in out + err and "--traceback" in out + err
+    assert "railspectrum: error" not in err

@@ -1,0 +1,86 @@
+"""``railspectrum machines`` and ``railspectrum check``: which machines, and can one work."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.table import Table
+
+from railspectrum.cli.common import MACHINE_ARG, console, load, overrides_options
+from railspectrum.errors import CheckFailed
+from railspectrum.machine import DEFAULT_MACHINE, builtin_machines
+
+__all__ = ["check", "machines"]
+
+
+@click.command()
+def machines() -> None:
+    """List the built-in machines."""
+    for name, title in builtin_machines().items():
+        mark = " (default)" if name == DEFAULT_MACHINE else ""
+        console.print(f"{name}{mark}  {title}")
+
+
+@click.command()
+@MACHINE_ARG
+@click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
+              help="Grid positions checked: round(N^(1/3)) strokes per cylinder.")
+@click.option("--draw", "draw_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also draw the machine at mid-stroke into this PNG.")
+@overrides_options
+def check(machine: str | None, positions: int, draw_path: Path | None,
+          **options: Any) -> None:
+    """Check a machine: masses, forces, ranges, and whether it can work. Exit 1 if not."""
+    from railspectrum.check import check_machine
+    from railspectrum.sweep import per_cylinder
+
+    m = load(machine, options)
+    if draw_path is not None:
+        from railspectrum.field import nominal_strokes
+        from railspectrum.render.drawing import draw_machine
+
+        draw_machine(m, 0.0, nominal_strokes(m), draw_path)
+        console.print(f"drew the machine at φ2 = 0°, mid-stroke: {draw_path}")
+    rep = check_machine(m, per_cylinder(positions))
+    console.print(f"[bold]{m.name}[/]  ({m.source_label}, sha256 {m.sha256[:12]})")
+    t = Table(show_header=False, box=None, padding=(0, 2))
+    t.add_row("mass", f"{rep.mass_kg:.0f} kg without tool, {rep.mass_with_tool_kg:.0f} kg with "
+              f"{m.tool.name}")
+    for c in rep.cylinders:
+        held = "holds the empty chain everywhere" if c.holds_empty_chain else \
+            f"[red]cannot hold the empty chain in {c.positions_not_held} positions[/]"
+        t.add_row(f"{c.name} {c.label}",
+                  f"push {c.push_n / 1e3:.1f} kN, pull {c.pull_n / 1e3:.1f} kN; "
+                  f"θ from {c.theta_min_deg:.1f}° to {c.theta_max_deg:.1f}°; {held}")
+    t.add_row("working field",
+              f"reach {rep.reach_mm[0]:.0f} to {rep.reach_mm[1]:.0f} mm, height "
+              f"{rep.height_mm[0]:.0f} to {rep.height_mm[1]:.0f} mm "
+              f"({rep.field_positions} of {rep.grid_positions} grid positions)")
+    wf = m.working_field
+    limits = [f"reach ≥ {wf.min_reach_mm:g} mm"]
+    if wf.max_reach_mm is not None:
+        limits.append(f"reach ≤ {wf.max_reach_mm:g} mm")
+    if wf.min_height_mm is not None:
+        limits.append(f"height ≥ {wf.min_height_mm:g} mm")
+    if wf.max_height_mm is not None:
+        limits.append(f"height ≤ {wf.max_height_mm:g} mm")
+    if wf.slew_min_deg is not None or wf.slew_max_deg is not None:
+        limits.append(f"slew {wf.slew_min_deg if wf.slew_min_deg is not None else '…'}° to "
+                      f"{wf.slew_max_deg if wf.slew_max_deg is not None else '…'}°")
+    t.add_row("working-field limits", ", ".join(limits))
+    tr = m.track
+    track = f"cant {tr.cant_mm:g} mm over {tr.cant_base_mm:g} mm, gradient " \
+        f"{tr.gradient_permille:g} ‰"
+    if tr.max_wheel_load_kN is not None:
+        track += f", wheel-load limit {tr.max_wheel_load_kN:g} kN"
+    t.add_row("track", track)
+    t.add_row("empty machine stability",
+              f"centre of gravity (projected along g) at least {rep.stability_margin_mm:.0f} mm "
+              f"inside the support rectangle (closest: edge {rep.margin_edge}, "
+              f"φ2 = {rep.margin_slew_deg:g}°)")
+    console.print(t)
+    if rep.problems:  # printed by main() as "railspectrum: check failed: …" lines, exit 1
+        raise CheckFailed(m.source_label, rep.problems)
+    console.print("machine check passed")

@@ -1,0 +1,121 @@
+"""What the commands share: the consoles, the common arguments and options, the machine.
+
+:func:`load` reads the machine (``MACHINE``) and applies the override options
+(:data:`OVERRIDES`: ``--cant``, ``--max-height``, …), so that an impossible value is
+reported with its option's name; :func:`check_strokes` checks ``--strokes`` against the
+machine's cylinders.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import click
+from rich.console import Console
+
+from railspectrum.cli.params import NUMBER
+from railspectrum.errors import InputError, MachineFileError
+from railspectrum.machine import CYLINDER_NAMES, Machine, load_machine, with_overrides
+from railspectrum.support import SUPPORT_MODELS
+
+__all__ = [
+    "MACHINE_ARG",
+    "OUT_OPT",
+    "OVERRIDES",
+    "SUPPORT_OPT",
+    "check_strokes",
+    "console",
+    "err_console",
+    "load",
+    "overrides_options",
+]
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _console(stderr: bool = False) -> Console:
+    c = Console(stderr=stderr, highlight=False)
+    return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120)
+
+
+#: Standard output and standard error.
+console = _console()
+err_console = _console(stderr=True)
+
+#: Command-line options that override a key of the machine file: option → (key, help).
+OVERRIDES: dict[str, tuple[str, str]] = {
+    "cant": ("track.cant_mm", "Cant, mm: positive raises the +x rail (O11, O12)."),
+    "gradient": ("track.gradient_permille", "Gradient, ‰: positive rises toward +z."),
+    "cant_base": ("track.cant_base_mm", "Distance between rail-head centres for the cant, mm."),
+    "max_wheel_load": ("track.max_wheel_load_kN", "Flag wheel loads above this, kN."),
+    "min_reach": ("working_field.min_reach_mm", "Leave out tip reach below this, mm."),
+    "max_reach": ("working_field.max_reach_mm", "Leave out tip reach above this, mm."),
+    "min_height": ("working_field.min_height_mm", "Leave out tip height below this, mm."),
+    "max_height": ("working_field.max_height_mm", "Leave out tip height above this, mm."),
+    "slew_min": ("working_field.slew_min_deg", "Smallest slew angle allowed, degrees."),
+    "slew_max": ("working_field.slew_max_deg", "Largest slew angle allowed, degrees."),
+}
+
+
+def _option_name(param: str) -> str:
+    return "--" + param.replace("_", "-")
+
+
+def overrides_options(func: F) -> F:
+    """Add the machine-file override options (:data:`OVERRIDES`) to a command."""
+    for param, (_, text) in reversed(list(OVERRIDES.items())):
+        func = click.option(_option_name(param), param, type=NUMBER, default=None,
+                            help=text)(func)
+    return func
+
+
+def load(machine: str | None, options: dict[str, Any] | None = None) -> Machine:
+    """Read the machine and apply the override options; bad values name the option.
+
+    Raises
+    ------
+    MachineFileError
+        For a machine file that cannot be used, or an override the machine cannot take
+        (its key then reads ``--cant (track.cant_mm)``).
+    """
+    m = load_machine(machine)
+    if not options:
+        return m
+    values = {OVERRIDES[k][0]: v for k, v in options.items() if k in OVERRIDES}
+    try:
+        return with_overrides(m, values)
+    except MachineFileError as exc:
+        by_key = {OVERRIDES[k][0]: _option_name(k) for k, v in options.items()
+                  if k in OVERRIDES and v is not None}
+        raise MachineFileError(exc.source, tuple(
+            (f"{by_key[key]} ({key})" if key in by_key else key, reason)
+            for key, reason in exc.problems)) from None
+
+
+def check_strokes(strokes: tuple[float, float, float], machine: Machine
+                  ) -> tuple[float, float, float]:
+    """``--strokes`` (read by :class:`~railspectrum.cli.params.StrokesType`) against the
+    machine's cylinders: each length within its ``length_min_mm``…``length_max_mm``.
+
+    Raises
+    ------
+    InputError
+        Naming the first cylinder whose length is outside its range.
+    """
+    for k, (value, cyl) in enumerate(zip(strokes, machine.cylinders, strict=True)):
+        if not (cyl.length_min_mm <= value <= cyl.length_max_mm):
+            raise InputError(f"--strokes: {CYLINDER_NAMES[k]} length {value:g} mm is outside "
+                             f"its range {cyl.length_min_mm:g}…{cyl.length_max_mm:g} mm "
+                             f"({machine.source_label})")
+    return strokes
+
+
+MACHINE_ARG = click.argument("machine", required=False, metavar="[MACHINE]")
+OUT_OPT = click.option("--out", "out_dir", default="railspectrum-out", show_default=True,
+                       type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
+SUPPORT_OPT = click.option(
+    "--support", type=click.Choice(SUPPORT_MODELS), default="no-tension", show_default=True,
+    help="Wheel-load model: no-tension (a lifted wheel carries nothing) or linear "
+         "(eqs. 26-29 as printed, negative = lift-off).")

@@ -1,0 +1,139 @@
+"""``railspectrum run``: the sweep of the whole working space and every file of it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.table import Table
+
+from railspectrum.cli.common import (
+    MACHINE_ARG,
+    OUT_OPT,
+    SUPPORT_OPT,
+    console,
+    load,
+    overrides_options,
+)
+from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, SLEW_RANGE
+from railspectrum.ranges import common_step
+
+__all__ = ["run"]
+
+#: Sweeps of more configurations than this show a progress bar (on a terminal).
+PROGRESS_CONFIGURATIONS = 1_000_000
+
+
+@click.command()
+@MACHINE_ARG
+@OUT_OPT
+@click.option("--slew", "slews", type=SLEW_RANGE, default="0:90:2", show_default=True,
+              help="Slew angles, degrees: START:STOP:STEP (inclusive), A,B,C or one angle.")
+@click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
+              help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
+@SUPPORT_OPT
+@click.option("--payload", type=PAYLOAD_KG, default=None,
+              help="Evaluate with this payload on the tool, kg, and show where it is "
+                   "permitted (default: at the allowable load, as the paper).")
+@overrides_options
+@click.option("--no-figures", is_flag=True,
+              help="Skip figures/, chart, report.html and explorer.html.")
+@click.option("--field-slew", type=ANGLE_DEG, default=None,
+              help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
+                   "wheel load occurs).")
+@click.option("--quiet", is_flag=True, help="Print nothing but errors.")
+def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
+        payload: float | None, no_figures: bool, field_slew: float | None, quiet: bool,
+        **options: Any) -> None:
+    """Sweep the whole working space: tables, figures, lift chart, report and explorer.
+
+    Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
+    --no-figures also figures/, chart.csv, report.html and explorer.html.
+    """
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from railspectrum.run import write_run
+    from railspectrum.sweep import SweepSettings, per_cylinder
+
+    m = load(machine, options)
+    settings = SweepSettings(tuple(float(s) for s in slews), per_cylinder(positions),
+                             support, payload)  # type: ignore[arg-type]
+    configurations = len(slews) * settings.per_cylinder ** 3
+    show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
+    # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
+    # processes while the bar is open, and a fork must not copy a thread holding the
+    # console's lock. The bar is redrawn from the sweep's progress callback instead.
+    with Progress(TextColumn("sweeping"), BarColumn(), TextColumn("{task.percentage:>3.0f} %"),
+                  TimeRemainingColumn(), console=console, transient=True, auto_refresh=False,
+                  disable=not show) as bar:
+        task = bar.add_task("sweep", total=1)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=max(total, 1))
+            bar.refresh()
+
+        result, written = write_run(m, settings, out_dir, progress=progress,
+                                    figures=not no_figures, field_slew_deg=field_slew)
+    if not quiet:
+        _print_summary(result.summary, settings.slew_deg, out_dir, written)
+
+
+def _slew_text(summary_slew: dict[str, Any], angles: tuple[float, ...]) -> str:
+    """The slew angles of a run in words: ``0° to 90° by 2°``, ``38°`` or ``0°, 10°, 90°``."""
+    if summary_slew["count"] == 1:
+        return f"{summary_slew['start']:g}°"
+    if common_step(angles) is not None:
+        return (f"{summary_slew['start']:g}° to {summary_slew['stop']:g}° by "
+                f"{summary_slew['step']:g}°")
+    return ", ".join(f"{a:g}°" for a in angles)
+
+
+def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: Path,
+                   written: list[Path]) -> None:
+    s, r = summary["settings"], summary["results"]
+    sl = s["slew_deg"]
+    console.print(f"[bold]{summary['machine']['name']}[/]  ({summary['machine']['file']})")
+    console.print(f"  {sl['count']} slew angles ({_slew_text(sl, angles)}) × "
+                  f"{s['positions_in_working_field']} positions in the working field (of "
+                  f"{s['grid_positions']}: {s['strokes_per_cylinder']} strokes per cylinder); "
+                  f"support model {s['support_model']}")
+    t = Table(show_header=False, box=None, padding=(0, 2))
+    w = r["largest_wheel_load_kN"]
+    if w["value"] is None:
+        t.add_row("largest wheel load", "none (no position in the working field)")
+    else:
+        t.add_row("largest wheel load",
+                  f"{w['value']:.1f} kN on {w['support']} at φ2 = {w['slew_deg']:g}°, "
+                  f"tip reach {w['tip_mm']['reach']:.0f} mm, height {w['tip_mm']['height']:.0f} mm")
+        lo, hi = r["smallest_allowable_mass_kg"], r["largest_allowable_mass_kg"]
+        t.add_row("allowable total mass",
+                  f"{lo['value']:.0f} kg ({lo['limited_by']}, φ2 = {lo['slew_deg']:g}°) to "
+                  f"{hi['value']:.0f} kg ({hi['limited_by']}, φ2 = {hi['slew_deg']:g}°), "
+                  f"tool included")
+        share = ", ".join(f"{k} {v * 100:.1f} %" for k, v in r["limited_by_share"].items())
+        t.add_row("governing limit", f"{share} of the working space")
+        tr = s["track"]
+        if tr["cant_mm"] or tr["gradient_permille"]:
+            f = r["largest_track_force_kN"]
+            t.add_row("track", f"cant {tr['cant_mm']:g} mm, gradient {tr['gradient_permille']:g} "
+                      f"‰; largest force on the track in its plane {f['value']:.1f} kN "
+                      f"(φ2 = {f['slew_deg']:g}°)")
+        if "payload" in r:
+            pay = r["payload"]
+            worst = min(pay["permitted_share_by_slew"], key=lambda x: x["share"])
+            t.add_row("payload", f"{pay['payload_kg']:g} kg (+ tool = {pay['total_mass_kg']:g} kg)"
+                      f" permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
+                      f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
+                      f"wheel loads are for the payload, where permitted")
+        if "wheel_load_limit" in r:
+            lim = r["wheel_load_limit"]
+            t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "
+                      f"{lim['within_share'] * 100:.1f} % of the working space stays within it")
+    top = [p.relative_to(out_dir) for p in written]
+    names = [p.as_posix() for p in top if len(p.parts) == 1]
+    figures = [p for p in top if len(p.parts) > 1]
+    if figures:
+        names.append(f"{figures[0].parts[0]}/ ({len(figures)} files)")
+    t.add_row("wrote", f"{out_dir}/: {', '.join(names)}")
+    console.print(t)
