@@ -1,18 +1,27 @@
 """The engine: allowable load and wheel loads for many (slew angle, position) pairs at once.
 
+docs/model.md, section "The sweep"; the equations are those of "Stability (eqs. 12, 16,
+20, 21)", "Hydraulics (eqs. 17–19, 22–24)" and "Reduced force and moment, wheel loads
+(eqs. 14, 15, 26–29)", with gravity as in "Tilted gravity: cant and gradient".
+
 :class:`Engine` holds the part of the model that does not depend on the slew angle — the
 arm poses (:mod:`railspectrum.kinematics`), the first moments of the slewing masses, the
-joint statics and, on level track, the hydraulic limits (:mod:`railspectrum.hydraulics`) —
-computed once for a set of positions. :meth:`Engine.evaluate` then runs the slew-dependent
-part vectorised over a block of slew angles × positions:
+slew-independent coefficients of the edge stability (:func:`railspectrum.stability.
+edge_stability`), the joint statics and, on level track, the hydraulic limits
+(:mod:`railspectrum.hydraulics`) — computed once for a set of positions.
+:meth:`Engine.evaluate` then runs the slew-dependent part vectorised over a block of slew
+angles × positions, calling the model's functions with preallocated ``out=`` arrays:
 
-1. the stability limit m_ts about each edge of the support rectangle (eqs. 20, 21,
-   :mod:`railspectrum.stability`), written here in a form whose per-configuration cost is
-   two multiply–adds per edge (see :meth:`Engine.evaluate`);
-2. m_t = min(m_ts, m_t3, m_t4, m_t5) (eq. 25) and which limit governs;
-3. F_o and M_o with m_t at the load point (eqs. 14, 15);
-4. the wheel loads (eqs. 26–29, :mod:`railspectrum.support`).
+1. the stability limit m_ts (eqs. 20, 21): :meth:`railspectrum.stability.EdgeStability.
+   limit_into`;
+2. m_t = min(m_ts, m_t3, m_t4, m_t5) (eq. 25) and which limit governs (here);
+3. the first moment H = Σ m·r of machine and load (here: the slew split of eq. 15's sum),
+   M_o = H × g (:func:`railspectrum.support.reduced_moment`) and W = −F_o·j
+   (:func:`railspectrum.support.normal_load`, eq. 14);
+4. the resultant point and the wheel loads (eqs. 26–29):
+   :func:`railspectrum.support.resultant_xz`, :func:`railspectrum.support.wheel_loads`.
 
+The engine works none of these equations out itself: there is one implementation of each.
 :func:`evaluate_point` is the same engine at one configuration, with a labelled result.
 """
 
@@ -25,13 +34,24 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from railspectrum.errors import InputError
 from railspectrum.field import field_mask
 from railspectrum.gravity import gravity_vector
-from railspectrum.hydraulics import JointStatics, joint_statics
-from railspectrum.kinematics import ArmPose, arm_pose, lump_masses
+from railspectrum.hydraulics import JointStatics, boom_plane_gravity, joint_statics
+from railspectrum.kinematics import ArmPose, arm_pose, lump_masses, to_absolute
 from railspectrum.machine import CYLINDER_NAMES, Machine
-from railspectrum.stability import edge_vectors
-from railspectrum.support import WHEELS, SupportModel, wheel_loads
+from railspectrum.stability import EdgeStability, edge_stability
+from railspectrum.support import (
+    WHEELS,
+    SupportModel,
+    check_support_model,
+    normal_load,
+    reduced_force,
+    reduced_moment,
+    resultant_point,
+    resultant_xz,
+    wheel_loads,
+)
 
 __all__ = ["LIMITS", "Block", "Engine", "PointResult", "evaluate_point", "machine_gravity"]
 
@@ -89,16 +109,31 @@ class Block:
 
     @property
     def force_n(self) -> FloatArray:
-        """F_o = (m + load)·g (eq. 14), N, shape ``(3, S, P)``."""
-        total = self.machine_mass_kg + self.load_kg
-        return np.stack([total * self.gravity[0], total * self.gravity[1],
-                         total * self.gravity[2]])
+        """F_o = (m + load)·g (eq. 14, :func:`railspectrum.support.reduced_force`), N,
+        shape ``(3, S, P)``."""
+        return reduced_force(self.machine_mass_kg + self.load_kg, self.gravity)
 
     @property
     def permitted(self) -> NDArray[np.bool_]:
         """True where the load is at most the allowable mass m_t (always, at m_t itself)."""
         out: NDArray[np.bool_] = self.load_kg <= self.mt_kg * (1.0 + 1e-12)
         return out
+
+
+def _check_gravity(gravity: ArrayLike) -> FloatArray:
+    """``gravity`` as a float array of shape (3,), or :class:`InputError` naming it."""
+    try:
+        g = np.asarray(gravity, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"gravity: must be three numbers in m/s², got {gravity!r}") from None
+    if g.shape != (3,):
+        raise InputError(f"gravity: must be three numbers in m/s², got shape {g.shape}")
+    if not np.isfinite(g).all():
+        raise InputError(f"gravity: every component must be finite, got {g.tolist()} m/s²")
+    if not g[1] < 0.0:
+        raise InputError(f"gravity: must point down through the support plane (y component "
+                         f"< 0), got {g.tolist()} m/s²")
+    return g
 
 
 class Engine:
@@ -115,6 +150,12 @@ class Engine:
         and gradient (:func:`railspectrum.gravity.gravity_vector`; level: (0, −g, 0)).
     support
         Support model for the wheel loads: ``"no-tension"`` or ``"linear"``.
+
+    Raises
+    ------
+    railspectrum.errors.InputError
+        If ``gravity`` is not three finite numbers with a negative y component (zero
+        gravity included), or ``support`` is not a support model.
     """
 
     def __init__(
@@ -126,9 +167,8 @@ class Engine:
     ) -> None:
         self.machine = machine
         self.pose = pose
-        self.support: SupportModel = support
-        self.gravity = machine_gravity(machine) if gravity is None else \
-            np.asarray(gravity, dtype=float)
+        self.support: SupportModel = check_support_model(support, "support")
+        self.gravity = machine_gravity(machine) if gravity is None else _check_gravity(gravity)
         g = self.gravity
         self.a1 = machine.track.half_gauge_mm
         self.b1 = machine.track.half_wheelbase_mm
@@ -151,15 +191,10 @@ class Engine:
         self.ut = pose.u["load"]
         self.vt = pose.v["load"]
 
-        # Stability (eq. 20) about edge k, with w_k = g × ê_k and c_k = p_k·w_k:
-        #   restoring_k   = M·c_k − w_k·G      = beta_k  − alpha_k(φ2)·U
-        #   overturning_k = w_k·r_t − c_k      = gamma_k + alpha_k(φ2)·u_t
-        # with alpha_k(φ2) = w_kx·cos φ2 + w_kz·sin φ2.
-        w, c = edge_vectors(self.a1, self.b1, g)
-        assert np.allclose(w[1], -w[0]) and np.allclose(w[3], -w[2])  # see _kernel
-        self._w = w
-        self._beta = (self.mass * c - w @ self.G0)[:, None] - w[:, 1:2] * self.V[None, :]
-        self._gamma = (w[:, 0] * self.axis_x - c)[:, None] + w[:, 1:2] * self.vt[None, :]
+        #: Eqs. (20), (21): the slew-independent coefficients of the edge stability.
+        self.stability: EdgeStability = edge_stability(
+            self.mass, self.G0, self.U, self.V, self.axis_x, self.ut, self.vt,
+            self.a1, self.b1, g, self.k_s)
 
         self.statics: JointStatics = joint_statics(machine, pose)
         # In-plane gravity: g_u = g·(cos φ2, 0, sin φ2), g_v = g·j. Level track: g_u = 0,
@@ -173,13 +208,12 @@ class Engine:
         return self.pose.size
 
     def hydraulic_limits(self, slew_rad: FloatArray) -> FloatArray:
-        """m_t3…m_t5, kg, shape ``(3, S, P)``."""
+        """m_t3…m_t5 (eq. 23) at the slew angles φ2 (radians), kg, shape ``(3, S, P)``."""
         if self._mti_level is not None:
             return np.broadcast_to(self._mti_level[:, None, :],
                                    (3, slew_rad.size, self.size))
-        g = self.gravity
-        g_u = (g[0] * np.cos(slew_rad) + g[2] * np.sin(slew_rad))[:, None, None]
-        lim = self.statics.limits(g_u, g[1])  # (S, 3, P)
+        g_u, g_v = boom_plane_gravity(self.gravity, slew_rad)
+        lim = self.statics.limits(g_u[:, None, None], g_v)  # (S, 3, P)
         return np.moveaxis(lim, 1, 0)
 
     def evaluate(self, slew_deg: ArrayLike, load_kg: float | None = None) -> Block:
@@ -194,11 +228,22 @@ class Engine:
             the paper does. A number: at that total mass at the load point (the tool's mass
             plus a real payload), kg; ``Block.permitted`` then says where it is allowed.
 
+        Returns
+        -------
+        Block
+
+        Raises
+        ------
+        railspectrum.errors.InputError
+            If ``load_kg`` is not a finite number ≥ 0.
+
+        Notes
+        -----
         The work is done in chunks of positions small enough for the processor's cache
         (about :data:`CHUNK_CONFIGURATIONS` configurations at a time), in place.
         """
         if load_kg is not None and not (math.isfinite(load_kg) and load_kg >= 0):
-            raise ValueError(f"load mass must be a finite number ≥ 0 kg, got {load_kg}")
+            raise InputError(f"load_kg: must be a finite number ≥ 0 kg, got {load_kg:g}")
         slew = np.atleast_1d(np.asarray(slew_deg, dtype=float))
         rad = np.radians(slew)
         n_s, n_p = slew.size, self.size
@@ -231,43 +276,57 @@ class Engine:
                 self._kernel(out, slice(p0, min(p0 + step, n_p)), cos, sin, hyd_min, hyd_code)
         return out
 
+    def first_moment(self, slew_deg: ArrayLike, load_kg: ArrayLike) -> FloatArray:
+        """H = Σ m·r of the machine and ``load_kg`` at the load point, kg·mm (eq. 15's sum).
+
+        Parameters
+        ----------
+        slew_deg
+            Slew angles φ2, degrees, shape ``(S,)``.
+        load_kg
+            The total mass at the load point, kg, broadcast to ``(S, P)`` (e.g.
+            ``Block.load_kg``).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(3, S, P)``: the very values the engine takes M_o = H × g of
+            (:func:`railspectrum.support.reduced_moment`).
+        """
+        rad = np.radians(np.atleast_1d(np.asarray(slew_deg, dtype=float)))
+        load = np.broadcast_to(np.asarray(load_kg, dtype=float), (rad.size, self.size))
+        return np.stack(self._first_moment(load, np.cos(rad)[:, None], np.sin(rad)[:, None],
+                                           slice(None)))
+
+    def _first_moment(self, load: FloatArray, cos: FloatArray, sin: FloatArray, sl: slice
+                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """H = G0 + (U·cos φ2, V, U·sin φ2) + m·(x_axis + u_t·cos φ2, v_t, u_t·sin φ2).
+
+        The first moment of machine and load split by slew (kinematics.to_absolute of
+        every mass); ``load`` (kg) and the result have shape ``(S, p)``.
+        """
+        U, ut, vt = self.U[sl], self.ut[sl], self.vt[sl]
+        hx = np.multiply(U, cos)
+        hx += self.G0[0]
+        tmp = np.multiply(ut, cos)
+        tmp += self.axis_x
+        tmp *= load
+        hx += tmp
+        hy = np.multiply(load, vt)
+        hy += self.G0[1] + self.V[sl]
+        hz = np.multiply(U, sin)
+        hz += self.G0[2]
+        np.multiply(ut, sin, out=tmp)
+        tmp *= load
+        hz += tmp
+        return hx, hy, hz
+
     def _kernel(self, out: Block, sl: slice, cos: FloatArray, sin: FloatArray,
                 hyd_min: FloatArray, hyd_code: NDArray[np.int8]) -> None:
         """Evaluate positions ``sl`` at every slew angle of ``out``, writing into ``out``."""
-        g = self.gravity
-        w = self._w
-        U, ut, vt = self.U[sl], self.ut[sl], self.vt[sl]
-        shape = (cos.shape[0], U.size)
-        restoring = np.empty(shape)
-        overturning = np.empty(shape)
-        ratio = np.empty(shape)
-        least_restoring = np.full(shape, np.inf)
+        # 1. Stability limit m_ts (eqs. 20, 21).
         mts = out.mts_kg[:, sl]
-        mts.fill(np.inf)
-
-        # 1. Stability limit m_ts (eqs. 20, 21), edge form (see __init__):
-        #    restoring_k = beta_k − alpha_k·U, overturning_k = gamma_k + alpha_k·u_t.
-        # Opposite edges (x+ and x−, z+ and z−) have w_k of opposite sign, so they share
-        # alpha·U and alpha·u_t.
-        alpha_u = np.empty(shape)
-        alpha_ut = np.empty(shape)
-        for first in (0, 2):
-            alpha = w[first, 0] * cos + w[first, 2] * sin
-            np.multiply(alpha, U, out=alpha_u)
-            np.multiply(alpha, ut, out=alpha_ut)
-            for k, sign in ((first, 1.0), (first + 1, -1.0)):
-                if sign > 0:
-                    np.subtract(self._beta[k, sl], alpha_u, out=restoring)
-                    np.add(self._gamma[k, sl], alpha_ut, out=overturning)
-                else:
-                    np.add(self._beta[k, sl], alpha_u, out=restoring)
-                    np.subtract(self._gamma[k, sl], alpha_ut, out=overturning)
-                np.minimum(least_restoring, restoring, out=least_restoring)
-                np.divide(restoring, overturning, out=ratio)
-                np.copyto(ratio, np.inf, where=overturning <= 0)
-                np.minimum(mts, ratio, out=mts)
-        mts /= self.k_s
-        mts[least_restoring < 0] = 0.0  # the empty machine tips
+        self.stability.limit_into(mts, cos, sin, sl)
 
         # 2. Eq. (25): m_t = min(m_ts, m_t3, m_t4, m_t5); ties go to stability.
         hmin = hyd_min[:, sl]
@@ -275,53 +334,26 @@ class Engine:
         np.minimum(mts, hmin, out=mt)
         out.limited_by[:, sl] = np.where(mts <= hmin, np.int8(0), hyd_code[:, sl])
 
-        # 3. Eqs. (14), (15) with m_t (or the given load) at the load point:
-        #    H = Σ m·r (kg·mm), M_o = H × g.
+        # 3. Eqs. (14), (15) with m_t (or the given load) at the load point.
         mt = out.load_kg[:, sl]
-        hx = np.multiply(U, cos)
-        hx += self.G0[0]
-        tmp = np.multiply(ut, cos)
-        tmp += self.axis_x
-        tmp *= mt
-        hx += tmp
-        hy = np.multiply(mt, vt)
-        hy += self.G0[1] + self.V[sl]
-        hz = np.multiply(U, sin)
-        hz += self.G0[2]
-        np.multiply(ut, sin, out=tmp)
-        tmp *= mt
-        hz += tmp
-        mx, my, mz = out.moment_nmm[0, :, sl], out.moment_nmm[1, :, sl], out.moment_nmm[2, :, sl]
-        _cross_into(mx, hy, g[2], hz, g[1])
-        _cross_into(my, hz, g[0], hx, g[2])
-        _cross_into(mz, hx, g[1], hy, g[0])
+        h = self._first_moment(mt, cos, sin, sl)
+        moment = reduced_moment(h, self.gravity, out=out.moment_nmm[:, :, sl])
+        total = np.add(mt, self.mass)
+        normal = normal_load(total, self.gravity, out=total)
 
-        # 4. Wheel loads from W = −F_o·j and the resultant point (e_x, e_z) = (−M_oz, M_ox)/W.
-        normal = np.add(mt, self.mass)
-        normal *= -g[1]
-        ex = np.divide(mz, normal)
-        ex *= -1.0
-        ez = np.divide(mx, normal)
+        # 4. Wheel loads from W and the resultant point (e_x, e_z) = (−M_oz, M_ox)/W.
+        ex, ez = resultant_xz(normal, moment)
         wheel_loads(normal, ex, ez, self.a1, self.b1, self.support, out=out.wheel_n[:, :, sl])
 
 
 def machine_gravity(machine: Machine) -> FloatArray:
-    """Gravity in the machine frame for the machine's ``[track]`` cant and gradient, m/s²."""
+    """Gravity in the machine frame for the machine's ``[track]`` cant and gradient, m/s².
+
+    :func:`railspectrum.gravity.gravity_vector` of ``machine.track`` (docs/model.md
+    "Tilted gravity: cant and gradient").
+    """
     t = machine.track
     return gravity_vector(t.cant_mm, t.gradient_permille, t.cant_base_mm)
-
-
-def _cross_into(out: FloatArray, a: FloatArray, ga: float, b: FloatArray, gb: float) -> None:
-    """out = a·ga − b·gb, skipping terms whose gravity component is zero."""
-    if ga == 0.0 and gb == 0.0:
-        out.fill(0.0)
-    elif gb == 0.0:
-        np.multiply(a, ga, out=out)
-    elif ga == 0.0:
-        np.multiply(b, -gb, out=out)
-    else:
-        np.multiply(a, ga, out=out)
-        out -= b * gb
 
 
 # --------------------------------------------------------------------------------------
@@ -416,7 +448,10 @@ def evaluate_point(
     gravity: ArrayLike | None = None,
     payload_kg: float | None = None,
 ) -> PointResult:
-    """Evaluate one configuration.
+    """Evaluate one configuration: :class:`Engine` at one slew angle and one position.
+
+    docs/model.md "The sweep" (one of its configurations) and the sections of the
+    equations it evaluates (module docstring).
 
     Parameters
     ----------
@@ -434,30 +469,44 @@ def evaluate_point(
         ``None``: loads at the allowable mass m_t (the paper). A number: loads with the
         tool plus this payload, kg, and whether it is permitted there.
 
+    Returns
+    -------
+    PointResult
+
     Raises
     ------
-    ValueError
-        If a stroke lies outside its cylinder's range, or the payload is negative.
+    railspectrum.errors.InputError
+        If the slew angle is not finite, the strokes are not three finite lengths within
+        their cylinders' ranges, the payload is not a finite number ≥ 0, or ``gravity``
+        or ``support`` is bad (:class:`Engine`). One line, naming the argument.
     """
-    c = np.asarray(strokes_mm, dtype=float).reshape(3)
+    if not math.isfinite(slew_deg):
+        raise InputError(f"slew_deg: must be a finite angle in degrees, got {slew_deg:g}")
+    c = np.asarray(strokes_mm, dtype=float)
+    if c.size != 3:
+        raise InputError(f"strokes_mm: give three lengths (C3, C4, C5) in mm, got {c.size}")
+    c = c.reshape(3)
     for k, cyl in enumerate(machine.cylinders):
+        if not math.isfinite(c[k]):
+            raise InputError(f"strokes_mm: {CYLINDER_NAMES[k]} length must be a finite "
+                             f"number of mm, got {c[k]:g}")
         if not (cyl.length_min_mm <= c[k] <= cyl.length_max_mm):
-            raise ValueError(
-                f"stroke of {CYLINDER_NAMES[k]} ({c[k]:g} mm) is outside its range "
+            raise InputError(
+                f"strokes_mm: {CYLINDER_NAMES[k]} length {c[k]:g} mm is outside its range "
                 f"{cyl.length_min_mm:g}…{cyl.length_max_mm:g} mm"
             )
     if payload_kg is not None and not (math.isfinite(payload_kg) and payload_kg >= 0):
-        raise ValueError(f"payload must be a finite number ≥ 0 kg, got {payload_kg:g}")
+        raise InputError(f"payload_kg: must be a finite number ≥ 0 kg, got {payload_kg:g}")
     pose = arm_pose(machine, c[:, None])
     engine = Engine(machine, pose, gravity, support)
     load = None if payload_kg is None else machine.tool.mass_kg + payload_kg
     b = engine.evaluate([slew_deg], load_kg=load)
-    rad = math.radians(slew_deg)
-    ut, vt = float(pose.u["load"][0]), float(pose.v["load"][0])
     mt = float(b.mt_kg[0, 0])
     force = b.force_n[:, 0, 0]
     moment = b.moment_nmm[:, 0, 0]
-    normal = -force[1]
+    _, ex, ez = resultant_point(force, moment)
+    load_point = to_absolute(pose.u["load"], pose.v["load"], math.radians(slew_deg),
+                             engine.axis_x)
     return PointResult(
         machine=machine.name,
         slew_deg=float(slew_deg),
@@ -465,7 +514,8 @@ def evaluate_point(
         joint_angles_deg=_triple(np.degrees(pose.theta_rad[:, 0])),
         tip_reach_mm=float(pose.u["O6"][0]),
         tip_height_mm=float(pose.v["O6"][0]),
-        load_point_mm=(engine.axis_x + ut * math.cos(rad), vt, ut * math.sin(rad)),
+        load_point_mm=(float(load_point[0][0]), float(load_point[1][0]),
+                       float(load_point[2][0])),
         in_working_field=bool(field_mask(machine, pose)[0]),
         mts_kg=_finite_or_none(float(b.mts_kg[0, 0])),
         mti_kg={name: _finite_or_none(float(b.mti_kg[k, 0, 0]))
@@ -478,7 +528,7 @@ def evaluate_point(
         permitted=bool(b.permitted[0, 0]),
         reduced_force_kn=_triple(force / 1e3),
         reduced_moment_knm=_triple(moment / 1e6),
-        resultant_mm=(float(-moment[2] / normal), float(moment[0] / normal)),
+        resultant_mm=(float(ex), float(ez)),
         wheel_loads_kn={name: float(b.wheel_n[k, 0, 0]) / 1e3 for k, name in enumerate(WHEELS)},
         support_model=support,
         cant_mm=machine.track.cant_mm,

@@ -1,5 +1,8 @@
 """Allowable load from the hydraulics: cylinder forces and the limits m_t3, m_t4, m_t5.
 
+docs/model.md, section "Hydraulics (eqs. 17–19, 22–24)"; the in-plane gravity on tilted
+track as in "Tilted gravity: cant and gradient".
+
 Eqs. (17)–(19) give the gravity moment about joint O_i of everything distal to it; eq. (22)
 balances it, about the joint axis e (the normal of the boom plane), against the cylinder
 force and k_h times the load's moment; eq. (23) solves for the load.
@@ -14,7 +17,11 @@ where τ_chain is the distal chain's gravity moment about the joint, τ_load the
 from pin B to pin A, eq. 13). The cylinder can give anything from its full pull to its
 full push (eq. 24), so m_ti is the largest m for which −F_pull ≤ F(m) ≤ F_push.
 
-Errata and reading notes (also in the README):
+Eq. (22) solved for F is worked out once, as that line in m (:meth:`JointStatics.force_line`):
+:meth:`JointStatics.needed_force` and :meth:`JointStatics.limits` both use it.
+
+Errata and reading notes (also in the README and docs/model.md "Errata of the printed
+paper"):
 
 * eq. (24), pull: the printed ``d_3l`` is ``d_i1``.
 * eq. (22): the printed ``(e_ci × a_i)·e_i`` is the moment of a unit *pull*; the moment of
@@ -39,16 +46,53 @@ from numpy.typing import ArrayLike, NDArray
 from railspectrum.kinematics import MASS_LUMPS, ArmPose, lump_masses
 from railspectrum.machine import Machine
 
-__all__ = ["JointStatics", "cylinder_forces", "joint_statics"]
+__all__ = ["JointStatics", "boom_plane_gravity", "cylinder_forces", "joint_statics"]
 
 FloatArray = NDArray[np.float64]
 
 
 def cylinder_forces(machine: Machine) -> tuple[FloatArray, FloatArray]:
-    """Push and pull force (both positive) of C3, C4, C5, N (eq. 24, erratum applied)."""
+    """Push and pull force (both positive) of C3, C4, C5 (eq. 24, erratum applied).
+
+    Parameters
+    ----------
+    machine
+        The machine; each cylinder's forces come from its bore, rod, pressures, efficiency
+        and count (:class:`railspectrum.machine.Cylinder`).
+
+    Returns
+    -------
+    (push, pull)
+        N, shape ``(3,)`` each (docs/model.md "Hydraulics (eqs. 17–19, 22–24)").
+    """
     push = np.array([c.push_force_n for c in machine.cylinders])
     pull = np.array([c.pull_force_n for c in machine.cylinders])
     return push, pull
+
+
+def boom_plane_gravity(gravity: ArrayLike, slew_rad: ArrayLike) -> tuple[FloatArray, float]:
+    """Gravity in the boom plane at slew angle φ2: (g_u, g_v), m/s².
+
+    g_u = g_x·cos φ2 + g_z·sin φ2 (along the boom direction), g_v = g_y; the component
+    normal to the boom plane is taken by the pins (docs/model.md "Tilted gravity: cant and
+    gradient"). On level track g_u = 0 at every φ2.
+
+    Parameters
+    ----------
+    gravity
+        g in the machine frame, m/s², shape ``(3,)``.
+    slew_rad
+        φ2, radians (any shape).
+
+    Returns
+    -------
+    (g_u, g_v)
+        g_u of the shape of ``slew_rad``; g_v a float.
+    """
+    g = np.asarray(gravity, dtype=float)
+    rad = np.asarray(slew_rad, dtype=float)
+    g_u: FloatArray = g[0] * np.cos(rad) + g[2] * np.sin(rad)
+    return g_u, float(g[1])
 
 
 @dataclass(frozen=True)
@@ -90,29 +134,41 @@ class JointStatics:
         return out
 
     def load_moment(self, g_u: ArrayLike, g_v: ArrayLike) -> FloatArray:
-        """Moment of 1 kg at the load point about each joint axis, N·mm/kg."""
+        """τ_load: the moment of 1 kg at the load point about each joint axis, N·mm/kg.
+
+        The load term of eq. (22) without k_h and m; arguments as :meth:`chain_moment`.
+        """
         out: FloatArray = np.asarray(g_v) * self.du - np.asarray(g_u) * self.dv
         return out
+
+    def force_line(self, g_u: ArrayLike, g_v: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Eq. (22) solved for the cylinder force: F(m) = F(0) + slope·m.
+
+        F(0) = −τ_chain/λ (N) and slope = −k_h·τ_load/λ (N/kg); positive is push
+        (extending), the sign of λ corrected (module docstring, erratum of eq. 22).
+        Arguments as :meth:`chain_moment`.
+        """
+        f0: FloatArray = -self.chain_moment(g_u, g_v) / self.lever
+        slope: FloatArray = -self.hydraulic_factor * self.load_moment(g_u, g_v) / self.lever
+        return f0, slope
 
     def needed_force(self, mass_kg: ArrayLike, g_u: ArrayLike, g_v: ArrayLike) -> FloatArray:
         """Cylinder force F(m) that holds the chain with k_h·m at the load point, N.
 
-        Positive is push (extending). Eq. (22) solved for F, with the sign of the lever
-        arm corrected (module docstring).
+        Positive is push (extending): :meth:`force_line` at ``mass_kg`` (kg).
         """
-        m = np.asarray(mass_kg, dtype=float)
-        tau = self.chain_moment(g_u, g_v) + self.hydraulic_factor * m * self.load_moment(g_u, g_v)
-        out: FloatArray = -tau / self.lever
+        f0, slope = self.force_line(g_u, g_v)
+        out: FloatArray = f0 + slope * np.asarray(mass_kg, dtype=float)
         return out
 
     def limits(self, g_u: ArrayLike, g_v: ArrayLike) -> FloatArray:
         """m_t3, m_t4, m_t5: the largest total load mass each cylinder holds, kg (eq. 23).
 
-        0 where the cylinder cannot hold the empty chain; +inf where the load has no moment
-        about the joint.
+        The largest m with −F_pull ≤ F(m) ≤ F_push (:meth:`force_line`; eq. 24's push and
+        pull). 0 where the cylinder cannot hold the empty chain; +inf where the load has
+        no moment about the joint. Arguments as :meth:`chain_moment`.
         """
-        f0 = -self.chain_moment(g_u, g_v) / self.lever
-        slope = -self.hydraulic_factor * self.load_moment(g_u, g_v) / self.lever
+        f0, slope = self.force_line(g_u, g_v)
         holds = (f0 <= self.push) & (f0 >= -self.pull)
         with np.errstate(divide="ignore", invalid="ignore"):
             room = np.where(slope > 0, self.push - f0, -self.pull - f0)
@@ -122,7 +178,21 @@ class JointStatics:
 
 
 def joint_statics(machine: Machine, pose: ArmPose) -> JointStatics:
-    """Collect the slew-independent sums of eqs. (17)–(19) and (22) for ``pose``."""
+    """Collect the slew-independent sums of eqs. (17)–(19) and (22) for ``pose``.
+
+    Parameters
+    ----------
+    machine
+        The machine (masses, cylinders, k_h).
+    pose
+        Arm poses at P positions (:func:`railspectrum.kinematics.arm_pose`).
+
+    Returns
+    -------
+    JointStatics
+        Arrays of shape ``(3, P)``, joints O3, O4, O5 (docs/model.md "Hydraulics
+        (eqs. 17–19, 22–24)").
+    """
     masses = lump_masses(machine)
     n = pose.size
     su = np.zeros((3, n))

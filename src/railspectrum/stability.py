@@ -1,11 +1,15 @@
 """Allowable load from the machine's stability: m_ts (eqs. 12, 16, 20, 21).
 
+docs/model.md, section "Stability (eqs. 12, 16, 20, 21)"; frames and gravity as in
+"Frames and signs" and "Tilted gravity: cant and gradient".
+
 The potential overturning lines are the four edges of the support rectangle, the lines
 through the wheel–rail contacts O11 (+a1, +b1), O12 (+a1, −b1), O13 (−a1, +b1),
-O14 (−a1, −b1) (docs/model.md). For each edge k, with gravity g (a vector in the machine
-frame, :mod:`railspectrum.gravity`), the tipping moment of a mass m at r about the edge is
+O14 (−a1, −b1). For each edge k, with gravity g (a vector in the machine frame,
+:mod:`railspectrum.gravity`), the tipping moment of a mass m at r about the edge is
 
-    T_k(r) = m·((r − p_k) × g)·ê_k,    ê_k = j × n_k,
+    T_k(r) = m·((r − p_k) × g)·ê_k = m·(r·w_k − c_k),    ê_k = j × n_k,
+    w_k = g × ê_k,    c_k = p_k·w_k                        (:func:`edge_vectors`),
 
 with n_k the edge's outward normal and p_k a point on it; on level track this is
 g·m·(distance of r beyond the edge). Stability with the factor k_s (eq. 20, ISO 10567)
@@ -13,33 +17,51 @@ asks, for every edge the load lies beyond,
 
     restoring moment of the machine ≥ k_s · tipping moment of the load,
 
-so m_ts is the smallest ratio over those edges (:func:`stability_limit`; the engine,
-:class:`railspectrum.engine.Engine`, evaluates the same expression split into its
-slew-independent and slew-dependent parts). A load point on
-the inner side of every edge cannot tip the machine: m_ts = +inf (unlimited). Where the
-empty machine already tips over an edge, m_ts = 0.
+so m_ts is the smallest ratio over those edges (eq. 21 in edge form). A load point on the
+inner side of every edge cannot tip the machine: m_ts = +inf (unlimited). Where the empty
+machine already tips over an edge, m_ts = 0.
 
+One implementation
+------------------
+The ratio, its minimum over the edges, k_s and the two special cases are worked out in
+one place (``_fold_edge_pair`` and ``_finish_limit``). Two callers feed it:
+
+* :class:`EdgeStability` (built by :func:`edge_stability`), the engine's form: the
+  machine's first moment and the load point split into a slew-independent part and a part
+  along the boom direction (cos φ2, 0, sin φ2), so that per configuration only
+  ``alpha_k(φ2)·U`` and ``alpha_k(φ2)·u_t`` remain to be formed
+  (:meth:`EdgeStability.limit_into`, which writes into a preallocated array);
+* :func:`stability_limit`, the general form for any first moment and load point, which
+  builds the same coefficients with nothing slew-independent and calls the same code.
+
+The paper's own form
+--------------------
 The paper states the same condition through the point S where the boom plane leaves the
 rectangle and moments about the axis e through S (eqs. 12, 16, 21). For masses that all
 lie in the boom plane (undercarriage centre on the slew axis, slew axis through the
 origin) both give the same m_ts; the edge form stays right when they do not.
 :func:`penetration_point` and :func:`stability_limit_projection` implement the paper's
-form for that cross-check.
+form **only as a cross-check for the tests**; the engine never calls them.
 
-Erratum, eq. (12): the switch between the two branches of r_s is at φ2 = arctan(b1/a1)
-(73.4° for Table 1), not arctan(a1/b1) as printed: the ray at φ2 meets the edge x = a1 at
-(a1, a1·tan φ2) while a1·tan φ2 ≤ b1.
+Erratum, eq. (12) (docs/model.md "Errata of the printed paper"): the switch between the
+two branches of r_s is at φ2 = arctan(b1/a1) (73.4° for Table 1), not arctan(a1/b1) as
+printed: the ray at φ2 meets the edge x = a1 at (a1, a1·tan φ2) while a1·tan φ2 ≤ b1.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from railspectrum.gravity import STANDARD_GRAVITY
+
 __all__ = [
     "EDGES",
+    "EdgeStability",
+    "edge_stability",
     "edge_vectors",
     "penetration_point",
     "stability_limit",
@@ -50,16 +72,37 @@ FloatArray = NDArray[np.float64]
 
 #: The four edges of the support rectangle, by outward normal: the rail at x = +a1
 #: (O11–O12), the rail at x = −a1 (O13–O14), the wheel pair at z = +b1 (O11–O13) and the
-#: wheel pair at z = −b1 (O12–O14).
+#: wheel pair at z = −b1 (O12–O14). Opposite edges are neighbours: (0, 1) and (2, 3).
 EDGES = ("x+", "x-", "z+", "z-")
 
 _NORMALS = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 0, 1.0], [0, 0, -1.0]])
 
+#: The first edge of each pair of opposite edges (x+ and x−, z+ and z−).
+_PAIRS = (0, 2)
+
 
 def edge_vectors(a1_mm: float, b1_mm: float, gravity: ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Per edge, ``w_k = g × ê_k`` (m/s², shape (4, 3)) and ``c_k = p_k·w_k`` (shape (4,)).
+    """Per edge, ``w_k = g × ê_k`` and ``c_k = p_k·w_k`` (eq. 20, edge form).
 
-    The tipping moment of mass m at r about edge k is then ``m·(r·w_k − c_k)``.
+    Parameters
+    ----------
+    a1_mm, b1_mm
+        Half gauge and half wheelbase of the support rectangle, mm.
+    gravity
+        Gravity in the machine frame, m/s², shape ``(3,)``.
+
+    Returns
+    -------
+    w : numpy.ndarray
+        m/s², shape ``(4, 3)``, in the order of :data:`EDGES`. Opposite edges have exactly
+        opposite ``w_k`` (their axes ê_k are opposite).
+    c : numpy.ndarray
+        mm·m/s², shape ``(4,)``.
+
+    Notes
+    -----
+    The tipping moment of a mass m at r about edge k is ``m·(r·w_k − c_k)``, N·mm
+    (docs/model.md "Stability (eqs. 12, 16, 20, 21)").
     """
     g = np.asarray(gravity, dtype=float)
     up = np.array([0.0, 1.0, 0.0])
@@ -68,6 +111,219 @@ def edge_vectors(a1_mm: float, b1_mm: float, gravity: ArrayLike) -> tuple[FloatA
     points = _NORMALS * np.array([a1_mm, 0.0, b1_mm])
     c = np.einsum("kj,kj->k", points, w)
     return w, c
+
+
+# --------------------------------------------------------------------------------------
+# The one implementation of eqs. (20), (21) in edge form
+
+
+def _coefficients(
+    w: FloatArray,
+    c: FloatArray,
+    machine_mass_kg: float,
+    fixed_moment_kgmm: FloatArray,
+    height_moment_kgmm: FloatArray,
+    axis_x_mm: float,
+    load_height_mm: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """The parts of the restoring and tipping moments that do not lie along the boom.
+
+    With the machine's first moment G = G0 + (U·cos φ2, V, U·sin φ2) and the load point
+    r_t = (x_axis + u_t·cos φ2, v_t, u_t·sin φ2):
+
+        restoring_k = M·c_k − w_k·G   = beta_k  − alpha_k(φ2)·U,
+        tipping_k   = w_k·r_t − c_k   = gamma_k + alpha_k(φ2)·u_t,
+
+    alpha_k(φ2) = w_kx·cos φ2 + w_kz·sin φ2. Returns ``beta`` (N·mm) and ``gamma``
+    (N·mm/kg), shape ``(4, *V.shape)``.
+    """
+    col = (4,) + (1,) * height_moment_kgmm.ndim
+    wy = w[:, 1].reshape(col)
+    beta = (machine_mass_kg * c - w @ fixed_moment_kgmm).reshape(col) - wy * height_moment_kgmm
+    gamma = (w[:, 0] * axis_x_mm - c).reshape(col) + wy * load_height_mm
+    return beta, gamma
+
+
+def _fold_edge_pair(
+    mts: FloatArray,
+    least_restoring: FloatArray,
+    edge: NDArray[np.int8] | None,
+    first: int,
+    beta: FloatArray,
+    gamma: FloatArray,
+    lever: FloatArray,
+    load_lever: FloatArray,
+    scratch: tuple[FloatArray, FloatArray, FloatArray],
+) -> None:
+    """Fold edges ``first`` and ``first + 1`` (opposite) into ``mts`` (eqs. 20, 21).
+
+    ``lever`` = alpha_first·U and ``load_lever`` = alpha_first·u_t; the opposite edge has
+    −alpha (its w is −w). ``mts`` accumulates min(restoring/tipping) over the edges with
+    a positive tipping moment (k_s not yet applied), ``least_restoring`` the least
+    restoring moment, ``edge`` (if given) the index of the minimising edge.
+    """
+    restoring, overturning, ratio = scratch
+    for k in (first, first + 1):
+        if k == first:
+            np.subtract(beta[k], lever, out=restoring)
+            np.add(gamma[k], load_lever, out=overturning)
+        else:
+            np.add(beta[k], lever, out=restoring)
+            np.subtract(gamma[k], load_lever, out=overturning)
+        np.minimum(least_restoring, restoring, out=least_restoring)
+        np.divide(restoring, overturning, out=ratio)
+        np.copyto(ratio, np.inf, where=overturning <= 0)
+        if edge is not None:
+            edge[ratio < mts] = k
+        np.minimum(mts, ratio, out=mts)
+
+
+def _finish_limit(mts: FloatArray, least_restoring: FloatArray, stability_factor: float) -> None:
+    """Apply k_s (eq. 20) and the empty machine's tipping (m_ts = 0) in place."""
+    mts /= stability_factor
+    mts[least_restoring < 0] = 0.0  # the empty machine tips
+
+
+@dataclass(frozen=True)
+class EdgeStability:
+    """The edge form of eqs. (20), (21) split by slew angle, for P positions.
+
+    Built by :func:`edge_stability`; everything here is independent of φ2. With
+    alpha_k(φ2) = w_kx·cos φ2 + w_kz·sin φ2 (the component of w_k along the boom):
+
+        restoring_k(φ2) = beta_k − alpha_k(φ2)·U,
+        tipping_k(φ2)   = gamma_k + alpha_k(φ2)·u_t   (per kg of load).
+
+    Attributes
+    ----------
+    w
+        ``w_k`` of :func:`edge_vectors`, m/s², shape ``(4, 3)``.
+    beta
+        Slew-independent part of the machine's restoring moment, N·mm, shape ``(4, P)``.
+    gamma
+        Slew-independent part of the load's tipping moment, N·mm/kg, shape ``(4, P)``.
+    reach_moment_kgmm
+        U = Σ m·u of the slewing masses in the boom plane, kg·mm, shape ``(P,)``.
+    load_reach_mm
+        u_t, the load point's distance from the slew axis in the boom plane, mm, ``(P,)``.
+    stability_factor
+        k_s ≥ 1.
+    """
+
+    w: FloatArray
+    beta: FloatArray
+    gamma: FloatArray
+    reach_moment_kgmm: FloatArray
+    load_reach_mm: FloatArray
+    stability_factor: float
+
+    @property
+    def size(self) -> int:
+        """Number of positions P."""
+        return int(self.reach_moment_kgmm.size)
+
+    def limit_into(
+        self,
+        out: FloatArray,
+        cos: FloatArray,
+        sin: FloatArray,
+        positions: slice = slice(None),
+    ) -> None:
+        """Write m_ts (eqs. 20, 21, edge form) of ``positions`` at the slew angles into ``out``.
+
+        Parameters
+        ----------
+        out
+            Shape ``(S, p)`` with p the number of positions in ``positions``; kg on return:
+            +inf where the load point is inside the support rectangle, 0 where the empty
+            machine tips.
+        cos, sin
+            cos φ2 and sin φ2, shape ``(S, 1)``.
+        positions
+            The positions to evaluate (a slice of the P), default all.
+
+        Notes
+        -----
+        Per configuration and pair of opposite edges this forms alpha·U and alpha·u_t once
+        (the opposite edge has −alpha); the division, the minimum over the edges, k_s and
+        the special cases are the same code as :func:`stability_limit`'s.
+        """
+        w = self.w
+        U = self.reach_moment_kgmm[positions]
+        ut = self.load_reach_mm[positions]
+        beta = self.beta[:, positions]
+        gamma = self.gamma[:, positions]
+        shape = out.shape
+        scratch = (np.empty(shape), np.empty(shape), np.empty(shape))
+        least_restoring = np.full(shape, np.inf)
+        out.fill(np.inf)
+        lever = np.empty(shape)
+        load_lever = np.empty(shape)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for first in _PAIRS:
+                alpha = w[first, 0] * cos + w[first, 2] * sin
+                np.multiply(alpha, U, out=lever)
+                np.multiply(alpha, ut, out=load_lever)
+                _fold_edge_pair(out, least_restoring, None, first, beta, gamma, lever,
+                                load_lever, scratch)
+        _finish_limit(out, least_restoring, self.stability_factor)
+
+    def limit(self, slew_rad: ArrayLike) -> FloatArray:
+        """m_ts at every position for each slew angle φ2 (radians), kg, shape ``(S, P)``."""
+        rad = np.atleast_1d(np.asarray(slew_rad, dtype=float))
+        out = np.empty((rad.size, self.size))
+        self.limit_into(out, np.cos(rad)[:, None], np.sin(rad)[:, None])
+        return out
+
+
+def edge_stability(
+    machine_mass_kg: float,
+    fixed_moment_kgmm: ArrayLike,
+    reach_moment_kgmm: ArrayLike,
+    height_moment_kgmm: ArrayLike,
+    axis_x_mm: float,
+    load_reach_mm: ArrayLike,
+    load_height_mm: ArrayLike,
+    a1_mm: float,
+    b1_mm: float,
+    gravity: ArrayLike,
+    stability_factor: float,
+) -> EdgeStability:
+    """The slew-independent coefficients of eqs. (20), (21) in edge form, for P positions.
+
+    The machine's first moment (without the load) is G = G0 + (U·cos φ2, V, U·sin φ2) and
+    the load point r_t = (x_axis + u_t·cos φ2, v_t, u_t·sin φ2), as the kinematics gives
+    them (docs/model.md "Kinematics (eqs. 4–11)" and "Stability (eqs. 12, 16, 20, 21)").
+
+    Parameters
+    ----------
+    machine_mass_kg
+        M, mass of the machine without the load, kg.
+    fixed_moment_kgmm
+        G0, the slew-independent part of Σ m·r, kg·mm, shape ``(3,)``.
+    reach_moment_kgmm, height_moment_kgmm
+        U = Σ m·u and V = Σ m·v of the slewing masses in the boom plane, kg·mm, ``(P,)``.
+    axis_x_mm
+        x of the slew axis, mm.
+    load_reach_mm, load_height_mm
+        The load point in the boom plane (u_t, v_t), mm, shape ``(P,)``.
+    a1_mm, b1_mm
+        Half gauge and half wheelbase of the support rectangle, mm.
+    gravity
+        Gravity in the machine frame, m/s².
+    stability_factor
+        k_s ≥ 1.
+    """
+    w, c = edge_vectors(a1_mm, b1_mm, gravity)
+    if not (np.array_equal(w[1], -w[0]) and np.array_equal(w[3], -w[2])):
+        raise AssertionError("opposite edges must have opposite w_k")  # cannot happen
+    U = np.asarray(reach_moment_kgmm, dtype=float)
+    ut = np.asarray(load_reach_mm, dtype=float)
+    beta, gamma = _coefficients(
+        w, c, machine_mass_kg, np.asarray(fixed_moment_kgmm, dtype=float),
+        np.asarray(height_moment_kgmm, dtype=float), axis_x_mm,
+        np.asarray(load_height_mm, dtype=float))
+    return EdgeStability(w, beta, gamma, U, ut, stability_factor)
 
 
 def stability_limit(
@@ -80,6 +336,10 @@ def stability_limit(
     stability_factor: float,
 ) -> tuple[FloatArray, NDArray[np.int8]]:
     """m_ts, the total load mass the machine's stability allows (eqs. 20, 21, edge form).
+
+    The general form, for any first moment and load point; the same code as the engine's
+    :meth:`EdgeStability.limit_into` with nothing split off (docs/model.md "Stability
+    (eqs. 12, 16, 20, 21)").
 
     Parameters
     ----------
@@ -109,30 +369,48 @@ def stability_limit(
     gm = np.asarray(machine_moment_kgmm, dtype=float)
     rt = np.asarray(load_mm, dtype=float)
     shape = np.broadcast_shapes(gm.shape[1:], rt.shape[1:])
-    best = np.full(shape, np.inf)
+    height, load_height = np.broadcast_arrays(gm[1], rt[1])
+    beta, gamma = _coefficients(w, c, machine_mass_kg, np.zeros(3), height, 0.0, load_height)
+    mts = np.full(shape, np.inf)
+    least_restoring = np.full(shape, np.inf)
     edge = np.full(shape, -1, dtype=np.int8)
-    tips = np.zeros(shape, dtype=bool)
-    for k in range(4):
-        restoring = machine_mass_kg * c[k] - (w[k, 0] * gm[0] + w[k, 1] * gm[1] + w[k, 2] * gm[2])
-        overturning = w[k, 0] * rt[0] + w[k, 1] * rt[1] + w[k, 2] * rt[2] - c[k]
-        tips |= restoring < 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(overturning > 0, restoring / (stability_factor * overturning), np.inf)
-        better = ratio < best
-        best = np.where(better, ratio, best)
-        edge = np.where(better, np.int8(k), edge)
-    best = np.where(tips, 0.0, best)
-    return best, edge
+    scratch = (np.empty(shape), np.empty(shape), np.empty(shape))
+    lever = np.empty(shape)
+    load_lever = np.empty(shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for first in _PAIRS:
+            np.add(w[first, 0] * gm[0], w[first, 2] * gm[2], out=lever)
+            np.add(w[first, 0] * rt[0], w[first, 2] * rt[2], out=load_lever)
+            _fold_edge_pair(mts, least_restoring, edge, first, beta, gamma, lever,
+                            load_lever, scratch)
+    _finish_limit(mts, least_restoring, stability_factor)
+    return mts, edge
+
+
+# --------------------------------------------------------------------------------------
+# The paper's own form: a cross-check for the tests, not used by the engine
 
 
 def penetration_point(slew_rad: ArrayLike, a1_mm: float, b1_mm: float) -> FloatArray:
     """r_s: where the boom plane at φ2 ∈ [0, π/2] leaves the support rectangle (eq. 12).
 
-    With the corrected switch angle arctan(b1/a1) (module docstring). Returns shape
-    ``(3, ...)``, mm.
+    The paper's form, kept as a cross-check (module docstring); with the corrected switch
+    angle arctan(b1/a1) (erratum of eq. 12, docs/model.md "Errata of the printed paper").
+
+    Parameters
+    ----------
+    slew_rad
+        φ2, radians, in [0, π/2].
+    a1_mm, b1_mm
+        Half gauge and half wheelbase, mm.
+
+    Returns
+    -------
+    numpy.ndarray
+        r_s, mm, shape ``(3, ...)``.
     """
     phi = np.asarray(slew_rad, dtype=float)
-    switch = math.atan2(b1_mm, a1_mm)
+    switch = math.atan2(b1_mm, a1_mm)  # erratum: printed arctan(a1/b1)
     with np.errstate(divide="ignore"):
         x = np.where(phi <= switch, a1_mm, b1_mm / np.tan(phi))
         z = np.where(phi <= switch, a1_mm * np.tan(phi), b1_mm)
@@ -147,14 +425,37 @@ def stability_limit_projection(
     a1_mm: float,
     b1_mm: float,
     stability_factor: float,
-    g: float = 9.80665,
+    g: float = STANDARD_GRAVITY,
 ) -> float:
     """m_ts in the paper's own form (eqs. 16 and 21), for level track, φ2 ∈ [0, π/2].
 
-    ``masses_kg`` (N,) at ``points_mm`` (N, 3) are the machine without the load.
-    Equal to :func:`stability_limit` only when every mass lies in the boom plane and the
-    load point lies beyond S (nearer the slew axis the printed formula turns negative:
-    there the load cannot tip the machine over that edge).
+    **A cross-check, not the model**: the engine uses the edge form
+    (:func:`stability_limit`, :class:`EdgeStability`); the tests hold the two against each
+    other (docs/model.md "Stability (eqs. 12, 16, 20, 21)").
+
+    Parameters
+    ----------
+    masses_kg
+        Masses of the machine without the load, kg, shape ``(N,)``.
+    points_mm
+        Their centres, mm, shape ``(N, 3)``.
+    load_mm
+        The load point, mm, shape ``(3,)``.
+    slew_rad
+        φ2, radians, in [0, π/2].
+    a1_mm, b1_mm
+        Half gauge and half wheelbase, mm.
+    stability_factor
+        k_s.
+    g
+        Acceleration of gravity, m/s² (default :data:`railspectrum.gravity.STANDARD_GRAVITY`).
+
+    Returns
+    -------
+    float
+        m_ts, kg. Equal to :func:`stability_limit` only when every mass lies in the boom
+        plane and the load point lies beyond S (nearer the slew axis the printed formula
+        turns negative: there the load cannot tip the machine over that edge).
     """
     m = np.asarray(masses_kg, dtype=float)
     pts = np.asarray(points_mm, dtype=float)

@@ -1,16 +1,21 @@
 """Reduced force and moment, and the loads of the four rail wheels (eqs. 14, 15, 26–29).
 
-All the weights — machine and allowable load — reduce to the origin (the centre of the
-support plane) as a force F_o (eq. 14, the total weight) and a moment M_o (eq. 15), signs as
-in the paper: on level track F_o = −g·m·j, M_ox = g·Σ m·z, M_oz = −g·Σ m·x.
+docs/model.md, section "Reduced force and moment, wheel loads (eqs. 14, 15, 26–29)"; signs
+as in "Frames and signs", tilted gravity as in "Tilted gravity: cant and gradient".
 
-The normal load W = −F_o·j meets the support plane at the resultant point
+All the weights — machine and allowable load — reduce to the origin (the centre of the
+support plane) as a force F_o (eq. 14, the total weight, :func:`reduced_force`) and a
+moment M_o (eq. 15, :func:`reduced_moment`), signs as in the paper: on level track
+F_o = −g·m·j, M_ox = g·Σ m·z, M_oz = −g·Σ m·x.
+
+The normal load W = −F_o·j (:func:`normal_load`) meets the support plane at the resultant
+point (:func:`resultant_point`, :func:`resultant_xz`)
 
     e_x = −M_oz / W,   e_z = M_ox / W,
 
-and the four wheels O11 (+a1, +b1), O12 (+a1, −b1), O13 (−a1, +b1), O14 (−a1, −b1) carry it.
-Wheel loads are reported as **compressive forces, positive** (the force each wheel puts on
-its rail): the paper's F11…F14 with the sign flipped.
+and the four wheels O11 (+a1, +b1), O12 (+a1, −b1), O13 (−a1, +b1), O14 (−a1, −b1) carry it
+(:func:`wheel_loads`). Wheel loads are reported as **compressive forces, positive** (the
+force each wheel puts on its rail): the paper's F11…F14 with the sign flipped.
 
 Two support models:
 
@@ -28,25 +33,36 @@ Two support models:
     Where the resultant lies outside the rectangle there is no static solution (the
     machine tips): NaN.
 
-Both balance W and the moments about the x and z axes exactly; the paper's remark that
-F13 = F14 = 0 over a zone cannot come from eqs. (20)–(29) and is not reproduced.
+Both balance W and the moments about the x and z axes exactly. Reading of the printed
+paper (docs/model.md "Errata of the printed paper"): its remark that F13 = F14 = 0 over a
+zone cannot come from eqs. (20)–(29) and is not reproduced; the tensile loads of eqs.
+(26)–(29) are not shown as zero (that would no longer balance the machine).
+
+The engine (:class:`railspectrum.engine.Engine`) calls these functions with ``out=``
+arrays; there is no second implementation of these equations in the package.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from railspectrum.errors import InputError
 
 __all__ = [
     "SUPPORT_MODELS",
     "WHEELS",
     "WHEEL_SIGNS",
     "SupportModel",
+    "check_support_model",
+    "normal_load",
     "reduced_force",
     "reduced_moment",
     "resultant_point",
+    "resultant_xz",
     "wheel_loads",
 ]
 
@@ -61,35 +77,182 @@ EDGE_TOLERANCE = 1e-9
 WHEELS = ("O11", "O12", "O13", "O14")
 WHEEL_SIGNS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
 
+#: Three components: a ``(3, ...)`` array, or a sequence of three arrays (not stacked).
+Components = ArrayLike | Sequence[ArrayLike]
+
+
+def check_support_model(model: str, name: str = "model") -> SupportModel:
+    """``model`` as a :data:`SupportModel`.
+
+    Parameters
+    ----------
+    model
+        The support model asked for.
+    name
+        The argument's name, for the message.
+
+    Raises
+    ------
+    railspectrum.errors.InputError
+        If ``model`` is not one of :data:`SUPPORT_MODELS` (the message names ``name``).
+    """
+    for known in SUPPORT_MODELS:
+        if model == known:
+            return known
+    raise InputError(f"{name}: must be 'no-tension' or 'linear', got {model!r}")
+
+
+def _components(a: Components) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The three components of ``a`` as float arrays, without copying arrays."""
+    if isinstance(a, (tuple, list)) and len(a) == 3:
+        x, y, z = a
+        return (np.asarray(x, dtype=float), np.asarray(y, dtype=float),
+                np.asarray(z, dtype=float))
+    arr = np.asarray(a, dtype=float)
+    return arr[0], arr[1], arr[2]
+
 
 def reduced_force(total_mass_kg: ArrayLike, gravity: ArrayLike) -> FloatArray:
-    """F_o = m·g, N, shape ``(3, ...)`` (eq. 14; on level track −g·m·j)."""
+    """F_o = m·g, the total weight of machine and load (eq. 14).
+
+    Parameters
+    ----------
+    total_mass_kg
+        m, the mass of machine and load, kg (any shape).
+    gravity
+        g in the machine frame, m/s², shape ``(3,)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        N, shape ``(3, ...)``; on level track −g·m·j (docs/model.md "Reduced force and
+        moment, wheel loads (eqs. 14, 15, 26–29)").
+    """
     g = np.asarray(gravity, dtype=float)
     m = np.asarray(total_mass_kg, dtype=float)
     out: FloatArray = g.reshape((3,) + (1,) * m.ndim) * m
     return out
 
 
-def reduced_moment(first_moment_kgmm: ArrayLike, gravity: ArrayLike) -> FloatArray:
-    """M_o = (Σ m·r) × g, N·mm, shape ``(3, ...)`` (eq. 15)."""
-    s = np.asarray(first_moment_kgmm, dtype=float)
+def normal_load(total_mass_kg: ArrayLike, gravity: ArrayLike,
+                out: FloatArray | None = None) -> FloatArray:
+    """W = −F_o·j = m·(−g_y), the load normal to the support plane (eq. 14), N.
+
+    Parameters
+    ----------
+    total_mass_kg
+        m, the mass of machine and load, kg.
+    gravity
+        g in the machine frame, m/s².
+    out
+        Where to write W (may be ``total_mass_kg`` itself); returned.
+    """
     g = np.asarray(gravity, dtype=float)
-    out: FloatArray = np.stack([
-        s[1] * g[2] - s[2] * g[1],
-        s[2] * g[0] - s[0] * g[2],
-        s[0] * g[1] - s[1] * g[0],
-    ])
+    res: FloatArray = np.multiply(total_mass_kg, -g[1], out=out)
+    return res
+
+
+def _cross_into(out: FloatArray, a: FloatArray, ga: float, b: FloatArray, gb: float) -> None:
+    """out = a·ga − b·gb, skipping the terms whose gravity component is zero.
+
+    A skipped term is not formed at all: with ga = 0 the result is −(b·gb), not
+    0·a − b·gb (they differ only in the sign of a zero result).
+    """
+    if ga == 0.0 and gb == 0.0:
+        out.fill(0.0)
+    elif gb == 0.0:
+        np.multiply(a, ga, out=out)
+    elif ga == 0.0:
+        np.multiply(b, -gb, out=out)
+    else:
+        np.multiply(a, ga, out=out)
+        out -= b * gb
+
+
+def reduced_moment(first_moment_kgmm: Components, gravity: ArrayLike,
+                   out: FloatArray | None = None) -> FloatArray:
+    """M_o = (Σ m·r) × g, the moment of all the weights about the origin (eq. 15).
+
+    Parameters
+    ----------
+    first_moment_kgmm
+        H = Σ m·r over machine and load, kg·mm: shape ``(3, ...)``, or three arrays.
+    gravity
+        g in the machine frame, m/s², shape ``(3,)``.
+    out
+        An array of shape ``(3, ...)`` to write M_o into (returned).
+
+    Returns
+    -------
+    numpy.ndarray
+        N·mm, shape ``(3, ...)``: (H_y·g_z − H_z·g_y, H_z·g_x − H_x·g_z, H_x·g_y − H_y·g_x)
+        (docs/model.md "Reduced force and moment, wheel loads (eqs. 14, 15, 26–29)"). A
+        product with a zero component of g is not formed: on level track M_oy = 0 and
+        M_ox = −H_z·g_y exactly, and the engine does no work for the zeros.
+    """
+    hx, hy, hz = _components(first_moment_kgmm)
+    g = np.asarray(gravity, dtype=float)
+    gx, gy, gz = float(g[0]), float(g[1]), float(g[2])
+    if out is None:
+        out = np.empty((3, *np.broadcast_shapes(hx.shape, hy.shape, hz.shape)))
+    _cross_into(out[0], hy, gz, hz, gy)
+    _cross_into(out[1], hz, gx, hx, gz)
+    _cross_into(out[2], hx, gy, hy, gx)
     return out
 
 
+def resultant_xz(normal_n: ArrayLike, moment_nmm: Components,
+                 out: tuple[FloatArray, FloatArray] | None = None
+                 ) -> tuple[FloatArray, FloatArray]:
+    """Where the normal load W meets the support plane: (e_x, e_z) = (−M_oz, M_ox)/W.
+
+    Parameters
+    ----------
+    normal_n
+        W = −F_o·j, N (:func:`normal_load`).
+    moment_nmm
+        M_o, N·mm (eq. 15): shape ``(3, ...)`` or three arrays.
+    out
+        Two arrays to write e_x and e_z into (returned).
+
+    Returns
+    -------
+    (e_x, e_z)
+        mm (docs/model.md "Reduced force and moment, wheel loads (eqs. 14, 15, 26–29)").
+    """
+    mx, _, mz = _components(moment_nmm)
+    w = np.asarray(normal_n, dtype=float)
+    ex_out, ez_out = (None, None) if out is None else out
+    ex: FloatArray = np.divide(mz, w, out=ex_out)
+    ex *= -1.0
+    ez: FloatArray = np.divide(mx, w, out=ez_out)
+    return ex, ez
+
+
 def resultant_point(
-    force_n: ArrayLike, moment_nmm: ArrayLike
+    force_n: Components, moment_nmm: Components,
+    out: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Normal load W = −F_o·j (N) and where it meets the support plane, (e_x, e_z) mm."""
-    f = np.asarray(force_n, dtype=float)
-    m = np.asarray(moment_nmm, dtype=float)
-    w = -f[1]
-    return w, -m[2] / w, m[0] / w
+    """Normal load W = −F_o·j and where it meets the support plane.
+
+    Parameters
+    ----------
+    force_n
+        F_o, N (eq. 14): shape ``(3, ...)`` or three arrays.
+    moment_nmm
+        M_o, N·mm (eq. 15): shape ``(3, ...)`` or three arrays.
+    out
+        Where to write e_x and e_z (:func:`resultant_xz`).
+
+    Returns
+    -------
+    (W, e_x, e_z)
+        N, mm, mm.
+    """
+    _, fy, _ = _components(force_n)
+    w: FloatArray = np.negative(fy)
+    ex, ez = resultant_xz(w, moment_nmm, out)
+    return w, ex, ez
 
 
 def wheel_loads(
@@ -101,7 +264,9 @@ def wheel_loads(
     model: SupportModel = "no-tension",
     out: FloatArray | None = None,
 ) -> FloatArray:
-    """Compressive loads of O11, O12, O13, O14, N, shape ``(4, ...)`` (eqs. 26–29).
+    """Compressive loads of O11, O12, O13, O14 (eqs. 26–29; no-tension beyond the paper).
+
+    docs/model.md "Reduced force and moment, wheel loads (eqs. 14, 15, 26–29)".
 
     Parameters
     ----------
@@ -115,12 +280,22 @@ def wheel_loads(
         ``"no-tension"`` (default) or ``"linear"`` (module docstring).
     out
         An array of shape ``(4, ...)`` to write the loads into (returned).
+
+    Returns
+    -------
+    numpy.ndarray
+        N, shape ``(4, ...)``, compressive positive (−F11…−F14 of the paper); NaN where
+        no static solution exists (no-tension, resultant outside the rectangle).
+
+    Raises
+    ------
+    railspectrum.errors.InputError
+        If ``model`` is not one of :data:`SUPPORT_MODELS`.
     """
+    check_support_model(model)
     w = np.asarray(normal_n, dtype=float)
     xi = np.asarray(ex_mm, dtype=float) / a1_mm
     zeta = np.asarray(ez_mm, dtype=float) / b1_mm
-    if model not in SUPPORT_MODELS:
-        raise ValueError(f"unknown support model {model!r}; use one of {SUPPORT_MODELS}")
     # Linear distribution (eqs. 26-29): f = W/4 + (W/4)·sx·ξ + (W/4)·sz·ζ.
     quarter = 0.25 * w
     qx = quarter * xi
