@@ -11,8 +11,10 @@ Times the vectorised engine (:class:`railspectrum.engine.Engine`) on
 and the tests' independent scalar implementation (``tests/reference.py``) on a random
 sample of the same configurations, and prints configurations per second, the peak memory
 of each run (tracemalloc: numpy's allocations included) and the ratio of the two speeds.
-Targets on the project's 2-core machine: ≥ 10 million configurations per second for the
-engine, the fine sweep under 2 GB.
+The engine evaluates chunks of positions in :data:`railspectrum.engine.THREADS` threads;
+the fine sweep is also timed in one thread. Targets on the project's 2-core machine
+(issue 11): 25 million configurations per second for the engine on the fine sweep, the
+fine sweep under 2 GB. Time is wall-clock time: run it on a quiet machine.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+import railspectrum.engine as engine_module
 from railspectrum import load_machine
 from railspectrum.engine import Engine
 from railspectrum.kinematics import arm_pose
@@ -92,7 +95,16 @@ def main() -> None:
     rows.append(("paper sweep 46 × 17³", *paper))
     fine = _engine_run(41, np.arange(0.0, 90.0 + 1e-9, 1.0), repeat)
     rows.append(("fine sweep 91 × 41³", *fine))
+    threads = engine_module.THREADS
+    if threads > 1:
+        engine_module.THREADS = 1
+        try:
+            single = _engine_run(41, np.arange(0.0, 90.0 + 1e-9, 1.0), repeat)
+        finally:
+            engine_module.THREADS = threads
+        rows.append(("  the same, 1 thread", *single))
 
+    print(f"engine threads: {threads}")
     print(f"{'engine':<24}{'configs':>12}{'time s':>10}{'Mconfig/s':>12}{'peak MB':>10}")
     for name, t, peak, n in rows:
         print(f"{name:<24}{n:>12,}{t:>10.3f}{n / t / 1e6:>12.2f}{peak:>10.1f}")

@@ -156,16 +156,49 @@ def test_engine_is_the_public_functions_random_machines(machine: Machine, seed: 
     _check_engine_parts(engine, slews, engine.evaluate(slews))
 
 
-def test_engine_results_do_not_depend_on_the_chunking(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The engine evaluates in chunks of positions; the bytes are those of one whole pass."""
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_engine_results_do_not_depend_on_chunks_or_threads(monkeypatch: pytest.MonkeyPatch,
+                                                           threads: int) -> None:
+    """The engine evaluates in chunks of positions, by THREADS threads; the bytes are those
+    of one whole pass in one thread."""
     import railspectrum.engine as engine_module
 
-    engine, slews = _grid(S.NAMED_MACHINES["compact-offaxis"](), seed=3, n=40)
+    machine = _on_track(S.NAMED_MACHINES["compact-offaxis"](), 60.0, -8.0)
+    engine, slews = _grid(machine, seed=3, n=40)
+    monkeypatch.setattr(engine_module, "THREADS", 1)
     whole = engine.evaluate(slews)
+    monkeypatch.setattr(engine_module, "THREADS", threads)
     monkeypatch.setattr(engine_module, "CHUNK_CONFIGURATIONS", 7 * slews.size)
+    calls: list[slice] = []
+    kernel = Engine._kernel
+
+    def counted(self: Engine, out: Block, sl: slice, *args: object) -> None:
+        calls.append(sl)
+        kernel(self, out, sl, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Engine, "_kernel", counted)
     chunked = engine.evaluate(slews)
+    assert len(calls) == 6  # 40 positions by 7 (the last chunk has 5)
     for field in ("mts_kg", "mt_kg", "limited_by", "moment_nmm", "wheel_n"):
-        _same(getattr(chunked, field), getattr(whole, field))
+        assert getattr(chunked, field).tobytes() == getattr(whole, field).tobytes(), field
+
+
+def test_an_error_in_a_chunk_reaches_the_caller(monkeypatch: pytest.MonkeyPatch) -> None:
+    import railspectrum.engine as engine_module
+
+    engine, slews = _grid(S.default_machine(), seed=9, n=40)
+    monkeypatch.setattr(engine_module, "THREADS", 2)
+    monkeypatch.setattr(engine_module, "CHUNK_CONFIGURATIONS", 4 * slews.size)
+    kernel = Engine._kernel
+
+    def failing(self: Engine, out: Block, sl: slice, *args: object) -> None:
+        if sl.start == 8:
+            raise RuntimeError("chunk 8")
+        kernel(self, out, sl, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Engine, "_kernel", failing)
+    with pytest.raises(RuntimeError, match="chunk 8"):
+        engine.evaluate(slews)
 
 
 # --------------------------------------------------------------------------------------

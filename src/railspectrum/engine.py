@@ -28,6 +28,8 @@ The engine works none of these equations out itself: there is one implementation
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -59,6 +61,18 @@ FloatArray = NDArray[np.float64]
 
 #: Configurations evaluated at once inside :meth:`Engine.evaluate` (sized for the cache).
 CHUNK_CONFIGURATIONS = 32_768
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on every platform
+        return os.cpu_count() or 1
+
+
+#: Threads that evaluate chunks at once in :meth:`Engine.evaluate` (numpy releases the GIL
+#: inside its loops; each chunk writes its own slice, so the bytes do not depend on it).
+THREADS = min(2, _usable_cores())
 
 #: Names of the limits of eq. (25), in the order of ``Block.limited_by`` codes.
 LIMITS = ("stability", *CYLINDER_NAMES)
@@ -240,7 +254,9 @@ class Engine:
         Notes
         -----
         The work is done in chunks of positions small enough for the processor's cache
-        (about :data:`CHUNK_CONFIGURATIONS` configurations at a time), in place.
+        (about :data:`CHUNK_CONFIGURATIONS` configurations at a time), in place, by
+        :data:`THREADS` threads; every chunk is computed the same way whichever thread
+        runs it.
         """
         if load_kg is not None and not (math.isfinite(load_kg) and load_kg >= 0):
             raise InputError(f"load_kg: must be a finite number ≥ 0 kg, got {load_kg:g}")
@@ -271,9 +287,26 @@ class Engine:
         step = max(1, CHUNK_CONFIGURATIONS // max(n_s, 1))
         cos = np.cos(rad)[:, None]
         sin = np.sin(rad)[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for p0 in range(0, n_p, step):
-                self._kernel(out, slice(p0, min(p0 + step, n_p)), cos, sin, hyd_min, hyd_code)
+        chunks = [slice(p0, min(p0 + step, n_p)) for p0 in range(0, n_p, step)]
+
+        def run(sl: slice) -> None:
+            with np.errstate(divide="ignore", invalid="ignore"):  # per thread
+                self._kernel(out, sl, cos, sin, hyd_min, hyd_code)
+
+        if THREADS > 1 and len(chunks) > 1:
+            # Threads that live only for this call: nothing is left running when the
+            # caller forks (the figures' worker processes).
+            pool = ThreadPoolExecutor(THREADS, thread_name_prefix="railspectrum-engine")
+            try:
+                for _ in pool.map(run, chunks):
+                    pass
+            except BaseException:  # an error or an interrupt: drop the chunks not started
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+            pool.shutdown(wait=True)
+        else:
+            for sl in chunks:
+                run(sl)
         return out
 
     def first_moment(self, slew_deg: ArrayLike, load_kg: ArrayLike) -> FloatArray:
