@@ -145,7 +145,8 @@ class JointStatics:
         """Eq. (22) solved for the cylinder force: F(m) = F(0) + slope·m.
 
         F(0) = −τ_chain/λ (N) and slope = −k_h·τ_load/λ (N/kg); positive is push
-        (extending), the sign of λ corrected (module docstring, erratum of eq. 22).
+        (extending), the sign of λ corrected (module docstring, erratum of eq. 22;
+        docs/model.md "Hydraulics (eqs. 17–19, 22–24)").
         Arguments as :meth:`chain_moment`.
         """
         f0: FloatArray = -self.chain_moment(g_u, g_v) / self.lever
@@ -212,7 +213,8 @@ def joint_statics(machine: Machine, pose: ArmPose) -> JointStatics:
         au, av = pose.u[f"A{i}"], pose.v[f"A{i}"]
         cu, cv = au - pose.u[f"B{i}"], av - pose.v[f"B{i}"]
         length = np.hypot(cu, cv)
-        # λ = ((r_A − r_i) × e_ci)·e, e_ci = (r_A − r_B)/|r_A − r_B| (eq. 13).
+        # λ = ((r_A − r_i) × e_ci)·e, e_ci = (r_A − r_B)/|r_A − r_B| (eq. 13). Erratum of
+        # eq. (22): a_i × e_ci (the moment of the extending force), not e_ci × a_i.
         lever[k] = ((au - ou) * cv - (av - ov) * cu) / length
     push, pull = cylinder_forces(machine)
     return JointStatics(su, sv, du, dv, lever, push[:, None], pull[:, None],
