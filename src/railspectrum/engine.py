@@ -215,6 +215,9 @@ class Engine:
         # so the hydraulic limits do not depend on φ2 and are computed once here.
         self._level = bool(g[0] == 0.0 and g[2] == 0.0)
         self._mti_level = self.statics.limits(0.0, g[1]) if self._level else None
+        if self._mti_level is not None:  # their least and its code (eq. 25), once too
+            self._hyd_min_level = np.min(self._mti_level, axis=0)
+            self._hyd_code_level = np.argmin(self._mti_level, axis=0).astype(np.int8) + 1
 
     @property
     def size(self) -> int:
@@ -265,9 +268,8 @@ class Engine:
         n_s, n_p = slew.size, self.size
         mti = self.hydraulic_limits(rad)
         if self._mti_level is not None:
-            hyd_min = np.broadcast_to(np.min(self._mti_level, axis=0), (n_s, n_p))
-            hyd_code = np.broadcast_to(np.argmin(self._mti_level, axis=0).astype(np.int8) + 1,
-                                       (n_s, n_p))
+            hyd_min = np.broadcast_to(self._hyd_min_level, (n_s, n_p))
+            hyd_code = np.broadcast_to(self._hyd_code_level, (n_s, n_p))
         else:
             hyd_min = np.min(mti, axis=0)
             hyd_code = (np.argmin(mti, axis=0) + 1).astype(np.int8)
