@@ -363,7 +363,8 @@ def stability_limit(
         kg; +inf where the load point is inside the support rectangle (stability sets no
         limit), 0 where the empty machine tips.
     edge : numpy.ndarray of int8
-        Index into :data:`EDGES` of the governing edge, −1 where unlimited.
+        Index into :data:`EDGES` of the governing edge; −1 where the load lies beyond no
+        edge (m_ts unlimited, or 0 only because the empty machine tips).
     """
     w, c = edge_vectors(a1_mm, b1_mm, gravity)
     gm = np.asarray(machine_moment_kgmm, dtype=float)
