@@ -1,12 +1,24 @@
-"""Shared fixtures: the default machine, a small sweep, a full run folder, the command line.
+"""Shared fixtures: the default machine, a small sweep, a run folder with every picture, the
+command line.
 
 Session-scoped where they are read only, so that the expensive ones (a run with every
-picture) are made once for the whole suite.
+picture) are made once for the whole suite. A test that would change a shared folder works
+on a copy (``shutil.copytree`` into its ``tmp_path``); :func:`picture_run` checks at the
+end of the session that no file of it changed.
+
+``SMALL`` is imported by the modules that need the settings themselves
+(``from conftest import SMALL``); everything else comes as a fixture.
+
+A test that uses :func:`picture_run` must be marked ``@pytest.mark.slow`` (collection
+stops with a message otherwise), so that ``pytest -m "not slow"`` never builds it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import hashlib
+import os
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -20,6 +32,19 @@ SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
 
 RunCli = Callable[[list[str]], tuple[int, str, str]]
 
+#: Fixtures that take seconds to make: a test using one is slow.
+SLOW_FIXTURES = ("picture_run",)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Refuse a test that uses a slow fixture without carrying the ``slow`` marker."""
+    unmarked = [item.nodeid for item in items
+                if set(SLOW_FIXTURES) & set(getattr(item, "fixturenames", ()))
+                and item.get_closest_marker("slow") is None]
+    if unmarked:
+        raise pytest.UsageError(f"mark these @pytest.mark.slow (they use "
+                                f"{', '.join(SLOW_FIXTURES)}): {', '.join(unmarked)}")
+
 
 @pytest.fixture(scope="session")
 def default_machine() -> Machine:
@@ -31,6 +56,62 @@ def default_machine() -> Machine:
 def small_result(default_machine: Machine) -> SweepResult:
     """:data:`SMALL` on the default machine, with the table of every position."""
     return run_sweep(default_machine, SMALL)
+
+
+@dataclass(frozen=True)
+class PictureRun:
+    """A run folder of :data:`SMALL` on the default machine with every picture.
+
+    Attributes
+    ----------
+    out
+        The folder: ``positions.parquet``, ``spectrum.csv``, ``summary.json`` (as
+        :func:`railspectrum.run.write_run` writes them), ``figures/`` (every figure, PNG and
+        SVG), ``report.html`` (with the figures and the drawing, without a lift chart) and
+        ``explorer.html``. Read only.
+    result
+        The sweep, as ``write_run`` returns it (no per-position table kept).
+    figures
+        The figure files, PNG then SVG per figure in ``FIGURE_NAMES`` order.
+    """
+
+    out: Path
+    result: SweepResult
+    figures: list[Path]
+
+
+def _digests(folder: Path) -> dict[str, str]:
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="session")
+def picture_run(default_machine: Machine,
+                tmp_path_factory: pytest.TempPathFactory) -> Iterator[PictureRun]:
+    """:class:`PictureRun`, made once for the session (report, browser and figure tests)."""
+    from railspectrum.render.explorer import write_explorer
+    from railspectrum.render.figures import figures_in_background
+    from railspectrum.render.report import write_report
+    from railspectrum.run import write_run
+
+    out = tmp_path_factory.mktemp("picture-run")
+    result, _ = write_run(default_machine, SMALL, out, figures=False)
+    # The explorer is written while the figures render in their worker processes.
+    with figures_in_background(result, out) as job:
+        write_explorer(result, out)
+    write_report(result, out, job.files)
+    before = _digests(out)
+    yield PictureRun(out, result, job.files)
+    assert _digests(out) == before, "a test changed the shared run folder; copy it first"
+
+
+@pytest.fixture(scope="session")
+def shareable_mode() -> int:
+    """The permission bits of a file written for others to read: ``0o666`` less the umask
+    (not the 0600 of a temporary file)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 @pytest.fixture

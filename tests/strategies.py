@@ -209,6 +209,11 @@ EDGE_CASE_MACHINES = {"fragile": fragile_machine}
 ALL_MACHINES = {**NAMED_MACHINES, **EDGE_CASE_MACHINES}
 
 
+def named(name: str) -> Machine:
+    """The fixed machine called ``name`` in :data:`ALL_MACHINES`, built afresh."""
+    return ALL_MACHINES[name]()
+
+
 # --------------------------------------------------------------------------------------
 # Random machines
 

@@ -20,15 +20,12 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import SMALL, PictureRun
 
-from railspectrum import load_machine
 from railspectrum.field import cell_grid
+from railspectrum.machine import Machine
 from railspectrum.render.explorer import QUANTITIES, explorer_data, write_explorer
-from railspectrum.render.figures import write_figures
-from railspectrum.render.report import write_report
 from railspectrum.sweep import SweepResult, SweepSettings, block_columns, run_sweep
-
-SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
 
 _CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
 _DRIVER = ("chromedriver",)
@@ -89,16 +86,6 @@ def driver() -> Iterator[Any]:
         shutil.rmtree(profile, ignore_errors=True)
 
 
-@pytest.fixture(scope="module")
-def pages(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResult]:
-    out = tmp_path_factory.mktemp("browser")
-    result = run_sweep(load_machine(), SMALL, keep_positions=False)
-    figures = write_figures(result, out)
-    write_report(result, out, figures)
-    write_explorer(result, out)
-    return out, result
-
-
 def _wait(condition: Callable[[], Any], timeout: float = 30.0) -> Any:
     end = time.monotonic() + timeout
     while True:
@@ -120,8 +107,9 @@ def _open(drv: Any, path: Path) -> None:
     _wait(lambda: drv.execute_script("return document.readyState") == "complete")
 
 
-def test_report_images_decode_without_errors(driver: Any, pages: Any) -> None:
-    out, _ = pages
+@pytest.mark.slow
+def test_report_images_decode_without_errors(driver: Any, picture_run: PictureRun) -> None:
+    out = picture_run.out
     _open(driver, out / "report.html")
     images = driver.execute_script(
         "return Array.from(document.images).map(i => [i.complete, i.naturalWidth, "
@@ -151,12 +139,13 @@ def _as_masked(z: list[list[float | None]]) -> np.ma.MaskedArray:
     return np.ma.masked_invalid(arr)
 
 
-def test_explorer_slider_changes_the_field(driver: Any, pages: Any) -> None:
+@pytest.mark.slow
+def test_explorer_slider_changes_the_field(driver: Any, picture_run: PictureRun) -> None:
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support.ui import Select
 
-    out, result = pages
+    out, result = picture_run.out, picture_run.result
     _open(driver, out / "explorer.html")
     _wait(lambda: driver.execute_script("return document.body.dataset.ready === '1';"))
     data = explorer_data(result)
@@ -201,8 +190,10 @@ def test_explorer_slider_changes_the_field(driver: Any, pages: Any) -> None:
     assert _errors(driver) == []
 
 
-def test_explorer_hover_reads_out_the_configuration(driver: Any, pages: Any) -> None:
-    out, result = pages
+@pytest.mark.slow
+def test_explorer_hover_reads_out_the_configuration(driver: Any,
+                                                    picture_run: PictureRun) -> None:
+    out, result = picture_run.out, picture_run.result
     _open(driver, out / "explorer.html")
     _wait(lambda: driver.execute_script("return document.body.dataset.ready === '1';"))
     z = _as_masked(_field_z(driver))
@@ -228,9 +219,11 @@ def test_explorer_hover_reads_out_the_configuration(driver: Any, pages: Any) -> 
     assert _errors(driver) == []
 
 
-def test_explorer_hover_says_where_a_payload_is_permitted(driver: Any, tmp_path: Path) -> None:
+@pytest.mark.slow
+def test_explorer_hover_says_where_a_payload_is_permitted(driver: Any, tmp_path: Path,
+                                                          default_machine: Machine) -> None:
     settings = SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=7, payload_kg=3000.0)
-    result = run_sweep(load_machine(), settings, keep_positions=False)
+    result = run_sweep(default_machine, settings, keep_positions=False)
     page = write_explorer(result, tmp_path)
     _open(driver, page)
     _wait(lambda: driver.execute_script("return document.body.dataset.ready === '1';"))
@@ -272,8 +265,9 @@ def _decode(q: dict[str, Any]) -> np.ndarray:
     return out
 
 
-def test_explorer_data_round_trips_within_its_resolution(pages: Any) -> None:
-    _, result = pages
+@pytest.mark.slow
+def test_explorer_data_round_trips_within_its_resolution(picture_run: PictureRun) -> None:
+    result = picture_run.result
     data = explorer_data(result)
     assert data["slews"] == data["slews_all"] == list(SMALL.slew_deg)
     assert not data["thinned"]
@@ -296,10 +290,11 @@ def test_explorer_data_round_trips_within_its_resolution(pages: Any) -> None:
     assert data["cell"] == list(grid.iy * grid.shape[1] + grid.ix)
 
 
-def test_explorer_thins_large_sweeps(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_explorer_thins_large_sweeps(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+                                     default_machine: Machine) -> None:
     import railspectrum.render.explorer as explorer
 
-    result = run_sweep(load_machine(), SweepSettings(
+    result = run_sweep(default_machine, SweepSettings(
         slew_deg=tuple(float(x) for x in range(0, 360, 10)), per_cylinder=5),
         keep_positions=False)
     monkeypatch.setattr(explorer, "MAX_CONFIGURATIONS", 5 * result.engine.size)
@@ -316,8 +311,10 @@ def test_explorer_thins_large_sweeps(monkeypatch: pytest.MonkeyPatch, tmp_path: 
     assert f"shows {len(data['slews'])} of the 36 slew angles" in page
 
 
-def test_explorer_is_self_contained_and_deterministic(pages: Any, tmp_path: Path) -> None:
-    out, result = pages
+@pytest.mark.slow
+def test_explorer_is_self_contained_and_deterministic(picture_run: PictureRun,
+                                                      tmp_path: Path) -> None:
+    out, result = picture_run.out, picture_run.result
     again = write_explorer(result, tmp_path)
     first = (out / "explorer.html").read_bytes()
     assert again.read_bytes() == first

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import strategies as S
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from railspectrum import load_machine
 from railspectrum.chart import (
     ALL_ROUND,
     CHART_COLUMNS,
@@ -28,7 +28,7 @@ from railspectrum.chart import (
 )
 from railspectrum.engine import LIMITS, Engine, evaluate_point
 from railspectrum.kinematics import arm_pose, cylinder_length, joint_angle
-from railspectrum.machine import Machine, validate_machine
+from railspectrum.machine import Machine
 from railspectrum.render.chart import chart_csv_text, chart_html, write_chart
 from railspectrum.sweep import field_mask, stroke_grid
 
@@ -36,25 +36,8 @@ FloatArray = NDArray[np.float64]
 
 
 @pytest.fixture(scope="module")
-def machine() -> Machine:
-    return load_machine()
-
-
-@pytest.fixture(scope="module")
-def chart(machine: Machine) -> LiftChart:
-    return lift_chart(machine)
-
-
-def _variant(machine: Machine, **changes: object) -> Machine:
-    """The machine with some keys changed, e.g. ``working_field={...}``."""
-    raw = machine.model_dump(exclude={"source_label", "sha256"})
-    for key, value in changes.items():
-        section, _, name = key.partition("__")
-        if name:
-            raw[section][name] = value
-        else:
-            raw[section] = value
-    return validate_machine(raw, "<test>")
+def chart(default_machine: Machine) -> LiftChart:
+    return lift_chart(default_machine)
 
 
 # --------------------------------------------------------------------------------------
@@ -140,15 +123,15 @@ CELLS = [  # (slew column, height mm, radius mm)
 ]
 
 
-def test_cell_equals_a_dense_local_search(machine: Machine) -> None:
-    modes = {m.key: m for m in chart_modes(machine)}
+def test_cell_equals_a_dense_local_search(default_machine: Machine) -> None:
+    modes = {m.key: m for m in chart_modes(default_machine)}
     radii = np.array([r for _, _, r in CELLS])
     heights = np.array([h for _, h, _ in CELLS])
-    cap = lift_capacity(machine, radii, heights)
+    cap = lift_capacity(default_machine, radii, heights)
     keys = [m.key for m in cap.modes]
     reachable = 0
     for p, (key, height, radius) in enumerate(CELLS):
-        expected = _brute_force_fast(machine, radius, height, modes[key].slew_deg)
+        expected = _brute_force_fast(default_machine, radius, height, modes[key].slew_deg)
         got = float(cap.mass_kg[keys.index(key), p])
         if math.isnan(expected):
             assert math.isnan(got), (key, height, radius)
@@ -158,24 +141,24 @@ def test_cell_equals_a_dense_local_search(machine: Machine) -> None:
     assert 0 < reachable < len(CELLS)
 
 
-def test_all_round_cell_equals_a_dense_local_search(machine: Machine) -> None:
-    cap = lift_capacity(machine, [3000.0, 6000.0], [-1500.0, 3000.0], all_round_step_deg=15.0)
+def test_all_round_cell_equals_a_dense_local_search(default_machine: Machine) -> None:
+    cap = lift_capacity(default_machine, [3000.0, 6000.0], [-1500.0, 3000.0],
+                        all_round_step_deg=15.0)
     ring = cap.modes[2].slew_deg
     assert ring.size == 24 and ring[0] == 0.0 and 90.0 in ring
     for p, (height, radius) in enumerate(((-1500.0, 3000.0), (3000.0, 6000.0))):
-        expected = _brute_force_fast(machine, radius, height, ring, n=1500)
+        expected = _brute_force_fast(default_machine, radius, height, ring, n=1500)
         assert cap.mass_kg[2, p] == pytest.approx(expected, rel=1e-7, abs=2e-3)
 
 
-def test_disjoint_feasible_intervals(machine: Machine) -> None:
+def test_disjoint_feasible_intervals(default_machine: Machine) -> None:
     # With a long arm-cylinder stroke the arm folds far enough that, close to the boom, the
     # points reachable along the redundancy split into two intervals of the C3 stroke.
-    c5 = machine.cylinders[2]
+    c5 = default_machine.cylinders[2]
     ra, rb = math.hypot(*c5.rod_pin_mm), math.hypot(*c5.base_pin_mm)
-    wide = _variant(machine, working_field__min_reach_mm=0.0)
-    raw = wide.model_dump(exclude={"source_label", "sha256"})
-    raw["cylinders"][2].update(length_min_mm=abs(ra - rb) + 20, length_max_mm=ra + rb - 20)
-    wide = validate_machine(raw, "<test>")
+    wide = S.variant(default_machine, **{"working_field.min_reach_mm": 0.0,
+                                         "cylinders[3].length_min_mm": abs(ra - rb) + 20,
+                                         "cylinders[3].length_max_mm": ra + rb - 20})
     c3 = wide.cylinders[0]
     theta = np.linspace(float(joint_angle(c3, c3.length_min_mm)),
                         float(joint_angle(c3, c3.length_max_mm)), 4000)
@@ -211,11 +194,11 @@ def _sweep_points(machine: Machine) -> FloatArray:
     return grid[:, np.concatenate([pick, rest])]
 
 
-def test_chart_is_never_below_the_sweep(machine: Machine) -> None:
-    strokes = _sweep_points(machine)
-    pose = arm_pose(machine, strokes)
-    cap = lift_capacity(machine, pose.u["load"], pose.v["load"])
-    engine = Engine(machine, pose)
+def test_chart_is_never_below_the_sweep(default_machine: Machine) -> None:
+    strokes = _sweep_points(default_machine)
+    pose = arm_pose(default_machine, strokes)
+    cap = lift_capacity(default_machine, pose.u["load"], pose.v["load"])
+    engine = Engine(default_machine, pose)
     assert pose.size > 100
     for m, mode in enumerate(cap.modes):
         sweep = engine.evaluate(mode.slew_deg).mt_kg.min(axis=0)
@@ -225,11 +208,13 @@ def test_chart_is_never_below_the_sweep(machine: Machine) -> None:
     assert np.any(cap.mass_kg[0] > engine.evaluate([0.0]).mt_kg[0] * 1.01)
 
 
+@pytest.mark.slow
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.tuples(*[st.floats(0.0, 1.0) for _ in range(3)]), st.integers(0, 179))
-def test_chart_is_never_below_any_configuration(fractions: tuple[float, float, float],
+def test_chart_is_never_below_any_configuration(default_machine: Machine,
+                                                 fractions: tuple[float, float, float],
                                                  ring_index: int) -> None:
-    machine = load_machine()
+    machine = default_machine
     strokes = np.array([[c.length_min_mm + f * (c.length_max_mm - c.length_min_mm)]
                         for c, f in zip(machine.cylinders, fractions, strict=True)])
     pose = arm_pose(machine, strokes)
@@ -253,9 +238,9 @@ def test_chart_is_never_below_any_configuration(fractions: tuple[float, float, f
 # The chart's shape
 
 
-def test_default_chart_layout(machine: Machine, chart: LiftChart) -> None:
+def test_default_chart_layout(default_machine: Machine, chart: LiftChart) -> None:
     assert chart.heights_mm.tolist() == [-3000.0, -1500.0, 0.0, 1500.0, 3000.0, 4500.0, 6000.0]
-    reach = greatest_reach_mm(machine)
+    reach = greatest_reach_mm(default_machine)
     assert 6000 < reach < 7500
     assert chart.radii_mm.tolist() == [3000.0, 4500.0, 6000.0]
     assert [m.key for m in chart.modes] == ["0", "90", ALL_ROUND]
@@ -266,20 +251,22 @@ def test_default_chart_layout(machine: Machine, chart: LiftChart) -> None:
     assert tuple(chart.table.column_names) == CHART_COLUMNS
 
 
-def test_greatest_reach_is_the_greatest(machine: Machine) -> None:
-    reach = greatest_reach_mm(machine)
+def test_greatest_reach_is_the_greatest(default_machine: Machine) -> None:
+    reach = greatest_reach_mm(default_machine)
     rng = np.random.default_rng(3)
-    lo = np.array([c.length_min_mm for c in machine.cylinders])
-    hi = np.array([c.length_max_mm for c in machine.cylinders])
-    strokes = np.concatenate([stroke_grid(machine, 17),
+    lo = np.array([c.length_min_mm for c in default_machine.cylinders])
+    hi = np.array([c.length_max_mm for c in default_machine.cylinders])
+    strokes = np.concatenate([stroke_grid(default_machine, 17),
                               lo[:, None] + rng.random((3, 20000)) * (hi - lo)[:, None]], axis=1)
-    u = arm_pose(machine, strokes).u["load"]
+    u = arm_pose(default_machine, strokes).u["load"]
     assert u.max() <= reach + 1e-6
     assert u.max() > reach - 5.0
 
 
-def test_capacity_does_not_grow_with_radius_where_stability_governs(machine: Machine) -> None:
-    fine = lift_chart(machine, np.arange(-3000.0, 5001.0, 1000.0), np.arange(1500.0, 7001.0, 250.0))
+def test_capacity_does_not_grow_with_radius_where_stability_governs(
+        default_machine: Machine) -> None:
+    fine = lift_chart(default_machine, np.arange(-3000.0, 5001.0, 1000.0),
+                      np.arange(1500.0, 7001.0, 250.0))
     stability_only = fine.binding == 1  # bit 0: stability, and no cylinder as well
     pairs = stability_only[:, :, :-1] & stability_only[:, :, 1:]
     assert pairs.sum() > 50
@@ -295,7 +282,7 @@ def test_all_round_is_never_above_side_or_end(chart: LiftChart) -> None:
     assert np.all(ring[reach] <= end[reach] * (1 + 1e-9))
 
 
-def test_unreachable_points_are_empty(machine: Machine, chart: LiftChart) -> None:
+def test_unreachable_points_are_empty(default_machine: Machine, chart: LiftChart) -> None:
     h6 = list(chart.heights_mm).index(6000.0)  # the arm tip never gets above 5.2 m
     assert np.all(np.isnan(chart.mass_kg[:, h6, :]))
     assert np.all(chart.limit[:, h6, :] == -1)
@@ -303,31 +290,33 @@ def test_unreachable_points_are_empty(machine: Machine, chart: LiftChart) -> Non
     assert rows and all(r["mass_kg"] is None and r["limit"] is None and r["payload_kg"] is None
                         for r in rows)
     # Beyond the greatest reach, and nearer than the working field allows.
-    cap = lift_capacity(machine, [greatest_reach_mm(machine) + 1.0, 1000.0], [0.0, 0.0])
+    cap = lift_capacity(default_machine, [greatest_reach_mm(default_machine) + 1.0, 1000.0],
+                        [0.0, 0.0])
     assert np.all(np.isnan(cap.mass_kg)) and np.all(cap.limit == -1)
     assert np.all(np.isnan(cap.strokes_mm))
     # Reachable cells are not empty.
     assert np.isfinite(chart.mass_kg).sum() == 3 * 13
 
 
-def test_working_field_limits_apply(machine: Machine) -> None:
-    low = _variant(machine, working_field__max_height_mm=2000.0)
+def test_working_field_limits_apply(default_machine: Machine) -> None:
+    low = S.variant(default_machine, **{"working_field.max_height_mm": 2000.0})
     limited = lift_chart(low, [0.0, 3000.0], [4500.0])
-    free = lift_chart(machine, [0.0, 3000.0], [4500.0])
+    free = lift_chart(default_machine, [0.0, 3000.0], [4500.0])
     assert np.all(np.isfinite(free.mass_kg))
     assert np.all(np.isnan(limited.mass_kg[:, 1, 0]))  # tip above 2 m: outside the field
     assert np.all(np.isfinite(limited.mass_kg[:, 0, 0]))
 
 
-def test_every_cell_is_a_configuration_of_the_engine(machine: Machine, chart: LiftChart) -> None:
+def test_every_cell_is_a_configuration_of_the_engine(default_machine: Machine,
+                                                     chart: LiftChart) -> None:
     for m, h, r in zip(*np.nonzero(np.isfinite(chart.mass_kg)), strict=True):
         strokes = chart.strokes_mm[:, m, h, r]
-        pose = arm_pose(machine, strokes[:, None])
+        pose = arm_pose(default_machine, strokes[:, None])
         assert float(pose.u["load"][0]) == pytest.approx(chart.radii_mm[r], abs=1e-3)
         assert float(pose.v["load"][0]) == pytest.approx(chart.heights_mm[h], abs=1e-3)
         slew = float(chart.governing_slew_deg[m, h, r])
         assert slew in chart.modes[m].slew_deg
-        point = evaluate_point(machine, slew, strokes)
+        point = evaluate_point(default_machine, slew, strokes)
         assert point.mt_kg == pytest.approx(chart.mass_kg[m, h, r], rel=1e-9)
         assert chart.payload_kg[m, h, r] == pytest.approx(point.payload_kg, rel=1e-9)
         assert point.limited_by in chart.cell(chart.modes[m].key, chart.heights_mm[h],
@@ -358,17 +347,17 @@ def test_ties_between_limits_go_to_stability(chart: LiftChart) -> None:
     assert np.all(chart.limit[both] == 0)
 
 
-def test_load_offset_moves_the_tip_not_the_load(machine: Machine) -> None:
-    hanging = _variant(machine, tool__load_offset_mm=500.0)
+def test_load_offset_moves_the_tip_not_the_load(default_machine: Machine) -> None:
+    hanging = S.variant(default_machine, **{"tool.load_offset_mm": 500.0})
     a = lift_capacity(hanging, [4500.0], [0.0])
-    b = lift_capacity(machine, [4500.0], [500.0])
+    b = lift_capacity(default_machine, [4500.0], [500.0])
     np.testing.assert_allclose(a.mass_kg, b.mass_kg, rtol=1e-9)
     np.testing.assert_allclose(a.strokes_mm, b.strokes_mm, rtol=1e-9)
 
 
-def test_slew_range_of_the_machine(machine: Machine) -> None:
-    narrow = _variant(machine, working_field__slew_min_deg=-30.0,
-                      working_field__slew_max_deg=30.0)
+def test_slew_range_of_the_machine(default_machine: Machine) -> None:
+    narrow = S.variant(default_machine, **{"working_field.slew_min_deg": -30.0,
+                                           "working_field.slew_max_deg": 30.0})
     side, end, ring = chart_modes(narrow, 7.0)
     assert side.slew_deg.tolist() == [0.0]
     assert end.slew_deg.size == 0
@@ -376,20 +365,21 @@ def test_slew_range_of_the_machine(machine: Machine) -> None:
     ch = lift_chart(narrow, [0.0], [4500.0])
     assert np.isnan(ch.mass_kg[1, 0, 0]) and ch.limit[1, 0, 0] == -1
     assert np.isfinite(ch.mass_kg[0, 0, 0]) and ch.mass_kg[2, 0, 0] <= ch.mass_kg[0, 0, 0]
-    aside = _variant(machine, working_field__slew_min_deg=45.0, working_field__slew_max_deg=135.0)
+    aside = S.variant(default_machine, **{"working_field.slew_min_deg": 45.0,
+                                          "working_field.slew_max_deg": 135.0})
     side, end, ring = chart_modes(aside)
     assert side.slew_deg.size == 0 and end.slew_deg.tolist() == [90.0]
     assert ring.slew_deg.min() == 45.0 and ring.slew_deg.max() == 135.0
 
 
-def test_a_canted_track_breaks_the_symmetry(machine: Machine) -> None:
+def test_a_canted_track_breaks_the_symmetry(default_machine: Machine) -> None:
     # Gravity tilted 3° across the track: lifting over the low side (toward the tilt) is
     # worse than on level track, over the high side better; all round takes the worse one.
     g, tilt = 9.80665, math.radians(3.0)
-    level = lift_capacity(machine, [4500.0], [0.0])
-    low_at_0 = lift_capacity(machine, [4500.0], [0.0],
+    level = lift_capacity(default_machine, [4500.0], [0.0])
+    low_at_0 = lift_capacity(default_machine, [4500.0], [0.0],
                              gravity=[g * math.sin(tilt), -g * math.cos(tilt), 0.0])
-    low_at_180 = lift_capacity(machine, [4500.0], [0.0],
+    low_at_180 = lift_capacity(default_machine, [4500.0], [0.0],
                                gravity=[-g * math.sin(tilt), -g * math.cos(tilt), 0.0])
     assert low_at_180.mass_kg[0, 0] > level.mass_kg[0, 0] > low_at_0.mass_kg[0, 0]
     assert low_at_0.governing_slew_deg[2, 0] == 0.0
@@ -443,20 +433,20 @@ def test_parse_range_errors(text: str, message: str) -> None:
     ([], [3000.0], "at least one value"),
     ([[0.0]], [3000.0], "1-D"),
 ])
-def test_chart_errors(machine: Machine, heights: list[float], radii: list[float],
+def test_chart_errors(default_machine: Machine, heights: list[float], radii: list[float],
                       message: str) -> None:
     with pytest.raises(ValueError, match=message):
-        lift_chart(machine, heights, radii)
+        lift_chart(default_machine, heights, radii)
 
 
 @pytest.mark.parametrize("step", [0.0, -2.0, 91.0, math.inf])
-def test_bad_slew_step(machine: Machine, step: float) -> None:
+def test_bad_slew_step(default_machine: Machine, step: float) -> None:
     with pytest.raises(ValueError, match="slew step"):
-        lift_chart(machine, [0.0], [3000.0], all_round_step_deg=step)
+        lift_chart(default_machine, [0.0], [3000.0], all_round_step_deg=step)
 
 
-def test_default_radii_follow_the_reach(machine: Machine) -> None:
-    short = _variant(machine, working_field__max_reach_mm=5000.0)
+def test_default_radii_follow_the_reach(default_machine: Machine) -> None:
+    short = S.variant(default_machine, **{"working_field.max_reach_mm": 5000.0})
     assert default_radii_mm(short).tolist() == [3000.0, 4500.0]
     assert greatest_reach_mm(short) == pytest.approx(5000.0, abs=1e-3)
 
@@ -465,6 +455,7 @@ def test_default_radii_follow_the_reach(machine: Machine) -> None:
 # Output
 
 
+@pytest.mark.slow
 def test_write_chart(tmp_path: Path, chart: LiftChart) -> None:
     written = write_chart(chart, tmp_path / "out")
     assert [p.name for p in written] == ["chart.csv", "chart.png"]
@@ -489,8 +480,9 @@ def test_write_chart(tmp_path: Path, chart: LiftChart) -> None:
     assert (tmp_path / "again" / "chart.csv").read_text(encoding="utf-8") == text
 
 
-def test_write_chart_with_curves(tmp_path: Path, machine: Machine) -> None:
-    small = lift_chart(machine, [0.0, 3000.0], [3000.0, 6000.0], all_round_step_deg=30.0)
+@pytest.mark.slow
+def test_write_chart_with_curves(tmp_path: Path, default_machine: Machine) -> None:
+    small = lift_chart(default_machine, [0.0, 3000.0], [3000.0, 6000.0], all_round_step_deg=30.0)
     curves = curve_chart(small, step_mm=1000.0)
     assert curves.radii_mm.tolist() == [2000.0, 3000.0, 4000.0, 5000.0, 6000.0]
     assert np.array_equal(curves.heights_mm, small.heights_mm)
@@ -506,8 +498,8 @@ def test_write_chart_refuses_a_file(tmp_path: Path, chart: LiftChart) -> None:
         write_chart(chart, target)
 
 
-def test_html_is_escaped(machine: Machine) -> None:
-    odd = machine.model_copy(update={"name": "A <b> & \"c\""})
+def test_html_is_escaped(default_machine: Machine) -> None:
+    odd = default_machine.model_copy(update={"name": "A <b> & \"c\""})
     small = lift_chart(odd, [0.0], [3000.0], all_round_step_deg=45.0)
     text = chart_html(small)
     assert "A &lt;b&gt; &amp; &quot;c&quot;" in text and "<b>" not in text

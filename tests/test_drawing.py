@@ -12,7 +12,6 @@ from matplotlib import patches
 from matplotlib.path import Path as MplPath
 from PIL import Image
 
-from railspectrum import load_machine
 from railspectrum.engine import evaluate_point
 from railspectrum.field import nominal_strokes, outline_of_points, working_field_outline
 from railspectrum.kinematics import arm_pose
@@ -22,14 +21,9 @@ from railspectrum.support import WHEEL_SIGNS, WHEELS
 from railspectrum.sweep import field_mask, stroke_grid
 
 
-@pytest.fixture(scope="module")
-def machine() -> Machine:
-    return load_machine()
-
-
-def test_nominal_strokes_are_mid_stroke(machine: Machine) -> None:
-    mid = nominal_strokes(machine)
-    for c, cyl in zip(mid, machine.cylinders, strict=True):
+def test_nominal_strokes_are_mid_stroke(default_machine: Machine) -> None:
+    mid = nominal_strokes(default_machine)
+    for c, cyl in zip(mid, default_machine.cylinders, strict=True):
         assert c == pytest.approx(0.5 * (cyl.length_min_mm + cyl.length_max_mm))
         assert cyl.length_min_mm < c < cyl.length_max_mm
 
@@ -44,11 +38,11 @@ def _circle_centres(ax: Any) -> list[tuple[float, float]]:
 
 
 @pytest.mark.parametrize("slew", [0.0, 38.0, 90.0, 215.0])
-def test_side_view_pins_are_the_kinematics(machine: Machine, slew: float) -> None:
+def test_side_view_pins_are_the_kinematics(default_machine: Machine, slew: float) -> None:
     strokes = (1000.0, 1700.0, 2300.0)
-    fig, res = machine_figure(machine, slew, strokes)
+    fig, res = machine_figure(default_machine, slew, strokes)
     side = fig.axes[0]
-    pose = arm_pose(machine, np.array(strokes)[:, None])
+    pose = arm_pose(default_machine, np.array(strokes)[:, None])
     centres = _circle_centres(side)
     for name in ("O3", "O4", "O5", "O6", "A3", "B3", "A4", "B4", "A5", "B5"):
         u, v = float(pose.u[name][0]), float(pose.v[name][0])
@@ -63,14 +57,14 @@ def test_side_view_pins_are_the_kinematics(machine: Machine, slew: float) -> Non
 
 
 @pytest.mark.parametrize("support", ["no-tension", "linear"])
-def test_plan_view_shows_the_engines_wheel_loads(machine: Machine, support: Any) -> None:
+def test_plan_view_shows_the_engines_wheel_loads(default_machine: Machine, support: Any) -> None:
     slew, strokes = 52.0, (930.0, 1604.0, 1767.25)
-    fig, res = machine_figure(machine, slew, strokes, support)
-    expected = evaluate_point(machine, slew, strokes, support=support)
+    fig, res = machine_figure(default_machine, slew, strokes, support)
+    expected = evaluate_point(default_machine, slew, strokes, support=support)
     assert res == expected
     plan = fig.axes[1]
     texts = [t.get_text() for t in plan.texts]
-    a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
+    a1, b1 = default_machine.track.half_gauge_mm, default_machine.track.half_wheelbase_mm
     for name, (sx, sz) in zip(WHEELS, WHEEL_SIGNS, strict=True):
         load = expected.wheel_loads_kn[name]
         label = [t for t in texts if t.startswith(name + "\n")]
@@ -91,16 +85,19 @@ def test_plan_view_shows_the_engines_wheel_loads(machine: Machine, support: Any)
     lx, _, lz = expected.load_point_mm
     phi = math.radians(slew)
     assert lz == pytest.approx(expected.tip_reach_mm * math.sin(phi))
-    assert lx == pytest.approx(machine.undercarriage.slew_joint_mm[0]
+    assert lx == pytest.approx(default_machine.undercarriage.slew_joint_mm[0]
                                + expected.tip_reach_mm * math.cos(phi))
     loads = [ln for ln in plan.get_lines()
              if ln.get_marker() == "o" and ln.get_color() == "#c62828"]
     assert loads and _first(loads[0]) == pytest.approx((lz, lx))
 
 
-def test_draw_machine_writes_a_deterministic_png(machine: Machine, tmp_path: Path) -> None:
-    a = draw_machine(machine, 38.0, nominal_strokes(machine), tmp_path / "sub" / "a.png")
-    b = draw_machine(machine, 38.0, nominal_strokes(machine), tmp_path / "b.png")
+@pytest.mark.slow
+def test_draw_machine_writes_a_deterministic_png(default_machine: Machine,
+                                                 tmp_path: Path) -> None:
+    strokes = nominal_strokes(default_machine)
+    a = draw_machine(default_machine, 38.0, strokes, tmp_path / "sub" / "a.png")
+    b = draw_machine(default_machine, 38.0, strokes, tmp_path / "b.png")
     assert a == tmp_path / "sub" / "a.png"
     with Image.open(a) as img:
         img.load()
@@ -109,33 +106,34 @@ def test_draw_machine_writes_a_deterministic_png(machine: Machine, tmp_path: Pat
     assert not list(tmp_path.rglob("*.part"))
 
 
-def test_draw_machine_refuses_strokes_out_of_range(machine: Machine, tmp_path: Path) -> None:
-    cyl = machine.cylinders[0]
+def test_draw_machine_refuses_strokes_out_of_range(default_machine: Machine,
+                                                   tmp_path: Path) -> None:
+    cyl = default_machine.cylinders[0]
     with pytest.raises(ValueError, match="outside its range"):
-        draw_machine(machine, 0.0, (cyl.length_max_mm + 1.0, 1500.0, 2000.0),
+        draw_machine(default_machine, 0.0, (cyl.length_max_mm + 1.0, 1500.0, 2000.0),
                      tmp_path / "x.png")
     assert not (tmp_path / "x.png").exists()
 
 
-def test_envelope_holds_every_tip_point_and_is_tight(machine: Machine) -> None:
-    outline = working_field_outline(machine)
+def test_envelope_holds_every_tip_point_and_is_tight(default_machine: Machine) -> None:
+    outline = working_field_outline(default_machine)
     assert len(outline) == 1
     line = outline[0]
     assert np.array_equal(line[0], line[-1])
     path = MplPath(line)
-    pose = arm_pose(machine, stroke_grid(machine, 21))
-    inside = field_mask(machine, pose)
+    pose = arm_pose(default_machine, stroke_grid(default_machine, 21))
+    inside = field_mask(default_machine, pose)
     u, v = pose.u["O6"][inside], pose.v["O6"][inside]
     assert path.contains_points(np.c_[u, v]).all()
     # Tight: every outline vertex is near a tip point the strokes reach.
-    dense = arm_pose(machine, stroke_grid(machine, 41))
-    keep = field_mask(machine, dense)
+    dense = arm_pose(default_machine, stroke_grid(default_machine, 41))
+    keep = field_mask(default_machine, dense)
     du, dv = dense.u["O6"][keep], dense.v["O6"][keep]
     extent = max(np.ptp(du), np.ptp(dv))
     for x, y in line[::10]:
         assert np.min(np.hypot(du - x, dv - y)) < 0.03 * extent
     # The working field's smallest reach cuts the envelope.
-    assert line[:, 0].min() == pytest.approx(machine.working_field.min_reach_mm,
+    assert line[:, 0].min() == pytest.approx(default_machine.working_field.min_reach_mm,
                                              abs=0.02 * extent)
 
 

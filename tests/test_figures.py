@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 import stat
 from collections import defaultdict
 from pathlib import Path
@@ -11,24 +10,18 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import PictureRun
 from PIL import Image
 
-from railspectrum import load_machine
 from railspectrum.field import cell_grid
+from railspectrum.machine import Machine, with_overrides
 from railspectrum.render.figures import FIGURE_NAMES, build_figures, figure_specs, write_figures
 from railspectrum.sweep import SPECTRUM_COLUMNS, SweepResult, SweepSettings, run_sweep
 
-SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
-
 
 @pytest.fixture(scope="module")
-def result() -> SweepResult:
-    return run_sweep(load_machine(), SMALL)
-
-
-@pytest.fixture(scope="module")
-def built(result: SweepResult) -> dict[str, Any]:
-    return build_figures(result)
+def built(small_result: SweepResult) -> dict[str, Any]:
+    return build_figures(small_result)
 
 
 def _line(fig: Any, gid: str) -> Any:
@@ -64,9 +57,9 @@ def test_every_figure_is_built(built: dict[str, Any]) -> None:
     assert tuple(built) == FIGURE_NAMES
 
 
-def test_spectrum_curves_are_the_spectrum_table(result: SweepResult,
+def test_spectrum_curves_are_the_spectrum_table(small_result: SweepResult,
                                                 built: dict[str, Any]) -> None:
-    slews = result.spectrum["slew_deg"].to_numpy()
+    slews = small_result.spectrum["slew_deg"].to_numpy()
     checked = 0
     for spec, fig in built.values():
         if spec.kind != "spectrum":
@@ -75,7 +68,8 @@ def test_spectrum_curves_are_the_spectrum_table(result: SweepResult,
             assert column in SPECTRUM_COLUMNS
             line = _line(fig, column)
             np.testing.assert_array_equal(line.get_xdata(), slews)
-            np.testing.assert_array_equal(line.get_ydata(), result.spectrum[column].to_numpy())
+            np.testing.assert_array_equal(line.get_ydata(),
+                                          small_result.spectrum[column].to_numpy())
             checked += 1
     # fig3a: 4 curves, fig3b: 4, fig6a–d: 2 each.
     assert checked == 16
@@ -89,9 +83,9 @@ def test_figure_3_plots_the_papers_quantities(built: dict[str, Any]) -> None:
         assert built[f"fig6{'abcd'[k]}"][0].columns == (f"F{wheel}_min_kN", f"F{wheel}_max_kN")
 
 
-def test_fields_are_cell_maxima_of_the_positions_table(result: SweepResult,
+def test_fields_are_cell_maxima_of_the_positions_table(small_result: SweepResult,
                                                        built: dict[str, Any]) -> None:
-    wheel = result.summary["results"]["largest_wheel_load_kN"]
+    wheel = small_result.summary["results"]["largest_wheel_load_kN"]
     expected_column = {"fig4a": "Fo_kN", "fig4b": "Fo_kN", "fig5a": "Mo_kNm",
                        "fig5b": "Mo_kNm", "fig7a": f"F{wheel['support'][1:]}_kN",
                        "fig7b": "mt_kg"}
@@ -105,7 +99,7 @@ def test_fields_are_cell_maxima_of_the_positions_table(result: SweepResult,
         coords = mesh.get_coordinates()
         x_edges, y_edges = coords[0, :, 0], coords[:, 0, 1]
         plotted = np.ma.asarray(mesh.get_array()).reshape(y_edges.size - 1, x_edges.size - 1)
-        best = _independent_cell_max(result, float(spec.slew_deg), column, x_edges, y_edges)
+        best = _independent_cell_max(small_result, float(spec.slew_deg), column, x_edges, y_edges)
         assert best, name
         for (r, c), value in best.items():
             assert not np.ma.is_masked(plotted[r, c]), (name, r, c)
@@ -116,8 +110,8 @@ def test_fields_are_cell_maxima_of_the_positions_table(result: SweepResult,
         assert filled == set(best), name
 
 
-def test_field_slew_override(result: SweepResult) -> None:
-    figs = build_figures(result, field_slew_deg=30.0)
+def test_field_slew_override(small_result: SweepResult) -> None:
+    figs = build_figures(small_result, field_slew_deg=30.0)
     for name in ("fig7a", "fig7b"):
         spec, fig = figs[name]
         assert spec.slew_deg == 30.0
@@ -126,17 +120,17 @@ def test_field_slew_override(result: SweepResult) -> None:
         coords = mesh.get_coordinates()
         x_edges, y_edges = coords[0, :, 0], coords[:, 0, 1]
         plotted = np.ma.asarray(mesh.get_array()).reshape(y_edges.size - 1, x_edges.size - 1)
-        best = _independent_cell_max(result, 30.0, spec.columns[0], x_edges, y_edges)
+        best = _independent_cell_max(small_result, 30.0, spec.columns[0], x_edges, y_edges)
         top = max(best.values())
         assert float(plotted.max()) == pytest.approx(top, rel=1e-12)
 
 
-def test_wheel_figures_share_a_scale_and_mark_the_largest_load(result: SweepResult,
+def test_wheel_figures_share_a_scale_and_mark_the_largest_load(small_result: SweepResult,
                                                                 built: dict[str, Any]) -> None:
     limits = {built[f"fig6{s}"][1].axes[0].get_ylim() for s in "abcd"}
     assert len(limits) == 1
     lo, hi = limits.pop()
-    wheel = result.summary["results"]["largest_wheel_load_kN"]
+    wheel = small_result.summary["results"]["largest_wheel_load_kN"]
     assert hi >= wheel["value"] >= lo
     index = "abcd"[int(wheel["support"][2]) - 1]
     star = _line(built[f"fig6{index}"][1], "largest")
@@ -147,9 +141,9 @@ def test_wheel_figures_share_a_scale_and_mark_the_largest_load(result: SweepResu
         assert not [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "largest"]
 
 
-def test_other_slew_ranges_are_not_assumed_away() -> None:
+def test_other_slew_ranges_are_not_assumed_away(default_machine: Machine) -> None:
     """A sweep that does not contain 0° or 90°: fields at the nearest angles on the circle."""
-    res = run_sweep(load_machine(), SweepSettings(slew_deg=(100.0, 190.0, 280.0),
+    res = run_sweep(default_machine, SweepSettings(slew_deg=(100.0, 190.0, 280.0),
                                                   per_cylinder=5), keep_positions=False)
     specs = {s.name: s for s in figure_specs(res)}
     assert specs["fig4a"].slew_deg == 280.0  # 80° from 0°
@@ -170,8 +164,8 @@ def test_cell_grid_reduction() -> None:
     assert field[0, 2] == 2.0 and field[0, 3] == 3.0
 
 
-def test_default_cell_size_follows_the_point_spacing(result: SweepResult) -> None:
-    u, v = result.engine.pose.u["O6"], result.engine.pose.v["O6"]
+def test_default_cell_size_follows_the_point_spacing(small_result: SweepResult) -> None:
+    u, v = small_result.engine.pose.u["O6"], small_result.engine.pose.v["O6"]
     grid = cell_grid(u, v)
     spacing = math.sqrt(np.ptp(u) * np.ptp(v) / u.size)
     assert grid.cell_mm >= 2.2 * spacing
@@ -180,8 +174,8 @@ def test_default_cell_size_follows_the_point_spacing(result: SweepResult) -> Non
 
 
 def test_payload_mode_hatches_the_cells_where_it_is_permitted_nowhere(
-        built: dict[str, Any]) -> None:
-    res = run_sweep(load_machine(), SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=7,
+        built: dict[str, Any], default_machine: Machine) -> None:
+    res = run_sweep(default_machine, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=7,
                                                   payload_kg=3000.0))
     figs = build_figures(res)
     table = res.positions
@@ -215,16 +209,24 @@ def test_payload_mode_hatches_the_cells_where_it_is_permitted_nowhere(
             assert not [c for c in fig.axes[0].collections if c.get_gid() == "not_permitted"]
 
 
-def test_write_figures_png_and_svg_deterministic(result: SweepResult, tmp_path: Path) -> None:
-    first = write_figures(result, tmp_path / "a")
-    second = write_figures(result, tmp_path / "b")
-    assert [p.name for p in first] == [f"{n}.{ext}" for n in FIGURE_NAMES
-                                       for ext in ("png", "svg")]
+@pytest.mark.slow
+def test_write_figures_png_and_svg_deterministic(small_result: SweepResult,
+                                                 picture_run: PictureRun, tmp_path: Path,
+                                                 shareable_mode: int) -> None:
+    """The figures written again, by ``write_figures`` from the sweep that kept its table,
+    are byte for byte those of the shared run (written from ``write_run``'s result while
+    the explorer was being written)."""
+    first = picture_run.figures
+    second = write_figures(small_result, tmp_path)
+    names = [f"{n}.{ext}" for n in FIGURE_NAMES for ext in ("png", "svg")]
+    assert [p.name for p in first] == names
+    assert [p.name for p in second] == names
     for a, b in zip(first, second, strict=True):
-        assert a.parent == tmp_path / "a" / "figures"
+        assert a.parent == picture_run.out / "figures"
+        assert b.parent == tmp_path / "figures"
         assert a.read_bytes() == b.read_bytes(), a.name
-    specs = {s.name: s for s in figure_specs(result)}
-    for path in first:
+    specs = {s.name: s for s in figure_specs(small_result)}
+    for path in second:
         if path.suffix == ".png":
             with Image.open(path) as img:
                 img.load()
@@ -235,29 +237,24 @@ def test_write_figures_png_and_svg_deterministic(result: SweepResult, tmp_path: 
             text = path.read_text(encoding="utf-8")
             assert text.lstrip().startswith("<?xml")
             assert "<dc:date>" not in text
-    assert not list((tmp_path / "a" / "figures").glob("*.part"))
-    umask = os.umask(0)
-    os.umask(umask)
-    for path in first:
-        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask, path.name
+    for folder in (picture_run.out / "figures", tmp_path / "figures"):
+        assert not list(folder.glob("*.part"))
+    for path in (*first, *second):
+        assert stat.S_IMODE(path.stat().st_mode) == shareable_mode, path
 
 
-def test_captions_say_what_differs_from_the_paper(result: SweepResult) -> None:
-    specs = {s.name: s for s in figure_specs(result)}
-    wheel = result.summary["results"]["largest_wheel_load_kN"]
+def test_captions_say_what_differs_from_the_paper(small_result: SweepResult) -> None:
+    specs = {s.name: s for s in figure_specs(small_result)}
+    wheel = small_result.summary["results"]["largest_wheel_load_kN"]
     assert f"{wheel['value']:.1f} kN on {wheel['support']}" in specs["fig6a"].caption
     assert "38°" in specs["fig7a"].caption
-    assert f"{len(result.machine.estimated_keys)} values of the machine file are estimates" \
+    assert f"{len(small_result.machine.estimated_keys)} values of the machine file are estimates" \
         in specs["fig3a"].caption
     assert "maximum" in specs["fig4a"].caption
 
 
-def test_wheel_load_limit_is_drawn_on_the_wheel_spectra() -> None:
-    from railspectrum.machine import load_machine, with_overrides
-    from railspectrum.render.figures import build_figures
-    from railspectrum.sweep import SweepSettings, run_sweep
-
-    m = with_overrides(load_machine(), {"track.max_wheel_load_kN": 130.0})
+def test_wheel_load_limit_is_drawn_on_the_wheel_spectra(default_machine: Machine) -> None:
+    m = with_overrides(default_machine, {"track.max_wheel_load_kN": 130.0})
     r = run_sweep(m, SweepSettings((0.0, 45.0, 90.0), 5), keep_positions=False)
     figs = build_figures(r)
     for name in ("fig6a", "fig6b", "fig6c", "fig6d"):

@@ -44,10 +44,6 @@ PROPERTY = settings(max_examples=25, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
 
-def _machine(name: str) -> Machine:
-    return S.ALL_MACHINES[name]()
-
-
 def _strokes(machine: Machine, rng: np.random.Generator, n: int) -> np.ndarray:
     """n random stroke triples within the ranges, shape (3, n), plus the 8 corners."""
     rand = np.array([rng.uniform(c.length_min_mm, c.length_max_mm, size=n)
@@ -123,7 +119,7 @@ def _check_equilibrium(machine: Machine, block: Block, support: str) -> None:
 @pytest.mark.parametrize("support", SUPPORT_MODELS)
 @pytest.mark.parametrize("name", [*MACHINES, "fragile"])
 def test_wheel_loads_are_in_equilibrium(name: str, support: str) -> None:
-    machine = _machine(name)
+    machine = S.named(name)
     _, block = _run(machine, support, np.random.default_rng(3 + len(name)))
     _check_equilibrium(machine, block, support)
     if name == "fragile":  # not vacuous: the empty machine tips somewhere
@@ -156,7 +152,7 @@ def _check_no_tension(machine: Machine, lin: Block, nt: Block) -> int:
 @pytest.mark.parametrize("k_s", [None, 1.0])
 @pytest.mark.parametrize("name", [*MACHINES, "fragile"])
 def test_no_tension_loads(name: str, k_s: float | None) -> None:
-    machine = _machine(name)
+    machine = S.named(name)
     if k_s is not None:  # loads up to the tipping load: more wheels lift
         machine = S.variant(machine, **{"safety.stability_factor": k_s})
     _, lin = _run(machine, "linear", np.random.default_rng(5))
@@ -202,7 +198,7 @@ def _check_resultant_on_edge(machine: Machine, rng: np.random.Generator, positio
 
 @pytest.mark.parametrize("name", MACHINES)
 def test_resultant_lies_on_an_edge_at_the_stability_limit(name: str) -> None:
-    count = _check_resultant_on_edge(_machine(name), np.random.default_rng(8), 40)
+    count = _check_resultant_on_edge(S.named(name), np.random.default_rng(8), 40)
     assert count >= 20
 
 
@@ -227,7 +223,7 @@ def _check_scaling(machine: Machine, rng: np.random.Generator, positions: int) -
 
 @pytest.mark.parametrize("name", MACHINES)
 def test_limits_scale_with_the_safety_factors(name: str) -> None:
-    _check_scaling(_machine(name), np.random.default_rng(9), 30)
+    _check_scaling(S.named(name), np.random.default_rng(9), 30)
 
 
 @PROPERTY
@@ -275,7 +271,7 @@ def _check_force_at_limit(machine: Machine, rng: np.random.Generator, positions:
 
 @pytest.mark.parametrize("name", [*MACHINES, "fragile"])
 def test_cylinder_force_is_at_its_limit_at_m_ti(name: str) -> None:
-    checked, not_held = _check_force_at_limit(_machine(name), np.random.default_rng(10), 40)
+    checked, not_held = _check_force_at_limit(S.named(name), np.random.default_rng(10), 40)
     assert checked >= 60
     assert (not_held > 0) == (name == "fragile")
 
@@ -292,7 +288,7 @@ def test_no_load_where_the_empty_chain_is_not_held() -> None:
 
     A heavy arm cylinder (its rod-end half behind the arm pivot) on a low pressure: the
     chain's own moment about O5 is opposite to the load's."""
-    machine = S.variant(default := _machine("default"), **{
+    machine = S.variant(default := S.named("default"), **{
         "cylinders[3].mass_kg": 6000.0, "cylinders[3].supply_pressure_mpa": 1.5,
         "cylinders[3].return_pressure_mpa": 0.0})
     assert default.cylinders[2].mass_kg != 6000.0
@@ -351,9 +347,10 @@ def _check_virtual_work(machine: Machine, rng: np.random.Generator, positions: i
 @pytest.mark.parametrize("name", MACHINES)
 def test_cylinder_force_agrees_with_virtual_work(name: str) -> None:
     """F·dc/dθ = dV/dθ: push positive, and eq. (22) must use (a_i × e_ci)·e_i."""
-    _check_virtual_work(_machine(name), np.random.default_rng(12), 15)
+    _check_virtual_work(S.named(name), np.random.default_rng(12), 15)
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(machine=S.machines(), seed=st.integers(0, 2**32 - 1))
 def test_virtual_work_random_machines(machine: Machine, seed: int) -> None:
@@ -363,7 +360,7 @@ def test_virtual_work_random_machines(machine: Machine, seed: int) -> None:
 def test_printed_eq22_sign_cannot_balance_a_boom() -> None:
     """With eq. (22) as printed, (e_c × a)·e, a pushing boom cylinder of the default machine
     would add to the boom's falling moment instead of holding it."""
-    machine = _machine("default")
+    machine = S.named("default")
     geo = ref.geometry(machine, 0.0, (1200.0, 1500.0, 2000.0))
     tau_chain = float(ref.chain_moment(machine, geo, 3) @ geo.e[3])
     printed = float(ref.cross(geo.e_c(3), geo.pin_a[3] - geo.r[3]) @ geo.e[3])
@@ -403,7 +400,7 @@ def _projection_cases(machine: Machine, rng: np.random.Generator, n: int
 
 @pytest.mark.parametrize("name", ["default"])
 def test_projection_form_equals_edge_form_in_plane(name: str) -> None:
-    cases = _projection_cases(_machine(name), np.random.default_rng(13), 150)
+    cases = _projection_cases(S.named(name), np.random.default_rng(13), 150)
     assert len(cases) >= 30
     for mts, proj, mine in cases:
         assert proj == pytest.approx(mts, rel=1e-9)
@@ -421,7 +418,7 @@ def test_projection_form_random_in_plane_machines(machine: Machine, seed: int) -
 
 def test_projection_form_differs_off_axis() -> None:
     """Undercarriage centre off the axis: the paper's form is no longer the edge form."""
-    machine = _machine("compact-offaxis")
+    machine = S.named("compact-offaxis")
     assert machine.undercarriage.com_mm[2] != 0
     cases = _projection_cases(machine, np.random.default_rng(14), 200)
     assert len(cases) >= 30
@@ -465,12 +462,12 @@ def _check_mirror(machine: Machine, support: str, rng: np.random.Generator, posi
 @pytest.mark.parametrize("support", SUPPORT_MODELS)
 @pytest.mark.parametrize("name", SYMMETRIC)
 def test_mirror_symmetry(name: str, support: str) -> None:
-    _check_mirror(_machine(name), support, np.random.default_rng(15), 30)
+    _check_mirror(S.named(name), support, np.random.default_rng(15), 30)
 
 
 def test_mirror_symmetry_is_broken_off_axis() -> None:
     """Not vacuous: with the undercarriage's centre at z ≠ 0 the loads differ."""
-    assert _check_mirror(_machine("compact-offaxis"), "linear", np.random.default_rng(15),
+    assert _check_mirror(S.named("compact-offaxis"), "linear", np.random.default_rng(15),
                          30) > 1e-3
 
 
@@ -486,14 +483,14 @@ def test_mirror_symmetry_random_machines(machine: Machine, seed: int, support: s
 
 
 def test_default_machine_mass() -> None:
-    machine = _machine("default")
+    machine = S.named("default")
     assert machine.mass_kg == pytest.approx(20_745.0, abs=1e-9)
     assert ref.machine_mass(machine) == pytest.approx(20_745.0, abs=1e-9)
     assert machine.mass_kg + machine.tool.mass_kg == pytest.approx(20_945.0, abs=1e-9)
 
 
 def test_default_cylinder_forces() -> None:
-    machine = _machine("default")
+    machine = S.named("default")
     want_kn = {"C3": (489.9, 238.7), "C4": (787.8, 580.2), "C5": (477.7, 313.7)}
     push, pull = cylinder_forces(machine)
     for k, (name, (p, q)) in enumerate(want_kn.items()):
@@ -507,7 +504,7 @@ def test_default_cylinder_forces() -> None:
 def test_default_tip_range_over_the_grid() -> None:
     """Reach −555…6903 mm, height −3084…5127 mm over the 17³ grid, before the least reach
     removes any pose; every cylinder holds the empty chain in every position."""
-    machine = _machine("default")
+    machine = S.named("default")
     strokes = stroke_grid(machine, 17)
     assert strokes.shape == (3, 4913)
     pose = arm_pose(machine, strokes)
@@ -527,7 +524,7 @@ def test_default_tip_range_over_the_grid() -> None:
 def test_default_allowable_mass_extremes() -> None:
     """Smallest about 1.2 t transverse (full reach) and 1.5 t longitudinal, both by
     stability; largest about 19.5 t over the full grid (no least reach), by a cylinder."""
-    machine = _machine("default")
+    machine = S.named("default")
     result = run_sweep(machine, SweepSettings(slew_deg=(0.0, 90.0)), keep_positions=False)
     spec = result.spectrum.to_pylist()
     assert 1150 <= spec[0]["mt_min_kg"] < 1250
@@ -549,7 +546,7 @@ def test_default_empty_machine_stays_near_the_slew_axis() -> None:
     """The empty machine's centre of mass stays within 311 mm of the slew axis over the
     17³ grid (default-machine.md): that figure is for the machine with its hook (the tool is
     part of m_t); without the hook it is 251 mm. Either way inside the rails at every slew."""
-    machine = _machine("default")
+    machine = S.named("default")
     strokes = stroke_grid(machine, 17)
     bare, hooked = 0.0, 0.0
     hook = machine.tool.mass_kg

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from conftest import RunCli
 
-from railspectrum import cli
 from railspectrum.engine import Engine, evaluate_point
 from railspectrum.kinematics import arm_pose
 from railspectrum.machine import MachineFileError, load_machine, with_overrides
@@ -51,10 +52,9 @@ def test_block_payload_mode() -> None:
     assert at_limit.permitted.all()
 
 
-def test_run_with_payload(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code = cli.main(["run", "--out", str(tmp_path), "--slew", "0:90:45", "--positions", "343",
-                     "--payload", "3000", "--no-figures"])
-    out = capsys.readouterr().out
+def test_run_with_payload(tmp_path: Path, run_cli: RunCli) -> None:
+    code, out, _ = run_cli(["run", "--out", str(tmp_path), "--slew", "0:90:45", "--positions",
+                            "343", "--payload", "3000", "--no-figures"])
     assert code == 0
     assert "payload" in out and "permitted in" in out
     table = pq.read_table(tmp_path / "positions.parquet")
@@ -113,11 +113,8 @@ def test_slew_limits_and_wraparound() -> None:
         run_sweep(m, SweepSettings((90.0, 180.0), 5))
 
 
-def test_wheel_load_limit_flags(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code = cli.main(["run", "--out", str(tmp_path), "--slew", "0:90:30", "--positions", "343",
-                     "--max-wheel-load", "120", "--no-figures"])
-    assert code == 0
-    out = capsys.readouterr().out
+def test_wheel_load_limit_flags(tmp_path: Path, small_run: Callable[..., str]) -> None:
+    out = small_run(tmp_path, "--max-wheel-load", "120")  # exit status 0 asserted there
     assert "wheel-load limit" in out
     table = pq.read_table(tmp_path / "positions.parquet")
     wheels = np.stack([table[f"F1{k}_kN"].to_numpy() for k in range(1, 5)])
@@ -149,20 +146,18 @@ def test_wheel_load_limit_flags(tmp_path: Path, capsys: pytest.CaptureFixture[st
          "got -5"),
     ],
 )
-def test_bad_limits(args: list[str], expected: str, tmp_path: Path,
-                    capsys: pytest.CaptureFixture[str]) -> None:
-    code = cli.main(["run", "--out", str(tmp_path / "o"), *args])
-    err = capsys.readouterr().err
+def test_bad_limits(args: list[str], expected: str, tmp_path: Path, run_cli: RunCli) -> None:
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "o"), *args])
     assert code == 2
     assert err.splitlines() == ["railspectrum: error: built-in:default-22t (with command-line "
                                 f"options): {expected}"]
     assert not (tmp_path / "o").exists()
 
 
-def test_bad_payload(capsys: pytest.CaptureFixture[str]) -> None:
-    code = cli.main(["run", "--payload", "-3"])
+def test_bad_payload(run_cli: RunCli) -> None:
+    code, _, err = run_cli(["run", "--payload", "-3"])
     assert code == 2
-    assert capsys.readouterr().err.strip() == (
+    assert err.strip() == (
         "railspectrum: error: --payload: must be a finite number ≥ 0 kg, got -3")
 
 
@@ -175,12 +170,11 @@ def test_override_keeps_the_file_hash() -> None:
                                  "working_field.min_height_mm": 2.0})
 
 
-def test_an_empty_working_field_is_an_error(tmp_path: Path,
-                                            capsys: pytest.CaptureFixture[str]) -> None:
-    code = cli.main(["run", "--out", str(tmp_path / "o"), "--min-reach", "9000",
-                     "--no-figures"])
+def test_an_empty_working_field_is_an_error(tmp_path: Path, run_cli: RunCli) -> None:
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "o"), "--min-reach", "9000",
+                            "--no-figures"])
     assert code == 2
-    assert capsys.readouterr().err.splitlines() == [
+    assert err.splitlines() == [
         "railspectrum: error: built-in:default-22t (with command-line options): none of the "
         "4913 positions of the stroke grid puts the arm tip inside the working field (see "
         "[working_field] and the --min-/--max-reach and -height options)"]

@@ -29,10 +29,6 @@ REL = 1e-9
 MACHINES = list(S.ALL_MACHINES)
 
 
-def _machine(name: str) -> Machine:
-    return S.ALL_MACHINES[name]()
-
-
 def _size(machine: Machine) -> float:
     """A length of the machine's size, mm (scale for coordinates)."""
     return sum(link.length_mm for link in machine.links) + abs(
@@ -50,7 +46,7 @@ def _angle_error_deg(a: float, b: float) -> float:
 @pytest.mark.parametrize("name", MACHINES)
 def test_reference_closes_the_cylinder_triangles(name: str) -> None:
     """The reference's joint angles reproduce the cylinder lengths, on the assembly's side."""
-    machine = _machine(name)
+    machine = S.named(name)
     rng = np.random.default_rng(11)
     for slew, strokes in S.random_configurations(machine, rng, 40):
         geo = ref.geometry(machine, slew, strokes)
@@ -116,7 +112,7 @@ def _compare_point(machine: Machine, slew: float, strokes: tuple[float, float, f
 @pytest.mark.parametrize("support", SUPPORT_MODELS)
 @pytest.mark.parametrize("name", MACHINES)
 def test_evaluate_point_matches_reference(name: str, support: str) -> None:
-    machine = _machine(name)
+    machine = S.named(name)
     rng = np.random.default_rng(20240 + MACHINES.index(name))
     configs = S.random_configurations(machine, rng, 40)
     # The paper's own range, its ends and a few special angles.
@@ -129,6 +125,7 @@ def test_evaluate_point_matches_reference(name: str, support: str) -> None:
         _compare_point(machine, slew, strokes, support)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(machine=S.machines(), seed=st.integers(0, 2**32 - 1),
        support=st.sampled_from(SUPPORT_MODELS))
@@ -176,7 +173,7 @@ def _compare_block(machine: Machine, support: str, rng: np.random.Generator,
 @pytest.mark.parametrize("support", SUPPORT_MODELS)
 @pytest.mark.parametrize("name", MACHINES)
 def test_engine_block_matches_reference(name: str, support: str) -> None:
-    _compare_block(_machine(name), support, np.random.default_rng(7 + MACHINES.index(name)))
+    _compare_block(S.named(name), support, np.random.default_rng(7 + MACHINES.index(name)))
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -288,7 +285,7 @@ def _compare_table(machine: Machine, slews: tuple[float, ...], n: int, support: 
 @pytest.mark.parametrize("support", SUPPORT_MODELS)
 @pytest.mark.parametrize("name", MACHINES)
 def test_sweep_positions_match_reference(name: str, support: str) -> None:
-    _compare_table(_machine(name), (0.0, 2.0, 38.0, 73.0, 90.0, -45.0, 200.0), 4, support)
+    _compare_table(S.named(name), (0.0, 2.0, 38.0, 73.0, 90.0, -45.0, 200.0), 4, support)
 
 
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -303,7 +300,7 @@ def test_sweep_positions_random_machines(machine: Machine, support: str,
 @pytest.mark.parametrize("name", MACHINES)
 def test_sweep_spectrum_is_the_reduction_of_the_positions(name: str) -> None:
     """spectrum.csv: min and max per slew angle over the positions table."""
-    machine = _machine(name)
+    machine = S.named(name)
     result = run_sweep(machine, SweepSettings(slew_deg=(0.0, 30.0, 90.0), per_cylinder=5))
     assert result.positions is not None
     pos = result.positions.to_pydict()

@@ -5,7 +5,6 @@ from __future__ import annotations
 import base64
 import io
 import json
-import os
 import stat
 import tomllib
 from html.parser import HTMLParser
@@ -15,16 +14,13 @@ from typing import Any
 
 import pyarrow as pa
 import pytest
+from conftest import PictureRun
 from PIL import Image
 
-from railspectrum import load_machine
-from railspectrum.machine import validate_machine
-from railspectrum.render.figures import FIGURE_NAMES, figure_specs, write_figures
+from railspectrum.machine import Machine, validate_machine
+from railspectrum.render.figures import FIGURE_NAMES, figure_specs
 from railspectrum.render.report import report_html, table1_rows, write_report
-from railspectrum.run import write_run
-from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
-
-SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
+from railspectrum.sweep import SweepSettings, run_sweep
 
 
 class _Page(HTMLParser):
@@ -64,17 +60,9 @@ def _parse(text: str) -> _Page:
     return page
 
 
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResult, list[Path]]:
-    out = tmp_path_factory.mktemp("run")
-    result, _ = write_run(load_machine(), SMALL, out)
-    figures = write_figures(result, out)
-    write_report(result, out, figures)
-    return out, result, figures
-
-
-def test_report_names_the_machine_files_hash(run_dir: Any) -> None:
-    out, _, _ = run_dir
+@pytest.mark.slow
+def test_report_names_the_machine_files_hash(picture_run: PictureRun) -> None:
+    out = picture_run.out
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     text = (out / "report.html").read_text(encoding="utf-8")
     assert len(summary["machine"]["sha256"]) == 64
@@ -82,8 +70,9 @@ def test_report_names_the_machine_files_hash(run_dir: Any) -> None:
     assert summary["machine"]["file"] in text
 
 
-def test_report_is_self_contained(run_dir: Any) -> None:
-    out, _, figures = run_dir
+@pytest.mark.slow
+def test_report_is_self_contained(picture_run: PictureRun) -> None:
+    out, figures = picture_run.out, picture_run.figures
     text = (out / "report.html").read_text(encoding="utf-8")
     assert "http://" not in text and "https://" not in text
     page = _parse(text)
@@ -107,8 +96,9 @@ def test_report_is_self_contained(run_dir: Any) -> None:
             assert img.width > 0
 
 
-def test_report_has_every_caption_and_the_headline_results(run_dir: Any) -> None:
-    out, result, _ = run_dir
+@pytest.mark.slow
+def test_report_has_every_caption_and_the_headline_results(picture_run: PictureRun) -> None:
+    out, result = picture_run.out, picture_run.result
     text = (out / "report.html").read_text(encoding="utf-8")
     from html import escape
 
@@ -125,8 +115,9 @@ def test_report_has_every_caption_and_the_headline_results(run_dir: Any) -> None
     assert "Lift-capacity chart" not in text
 
 
-def test_table1_marks_exactly_the_estimated_values(run_dir: Any) -> None:
-    out, result, _ = run_dir
+@pytest.mark.slow
+def test_table1_marks_exactly_the_estimated_values(picture_run: PictureRun) -> None:
+    out, result = picture_run.out, picture_run.result
     machine = result.machine
     page = _parse((out / "report.html").read_text(encoding="utf-8"))
     table = [(cls, cells) for cls, cells in page.rows if len(cells) == 6 and cells[0] !=
@@ -159,7 +150,7 @@ def _hostile_machine() -> Any:
     return validate_machine(raw, "<evil>.toml", "f" * 64)
 
 
-def test_report_escapes_all_text(tmp_path: Path) -> None:
+def test_report_escapes_all_text() -> None:
     machine = _hostile_machine()
     result = run_sweep(machine, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
                        keep_positions=False)
@@ -174,8 +165,8 @@ def test_report_escapes_all_text(tmp_path: Path) -> None:
     assert "&lt;evil&gt;.toml" in text
 
 
-def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
-    result = run_sweep(load_machine(), SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
+def test_chart_section_is_rendered_as_grids(default_machine: Machine) -> None:
+    result = run_sweep(default_machine, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
                        keep_positions=False)
     chart = pa.table({
         "slew": [0.0, 0.0, 0.0, 90.0],
@@ -201,11 +192,11 @@ def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
     assert [cells for _, cells in _parse(text).rows][-2:] == [["1", "x"], ["2", "y"]]
 
 
-def test_report_is_deterministic(run_dir: Any, tmp_path: Path) -> None:
-    out, result, figures = run_dir
+@pytest.mark.slow
+def test_report_is_deterministic(picture_run: PictureRun, tmp_path: Path,
+                                 shareable_mode: int) -> None:
+    out, result, figures = picture_run.out, picture_run.result, picture_run.figures
     again = write_report(result, tmp_path, figures)
     assert again == tmp_path / "report.html"
     assert again.read_bytes() == (out / "report.html").read_bytes()
-    umask = os.umask(0)
-    os.umask(umask)
-    assert stat.S_IMODE(again.stat().st_mode) == 0o666 & ~umask  # shareable, not 0600
+    assert stat.S_IMODE(again.stat().st_mode) == shareable_mode  # shareable, not 0600

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import reference as ref
 import strategies as S
+from conftest import RunCli
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from railspectrum import cli
 from railspectrum.engine import Engine, evaluate_point
 from railspectrum.gravity import STANDARD_GRAVITY, gravity_vector, level_gravity
 from railspectrum.kinematics import MASS_LUMPS, arm_pose, lump_masses
@@ -190,10 +190,8 @@ def test_full_circle_not_folded() -> None:
          "(with command-line options): --cant-base (track.cant_base_mm): must be > 0, got 0"),
     ],
 )
-def test_bad_track_values(args: list[str], expected: str,
-                          capsys: pytest.CaptureFixture[str]) -> None:
-    code = cli.main(["point", "--slew", "0", "--strokes", "1200,1500,2000", *args])
-    err = capsys.readouterr().err
+def test_bad_track_values(args: list[str], expected: str, run_cli: RunCli) -> None:
+    code, _, err = run_cli(["point", "--slew", "0", "--strokes", "1200,1500,2000", *args])
     assert code == 2
     assert err.splitlines() == [expected]
 
@@ -209,12 +207,12 @@ def test_bad_track_values_in_the_file() -> None:
                                   "its base cant_base_mm = 1500 mm"]
 
 
-def test_point_reports_the_track_force(capsys: pytest.CaptureFixture[str]) -> None:
+def test_point_reports_the_track_force(run_cli: RunCli) -> None:
     import json
 
-    code = cli.main(["point", "--slew", "90", "--strokes", "1200,1500,2000", "--cant", "150",
-                     "--gradient", "10", "--json"])
-    doc = json.loads(capsys.readouterr().out)
+    code, out, _ = run_cli(["point", "--slew", "90", "--strokes", "1200,1500,2000", "--cant",
+                            "150", "--gradient", "10", "--json"])
+    doc = json.loads(out)
     assert code == 0
     weight = -doc["reduced_force_kN"][1]
     assert doc["track"] == {"cant_mm": 150.0, "gradient_permille": 10.0}
