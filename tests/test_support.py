@@ -13,6 +13,7 @@ import handpose as HP
 import numpy as np
 import pytest
 
+from railspectrum.errors import InputError
 from railspectrum.gravity import STANDARD_GRAVITY, gravity_vector
 from railspectrum.support import (
     SUPPORT_MODELS,
@@ -37,21 +38,21 @@ REL = 1e-12
 
 def _wheels(w: float, ex: float, ez: float, model: str = "no-tension") -> np.ndarray:
     """Wheel loads for one resultant, N (O11…O14). Passed as arrays of one element: with
-    scalars wheel_loads raises (test_scalar_resultant below)."""
+    scalars (test_scalar_resultant below)."""
     loads = wheel_loads(np.array([w]), np.array([ex]), np.array([ez]), A1, B1,
                         model)  # type: ignore[arg-type]
     assert loads.shape == (4, 1)
     return loads[:, 0]
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="wheel_loads with scalar W, e_x, e_z writes into a numpy scalar "
-                          "(np.add(..., out=out[0])): TypeError 'return arrays must be of "
-                          "ArrayType'; the engine passes arrays")
 def test_scalar_resultant() -> None:
     loads = wheel_loads(W, 0.0, 0.0, A1, B1)
     assert loads.shape == (4,)
     np.testing.assert_array_equal(loads, [W / 4] * 4)
+    # A lifted wheel with scalars too: the resultant beyond the diamond (ξ = 0.6, ζ = 0.6).
+    lifted = wheel_loads(W, 0.6 * A1, 0.6 * B1, A1, B1)
+    assert lifted.shape == (4,)
+    np.testing.assert_allclose(lifted, [0.6 * W, 0.2 * W, 0.2 * W, 0.0], rtol=1e-12)
 
 
 def test_level_gravity_is_minus_g_j() -> None:
@@ -183,8 +184,10 @@ def test_many_resultants_and_the_out_argument() -> None:
 
 
 def test_unknown_support_model() -> None:
-    with pytest.raises(ValueError, match="unknown support model 'rigid'"):
+    with pytest.raises(InputError) as info:
         wheel_loads(W, 0.0, 0.0, A1, B1, "rigid")  # type: ignore[arg-type]
+    assert str(info.value) == "model: must be 'no-tension' or 'linear', got 'rigid'"
+    assert isinstance(info.value, ValueError)
 
 
 def test_tilted_gravity_keeps_the_normal_component() -> None:

@@ -16,6 +16,7 @@ import pytest
 import strategies as S
 from conftest import SMALL
 
+from railspectrum.errors import InputError
 from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import arm_pose
@@ -124,16 +125,20 @@ def test_parse_slew(text: str, expected: list[float]) -> None:
     assert parse_slew("0:90:2").size == 46
 
 
+_FORMS = "must be START:STOP:STEP (inclusive), A,B,C or one value, in degrees (for example 0:90:2)"
+
+
 @pytest.mark.parametrize(("text", "message"), [
-    ("0:90", "must be START:STOP:STEP or one ANGLE"),
-    ("a", "must be START:STOP:STEP or one ANGLE"),
-    ("0:90:0", "the step must be positive"),
-    ("90:0:2", "the stop must not be below the start"),
-    ("0:100000:0.5", "has 200001 angles; at most 100000"),
+    ("0:90", f"slew range '0:90' {_FORMS}"),
+    ("a", f"slew range 'a' {_FORMS}"),
+    ("0:90:0", "slew range '0:90:0': the step must be positive, got 0"),
+    ("90:0:2", "slew range '90:0:2': the stop (0) is below the start (90)"),
+    ("0:100000:0.5", "slew range '0:100000:0.5' has 200001 values; at most 100000"),
 ])
 def test_parse_slew_errors(text: str, message: str) -> None:
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(InputError) as info:
         parse_slew(text)
+    assert str(info.value) == message
 
 
 def test_sweep_settings_default_is_the_papers_sweep() -> None:

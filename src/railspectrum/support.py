@@ -195,9 +195,10 @@ def reduced_moment(first_moment_kgmm: Components, gravity: ArrayLike,
     gx, gy, gz = float(g[0]), float(g[1]), float(g[2])
     if out is None:
         out = np.empty((3, *np.broadcast_shapes(hx.shape, hy.shape, hz.shape)))
-    _cross_into(out[0], hy, gz, hz, gy)
-    _cross_into(out[1], hz, gx, hx, gz)
-    _cross_into(out[2], hx, gy, hy, gx)
+    # out[k, ...] is a view also for a single point (out[k] would be a numpy scalar).
+    _cross_into(out[0, ...], hy, gz, hz, gy)
+    _cross_into(out[1, ...], hz, gx, hx, gz)
+    _cross_into(out[2, ...], hx, gy, hy, gx)
     return out
 
 
@@ -304,10 +305,11 @@ def wheel_loads(
     base_m = quarter - qx
     if out is None:
         out = np.empty((4, *np.shape(base_p)))
-    np.add(base_p, qz, out=out[0])
-    np.subtract(base_p, qz, out=out[1])
-    np.add(base_m, qz, out=out[2])
-    np.subtract(base_m, qz, out=out[3])
+    # out[k, ...] is a view also for scalar loads (out[k] would be a numpy scalar).
+    np.add(base_p, qz, out=out[0, ...])
+    np.subtract(base_p, qz, out=out[1, ...])
+    np.add(base_m, qz, out=out[2, ...])
+    np.subtract(base_m, qz, out=out[3, ...])
     if model == "linear":
         return out
     # No tension: where the linear load of a corner is negative (|ξ| + |ζ| > 1), that
@@ -331,5 +333,5 @@ def wheel_loads(
             three = np.where(on_x, np.where(on_z, near, same_rail),
                              np.where(on_z, same_end, 0.0))
             three[outside] = np.nan
-            out[k][lifts] = three
+            out[k, ...][lifts] = three
     return out
