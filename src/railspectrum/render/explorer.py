@@ -200,10 +200,8 @@ support model {html.escape(str(data['support_model']))}.</div>
 <input type="range" id="slew" aria-label="slew angle">
 <span id="slew-value"></span></div>
 </div>
-<div class="plots">
 <div class="plots"><div id="field"></div>
 <div id="spectrum"></div></div>
-</div>
 <p class="note">The field: square cells of {data['cell_mm']:g} mm over the arm-tip
 coordinates X6 (reach from the slew axis) and Y6 (height above the support plane); each
 cell shows the largest value over the arm configurations whose tip lies in it, and its
