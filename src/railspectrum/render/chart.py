@@ -13,13 +13,21 @@ from __future__ import annotations
 import html
 import io
 import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from railspectrum.chart import ALL_ROUND, CHART_COLUMNS, ChartMode, LiftChart
 from railspectrum.io import atomic_path, format_number
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+FloatArray = NDArray[np.float64]
 
 __all__ = ["Quantity", "chart_csv_text", "chart_html", "write_chart"]
 
@@ -141,85 +149,121 @@ def write_chart(chart: LiftChart, out_dir: str | Path, *, curves: LiftChart | No
     return [csv_path, png_path]
 
 
-def _render_png(chart: LiftChart, curves: LiftChart, quantity: Quantity, path: Path) -> None:
-    """Draw the chart as a table (top) and as capacity curves (bottom) into a PNG file."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Rectangle
+@dataclass(frozen=True)
+class _PngLayout:
+    """The bands of ``chart.png`` from the top, inches, and the figure's width.
 
+    Bands: the title, the table, its note, a gap, the curves, the curves' axis labels.
+    """
+
+    width: float
+    title_h: float
+    table_h: float
+    note_h: float
+    gap_h: float
+    curves_h: float
+    foot_h: float
+
+    @property
+    def total(self) -> float:
+        """The figure's height, inches."""
+        return (self.title_h + self.table_h + self.note_h + self.gap_h + self.curves_h
+                + self.foot_h)
+
+    def y(self, inches_from_top: float) -> float:
+        """A height given from the top of the figure, inches, in figure coordinates."""
+        return 1.0 - inches_from_top / self.total
+
+
+#: Height of a table row of ``chart.png``, inches.
+_ROW_IN = 0.3
+
+
+def _png_layout(chart: LiftChart) -> _PngLayout:
+    """The layout of ``chart.png``: a column per (radius, slew column), a row per height."""
     n_m = len(chart.modes)
     n_h, n_r = chart.heights_mm.size, chart.radii_mm.size
-    n_cols = 1 + n_r * n_m
-    width = max(10.0, 1.0 + 0.95 * n_r * n_m)
-    row_h = 0.3
-    # Layout from the top, inches: title, table, note, gap, curves, axis labels.
-    title_h, table_h, note_h, gap_h, curves_h, foot_h = (
-        0.45, row_h * (n_h + 2), 0.55, 0.35, 3.4, 0.55)
-    total = title_h + table_h + note_h + gap_h + curves_h + foot_h
-    fig = Figure(figsize=(width, total), dpi=110)
-    FigureCanvasAgg(fig)
+    return _PngLayout(width=max(10.0, 1.0 + 0.95 * n_r * n_m), title_h=0.45,
+                      table_h=_ROW_IN * (n_h + 2), note_h=0.55, gap_h=0.35, curves_h=3.4,
+                      foot_h=0.55)
 
-    def y_of(inches_from_top: float) -> float:
-        return 1.0 - inches_from_top / total
 
-    fig.text(0.5, y_of(0.12), f"Rated lift capacity — {chart.machine.name}", ha="center",
-             va="top", fontsize=12)
+def _box(ax: Axes, x: float, y: float, w: float, text: str, *, bold: bool = False,
+         face: str = "white", size: float = 8.5) -> None:
+    """One cell of the table: a framed box ``w`` columns wide, one row high, with its text."""
+    from matplotlib.patches import Rectangle
 
-    # --- the table: rows heights (highest first), columns radii × slew columns
-    rows = n_h + 2
-    margin = 0.25 / width
-    ax = fig.add_axes((margin, y_of(title_h + table_h), 1 - 2 * margin, table_h / total))
+    ax.add_patch(Rectangle((x, y), w, 1, facecolor=face, edgecolor="0.55", lw=0.6,
+                           clip_on=False))
+    ax.text(x + w / 2, y + 0.5, text, ha="center", va="center", fontsize=size,
+            fontweight="bold" if bold else "normal")
+
+
+def _draw_table(fig: Figure, chart: LiftChart, quantity: Quantity, layout: _PngLayout
+                ) -> None:
+    """The table of ``chart.png`` and its note: rows heights (highest first), columns radii
+    × slew columns; hydraulically limited cells shaded."""
+    n_m = len(chart.modes)
+    n_h, n_r = chart.heights_mm.size, chart.radii_mm.size
+    rows, n_cols = n_h + 2, 1 + n_r * n_m
+    margin = 0.25 / layout.width
+    ax = fig.add_axes((margin, layout.y(layout.title_h + layout.table_h), 1 - 2 * margin,
+                       layout.table_h / layout.total))
     ax.set_axis_off()
     ax.set_xlim(-0.01, n_cols + 0.01)
     ax.set_ylim(rows + 0.02, -0.02)
-
-    def box(x: float, y: float, w: float, text: str, *, bold: bool = False,
-            face: str = "white", size: float = 8.5) -> None:
-        ax.add_patch(Rectangle((x, y), w, 1, facecolor=face, edgecolor="0.55", lw=0.6,
-                               clip_on=False))
-        ax.text(x + w / 2, y + 0.5, text, ha="center", va="center", fontsize=size,
-                fontweight="bold" if bold else "normal")
-
-    box(0, 0, 1, "height", bold=True, face="0.88")
-    box(0, 1, 1, "m", bold=True, face="0.88")
+    _box(ax, 0, 0, 1, "height", bold=True, face="0.88")
+    _box(ax, 0, 1, 1, "m", bold=True, face="0.88")
     for r in range(n_r):
         x0 = 1 + r * n_m
-        box(x0, 0, n_m, f"radius {chart.radii_mm[r] / 1000:g} m", bold=True, face="0.88")
+        _box(ax, x0, 0, n_m, f"radius {chart.radii_mm[r] / 1000:g} m", bold=True, face="0.88")
         for m, mode in enumerate(chart.modes):
-            box(x0 + m, 1, 1, _mode_heading(mode), face="0.94", size=7.5)
+            _box(ax, x0 + m, 1, 1, _mode_heading(mode), face="0.94", size=7.5)
     for row, h in enumerate(range(n_h - 1, -1, -1)):
         y = 2 + row
-        box(0, y, 1, f"{chart.heights_mm[h] / 1000:g}", bold=True, face="0.94")
+        _box(ax, 0, y, 1, f"{chart.heights_mm[h] / 1000:g}", bold=True, face="0.94")
         for r in range(n_r):
             for m in range(n_m):
                 hyd = int(chart.limit[m, h, r]) > 0
-                box(1 + r * n_m + m, y, 1, _cell_text(chart, quantity, m, h, r),
-                    face="#fff3d6" if hyd else "white")
-    fig.text(margin, y_of(title_h + table_h + 0.08),
+                _box(ax, 1 + r * n_m + m, y, 1, _cell_text(chart, quantity, m, h, r),
+                     face="#fff3d6" if hyd else "white")
+    fig.text(margin, layout.y(layout.title_h + layout.table_h + 0.08),
              _legend(chart, quantity) + " Curves: filled markers stability, open markers "
              "hydraulics.", fontsize=7.5, va="top", wrap=True)
 
-    # --- the curves: capacity against radius, one line per height
+
+def _draw_curve(axc: Axes, x: FloatArray, y: FloatArray, hydraulic: NDArray[np.bool_],
+                color: str, label: str) -> None:
+    """One height's capacity against the radius: a line, open markers where the hydraulics
+    limit, filled ones where stability does; nothing where the arm cannot reach."""
+    shown = np.isfinite(y)
+    if not shown.any():
+        return
+    axc.plot(x, y, "-", color=color, lw=1.4, label=label)
+    hyd = hydraulic & shown
+    axc.plot(x[hyd], y[hyd], "o", color=color, ms=3.2, mfc="white", mew=1.0)
+    axc.plot(x[shown & ~hyd], y[shown & ~hyd], "o", color=color, ms=3.2)
+
+
+def _draw_curves(fig: Figure, curves: LiftChart, quantity: Quantity, layout: _PngLayout,
+                 n_panels: int) -> None:
+    """The curves of ``chart.png``: a panel per slew column (``n_panels`` side by side),
+    capacity against radius, a line per height, on one capacity scale."""
     values = curves.payload_kg if quantity == "payload" else curves.mass_kg
     ylabel = "payload, kg" if quantity == "payload" else "allowable total mass, kg"
     finite = values[np.isfinite(values)]
     top = float(finite.max()) * 1.05 if finite.size else 1.0
-    bottom = y_of(total - foot_h)
+    width = layout.width
+    bottom = layout.y(layout.total - layout.foot_h)
     left0, span = 0.7 / width, 1.0 - 0.9 / width
-    panel = span / n_m
+    panel = span / n_panels
+    x = curves.radii_mm / 1000.0
     for m, mode in enumerate(curves.modes):
-        axc = fig.add_axes((left0 + m * panel, bottom, panel - 0.45 / width, curves_h / total))
-        x = curves.radii_mm / 1000.0
+        axc = fig.add_axes((left0 + m * panel, bottom, panel - 0.45 / width,
+                            layout.curves_h / layout.total))
         for h in range(curves.heights_mm.size):
-            y = values[m, h]
-            shown = np.isfinite(y)
-            if not shown.any():
-                continue
-            color = f"C{h % 10}"
-            axc.plot(x, y, "-", color=color, lw=1.4, label=f"{curves.heights_mm[h] / 1000:g} m")
-            hyd = (curves.limit[m, h] > 0) & shown
-            axc.plot(x[hyd], y[hyd], "o", color=color, ms=3.2, mfc="white", mew=1.0)
-            axc.plot(x[shown & ~hyd], y[shown & ~hyd], "o", color=color, ms=3.2)
+            _draw_curve(axc, x, values[m, h], curves.limit[m, h] > 0, f"C{h % 10}",
+                        f"{curves.heights_mm[h] / 1000:g} m")
         axc.set_title(_mode_heading(mode), fontsize=9.5)
         axc.set_xlabel("radius of the load point, m", fontsize=8.5)
         if m == 0:
@@ -229,7 +273,21 @@ def _render_png(chart: LiftChart, curves: LiftChart, quantity: Quantity, path: P
             axc.set_xlim(0, float(x.max()) * 1.04 + 0.1)
         axc.grid(True, lw=0.4, color="0.85")
         axc.tick_params(labelsize=7.5)
-        if m == n_m - 1:
+        if m == n_panels - 1:
             axc.legend(title="height", fontsize=7, title_fontsize=7.5, loc="upper right",
                        frameon=False)
+
+
+def _render_png(chart: LiftChart, curves: LiftChart, quantity: Quantity, path: Path) -> None:
+    """Draw the chart as a table (top) and as capacity curves (bottom) into a PNG file."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    layout = _png_layout(chart)
+    fig = Figure(figsize=(layout.width, layout.total), dpi=110)
+    FigureCanvasAgg(fig)
+    fig.text(0.5, layout.y(0.12), f"Rated lift capacity — {chart.machine.name}", ha="center",
+             va="top", fontsize=12)
+    _draw_table(fig, chart, quantity, layout)
+    _draw_curves(fig, curves, quantity, layout, len(chart.modes))
     fig.savefig(path, format="png", metadata={"Software": None})
