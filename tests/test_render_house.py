@@ -1,15 +1,31 @@
-"""The rendering layer's house: static assets, the pages' structure, the figure workers."""
+"""The rendering layer's house: static assets, the pages' structure, the figure
+workers (start method, same bytes, quiet on Ctrl-C)."""
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
 from html.parser import HTMLParser
 from importlib.resources import files
 from pathlib import Path
 
 import pytest
 
+import railspectrum
 from railspectrum.render.assets import STATIC_FILES, static_text
 from railspectrum.render.explorer import write_explorer
+from railspectrum.render.figures import (
+    FIGURE_NAMES,
+    StartMethod,
+    figure_start_method,
+    figure_workers,
+    figures_in_background,
+)
 from railspectrum.render.report import report_html
 from railspectrum.sweep import SweepResult
 
@@ -87,3 +103,114 @@ def test_the_explorer_embeds_its_assets_and_has_one_plot_row(small_result: Sweep
     assert text.count('<div class="plots"><div id="field"></div>\n<div id="spectrum"></div>'
                       "</div>\n") == 1
     assert static_text("explorer.css").count(".plots {") == 1
+
+
+# --------------------------------------------------------------------------------------
+# Figure workers
+
+
+def test_fork_only_without_other_threads(monkeypatch: pytest.MonkeyPatch) -> None:
+    if "fork" not in multiprocessing.get_all_start_methods() or (os.cpu_count() or 1) < 2:
+        pytest.skip("needs fork and two cores")
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        assert figure_start_method() == "spawn"
+    finally:
+        stop.set()
+        other.join()
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert figure_start_method() == "fork"
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    assert figure_workers() == 1
+    assert figure_start_method() == "serial"
+
+
+@pytest.mark.slow
+def test_every_start_method_gives_the_same_bytes(small_result: SweepResult,
+                                                 tmp_path: Path) -> None:
+    methods: list[StartMethod] = ["serial", "spawn"]
+    if "fork" in multiprocessing.get_all_start_methods():
+        methods.append("fork")
+    written: dict[str, dict[str, bytes]] = {}
+    for method in methods:
+        with figures_in_background(small_result, tmp_path / method,
+                                   start_method=method) as job:
+            pass
+        assert [p.name for p in job.files] == [f"{n}.{x}" for n in FIGURE_NAMES
+                                               for x in ("png", "svg")]
+        written[method] = {p.name: p.read_bytes() for p in job.files}
+        assert multiprocessing.active_children() == []
+    first = written[methods[0]]
+    for method in methods[1:]:
+        assert written[method] == first, method
+
+
+def test_an_error_in_the_block_stops_the_workers(small_result: SweepResult,
+                                                 tmp_path: Path) -> None:
+    threads = threading.active_count()
+    with pytest.raises(RuntimeError, match="in the block"):
+        with figures_in_background(small_result, tmp_path):
+            raise RuntimeError("in the block")
+    assert multiprocessing.active_children() == []
+    assert threading.active_count() == threads
+
+
+def _living_in_group(pgid: int) -> list[int]:
+    """Processes of process group ``pgid`` that are not zombies (Linux /proc)."""
+    alive = []
+    for stat_file in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat_file.read_text()
+        except OSError:
+            continue
+        fields = text[text.rindex(")") + 2:].split()
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            alive.append(int(stat_file.parent.name))
+    return alive
+
+
+_INTERRUPTED = """
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started with it ignored
+import railspectrum.render.figures as figures
+if sys.argv[1] != "auto":
+    figures.figure_start_method = lambda: sys.argv[1]
+from railspectrum.cli import main
+sys.exit(main(["run", "--quiet", "--out", sys.argv[2]]))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("method", ["auto", "spawn"])
+def test_ctrl_c_during_the_figures_is_quiet(method: str, tmp_path: Path) -> None:
+    """Ctrl-C (SIGINT to the whole process group) while the figures render: one line on
+    standard error, exit 130, nothing written, no process left, no traceback anywhere."""
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(Path(railspectrum.__file__).parents[1])}
+    proc = subprocess.Popen([sys.executable, "-c", _INTERRUPTED, method, str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob(".railspectrum-*/figures/*.png")):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the figures did not start"
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, stderr
+    # (The command line starts its message with an empty line, whatever it interrupts.)
+    assert stderr.decode().strip() == "railspectrum: error: interrupted; nothing was written"
+    assert stdout == b""
+    assert [p for p in out.rglob("*")] == []
+    deadline = time.monotonic() + 10
+    while _living_in_group(proc.pid):
+        assert time.monotonic() < deadline, f"left running: {_living_in_group(proc.pid)}"
+        time.sleep(0.05)

@@ -36,11 +36,14 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import signal
+import threading
 from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, Literal, cast
 
 import matplotlib
 import numpy as np
@@ -58,11 +61,17 @@ from railspectrum.sweep import SweepResult
 
 __all__ = [
     "FIGURE_NAMES",
+    "MAX_WORKERS",
+    "FigureJob",
     "FigureSpec",
+    "StartMethod",
     "build_figures",
     "figure_specs",
+    "figure_start_method",
+    "figure_workers",
     "figures_in_background",
     "rc_params",
+    "render_figure",
     "write_figures",
 ]
 
@@ -569,6 +578,44 @@ def write_figures(result: SweepResult, out_dir: Path, field_slew_deg: float | No
     return job.files
 
 
+def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any]
+                  ) -> list[Path]:
+    """Lay out one figure once, then save it as ``folder/NAME.png`` and ``NAME.svg``.
+
+    The function the figure workers run (:func:`figures_in_background`); everything it
+    needs comes in its arguments.
+
+    Parameters
+    ----------
+    spec
+        What the figure is (its name, title and caption go into the files).
+    fig
+        The built figure (:func:`build_figures`); its layout engine is spent afterwards.
+    folder
+        The folder of the files (it must exist).
+    rc
+        The matplotlib settings of the caller (``matplotlib.rcParams`` without
+        ``backend``); :func:`rc_params` is applied over them. A worker that did not fork
+        from the caller draws as the caller would.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG and the SVG written.
+    """
+    with matplotlib.rc_context(cast(Any, rc)):
+        with _style():
+            fig.set_dpi(DPI)
+            fig.draw_without_rendering()
+        fig.set_layout_engine("none")
+        paths = []
+        for fmt in ("png", "svg"):
+            path = folder / f"{spec.name}.{fmt}"
+            _save(fig, spec, path, fmt)
+            paths.append(path)
+    return paths
+
+
 class FigureJob:
     """Figures being rendered by :func:`figures_in_background`; ``files`` once it is done."""
 
@@ -576,55 +623,123 @@ class FigureJob:
         self.files: list[Path] = []
 
 
+#: How :func:`figures_in_background` renders: in worker processes started this way, or
+#: ``"serial"`` (in the calling process, after the block).
+StartMethod = Literal["fork", "spawn", "forkserver", "serial"]
+
+#: At most this many figure workers (fewer on fewer cores).
+MAX_WORKERS = 2
+
+
+def figure_workers() -> int:
+    """How many worker processes render the figures: ``min(MAX_WORKERS, os.cpu_count())``."""
+    return min(MAX_WORKERS, os.cpu_count() or 1)
+
+
+def figure_start_method() -> StartMethod:
+    """How :func:`figures_in_background` would start its workers now.
+
+    ``"fork"`` where the platform can fork and no other thread of the process runs
+    (``threading.active_count() == 1``; forking a process with threads can copy a lock that
+    another thread holds, and the child deadlocks on it); else ``"spawn"`` (a fresh
+    interpreter per worker: about a second of imports each, overlapping the caller's
+    block); ``"serial"`` with a single core.
+    """
+    if figure_workers() < 2:
+        return "serial"
+    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+        return "fork"
+    return "spawn"
+
+
+def _caller_rc() -> dict[str, Any]:
+    """The caller's matplotlib settings, as :func:`render_figure` takes them."""
+    rc: dict[str, Any] = dict(cast(Any, matplotlib.rcParams.copy()))
+    # Not the backend: the figures are saved by format, and a backend not yet chosen is a
+    # placeholder object that a spawned worker could not match.
+    rc.pop("backend", None)
+    return rc
+
+
+def _quiet_worker() -> None:
+    """Initialiser of a figure worker: SIGINT is the parent's to handle.
+
+    On Ctrl-C the terminal signals the whole process group; the parent stops the pool and
+    lets the workers finish their figure and leave, so a worker ignores the signal (rather
+    than dying with a traceback on a pipe the parent still reads).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold SIGINT back (blocked, not lost) while worker processes start.
+
+    A child inherits the blocked signal, so a Ctrl-C before its initialiser has run
+    (:func:`_quiet_worker`) does not interrupt its imports; the parent receives the signal
+    when the block ends. Only the main thread can do this; elsewhere nothing is held.
+    """
+    hold = (hasattr(signal, "pthread_sigmask")
+            and threading.current_thread() is threading.main_thread())
+    if hold:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        if hold:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 @contextmanager
 def figures_in_background(result: SweepResult, out_dir: Path,
-                          field_slew_deg: float | None = None) -> Iterator[FigureJob]:
+                          field_slew_deg: float | None = None, *,
+                          start_method: StartMethod | None = None) -> Iterator[FigureJob]:
     """Build the figures, render them in the background, and wait for them on exit.
 
     The figures are built here (fast); rendering them (the slow part, each figure
-    independent) happens in two forked worker processes that inherit the built figures,
-    while the caller's block runs — the bytes are the same as rendering them in turn. Where
-    processes cannot be forked, or there is one core, they are rendered on exit.
-    Arguments as :func:`write_figures`; ``job.files`` holds the files after the block.
+    independent) happens in :func:`figure_workers` worker processes
+    (:class:`concurrent.futures.ProcessPoolExecutor` running :func:`render_figure`) while
+    the caller's block runs. The bytes are the same as rendering them in turn, whichever
+    way the workers start. On leaving the block the figures are waited for; if the block
+    (or the wait) raises, figures not yet started are cancelled, the ones being drawn are
+    finished, and the workers leave quietly before the exception goes on (a worker
+    ignores SIGINT: the parent handles it).
+
+    Parameters
+    ----------
+    result, out_dir, field_slew_deg
+        As :func:`write_figures`.
+    start_method
+        How to start the workers (:data:`StartMethod`); default
+        :func:`figure_start_method`: forked if no other thread runs, else spawned;
+        ``"serial"`` renders in this process after the block.
+
+    Yields
+    ------
+    FigureJob
+        ``job.files`` holds the files after the block, PNG then SVG for each figure in
+        :data:`FIGURE_NAMES` order.
     """
-    global _PENDING
     folder = Path(out_dir) / "figures"
     figures = build_figures(result, field_slew_deg)
-    names = list(figures)
+    rc = _caller_rc()
     job = FigureJob()
-    _PENDING = (figures, folder)
-    workers = min(2, os.cpu_count() or 1)
+    method = figure_start_method() if start_method is None else start_method
+    if method == "serial":
+        yield job
+        job.files = [path for spec, fig in figures.values()
+                     for path in render_figure(spec, fig, folder, rc)]
+        return
+    pool = ProcessPoolExecutor(max_workers=figure_workers(),
+                               mp_context=multiprocessing.get_context(method),
+                               initializer=_quiet_worker)
     try:
-        if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
-            with multiprocessing.get_context("fork").Pool(workers) as pool:
-                pending = pool.map_async(_render, names, chunksize=1)
-                yield job
-                done = pending.get()
-        else:
-            yield job
-            done = [_render(name) for name in names]
+        with _sigint_held():
+            pending = [pool.submit(render_figure, spec, fig, folder, rc)
+                       for spec, fig in figures.values()]
+        yield job
+        job.files = [path for done in pending for path in done.result()]
     finally:
-        _PENDING = None
-    job.files = [path for paths in done for path in paths]
-
-
-#: The figures being written by :func:`write_figures` (read by forked workers).
-_PENDING: tuple[dict[str, tuple[FigureSpec, Figure]], Path] | None = None
-
-
-def _render(name: str) -> list[Path]:
-    """Lay out figure ``name`` of :data:`_PENDING` once, then save it as PNG and SVG."""
-    assert _PENDING is not None
-    figures, folder = _PENDING
-    spec, fig = figures[name]
-    with _style():
-        fig.set_dpi(DPI)
-        fig.draw_without_rendering()
-    fig.set_layout_engine("none")
-    paths = []
-    for fmt in ("png", "svg"):
-        path = folder / f"{name}.{fmt}"
-        _save(fig, spec, path, fmt)
-        paths.append(path)
-    return paths
-
+        pool.shutdown(wait=True, cancel_futures=True)
