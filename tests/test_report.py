@@ -187,14 +187,14 @@ def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
     })
     text = report_html(result, [], chart, with_drawing=False)
     assert "Lift-capacity chart" in text
-    assert "Slew 0°" in text and "Slew 90°" in text
+    assert "over side (0°)" in text and "over end (90°)" in text
     page = _parse(text)
-    grid = [cells for _, cells in page.rows if cells and cells[0] in ("1500", "0")]
-    # Slew 0°: heights 1500 and 0 (top down), radii 3000 and 4500; slew 90°: one cell.
-    assert grid[0] == ["1500", "2700", ""]
-    assert grid[1] == ["0", "3000", "1900"]
-    assert grid[2] == ["0", "5000"]
-    assert 'title="limited by C3"' in text
+    grid = [cells for _, cells in page.rows if cells and cells[0] in ("1.5", "0")]
+    # As `railspectrum chart` shows it: heights 1.5 m and 0 (top down), radii 3 m and 4.5 m,
+    # each over the side and over the end; an asterisk where a cylinder limits.
+    assert grid[0] == ["1.5", "2\u2009700*", "", "", ""]
+    assert grid[1] == ["0", "3\u2009000", "5\u2009000*", "1\u2009900", ""]
+    assert '<td class="hydraulic">2\u2009700*</td>' in text
     # A table of another shape is shown as it is.
     other = pa.table({"a": [1, 2], "b": ["x", "y"]})
     text = report_html(result, [], other, with_drawing=False)

@@ -63,7 +63,7 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
     """Figures, chart table, report and explorer of a sweep, into ``folder``."""
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
-    from railspectrum.render.chart import chart_csv_text, chart_html
+    from railspectrum.render.chart import chart_csv_text
     from railspectrum.render.explorer import write_explorer
     from railspectrum.render.figures import figures_in_background
     from railspectrum.render.report import drawing_html, write_report
@@ -81,5 +81,5 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
             level = run_sweep(flat, result.settings, keep_positions=False).summary
         write_explorer(result, folder)
         drawing = drawing_html(result)
-    write_report(result, folder, figures.files, chart_fragment=chart_html(chart),
+    write_report(result, folder, figures.files, chart,
                  level_summary=level, drawing=drawing)

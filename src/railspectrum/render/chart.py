@@ -5,7 +5,8 @@ cell — is computed by :mod:`railspectrum.chart`; this module only renders a
 :class:`railspectrum.chart.LiftChart`: the long CSV table (columns
 :data:`railspectrum.chart.CHART_COLUMNS`), the HTML fragment of the report (an asterisk
 where the hydraulics limit) and the PNG of ``railspectrum chart`` (the table and the
-capacity curves).
+capacity curves). A chart's long form read back (``chart.csv``) is a chart again with
+:func:`chart_from_table`, so the one HTML renderer, :func:`chart_html`, serves both.
 """
 
 from __future__ import annotations
@@ -15,21 +16,25 @@ import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from railspectrum.chart import ALL_ROUND, CHART_COLUMNS, ChartMode, LiftChart
+from railspectrum.chart import ALL_ROUND, CHART_COLUMNS, ChartMode, LiftChart, chart_modes
+from railspectrum.engine import LIMITS
 from railspectrum.io import atomic_path, format_number
+from railspectrum.machine import Machine
 
 if TYPE_CHECKING:
+    import pyarrow as pa
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["Quantity", "chart_csv_text", "chart_html", "write_chart"]
+__all__ = ["CHART_TABLE_COLUMNS", "Quantity", "chart_csv_text", "chart_from_table", "chart_html",
+           "write_chart"]
 
 
 def chart_csv_text(chart: LiftChart) -> str:
@@ -81,14 +86,129 @@ def _legend(chart: LiftChart, quantity: Quantity) -> str:
 def _mode_heading(mode: ChartMode) -> str:
     if mode.key == ALL_ROUND:
         return "all round"
+    if mode.title == mode.key:  # a slew column that is not an angle (chart_from_table)
+        return mode.title
     return f"{mode.title} ({mode.key}°)"
+
+
+#: The columns a long-form table needs to be read as a chart (:func:`chart_from_table`).
+CHART_TABLE_COLUMNS = frozenset({"slew", "height_mm", "radius_mm", "payload_kg"})
+
+
+def _slew_key(value: Any) -> str:
+    """A ``slew`` value as a slew column's key: numbers as ``"0"``, ``"90"``."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return f"{value:g}"
+    return str(value)
+
+
+def _number(value: Any) -> float:
+    return math.nan if value is None else float(value)
+
+
+def chart_from_table(table: pa.Table, machine: Machine) -> LiftChart:
+    """A chart from its long form: ``chart.csv`` read back, or any table like it.
+
+    The inverse of :attr:`railspectrum.chart.LiftChart.table`, so that one renderer
+    (:func:`chart_html`) serves a computed chart and a table alike:
+    ``chart_html(chart_from_table(chart.table, chart.machine)) == chart_html(chart)``.
+
+    Parameters
+    ----------
+    table
+        Rows of a chart with at least the columns :data:`CHART_TABLE_COLUMNS`; the others
+        of :data:`railspectrum.chart.CHART_COLUMNS` are read where present. Rows without a
+        height or a radius are left out; of two rows for one cell the last counts. A
+        ``slew`` that is a number is the key of that angle (``0.0`` is ``"0"``).
+    machine
+        The machine the chart is for (its name, tool and safety factors go into the
+        chart's caption and note; its slew columns name the table's).
+
+    Returns
+    -------
+    railspectrum.chart.LiftChart
+        Heights and radii are the table's, ascending; slew columns in the order they first
+        appear (named as :func:`railspectrum.chart.chart_modes` names them, other keys as
+        they are). A cell the table does not have is empty; so is a row without a limit
+        and a payload (an empty string is no limit). A row with a payload but no limit (or
+        no ``limit`` column), or a limit that is not one of
+        :data:`railspectrum.engine.LIMITS`, counts as limited by stability (no asterisk).
+        ``mass_kg`` defaults to the payload plus the tool.
+
+    Raises
+    ------
+    ValueError
+        If a column of :data:`CHART_TABLE_COLUMNS` is missing.
+    """
+    names = set(table.column_names)
+    missing = sorted(CHART_TABLE_COLUMNS - names)
+    if missing:
+        raise ValueError(f"not a chart table: no column {', '.join(missing)}")
+    rows = [row for row in table.to_pylist()
+            if row["height_mm"] is not None and row["radius_mm"] is not None]
+    keys = list(dict.fromkeys(_slew_key(row["slew"]) for row in rows))
+    known = {mode.key: mode for mode in chart_modes(machine)}
+    modes = tuple(known.get(key) or ChartMode(key, "slew" if _is_angle(key) else key,
+                                              np.zeros(0)) for key in keys)
+    heights = np.array(sorted({float(row["height_mm"]) for row in rows}), dtype=float)
+    radii = np.array(sorted({float(row["radius_mm"]) for row in rows}), dtype=float)
+    shape = (len(modes), heights.size, radii.size)
+    mass, payload, governing = (np.full(shape, math.nan) for _ in range(3))
+    strokes = np.full((3, *shape), math.nan)
+    limit = np.full(shape, -1, dtype=np.int8)
+    binding = np.zeros(shape, dtype=np.int8)
+    at_mode = {key: i for i, key in enumerate(keys)}
+    at_height = {h: i for i, h in enumerate(heights.tolist())}
+    at_radius = {r: i for i, r in enumerate(radii.tolist())}
+    tool = float(machine.tool.mass_kg)
+    for row in rows:
+        cell = (at_mode[_slew_key(row["slew"])], at_height[float(row["height_mm"])],
+                at_radius[float(row["radius_mm"])])
+        pay = _number(row["payload_kg"])
+        name = row.get("limit") or None  # chart.csv read back: "" where empty
+        if name is None and not math.isfinite(pay):
+            continue
+        code = LIMITS.index(name) if name in LIMITS else 0
+        payload[cell] = pay
+        mass[cell] = _number(row["mass_kg"]) if "mass_kg" in names else pay + tool
+        limit[cell] = code
+        bound = str(row.get("binding") or LIMITS[code]).split("+")
+        binding[cell] = sum(1 << k for k, n in enumerate(LIMITS) if n in bound)
+        governing[cell] = _number(row.get("governing_slew_deg"))
+        for k in range(3):
+            strokes[(k, *cell)] = _number(row.get(f"c{k + 3}_mm"))
+    return LiftChart(machine=machine, heights_mm=heights, radii_mm=radii, modes=modes,
+                     mass_kg=mass, payload_kg=payload, limit=limit, binding=binding,
+                     governing_slew_deg=governing, strokes_mm=strokes, table=table,
+                     settings={})
+
+
+def _is_angle(key: str) -> bool:
+    try:
+        return math.isfinite(float(key))
+    except ValueError:
+        return False
 
 
 def chart_html(chart: LiftChart, quantity: Quantity = "payload") -> str:
     """The chart as an HTML fragment (a ``<table class="lift-chart">`` and a note).
 
     Rows are heights (highest first), columns radii, each split into the slew columns; a
-    hydraulically limited value carries an asterisk. All text is escaped.
+    hydraulically limited value carries an asterisk. All text is escaped. The one HTML
+    form of a chart: the report shows it too, and a chart's long form goes through
+    :func:`chart_from_table`.
+
+    Parameters
+    ----------
+    chart
+        The chart (:func:`railspectrum.chart.lift_chart`, or :func:`chart_from_table`).
+    quantity
+        What the cells show: ``"payload"`` (default) or ``"mass"`` (tool included).
+
+    Returns
+    -------
+    str
+        The fragment, lines joined by newlines, with a final newline.
     """
     esc = html.escape
     n_m = len(chart.modes)

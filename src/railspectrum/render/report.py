@@ -13,9 +13,9 @@ mailed, archived and opened offline:
 3. the sweep's settings and support model, and the headline results;
 4. every figure (:mod:`railspectrum.render.figures`) with its caption: what it shows and where
    it differs from the paper's;
-5. a lift-capacity chart, if one is given (any long-form table with columns ``slew``,
-   ``height_mm``, ``radius_mm`` and ``payload_kg``, shown as one grid per slew angle;
-   other tables as they are);
+5. a lift-capacity chart, if one is given (a :class:`railspectrum.chart.LiftChart` or its
+   long form, ``chart.csv``'s columns, drawn by :func:`railspectrum.render.chart.chart_html`
+   as in ``railspectrum chart``; other tables as they are);
 6. the model's assumptions and the errata of the paper it corrects.
 
 All text from the machine file, the summary and the chart is escaped.
@@ -27,7 +27,6 @@ import base64
 import html
 import io
 import math
-import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +38,7 @@ from railspectrum.render.assets import static_text
 if TYPE_CHECKING:
     import pyarrow as pa
 
+    from railspectrum.chart import LiftChart
     from railspectrum.sweep import SweepResult
 
 __all__ = ["Table1Row", "drawing_html", "report_html", "table1_rows", "write_report"]
@@ -367,46 +367,20 @@ def drawing_html(result: SweepResult) -> str:
             f"you meant.</figcaption></figure>")
 
 
-def _chart(chart: pa.Table) -> str:
+def _chart(chart: LiftChart | pa.Table, machine: Machine) -> str:
+    """The lift-capacity chart's section: :func:`railspectrum.render.chart.chart_html` of a
+    chart or of its long form; a table of another shape as it is."""
+    from railspectrum.chart import LiftChart
+    from railspectrum.render.chart import CHART_TABLE_COLUMNS, chart_from_table, chart_html
+
+    if isinstance(chart, LiftChart):
+        return chart_html(chart)
     names = list(chart.column_names)
+    if CHART_TABLE_COLUMNS <= set(names):
+        return chart_html(chart_from_table(chart, machine))
     rows = chart.to_pylist()
     head = (f"<p>{len(rows)} rows, columns {_E(', '.join(names))}. Payload = allowable "
             f"total mass minus the tool.</p>")
-    if {"slew", "height_mm", "radius_mm", "payload_kg"} <= set(names):
-        by_slew: dict[Any, list[dict[str, Any]]] = {}
-        for row in rows:
-            by_slew.setdefault(row["slew"], []).append(row)
-        parts = [head]
-        for slew, items in by_slew.items():
-            radii = sorted({float(r["radius_mm"]) for r in items if r["radius_mm"] is not None})
-            heights = sorted({float(r["height_mm"]) for r in items
-                              if r["height_mm"] is not None}, reverse=True)
-            cell = {(float(r["height_mm"]), float(r["radius_mm"])): r for r in items
-                    if r["height_mm"] is not None and r["radius_mm"] is not None}
-            header = "".join(f"<th>{_E(_fmt(x))}</th>" for x in radii)
-            body = []
-            for h in heights:
-                tds = []
-                for x in radii:
-                    r = cell.get((h, x))
-                    if r is None or r.get("payload_kg") is None:
-                        tds.append("<td></td>")
-                        continue
-                    why = ""
-                    if r.get("limit") is not None:
-                        why = f"limited by {r['limit']}"
-                        if r.get("governing_slew_deg") is not None:
-                            why += f" at φ2 = {_fmt(r['governing_slew_deg'])}°"
-                    tip = f' title="{_E(why)}"' if why else ""
-                    tds.append(f"<td{tip}>{_E(_fmt(round(float(r['payload_kg']))))}</td>")
-                body.append(f"<tr><th>{_E(_fmt(h))}</th>{''.join(tds)}</tr>")
-            text = str(slew) if isinstance(slew, str) else _fmt(slew)
-            label = f"{text}°" if re.fullmatch(r"[+-]?\d+(\.\d+)?", text) else text
-            parts.append(f"<h3>Slew {_E(str(label))}</h3><p>Payload (kg) by height (rows, mm) "
-                         f"and radius (columns, mm); hover a value for its governing "
-                         f"limit.</p><table class=\"chart\"><tr><th>height \\ radius</th>"
-                         f"{header}</tr>{''.join(body)}</table>")
-        return "".join(parts)
     header = "".join(f"<th>{_E(n)}</th>" for n in names)
     table_body = "".join("<tr>" + "".join(f"<td>{_E(_fmt(r[n]))}</td>" for n in names)
                          + "</tr>" for r in rows)
@@ -509,7 +483,7 @@ def _comparison(summary: dict[str, Any], level: dict[str, Any]) -> str:
 
 
 def report_html(result: SweepResult, figures: Sequence[Path],
-                chart: pa.Table | None = None, with_drawing: bool = True, *,
+                chart: LiftChart | pa.Table | None = None, with_drawing: bool = True, *,
                 chart_fragment: str | None = None, chart_png: Path | None = None,
                 level_summary: dict[str, Any] | None = None,
                 drawing: str | None = None) -> str:
@@ -546,10 +520,11 @@ def report_html(result: SweepResult, figures: Sequence[Path],
         "<code>spectrum.csv</code> and <code>positions.parquet</code>.</p>",
         _figures(figures),
     ]
-    if chart_fragment is not None or chart is not None:
+    if chart_fragment is None and chart is not None:
+        chart_fragment = _chart(chart, machine)
+    if chart_fragment is not None:
         sections.append("<h2>Lift-capacity chart</h2>")
-        sections.append(chart_fragment if chart_fragment is not None else
-                        _chart(chart))
+        sections.append(chart_fragment)
         if chart_png is not None and chart_png.exists():
             sections.append(f'<figure id="chart"><img src="{_b64_png(chart_png.read_bytes())}" '
                             f'alt="lift-capacity chart"><figcaption>The chart as a table and '
@@ -565,7 +540,8 @@ def report_html(result: SweepResult, figures: Sequence[Path],
 
 
 def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
-                 chart: pa.Table | None = None, *, chart_fragment: str | None = None,
+                 chart: LiftChart | pa.Table | None = None, *,
+                 chart_fragment: str | None = None,
                  chart_png: Path | None = None,
                  level_summary: dict[str, Any] | None = None,
                  drawing: str | None = None) -> Path:
@@ -581,11 +557,13 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
         The figure files (:func:`railspectrum.render.figures.write_figures`); the PNGs are
         embedded, with the captions they carry.
     chart
-        A lift-capacity table (long form: ``slew``, ``height_mm``, ``radius_mm``,
-        ``mass_kg``, ``payload_kg``, ``limit``), or None.
+        The lift-capacity chart (:func:`railspectrum.chart.lift_chart`) or its long form
+        (``chart.csv``'s columns, at least ``slew``, ``height_mm``, ``radius_mm`` and
+        ``payload_kg``: :func:`railspectrum.render.chart.chart_from_table`), shown by
+        :func:`railspectrum.render.chart.chart_html` (escaped, an asterisk where the
+        hydraulics limit); a table of another shape is shown as it is. None: no chart.
     chart_fragment
-        The chart as an HTML fragment (:func:`railspectrum.render.chart.chart_html`, escaped,
-        with the asterisks of hydraulic limits); used instead of ``chart``.
+        The chart as an HTML fragment already made; used instead of ``chart``.
     chart_png
         ``chart.png`` to embed below the chart.
     level_summary
