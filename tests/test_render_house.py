@@ -153,7 +153,7 @@ def test_fork_only_without_other_threads(monkeypatch: pytest.MonkeyPatch) -> Non
     other = threading.Thread(target=stop.wait)
     other.start()
     try:
-        assert figure_start_method() == "spawn"
+        assert figure_start_method() == "serial"
     finally:
         stop.set()
         other.join()

@@ -592,7 +592,7 @@ def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any
     fig
         The built figure (:func:`build_figures`); its layout engine is spent afterwards.
     folder
-        The folder of the files (it must exist).
+        The folder of the files (made if missing).
     rc
         The matplotlib settings of the caller (``matplotlib.rcParams`` without
         ``backend``); :func:`rc_params` is applied over them. A worker that did not fork
@@ -637,19 +637,21 @@ def figure_workers() -> int:
 
 
 def figure_start_method() -> StartMethod:
-    """How :func:`figures_in_background` would start its workers now.
+    """How :func:`figures_in_background` renders by default, now.
 
-    ``"fork"`` where the platform can fork and no other thread of the process runs
-    (``threading.active_count() == 1``; forking a process with threads can copy a lock that
-    another thread holds, and the child deadlocks on it); else ``"spawn"`` (a fresh
-    interpreter per worker: about a second of imports each, overlapping the caller's
-    block); ``"serial"`` with a single core.
+    ``"fork"`` where the platform can fork, there are two cores and no other thread of the
+    process runs (``threading.active_count() == 1``): forking a process with threads can
+    copy a lock that another thread holds, and the child deadlocks on it. Otherwise
+    ``"serial"``. Not ``"spawn"`` or ``"forkserver"``: their workers import the caller's
+    main module again (a script without an ``if __name__ == "__main__":`` guard would run
+    once more in each), and each worker pays about a second of imports; with threads about
+    (a progress bar, a notebook's kernel) the figures are drawn in turn instead. A caller
+    that knows its main module is guarded can ask for ``"spawn"``.
     """
-    if figure_workers() < 2:
-        return "serial"
-    if "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1:
+    if (figure_workers() >= 2 and "fork" in multiprocessing.get_all_start_methods()
+            and threading.active_count() == 1):
         return "fork"
-    return "spawn"
+    return "serial"
 
 
 def _caller_rc() -> dict[str, Any]:
@@ -701,7 +703,8 @@ def figures_in_background(result: SweepResult, out_dir: Path,
     The figures are built here (fast); rendering them (the slow part, each figure
     independent) happens in :func:`figure_workers` worker processes
     (:class:`concurrent.futures.ProcessPoolExecutor` running :func:`render_figure`) while
-    the caller's block runs. The bytes are the same as rendering them in turn, whichever
+    the caller's block runs, or after the block in this process where forking is not safe
+    (:func:`figure_start_method`). The bytes are the same as rendering them in turn, whichever
     way the workers start. On leaving the block the figures are waited for; if the block
     (or the wait) raises, figures not yet started are cancelled, the ones being drawn are
     finished, and the workers leave quietly before the exception goes on (a worker
@@ -713,8 +716,9 @@ def figures_in_background(result: SweepResult, out_dir: Path,
         As :func:`write_figures`.
     start_method
         How to start the workers (:data:`StartMethod`); default
-        :func:`figure_start_method`: forked if no other thread runs, else spawned;
-        ``"serial"`` renders in this process after the block.
+        :func:`figure_start_method`: forked if no other thread runs, else serial.
+        ``"serial"`` renders in this process after the block; ``"spawn"`` and
+        ``"forkserver"`` need a main module that is safe to import again.
 
     Yields
     ------
