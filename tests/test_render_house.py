@@ -1,0 +1,253 @@
+"""The rendering layer's house: static assets, the pages' structure, one chart renderer, the
+figure workers (start method, same bytes, quiet on Ctrl-C)."""
+
+from __future__ import annotations
+
+import io
+import multiprocessing
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from html.parser import HTMLParser
+from importlib.resources import files
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.csv as pa_csv
+import pytest
+
+import railspectrum
+from railspectrum.chart import curve_chart, lift_chart
+from railspectrum.machine import Machine
+from railspectrum.render.assets import STATIC_FILES, static_text
+from railspectrum.render.chart import chart_csv_text, chart_from_table, chart_html
+from railspectrum.render.explorer import write_explorer
+from railspectrum.render.figures import (
+    FIGURE_NAMES,
+    StartMethod,
+    figure_start_method,
+    figure_workers,
+    figures_in_background,
+)
+from railspectrum.render.report import report_html
+from railspectrum.sweep import SweepResult
+
+# --------------------------------------------------------------------------------------
+# Static assets
+
+
+def test_every_static_file_is_package_data() -> None:
+    folder = files("railspectrum.render") / "static"
+    assert sorted(p.name for p in folder.iterdir() if p.is_file()) == sorted(STATIC_FILES)
+    for name in STATIC_FILES:
+        text = static_text(name)
+        assert text.strip() and text.endswith("\n") and not text.startswith("\n"), name
+        assert "\r" not in text
+
+
+def test_static_text_is_read_once() -> None:
+    assert static_text("explorer.js") is static_text("explorer.js")
+
+
+def test_an_unknown_static_file_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"no static file 'x\.js'"):
+        static_text("x.js")
+
+
+class _Tags(HTMLParser):
+    """Start tags with their attributes, and the text of each <style>/<script> element."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.tags: list[tuple[str, dict[str, str | None]]] = []
+        self.text: dict[str, list[str]] = {"style": [], "script": []}
+        self._open: str | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append((tag, dict(attrs)))
+        if tag in self.text:
+            self._open = tag
+            self.text[tag].append("")
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == self._open:
+            self._open = None
+
+    def handle_data(self, data: str) -> None:
+        if self._open is not None:
+            self.text[self._open][-1] += data
+
+
+def _parse(text: str) -> _Tags:
+    parser = _Tags()
+    parser.feed(text)
+    parser.close()
+    return parser
+
+
+def test_the_report_embeds_its_style_sheet(small_result: SweepResult) -> None:
+    page = _parse(report_html(small_result, [], with_drawing=False))
+    assert page.text["style"] == ["\n" + static_text("report.css")]
+    assert page.text["script"] == []
+
+
+# --------------------------------------------------------------------------------------
+# The explorer page
+
+
+def test_the_explorer_embeds_its_assets_and_has_one_plot_row(small_result: SweepResult,
+                                                              tmp_path: Path) -> None:
+    text = write_explorer(small_result, tmp_path).read_text(encoding="utf-8")
+    page = _parse(text)
+    assert page.text["style"] == ["\n" + static_text("explorer.css")]
+    assert page.text["script"][-1] == "\n" + static_text("explorer.js")
+    plots = [attrs for tag, attrs in page.tags if tag == "div" and attrs.get("class") == "plots"]
+    assert len(plots) == 1
+    assert text.count('<div class="plots"><div id="field"></div>\n<div id="spectrum"></div>'
+                      "</div>\n") == 1
+    assert static_text("explorer.css").count(".plots {") == 1
+
+
+# --------------------------------------------------------------------------------------
+# One chart renderer for a chart and its long form
+
+
+def test_a_chart_and_its_table_render_alike(default_machine: Machine) -> None:
+    chart = lift_chart(default_machine)
+    for c in (chart, curve_chart(chart)):
+        again = chart_from_table(c.table, default_machine)
+        for quantity in ("payload", "mass"):
+            assert chart_html(again, quantity) == chart_html(c, quantity)
+    csv = pa_csv.read_csv(io.BytesIO(chart_csv_text(chart).encode("utf-8")))  # "" where empty
+    assert chart_html(chart_from_table(csv, default_machine)) == chart_html(chart)
+
+
+def test_a_table_that_is_not_a_chart_is_refused(default_machine: Machine) -> None:
+    with pytest.raises(ValueError, match="not a chart table: no column payload_kg, slew"):
+        chart_from_table(pa.table({"height_mm": [0.0], "radius_mm": [3000.0]}),
+                         default_machine)
+
+
+def test_the_report_shows_the_chart_as_the_chart_command_does(small_result: SweepResult
+                                                               ) -> None:
+    chart = lift_chart(small_result.machine)
+    fragment = chart_html(chart)
+    for given in (chart, chart.table):
+        text = report_html(small_result, [], given, with_drawing=False)
+        assert text.count(fragment) == 1
+        assert text == report_html(small_result, [], with_drawing=False,
+                                   chart_fragment=fragment)
+
+
+# --------------------------------------------------------------------------------------
+# Figure workers
+
+
+def test_fork_only_without_other_threads(monkeypatch: pytest.MonkeyPatch) -> None:
+    if "fork" not in multiprocessing.get_all_start_methods() or (os.cpu_count() or 1) < 2:
+        pytest.skip("needs fork and two cores")
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        assert figure_start_method() == "serial"
+    finally:
+        stop.set()
+        other.join()
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert figure_start_method() == "fork"
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    assert figure_workers() == 1
+    assert figure_start_method() == "serial"
+
+
+@pytest.mark.slow
+def test_every_start_method_gives_the_same_bytes(small_result: SweepResult,
+                                                 tmp_path: Path) -> None:
+    methods: list[StartMethod] = ["serial", "spawn"]
+    if "fork" in multiprocessing.get_all_start_methods():
+        methods.append("fork")
+    written: dict[str, dict[str, bytes]] = {}
+    for method in methods:
+        with figures_in_background(small_result, tmp_path / method,
+                                   start_method=method) as job:
+            pass
+        assert [p.name for p in job.files] == [f"{n}.{x}" for n in FIGURE_NAMES
+                                               for x in ("png", "svg")]
+        written[method] = {p.name: p.read_bytes() for p in job.files}
+        assert multiprocessing.active_children() == []
+    first = written[methods[0]]
+    for method in methods[1:]:
+        assert written[method] == first, method
+
+
+def test_an_error_in_the_block_stops_the_workers(small_result: SweepResult,
+                                                 tmp_path: Path) -> None:
+    threads = threading.active_count()
+    with pytest.raises(RuntimeError, match="in the block"):
+        with figures_in_background(small_result, tmp_path):
+            raise RuntimeError("in the block")
+    assert multiprocessing.active_children() == []
+    assert threading.active_count() == threads
+
+
+def _living_in_group(pgid: int) -> list[int]:
+    """Processes of process group ``pgid`` that are not zombies (Linux /proc)."""
+    alive = []
+    for stat_file in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat_file.read_text()
+        except OSError:
+            continue
+        fields = text[text.rindex(")") + 2:].split()
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            alive.append(int(stat_file.parent.name))
+    return alive
+
+
+_INTERRUPTED = """
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started with it ignored
+import railspectrum.render.figures as figures
+if sys.argv[1] != "auto":
+    figures.figure_start_method = lambda: sys.argv[1]
+from railspectrum.cli import main
+sys.exit(main(["run", "--quiet", "--out", sys.argv[2]]))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize("method", ["auto", "spawn"])
+def test_ctrl_c_during_the_figures_is_quiet(method: str, tmp_path: Path) -> None:
+    """Ctrl-C (SIGINT to the whole process group) while the figures render: one line on
+    standard error, exit 130, nothing written, no process left, no traceback anywhere."""
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(Path(railspectrum.__file__).parents[1])}
+    proc = subprocess.Popen([sys.executable, "-c", _INTERRUPTED, method, str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob(".railspectrum-*/figures/*.png")):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the figures did not start"
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, stderr
+    # (The command line starts its message with an empty line, whatever it interrupts.)
+    assert stderr.decode().strip() == "railspectrum: error: interrupted; nothing was written"
+    assert stdout == b""
+    assert [p for p in out.rglob("*")] == []
+    deadline = time.monotonic() + 10
+    while _living_in_group(proc.pid):
+        assert time.monotonic() < deadline, f"left running: {_living_in_group(proc.pid)}"
+        time.sleep(0.05)
