@@ -1,0 +1,165 @@
+"""``railspectrum study``: many machines and conditions, each swept over its working space.
+
+A standalone click command (:data:`study`), registered in the command group by
+``railspectrum.cli``. Bad input raises :class:`railspectrum.errors.InputError` or
+:class:`~railspectrum.errors.MachineFileError` (one line each, exit 2, by the group's
+``main``); an interrupted study ends with exit 130 (143 for SIGTERM) and keeps its finished
+variants for ``--resume``; a study that cannot go on exits 1.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import click
+
+__all__ = ["study"]
+
+
+@contextmanager
+def _sigterm_interrupts() -> Iterator[list[int]]:
+    """Turn SIGTERM into KeyboardInterrupt while the block runs (so the cluster is shut
+    down and the parts are kept); yields the list the signal's number is put in."""
+    got: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        got.append(signum)
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield got
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _console(stderr: bool = False) -> Any:
+    from rich.console import Console
+
+    c = Console(stderr=stderr, highlight=False)
+    return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120)
+
+
+def _err(message: str) -> None:
+    _console(stderr=True).print(f"railspectrum: error: {message}", markup=False,
+                                soft_wrap=True)
+
+
+@click.command()
+@click.argument("study_file", metavar="STUDY.toml", type=click.Path(path_type=Path))
+@click.option("--out", "out_dir", default="railspectrum-study", show_default=True,
+              type=click.Path(file_okay=False, path_type=Path),
+              help="Output folder (the parts of an unfinished study go beside it, in "
+                   "DIR.parts).")
+@click.option("--scheduler", default=None, metavar="sync|local|tcp://HOST:PORT",
+              help="Where to compute: sync (this process), local (a local cluster of one "
+                   "worker process per core) or a Dask scheduler's address (also from "
+                   "DASK_SCHEDULER_ADDRESS). Default: this process for a study of a few "
+                   "seconds, else local.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Worker processes of the local cluster (default: one per core).")
+@click.option("--where", "wheres", multiple=True, metavar="'COLUMN OP NUMBER'",
+              help="List the variants that meet this, e.g. 'largest_wheel_load_kN <= 150' "
+                   "(OP: <=, <, >=, >, ==, !=; several are ANDed).")
+@click.option("--resume", is_flag=True,
+              help="Continue an interrupted study: its finished variants are not computed "
+                   "again.")
+@click.option("--batch-size", type=click.IntRange(min=1), default=None,
+              help="Variants per task (default: about a second of work, at least four tasks "
+                   "per worker).")
+@click.option("--no-report", is_flag=True, help="Skip study.html (its pictures take seconds).")
+@click.option("--quiet", is_flag=True, help="Print nothing but errors.")
+def study(study_file: Path, out_dir: Path, scheduler: str | None, workers: int | None,
+          wheres: tuple[str, ...], resume: bool, batch_size: int | None, no_report: bool,
+          quiet: bool) -> None:
+    """Run a study: many variants of a machine, each swept over its working space.
+
+    STUDY.toml names the machine, the sweep, the design (grid, lhs or table) and the
+    variables (machine-file keys such as "cylinders[1].bore_mm", and conditions such as
+    payload_kg). Writes study.parquet (one row per variant), study.nc (an xarray
+    dataset) and study.html (sensitivity and the variants meeting --where) into --out.
+    """
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    from railspectrum.study import StudyFailed, StudyInterrupted, load_study, run_study
+
+    out, err = _console(), _console(stderr=True)
+    missing = [m for m in ("dask", "distributed", "xarray", "scipy")
+               if importlib.util.find_spec(m) is None]
+    if missing:
+        _err(f"railspectrum study needs {', '.join(missing)}: pip install "
+             f"'railspectrum[study]'")
+        raise SystemExit(1)
+    spec = load_study(study_file)
+    started = time.perf_counter()
+    with Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("variants"), TimeElapsedColumn(), TextColumn("ETA"),
+                  TimeRemainingColumn(), console=err, transient=True,
+                  disable=quiet or not err.is_terminal) as bar, \
+            _sigterm_interrupts() as signals:
+        task = bar.add_task("study", total=spec.size)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        def on_start(label: str, threads: int) -> None:
+            if not quiet:
+                bar.console.print(f"computing {spec.size} variants on {label}")
+
+        try:
+            run = run_study(spec, out_dir, scheduler=scheduler, workers=workers, resume=resume,
+                            where=wheres, batch=batch_size, report=not no_report, progress=progress,
+                            on_start=on_start)
+        except StudyInterrupted as exc:
+            bar.stop()
+            _err(f"interrupted: {exc.done} of {exc.total} variants done, kept in {exc.parts}; "
+                 f"rerun with --resume to continue")
+            raise SystemExit(128 + (signals[0] if signals else signal.SIGINT)) from None
+        except StudyFailed as exc:
+            bar.stop()
+            _err(str(exc))
+            raise SystemExit(1) from None
+    if quiet:
+        return
+    total_s = time.perf_counter() - started
+    line = f"[bold]{spec.machine.name}[/]: {spec.size} variants ({spec.kind}"
+    if spec.levels is not None:
+        line += " " + " × ".join(str(len(lv)) for lv in spec.levels)
+    out.print(line + f"), {len(spec.settings.slew_deg)} slew angles × "
+              f"{spec.settings.per_cylinder ** 3} grid positions each")
+    if run.computed:
+        rate = run.computed / run.wall_s if run.wall_s > 0 else float("inf")
+        share = run.overhead_share
+        busy = "" if share != share else f"; {100 * (1 - share):.0f} % of worker time computing"
+        out.print(f"  computed {run.computed} on {run.executor} in {run.wall_s:.1f} s "
+                  f"({rate:.1f} variants/s{busy})"
+                  + (f"; {run.resumed} finished before" if run.resumed else ""))
+    else:
+        out.print(f"  all {run.resumed} variants were finished before")
+    if run.invalid:
+        out.print(f"  {run.invalid} impossible variants (their reason is in the error column)")
+    if run.wheres:
+        out.print(f"  {int(run.selected.sum())} of {spec.size} variants meet "
+                  + " and ".join(str(w) for w in run.wheres))
+    names = ", ".join(p.name for p in run.written)
+    out.print(f"  wrote {out_dir}/: {names} ({total_s:.1f} s in all)")
+    sys.stdout.flush()

@@ -1,0 +1,560 @@
+"""Running a study: batches of variants on Dask (or in this process), parts, outputs.
+
+:func:`run_study` is what ``railspectrum study`` does:
+
+1. the variants not yet finished (all of them, or with ``resume`` those the parts folder
+   does not hold) are sorted by geometry (so that variants sharing their arm poses share
+   a batch) and cut into **batches** (:func:`batch_size`): a task is a batch, long
+   enough that the scheduler's overhead (about a millisecond per task) is a small part
+   of it, and short enough that every worker gets several;
+2. the batches run on an **executor** (:func:`open_executor`): in this process for a
+   study of a few seconds; else a ``distributed.LocalCluster`` of one single-threaded
+   worker process per core (the engine is numpy-bound and partly holds the GIL); or the
+   Dask cluster whose scheduler is named by ``scheduler`` (``tcp://HOST:PORT``) or by
+   ``DASK_SCHEDULER_ADDRESS``. A task that fails is retried (``retries``), and one
+   whose worker dies is given to another worker by the scheduler;
+3. each batch's rows are written as a part as soon as they arrive
+   (:class:`~railspectrum.study.parts.PartStore`);
+4. when all are done, the parts are assembled, sorted by variant, and ``study.parquet``,
+   ``study.nc`` and ``study.html`` are staged and moved into the output folder together
+   (:class:`railspectrum.io.StagedOutput`); the parts folder is removed.
+
+The rows do not depend on the executor, the number of workers or the order in which
+batches finish: each variant is computed alone, by the same code
+(:func:`~railspectrum.study.compute.code_fingerprint`), and the rows are sorted.
+"""
+
+from __future__ import annotations
+
+import errno
+import hashlib
+import json
+import logging
+import math
+import os
+import re
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from itertools import islice
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import pyarrow as pa
+from numpy.typing import NDArray
+
+from railspectrum.errors import InputError
+from railspectrum.io import StagedOutput
+from railspectrum.study.compute import RESULT_COLUMNS, BatchResult, StudyTask, compute_batch
+from railspectrum.study.parts import PartStore, parts_folder
+from railspectrum.study.spec import Study
+from railspectrum.study.where import Where, parse_where, select
+
+__all__ = [
+    "RETRIES",
+    "StudyFailed",
+    "StudyInterrupted",
+    "StudyRun",
+    "batch_size",
+    "column_kinds",
+    "open_executor",
+    "run_study",
+    "study_schema",
+]
+
+#: How often a batch whose task raised is tried again.
+RETRIES = 2
+#: Seconds of work a batch is sized for.
+TARGET_BATCH_S = 1.0
+#: Batches per worker at least (load balance, and what an interruption loses).
+BATCHES_PER_WORKER = 4
+#: Largest batch, variants.
+MAX_BATCH = 1000
+#: A study estimated to take less than this in one process runs in it, s (a local
+#: cluster takes a few seconds to start).
+SYNC_BELOW_S = 5.0
+#: Seconds to wait for a scheduler, and for its first worker.
+CONNECT_TIMEOUT_S = 10
+WORKER_TIMEOUT_S = 60
+
+_ARROW = {"float": pa.float64(), "int": pa.int64(), "text": pa.string()}
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """A study stopped by Ctrl-C or a signal; its finished parts are kept for ``--resume``."""
+
+    def __init__(self, done: int, total: int, parts: Path) -> None:
+        super().__init__(done, total, parts)
+        self.done, self.total, self.parts = done, total, parts
+
+
+class StudyFailed(Exception):
+    """A study that cannot go on (a batch that kills every worker it is given to)."""
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Variants computed together in one task.
+
+    Attributes
+    ----------
+    number
+        The batch's number in this run.
+    variants
+        The variants' numbers.
+    values
+        Each variant's values, one per variable (Python scalars).
+    """
+
+    number: int
+    variants: list[int]
+    values: list[tuple[Any, ...]]
+
+
+@dataclass
+class StudyRun:
+    """What :func:`run_study` did.
+
+    Attributes
+    ----------
+    study
+        The study.
+    table
+        ``study.parquet``: one row per variant, sorted by variant.
+    wheres, selected
+        The ``--where`` constraints and the rows that meet them.
+    written
+        The files written into the output folder.
+    computed, resumed
+        Variants computed in this run, and found finished in the parts folder.
+    executor, workers
+        Where the batches ran, and on how many worker threads.
+    batches
+        Batches computed in this run.
+    setup_s
+        Seconds to start (or connect to) the cluster.
+    wall_s
+        Seconds from the first batch given out to the last result.
+    compute_s
+        Seconds the workers spent computing batches (summed over workers).
+    """
+
+    study: Study
+    table: pa.Table
+    wheres: tuple[Where, ...]
+    selected: NDArray[np.bool_]
+    written: list[Path]
+    computed: int
+    resumed: int
+    executor: str
+    workers: int
+    batches: int
+    setup_s: float
+    wall_s: float
+    compute_s: float
+    worker_rss_mb: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Each worker's peak resident memory after its first batch and after its last, MB."""
+
+    @property
+    def workers_seen(self) -> set[str]:
+        """The worker processes that computed batches (``host:pid``)."""
+        return set(self.worker_rss_mb)
+
+    @property
+    def invalid(self) -> int:
+        """Variants with an error."""
+        return int(self.table.num_rows - self.table.column("error").null_count)
+
+    @property
+    def overhead_share(self) -> float:
+        """1 − compute time / worker time (worker time = workers × wall time), or NaN."""
+        if self.wall_s <= 0 or not self.computed:
+            return math.nan
+        return 1.0 - self.compute_s / (self.workers * self.wall_s)
+
+
+def column_kinds(study: Study) -> dict[str, str]:
+    """The columns of ``study.parquet``: name → ``float``, ``int`` or ``text``."""
+    return {"variant": "int", **{v.key: v.kind for v in study.variables}, **RESULT_COLUMNS,
+            "error": "text"}
+
+
+def study_schema(study: Study) -> pa.Schema:
+    """The Arrow schema of ``study.parquet`` (and of every part)."""
+    return pa.schema([pa.field(name, _ARROW[kind]) for name, kind in column_kinds(study).items()])
+
+
+def study_fingerprint(study: Study, task: StudyTask) -> str:
+    """What a study's parts depend on: machine, sweep, variables, design and code."""
+    digest = hashlib.sha256()
+    s = study.settings
+    digest.update(json.dumps({
+        "code": task.code, "machine": task.key,
+        "settings": [list(s.slew_deg), s.per_cylinder, s.support, s.payload_kg],
+        "variables": [[v.key, v.kind] for v in study.variables]}).encode())
+    for col in study.columns:
+        if col.dtype == object:
+            digest.update("\0".join(map(str, col.tolist())).encode() + b"\1")
+        else:
+            digest.update(np.ascontiguousarray(col).tobytes() + b"\1")
+    return digest.hexdigest()
+
+
+def variant_seconds(study: Study) -> float:
+    """A rough estimate of one variant's time on one core, s (for sizing batches)."""
+    configurations = len(study.settings.slew_deg) * study.settings.per_cylinder ** 3
+    return 2e-3 + 4e-7 * configurations
+
+
+def batch_size(study: Study, variants: int, workers: int) -> int:
+    """Variants per batch: about :data:`TARGET_BATCH_S` of work, at least
+    :data:`BATCHES_PER_WORKER` batches per worker, at most :data:`MAX_BATCH`."""
+    by_time = max(1, round(TARGET_BATCH_S / variant_seconds(study)))
+    by_balance = max(1, math.ceil(variants / (BATCHES_PER_WORKER * max(workers, 1))))
+    return max(1, min(by_time, by_balance, MAX_BATCH))
+
+
+def plan_batches(study: Study, todo: NDArray[np.int64], size: int) -> list[Batch]:
+    """Cut the variants ``todo`` into batches of at most ``size``, sorted by geometry."""
+    geometry = [j for j, v in enumerate(study.variables) if v.geometry]
+    if geometry and todo.size:
+        codes = [np.unique(study.columns[j][todo], return_inverse=True)[1].ravel()
+                 for j in geometry]
+        todo = todo[np.lexsort([todo, *reversed(codes)])]
+    count = math.ceil(todo.size / size) if todo.size else 0
+    batches = []
+    for k, ids in enumerate(np.array_split(todo, count) if count else []):
+        values = list(zip(*(col[ids].tolist() for col in study.columns), strict=True))
+        batches.append(Batch(k, ids.tolist(), values))
+    return batches
+
+
+# --------------------------------------------------------------------------------------
+# Executors
+
+
+class Executor(Protocol):
+    """Where batches run."""
+
+    label: str
+
+    @property
+    def workers(self) -> int:
+        """Worker threads."""
+
+    def results(self, task: StudyTask, batches: list[Batch]
+                ) -> Iterator[tuple[Batch, BatchResult]]:
+        """Each batch with its result, in the order they finish."""
+
+    def close(self) -> None:
+        """Release the workers."""
+
+
+class SyncExecutor:
+    """Batches computed one after the other in this process (Dask's synchronous case)."""
+
+    label = "this process"
+    workers = 1
+
+    def results(self, task: StudyTask, batches: list[Batch]
+                ) -> Iterator[tuple[Batch, BatchResult]]:
+        for b in batches:
+            yield b, compute_batch(task, b.variants, b.values)
+
+    def close(self) -> None:
+        pass
+
+
+class DaskExecutor:
+    """Batches as tasks of a Dask cluster, at most a few per worker in flight."""
+
+    def __init__(self, client: Any, cluster: Any, label: str) -> None:
+        self.client = client
+        self.cluster = cluster
+        self.label = label
+
+    @property
+    def workers(self) -> int:
+        return max(1, int(sum(self.client.nthreads().values())))
+
+    def results(self, task: StudyTask, batches: list[Batch]
+                ) -> Iterator[tuple[Batch, BatchResult]]:
+        from distributed import as_completed
+        from distributed.scheduler import KilledWorker
+
+        token = uuid.uuid4().hex[:10]
+        pending = iter(batches)
+        running: dict[str, tuple[Batch, Any]] = {}
+
+        def submit(b: Batch) -> Any:
+            fut = self.client.submit(compute_batch, task, b.variants, b.values,
+                                     key=f"railspectrum-study-{token}-{b.number}", pure=False,
+                                     retries=RETRIES)
+            running[fut.key] = (b, fut)
+            return fut
+
+        window = 2 * self.workers + 2
+        futures = as_completed([submit(b) for b in islice(pending, window)], loop=self.client.loop)
+        try:
+            for fut in futures:
+                b, _ = running.pop(fut.key)
+                try:
+                    result = fut.result()
+                except KilledWorker as exc:
+                    raise StudyFailed(
+                        f"a batch of {len(b.variants)} variants (from variant {b.variants[0]}) "
+                        f"ended every worker it was given to ({exc}); the finished variants "
+                        f"are kept: rerun with --resume (a smaller --batch-size, more memory "
+                        f"per worker?)") from None
+                fut.release()
+                for nxt in islice(pending, max(0, 2 * self.workers + 2 - len(running))):
+                    futures.add(submit(nxt))
+                yield b, result
+        finally:
+            if running:
+                self.client.cancel([f for _, f in running.values()], force=True)
+
+    def close(self) -> None:
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _quiet_dask() -> None:
+    for name in ("distributed", "distributed.nanny", "distributed.scheduler",
+                 "distributed.worker", "distributed.core", "distributed.comm"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def open_executor(scheduler: str | None, workers: int | None, study: Study,
+                  variants: int) -> Executor:
+    """The executor for ``scheduler``.
+
+    Parameters
+    ----------
+    scheduler
+        ``"sync"`` (this process), ``"local"`` (a local cluster), an address
+        ``tcp://HOST:PORT`` (a running Dask scheduler), or ``None``: the address in
+        ``DASK_SCHEDULER_ADDRESS`` if set, else this process for a study estimated to take
+        under :data:`SYNC_BELOW_S` seconds, else a local cluster.
+    workers
+        Worker processes of a local cluster (default: one per core).
+    study, variants
+        The study and how many variants are left (for the automatic choice).
+
+    Raises
+    ------
+    InputError
+        For a scheduler that cannot be reached, has no workers, or whose workers run other
+        railspectrum code.
+    """
+    if scheduler is None:
+        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if scheduler is None:
+        serial = variants * variant_seconds(study)
+        cores = workers or _cores()
+        scheduler = "sync" if cores < 2 or serial < SYNC_BELOW_S or variants < 2 else "local"
+    if scheduler == "sync":
+        return SyncExecutor()
+    _quiet_dask()
+    from distributed import Client
+
+    if scheduler == "local":
+        from distributed import LocalCluster
+
+        n = workers or _cores()
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None,
+                               silence_logs=logging.CRITICAL)
+        try:
+            client = Client(cluster, set_as_default=False)
+        except BaseException:
+            cluster.close()
+            raise
+        executor = DaskExecutor(client, cluster, f"a local cluster of {n} worker processes")
+        _check_workers(executor, "local")
+        return executor
+    if not re.fullmatch(r"(tcp|tls|ws|wss|inproc|ucx)://\S+", scheduler):
+        raise InputError(f"--scheduler {scheduler!r}: give sync, local or the address of a Dask "
+                         f"scheduler, tcp://HOST:PORT")
+    try:
+        client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    executor = DaskExecutor(client, None, f"the Dask cluster at {scheduler}")
+    try:
+        client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+    except (OSError, TimeoutError):
+        executor.close()
+        raise InputError(f"--scheduler {scheduler}: no worker joined within "
+                         f"{WORKER_TIMEOUT_S} s (start some: dask worker {scheduler})") from None
+    _check_workers(executor, scheduler)
+    return executor
+
+
+def _check_workers(executor: DaskExecutor, scheduler: str) -> None:
+    """Load railspectrum in every worker (so that start-up is not timed as computing) and
+    check that it is the same code as here; close the executor if not."""
+    from railspectrum.study.compute import code_fingerprint
+
+    try:
+        prints = executor.client.run(code_fingerprint)
+    except Exception as exc:
+        executor.close()
+        raise InputError(f"--scheduler {scheduler}: the workers cannot run railspectrum "
+                         f"({type(exc).__name__}: {exc}); install it on every worker") from None
+    except BaseException:
+        executor.close()
+        raise
+    wrong = sorted(w for w, fp in prints.items() if fp != code_fingerprint())
+    if wrong:
+        executor.close()
+        raise InputError(f"--scheduler {scheduler}: the workers {', '.join(wrong)} run other "
+                         f"railspectrum code than this process (another version, or another "
+                         f"numpy); install the same on every worker")
+
+
+# --------------------------------------------------------------------------------------
+# The study
+
+
+def _rows(study: Study, batch: Batch, result: BatchResult) -> dict[str, list[Any]]:
+    rows: dict[str, list[Any]] = {"variant": result.rows["variant"]}
+    assert rows["variant"] == batch.variants
+    for j, var in enumerate(study.variables):
+        rows[var.key] = [v[j] for v in batch.values]
+    for name in (*RESULT_COLUMNS, "error"):
+        rows[name] = result.rows[name]
+    return rows
+
+
+def run_study(
+    study: Study,
+    out_dir: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    where: tuple[str, ...] | list[str] = (),
+    batch: int | None = None,
+    report: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+    on_start: Callable[[str, int], None] | None = None,
+) -> StudyRun:
+    """Run a study and write ``study.parquet``, ``study.nc`` and ``study.html``.
+
+    Parameters
+    ----------
+    study
+        The study (:func:`railspectrum.study.load_study`).
+    out_dir
+        The output folder; the parts of an unfinished study live beside it, in
+        ``DIR.parts`` (:func:`~railspectrum.study.parts.parts_folder`).
+    scheduler, workers
+        Where to run (:func:`open_executor`).
+    resume
+        Continue an interrupted study from its parts (without it, finding them is an
+        error).
+    where
+        Constraints ``COLUMN OP NUMBER`` (:mod:`railspectrum.study.where`): the report lists
+        the variants that meet them all.
+    batch
+        Variants per task (default: :func:`batch_size`).
+    report
+        Write ``study.html`` (the pictures take a few seconds).
+    progress
+        Called with (variants done, variants in all) at the start and after each batch.
+    on_start
+        Called with the executor's description and its worker threads, once it is up.
+
+    Returns
+    -------
+    StudyRun
+
+    Raises
+    ------
+    StudyInterrupted
+        On Ctrl-C (or a signal turned into :class:`KeyboardInterrupt`): the finished
+        variants stay in the parts folder.
+    StudyFailed
+        If a batch ends every worker it is given to.
+    InputError
+        For bad constraints, a scheduler that cannot be used, or parts of another study.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "exists and is not a folder", str(out))
+    kinds = column_kinds(study)
+    wheres = parse_where(where, kinds)
+    task = StudyTask.of(study.machine, study.settings, study.variables)
+    store = PartStore(parts_folder(out), study_fingerprint(study, task), study_schema(study),
+                      resume=resume)
+    total = study.size
+    done = store.done()
+    todo = np.setdiff1d(np.arange(total, dtype=np.int64), done)
+    run = StudyRun(study, pa.table({}), wheres, np.zeros(0, dtype=bool), [], 0,
+                   int(done.size), "", 0, 0, 0.0, 0.0, 0.0)
+    if progress is not None:
+        progress(int(done.size), total)
+    try:
+        _compute(study, task, store, todo, run, scheduler, workers, batch, progress, on_start)
+    except BaseException:
+        if not store.parts():
+            store.remove()
+        raise
+    from railspectrum.study.output import write_outputs
+
+    run.table = store.assemble(total)
+    run.selected = select(run.table, wheres)
+    with StagedOutput(out) as stage:
+        write_outputs(study, run.table, wheres, run.selected, stage.stage, report=report)
+        run.written = stage.commit()
+    store.remove()
+    return run
+
+
+def _compute(study: Study, task: StudyTask, store: PartStore, todo: NDArray[np.int64],
+             run: StudyRun, scheduler: str | None, workers: int | None, batch: int | None,
+             progress: Callable[[int, int], None] | None,
+             on_start: Callable[[str, int], None] | None) -> None:
+    """Compute the variants ``todo`` into parts, updating ``run``."""
+    total = study.size
+    if todo.size:
+        t0 = time.perf_counter()
+        try:
+            executor = open_executor(scheduler, workers, study, int(todo.size))
+        except KeyboardInterrupt:
+            raise StudyInterrupted(run.resumed, total, store.folder) from None
+        try:
+            run.setup_s = time.perf_counter() - t0
+            run.executor, run.workers = executor.label, executor.workers
+            if on_start is not None:
+                on_start(run.executor, run.workers)
+            batches = plan_batches(study, todo, batch or batch_size(study, int(todo.size),
+                                                                     run.workers))
+            t1 = time.perf_counter()
+            for b, result in executor.results(task, batches):
+                store.write(_rows(study, b, result))
+                run.computed += len(b.variants)
+                run.batches += 1
+                run.compute_s += result.compute_s
+                first = run.worker_rss_mb.get(result.worker, (result.peak_rss_mb,))[0]
+                run.worker_rss_mb[result.worker] = (first, result.peak_rss_mb)
+                if progress is not None:
+                    progress(run.resumed + run.computed, total)
+            run.wall_s = time.perf_counter() - t1
+        except KeyboardInterrupt:
+            raise StudyInterrupted(run.resumed + run.computed, total, store.folder) from None
+        finally:
+            executor.close()

@@ -1,0 +1,108 @@
+"""The files of a study: ``study.parquet``, ``study.nc`` and ``study.html``.
+
+* ``study.parquet`` — one row per variant, sorted by variant: ``variant``, one column per
+  variable (its key text as the name), the headline results
+  (:data:`~railspectrum.study.compute.RESULT_COLUMNS`) and ``error``;
+* ``study.nc`` — the same as an :class:`xarray.Dataset` (netCDF3, written with xarray's
+  scipy engine): for a grid design one dimension per variable, its levels as the
+  coordinate, each result an array over them; for the other designs one dimension
+  ``variant``, the variables as coordinates along it. Text results are text (empty where
+  null), numbers float64 with NaN where null;
+* ``study.html`` — :mod:`railspectrum.study.report`.
+
+The same rows give the same bytes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from numpy.typing import NDArray
+
+from railspectrum._version import __version__
+from railspectrum.study.spec import Study
+from railspectrum.study.where import Where
+
+__all__ = ["study_dataset", "write_outputs"]
+
+
+def _array(table: pa.Table, name: str, kind: str) -> NDArray[Any]:
+    col = table.column(name)
+    if kind == "text":
+        return np.asarray(["" if v is None else v for v in col.to_pylist()], dtype=object)
+    if kind == "int" and col.null_count == 0:
+        return np.asarray(col.to_numpy(), dtype=np.int64)
+    return np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+
+
+def study_dataset(study: Study, table: pa.Table) -> Any:
+    """The rows of ``study.parquet`` as an :class:`xarray.Dataset` (see the module)."""
+    import xarray as xr
+
+    from railspectrum.study.execute import column_kinds
+
+    kinds = column_kinds(study)
+    results = [c for c in kinds if c not in {v.key for v in study.variables}]
+    s = study.settings
+    m = study.machine
+    attrs: dict[str, Any] = {
+        "title": f"railspectrum study of {m.name}",
+        "program": f"railspectrum {__version__}",
+        "machine": m.name, "machine_file": m.source_label, "machine_sha256": m.sha256,
+        "study_file": study.label, "study_sha256": study.sha256, "design": study.kind,
+        "slew_deg": study.slew_text, "positions_asked": study.positions,
+        "strokes_per_cylinder": s.per_cylinder, "support_model": s.support,
+        "variants": study.size,
+    }
+    if s.payload_kg is not None:
+        attrs["payload_kg"] = s.payload_kg
+    if study.levels is not None:
+        dims = tuple(v.key for v in study.variables)
+        shape = tuple(len(lv) for lv in study.levels)
+        coords = {v.key: (v.key, np.asarray(lv, dtype=object if v.kind == "text" else None))
+                  for v, lv in zip(study.variables, study.levels, strict=True)}
+        data: dict[str, Any] = {c: (dims, _array(table, c, kinds[c]).reshape(shape))
+                                for c in results}
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+    coords = {"variant": ("variant", _array(table, "variant", "int"))}
+    for v in study.variables:
+        coords[v.key] = ("variant", _array(table, v.key, v.kind))
+    data = {c: ("variant", _array(table, c, kinds[c])) for c in results if c != "variant"}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def write_outputs(study: Study, table: pa.Table, wheres: tuple[Where, ...],
+                  selected: NDArray[np.bool_], folder: Path, *, report: bool = True
+                  ) -> list[Path]:
+    """Write ``study.parquet``, ``study.nc`` and ``study.html`` into ``folder``.
+
+    Parameters
+    ----------
+    study
+        The study.
+    table
+        Its rows, sorted by variant (:meth:`~railspectrum.study.parts.PartStore.assemble`).
+    wheres, selected
+        The ``--where`` constraints and the rows that meet them.
+    folder
+        Where to write (a staging folder).
+    report
+        Also ``study.html``.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    from railspectrum.study.report import study_html
+
+    paths = [folder / "study.parquet", folder / "study.nc"]
+    pq.write_table(table, paths[0], compression="zstd")
+    study_dataset(study, table).to_netcdf(paths[1], engine="scipy")
+    if report:
+        paths.append(folder / "study.html")
+        paths[2].write_text(study_html(study, table, wheres, selected), encoding="utf-8")
+    return paths
