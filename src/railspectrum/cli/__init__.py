@@ -463,6 +463,11 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
     console.print("machine check passed")
 
 
+from railspectrum.cli.study import study as _study  # noqa: E402  (issue 12; redone at merge)
+
+cli.add_command(_study)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``railspectrum`` command."""
     debug = os.environ.get("RAILSPECTRUM_DEBUG") == "1"
