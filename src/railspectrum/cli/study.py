@@ -121,9 +121,11 @@ def study(study_file: Path, out_dir: Path, scheduler: str | None, workers: int |
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
 
-        def on_start(label: str, threads: int) -> None:
+        def on_start(label: str, threads: int, todo: int) -> None:
             if not quiet:
-                bar.console.print(f"computing {spec.size} variants on {label}")
+                of, before = ("", "") if todo == spec.size else \
+                    (f" of {spec.size}", f" ({spec.size - todo} finished before)")
+                bar.console.print(f"computing {todo}{of} variants {label}{before}")
 
         try:
             run = run_study(spec, out_dir, scheduler=scheduler, workers=workers, resume=resume,
@@ -150,7 +152,7 @@ def study(study_file: Path, out_dir: Path, scheduler: str | None, workers: int |
         rate = run.computed / run.wall_s if run.wall_s > 0 else float("inf")
         share = run.overhead_share
         busy = "" if share != share else f"; {100 * (1 - share):.0f} % of worker time computing"
-        out.print(f"  computed {run.computed} on {run.executor} in {run.wall_s:.1f} s "
+        out.print(f"  computed {run.computed} {run.executor} in {run.wall_s:.1f} s "
                   f"({rate:.1f} variants/s{busy})"
                   + (f"; {run.resumed} finished before" if run.resumed else ""))
     else:

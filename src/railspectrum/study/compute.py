@@ -23,6 +23,7 @@ import math
 import os
 import socket
 import sys
+import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -79,6 +80,7 @@ RESULT_COLUMNS: dict[str, str] = {
 #: positions.
 POSE_CACHE_SIZE = 8
 _POSES: OrderedDict[tuple[Any, ...], tuple[ArmPose, int]] = OrderedDict()
+_POSES_LOCK = threading.Lock()
 _CODE: list[str] = []
 
 
@@ -164,19 +166,21 @@ def _pose(task: StudyTask, machine: Machine, settings: SweepSettings,
           values: tuple[Any, ...]) -> tuple[ArmPose, int]:
     geometry = tuple(v for var, v in zip(task.variables, values, strict=True) if var.geometry)
     key = (task.key, settings.per_cylinder, geometry)
-    hit = _POSES.get(key)
-    if hit is not None:
-        _POSES.move_to_end(key)
-        return hit
+    with _POSES_LOCK:  # a worker may run batches in several threads
+        hit = _POSES.get(key)
+        if hit is not None:
+            _POSES.move_to_end(key)
+            return hit
     pose, grid = working_positions(machine, settings.per_cylinder)
     for arrays in (pose.u, pose.v):
         for a in arrays.values():
             a.flags.writeable = False
     for a in (pose.strokes_mm, pose.theta_rad, pose.phi_rad):
         a.flags.writeable = False
-    _POSES[key] = (pose, grid)
-    if len(_POSES) > POSE_CACHE_SIZE:
-        _POSES.popitem(last=False)
+    with _POSES_LOCK:
+        _POSES[key] = (pose, grid)
+        if len(_POSES) > POSE_CACHE_SIZE:
+            _POSES.popitem(last=False)
     return pose, grid
 
 

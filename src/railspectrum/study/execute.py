@@ -72,6 +72,8 @@ TARGET_BATCH_S = 1.0
 BATCHES_PER_WORKER = 4
 #: Largest batch, variants.
 MAX_BATCH = 1000
+#: Parts (one per batch) a study aims to stay under: a larger study gets larger batches.
+MAX_PARTS = 5000
 #: A study estimated to take less than this in one process runs in it, s (a local
 #: cluster takes a few seconds to start).
 SYNC_BELOW_S = 5.0
@@ -209,26 +211,32 @@ def variant_seconds(study: Study) -> float:
 
 
 def batch_size(study: Study, variants: int, workers: int) -> int:
-    """Variants per batch: about :data:`TARGET_BATCH_S` of work, at least
-    :data:`BATCHES_PER_WORKER` batches per worker, at most :data:`MAX_BATCH`."""
+    """Variants per batch: about :data:`TARGET_BATCH_S` of work and at least
+    :data:`BATCHES_PER_WORKER` batches per worker, but no more than :data:`MAX_PARTS`
+    batches in all; at most :data:`MAX_BATCH` variants."""
     by_time = max(1, round(TARGET_BATCH_S / variant_seconds(study)))
     by_balance = max(1, math.ceil(variants / (BATCHES_PER_WORKER * max(workers, 1))))
-    return max(1, min(by_time, by_balance, MAX_BATCH))
+    by_parts = math.ceil(variants / MAX_PARTS)
+    return max(1, min(max(min(by_time, by_balance), by_parts), MAX_BATCH))
 
 
-def plan_batches(study: Study, todo: NDArray[np.int64], size: int) -> list[Batch]:
-    """Cut the variants ``todo`` into batches of at most ``size``, sorted by geometry."""
+def plan_batches(study: Study, todo: NDArray[np.int64], size: int) -> list[NDArray[np.int64]]:
+    """Cut the variants ``todo`` into batches of at most ``size`` (nearly equal), sorted by
+    geometry so that variants sharing their poses share a batch; each as variant numbers."""
     geometry = [j for j, v in enumerate(study.variables) if v.geometry]
     if geometry and todo.size:
         codes = [np.unique(study.columns[j][todo], return_inverse=True)[1].ravel()
                  for j in geometry]
         todo = todo[np.lexsort([todo, *reversed(codes)])]
     count = math.ceil(todo.size / size) if todo.size else 0
-    batches = []
-    for k, ids in enumerate(np.array_split(todo, count) if count else []):
+    return list(np.array_split(todo, count)) if count else []
+
+
+def _batches(study: Study, plan: list[NDArray[np.int64]]) -> Iterator[Batch]:
+    """The batches of a plan, their values made only when they are given out."""
+    for k, ids in enumerate(plan):
         values = list(zip(*(col[ids].tolist() for col in study.columns), strict=True))
-        batches.append(Batch(k, ids.tolist(), values))
-    return batches
+        yield Batch(k, ids.tolist(), values)
 
 
 # --------------------------------------------------------------------------------------
@@ -244,7 +252,7 @@ class Executor(Protocol):
     def workers(self) -> int:
         """Worker threads."""
 
-    def results(self, task: StudyTask, batches: list[Batch]
+    def results(self, task: StudyTask, batches: Iterator[Batch]
                 ) -> Iterator[tuple[Batch, BatchResult]]:
         """Each batch with its result, in the order they finish."""
 
@@ -255,10 +263,10 @@ class Executor(Protocol):
 class SyncExecutor:
     """Batches computed one after the other in this process (Dask's synchronous case)."""
 
-    label = "this process"
+    label = "in this process"
     workers = 1
 
-    def results(self, task: StudyTask, batches: list[Batch]
+    def results(self, task: StudyTask, batches: Iterator[Batch]
                 ) -> Iterator[tuple[Batch, BatchResult]]:
         for b in batches:
             yield b, compute_batch(task, b.variants, b.values)
@@ -274,18 +282,27 @@ class DaskExecutor:
         self.client = client
         self.cluster = cluster
         self.label = label
+        self._threads, self._asked = 1, -math.inf
 
     @property
     def workers(self) -> int:
         return max(1, int(sum(self.client.nthreads().values())))
 
-    def results(self, task: StudyTask, batches: list[Batch]
+    def _window(self) -> int:
+        """Batches in flight: two per worker thread and two more (asked every 2 s, so that
+        workers that join or leave are seen)."""
+        now = time.monotonic()
+        if now - self._asked >= 2.0:
+            self._threads, self._asked = self.workers, now
+        return 2 * self._threads + 2
+
+    def results(self, task: StudyTask, batches: Iterator[Batch]
                 ) -> Iterator[tuple[Batch, BatchResult]]:
         from distributed import as_completed
         from distributed.scheduler import KilledWorker
 
         token = uuid.uuid4().hex[:10]
-        pending = iter(batches)
+        pending = batches
         running: dict[str, tuple[Batch, Any]] = {}
 
         def submit(b: Batch) -> Any:
@@ -295,7 +312,7 @@ class DaskExecutor:
             running[fut.key] = (b, fut)
             return fut
 
-        window = 2 * self.workers + 2
+        window = self._window()
         futures = as_completed([submit(b) for b in islice(pending, window)], loop=self.client.loop)
         try:
             for fut in futures:
@@ -309,7 +326,7 @@ class DaskExecutor:
                         f"are kept: rerun with --resume (a smaller --batch-size, more memory "
                         f"per worker?)") from None
                 fut.release()
-                for nxt in islice(pending, max(0, 2 * self.workers + 2 - len(running))):
+                for nxt in islice(pending, max(0, self._window() - len(running))):
                     futures.add(submit(nxt))
                 yield b, result
         finally:
@@ -382,7 +399,7 @@ def open_executor(scheduler: str | None, workers: int | None, study: Study,
         except BaseException:
             cluster.close()
             raise
-        executor = DaskExecutor(client, cluster, f"a local cluster of {n} worker processes")
+        executor = DaskExecutor(client, cluster, f"on a local cluster of {n} worker processes")
         _check_workers(executor, "local")
         return executor
     if not re.fullmatch(r"(tcp|tls|ws|wss|inproc|ucx)://\S+", scheduler):
@@ -392,7 +409,7 @@ def open_executor(scheduler: str | None, workers: int | None, study: Study,
         client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s", set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
-    executor = DaskExecutor(client, None, f"the Dask cluster at {scheduler}")
+    executor = DaskExecutor(client, None, f"on the Dask cluster at {scheduler}")
     try:
         client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
     except (OSError, TimeoutError):
@@ -450,7 +467,7 @@ def run_study(
     batch: int | None = None,
     report: bool = True,
     progress: Callable[[int, int], None] | None = None,
-    on_start: Callable[[str, int], None] | None = None,
+    on_start: Callable[[str, int, int], None] | None = None,
 ) -> StudyRun:
     """Run a study and write ``study.parquet``, ``study.nc`` and ``study.html``.
 
@@ -476,7 +493,8 @@ def run_study(
     progress
         Called with (variants done, variants in all) at the start and after each batch.
     on_start
-        Called with the executor's description and its worker threads, once it is up.
+        Called with the executor's description, its worker threads and the variants to
+        compute, once it is up.
 
     Returns
     -------
@@ -527,7 +545,7 @@ def run_study(
 def _compute(study: Study, task: StudyTask, store: PartStore, todo: NDArray[np.int64],
              run: StudyRun, scheduler: str | None, workers: int | None, batch: int | None,
              progress: Callable[[int, int], None] | None,
-             on_start: Callable[[str, int], None] | None) -> None:
+             on_start: Callable[[str, int, int], None] | None) -> None:
     """Compute the variants ``todo`` into parts, updating ``run``."""
     total = study.size
     if todo.size:
@@ -540,11 +558,11 @@ def _compute(study: Study, task: StudyTask, store: PartStore, todo: NDArray[np.i
             run.setup_s = time.perf_counter() - t0
             run.executor, run.workers = executor.label, executor.workers
             if on_start is not None:
-                on_start(run.executor, run.workers)
-            batches = plan_batches(study, todo, batch or batch_size(study, int(todo.size),
-                                                                     run.workers))
+                on_start(run.executor, run.workers, int(todo.size))
+            plan = plan_batches(study, todo, batch or batch_size(study, int(todo.size),
+                                                                  run.workers))
             t1 = time.perf_counter()
-            for b, result in executor.results(task, batches):
+            for b, result in executor.results(task, _batches(study, plan)):
                 store.write(_rows(study, b, result))
                 run.computed += len(b.variants)
                 run.batches += 1
