@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 from railspectrum.errors import InputError
 from railspectrum.io import StagedOutput
 from railspectrum.study.compute import RESULT_COLUMNS, BatchResult, StudyTask, compute_batch
+from railspectrum.study.output import column_kinds, study_schema, write_outputs
 from railspectrum.study.parts import PartStore, parts_folder
 from railspectrum.study.spec import Study
 from railspectrum.study.where import Where, parse_where, select
@@ -80,8 +81,6 @@ SYNC_BELOW_S = 5.0
 #: Seconds to wait for a scheduler, and for its first worker.
 CONNECT_TIMEOUT_S = 10
 WORKER_TIMEOUT_S = 60
-
-_ARROW = {"float": pa.float64(), "int": pa.int64(), "text": pa.string()}
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -175,17 +174,6 @@ class StudyRun:
         if self.wall_s <= 0 or not self.computed:
             return math.nan
         return 1.0 - self.compute_s / (self.workers * self.wall_s)
-
-
-def column_kinds(study: Study) -> dict[str, str]:
-    """The columns of ``study.parquet``: name → ``float``, ``int`` or ``text``."""
-    return {"variant": "int", **{v.key: v.kind for v in study.variables}, **RESULT_COLUMNS,
-            "error": "text"}
-
-
-def study_schema(study: Study) -> pa.Schema:
-    """The Arrow schema of ``study.parquet`` (and of every part)."""
-    return pa.schema([pa.field(name, _ARROW[kind]) for name, kind in column_kinds(study).items()])
 
 
 def study_fingerprint(study: Study, task: StudyTask) -> str:
@@ -531,8 +519,6 @@ def run_study(
         if not store.parts():
             store.remove()
         raise
-    from railspectrum.study.output import write_outputs
-
     run.table = store.assemble(total)
     run.selected = select(run.table, wheres)
     with StagedOutput(out) as stage:

@@ -24,10 +24,25 @@ import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from railspectrum._version import __version__
+from railspectrum.study.compute import RESULT_COLUMNS
 from railspectrum.study.spec import Study
 from railspectrum.study.where import Where
 
-__all__ = ["study_dataset", "write_outputs"]
+__all__ = ["column_kinds", "study_dataset", "study_schema", "write_outputs"]
+
+
+_ARROW = {"float": pa.float64(), "int": pa.int64(), "text": pa.string()}
+
+
+def column_kinds(study: Study) -> dict[str, str]:
+    """The columns of ``study.parquet``: name → ``float``, ``int`` or ``text``."""
+    return {"variant": "int", **{v.key: v.kind for v in study.variables}, **RESULT_COLUMNS,
+            "error": "text"}
+
+
+def study_schema(study: Study) -> pa.Schema:
+    """The Arrow schema of ``study.parquet`` (and of every part)."""
+    return pa.schema([pa.field(name, _ARROW[kind]) for name, kind in column_kinds(study).items()])
 
 
 def _array(table: pa.Table, name: str, kind: str) -> NDArray[Any]:
@@ -42,8 +57,6 @@ def _array(table: pa.Table, name: str, kind: str) -> NDArray[Any]:
 def study_dataset(study: Study, table: pa.Table) -> Any:
     """The rows of ``study.parquet`` as an :class:`xarray.Dataset` (see the module)."""
     import xarray as xr
-
-    from railspectrum.study.execute import column_kinds
 
     kinds = column_kinds(study)
     results = [c for c in kinds if c not in {v.key for v in study.variables}]
