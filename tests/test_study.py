@@ -567,9 +567,10 @@ def dask_cluster(tmp_path: Path) -> Iterator[tuple[str, list[subprocess.Popen[st
 
 @pytest.mark.slow
 def test_dask_scheduler_and_workers(tmp_path: Path, medium: tuple[Path, bytes],
-                                    dask_cluster: tuple[str, list[subprocess.Popen[str]]]
-                                    ) -> None:
-    """Through --scheduler, with one worker killed mid-study: same bytes."""
+                                    dask_cluster: tuple[str, list[subprocess.Popen[str]]],
+                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """Through --scheduler, with one worker killed mid-study: same bytes; and through
+    DASK_SCHEDULER_ADDRESS."""
     study_file, reference = medium
     address, procs = dask_cluster
     out = tmp_path / "out"
@@ -586,3 +587,12 @@ def test_dask_scheduler_and_workers(tmp_path: Path, medium: tuple[Path, bytes],
     assert proc.returncode == 0, err
     assert f"computed 48 on the Dask cluster at {address}" in stdout
     assert (out / "study.parquet").read_bytes() == reference
+    small = load_study(write_study(tmp_path, '"platform.mass_kg" = [7000, 8600]\n'
+                                   '"payload_kg" = [0, 1000]\n', name="small.toml"))
+    here = run_study(small, tmp_path / "here", scheduler="sync", report=False)
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", address)
+    there = run_study(small, tmp_path / "there", report=False)
+    assert here.executor == "in this process"
+    assert there.executor == f"on the Dask cluster at {address}" and there.workers == 1
+    assert (tmp_path / "there" / "study.parquet").read_bytes() == \
+        (tmp_path / "here" / "study.parquet").read_bytes()

@@ -509,8 +509,10 @@ def run_study(
     total = study.size
     done = store.done()
     todo = np.setdiff1d(np.arange(total, dtype=np.int64), done)
-    run = StudyRun(study, pa.table({}), wheres, np.zeros(0, dtype=bool), [], 0,
-                   int(done.size), "", 0, 0, 0.0, 0.0, 0.0)
+    run = StudyRun(study=study, table=pa.table({}), wheres=wheres,
+                   selected=np.zeros(0, dtype=bool), written=[], computed=0,
+                   resumed=int(done.size), executor="", workers=0, batches=0, setup_s=0.0,
+                   wall_s=0.0, compute_s=0.0)
     if progress is not None:
         progress(int(done.size), total)
     try:
@@ -519,11 +521,14 @@ def run_study(
         if not store.parts():
             store.remove()
         raise
-    run.table = store.assemble(total)
-    run.selected = select(run.table, wheres)
-    with StagedOutput(out) as stage:
-        write_outputs(study, run.table, wheres, run.selected, stage.stage, report=report)
-        run.written = stage.commit()
+    try:
+        run.table = store.assemble(total)
+        run.selected = select(run.table, wheres)
+        with StagedOutput(out) as stage:
+            write_outputs(study, run.table, wheres, run.selected, stage.stage, report=report)
+            run.written = stage.commit()
+    except KeyboardInterrupt:  # every variant is done: --resume only writes the files
+        raise StudyInterrupted(total, total, store.folder) from None
     store.remove()
     return run
 

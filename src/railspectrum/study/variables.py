@@ -41,9 +41,11 @@ from railspectrum.sweep import SweepSettings
 __all__ = [
     "CONDITIONS",
     "Condition",
+    "KeyProblem",
     "ValueKind",
     "Variable",
     "machine_keys",
+    "quote_key",
     "resolve_variable",
     "variant_inputs",
 ]
@@ -181,10 +183,6 @@ class Variable:
 
 class KeyProblem(ValueError):
     """A variable key that is not a key of the machine file nor a condition."""
-
-
-def _quote(key: str) -> str:
-    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else f'"{key}"'
 
 
 def _kinds(annotation: Any) -> set[str]:
@@ -388,4 +386,4 @@ def variant_inputs(
 
 def quote_key(key: str) -> str:
     """A variable key as it is written in ``[variables]`` (quoted where TOML needs it)."""
-    return _quote(key)
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else f'"{key}"'
