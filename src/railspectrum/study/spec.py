@@ -26,6 +26,7 @@ variant when it is computed (an impossible one is recorded with its reason).
 from __future__ import annotations
 
 import hashlib
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -175,8 +176,9 @@ def _sweep(raw: dict[str, Any], problems: list[tuple[str, str]]
         problems.append(("sweep.support", f"must be one of {', '.join(SUPPORT_MODELS)}, "
                          f"got {support!r}"))
     payload = sweep.get("payload")
-    if payload is not None and not (_is_number(payload) and payload >= 0):
-        problems.append(("sweep.payload", f"must be a number ≥ 0 kg, got {payload!r}"))
+    if payload is not None and not (_is_number(payload) and math.isfinite(payload)
+                                    and payload >= 0):
+        problems.append(("sweep.payload", f"must be a finite number ≥ 0 kg, got {payload!r}"))
         payload = None
     if slews is None or not positions or support not in SUPPORT_MODELS:
         return None, str(slew_text), int(positions)
