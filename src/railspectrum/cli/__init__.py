@@ -133,6 +133,11 @@ def _print(line: str) -> None:
     err_console.print(line, markup=False, emoji=False, highlight=False, soft_wrap=True)
 
 
+from railspectrum.cli.study import study as _study  # noqa: E402  (issue 12; redone at merge)
+
+cli.add_command(_study)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``railspectrum`` command: run it and return its exit status.
 
