@@ -6,7 +6,8 @@ functions), and the graph is checked:
 * no circle, through any number of modules;
 * ``io`` imports nothing of railspectrum's but itself;
 * the computing modules never import ``io``, ``render``, ``run`` or ``cli``;
-* ``render`` never imports ``run`` or ``cli``; ``run`` never imports ``cli``.
+* ``render`` never imports ``run``, ``study`` or ``cli``; ``run`` and ``study`` (a study
+  across machines, at the level of a run) never import ``cli``.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def _layer(module: str) -> str:
         return "api"
     if parts[1] == "__main__":
         return "cli"
-    return parts[1] if parts[1] in ("io", "render", "run", "cli") else "compute"
+    return parts[1] if parts[1] in ("io", "render", "run", "study", "cli") else "compute"
 
 
 def test_no_import_circle() -> None:
@@ -80,7 +81,8 @@ def test_layers_import_one_way() -> None:
         "compute": {"compute"},
         "render": {"compute", "io", "render"},
         "run": {"compute", "io", "render"},
-        "cli": {"compute", "io", "render", "run", "cli", "api"},
+        "study": {"compute", "io", "render", "study"},
+        "cli": {"compute", "io", "render", "run", "study", "cli", "api"},
         "api": {"compute"},
     }
     wrong = [f"{a} ({_layer(a)}) imports {b} ({_layer(b)})"

@@ -3,7 +3,8 @@
 This module holds the command group, :func:`main` and how each failure ends
 (:mod:`railspectrum.errors`); the commands are in :mod:`~railspectrum.cli.run`,
 :mod:`~railspectrum.cli.point` (``point``, ``draw``), :mod:`~railspectrum.cli.chart` and
-:mod:`~railspectrum.cli.check` (``machines``, ``check``), the option types in
+:mod:`~railspectrum.cli.check` (``machines``, ``check``), :mod:`~railspectrum.cli.study`
+(``study``), the option types in
 :mod:`~railspectrum.cli.params`, what they share in :mod:`~railspectrum.cli.common`.
 
 Every failure ends in one line on standard error and an exit status
@@ -38,6 +39,7 @@ from railspectrum.cli import chart as _chart
 from railspectrum.cli import check as _check
 from railspectrum.cli import point as _point
 from railspectrum.cli import run as _run
+from railspectrum.cli import study as _study
 from railspectrum.cli.common import err_console
 from railspectrum.errors import CheckFailed, ExitStatus, InputError, MachineFileError
 
@@ -75,7 +77,7 @@ def cli() -> None:
 
 
 for _command in (_check.machines, _run.run, _point.point, _chart.chart, _point.draw,
-                 _check.check):
+                 _check.check, _study.study):
     cli.add_command(_command)
 
 
@@ -132,10 +134,6 @@ def _error_line(message: str) -> str:
 def _print(line: str) -> None:
     err_console.print(line, markup=False, emoji=False, highlight=False, soft_wrap=True)
 
-
-from railspectrum.cli.study import study as _study  # noqa: E402  (issue 12; redone at merge)
-
-cli.add_command(_study)
 
 
 def main(argv: list[str] | None = None) -> int:

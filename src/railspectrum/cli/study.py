@@ -22,6 +22,8 @@ from typing import Any
 
 import click
 
+from railspectrum.errors import ExitStatus
+
 __all__ = ["study"]
 
 
@@ -108,7 +110,7 @@ def study(study_file: Path, out_dir: Path, scheduler: str | None, workers: int |
     if missing:
         _err(f"railspectrum study needs {', '.join(missing)}: pip install "
              f"'railspectrum[study]'")
-        raise SystemExit(1)
+        raise SystemExit(ExitStatus.FAILED)
     spec = load_study(study_file)
     started = time.perf_counter()
     with Progress(TextColumn("study"), BarColumn(), MofNCompleteColumn(),
@@ -135,11 +137,12 @@ def study(study_file: Path, out_dir: Path, scheduler: str | None, workers: int |
             bar.stop()
             _err(f"interrupted: {exc.done} of {exc.total} variants done, kept in {exc.parts}; "
                  f"rerun with --resume to continue")
-            raise SystemExit(128 + (signals[0] if signals else signal.SIGINT)) from None
+            raise SystemExit(ExitStatus.interrupted(signals[0] if signals else signal.SIGINT)) \
+                from None
         except StudyFailed as exc:
             bar.stop()
             _err(str(exc))
-            raise SystemExit(1) from None
+            raise SystemExit(ExitStatus.FAILED) from None
     if quiet:
         return
     total_s = time.perf_counter() - started
