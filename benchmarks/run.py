@@ -1,0 +1,85 @@
+"""Benchmark of the whole command line, as a user waits for it (issue 11).
+
+    python benchmarks/run.py [--repeat 5] [--baseline REV]
+
+Times ``railspectrum run`` as a fresh process, best and median of ``--repeat`` runs, for
+
+* the default run with every picture (target ≤ 2.5 s wall on a quiet 2-core machine);
+* ``run --no-figures`` (target ≤ 0.5 s);
+* the fine sweep ``run --no-figures --slew 0:90:1 --positions 68921`` (target ≤ 3 s);
+
+and prints each figure against its target. With ``--baseline REV`` the same runs are timed
+for the package as it was at git revision ``REV`` (checked out into a temporary work tree
+and put first on ``PYTHONPATH``), alternating with the current tree, so that both are
+measured under the same load. Wall time: run it on a quiet machine, and read the load
+average it prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+RUNS = {
+    "default run, every picture": ([], 2.5),
+    "run --no-figures": (["--no-figures"], 0.5),
+    "fine sweep, --no-figures": (["--no-figures", "--slew", "0:90:1", "--positions", "68921"],
+                                 3.0),
+}
+
+
+def _time_once(src: Path, args: list[str]) -> float:
+    env = dict(os.environ, PYTHONPATH=str(src))
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "railspectrum", "run", "--quiet", "--out",
+                        str(Path(out) / "o"), *args], env=env, check=True)
+        return time.perf_counter() - t0
+
+
+def _baseline_tree(rev: str, into: Path) -> Path:
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(into), rev],
+                   check=True, capture_output=True)
+    return into / "src"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--baseline", default=None, help="git revision to compare with")
+    args = parser.parse_args()
+    trees = {"now": ROOT / "src"}
+    tmp = Path(tempfile.mkdtemp(prefix="railspectrum-bench-"))
+    try:
+        if args.baseline:
+            trees = {f"at {args.baseline}": _baseline_tree(args.baseline, tmp / "base"),
+                     **trees}
+        print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
+              f"{args.repeat} runs each, alternating")
+        for name, (extra, target) in RUNS.items():
+            times: dict[str, list[float]] = {k: [] for k in trees}
+            for _ in range(args.repeat):
+                for label, src in trees.items():
+                    times[label].append(_time_once(src, extra))
+            for label, ts in times.items():
+                best, median = min(ts), statistics.median(ts)
+                verdict = "meets" if best <= target else "misses"
+                print(f"{name:<28} {label:<14} best {best:6.2f} s  median {median:6.2f} s  "
+                      f"(target ≤ {target:g} s: {verdict})")
+        print(f"load average {os.getloadavg()[0]:.2f} at the end")
+    finally:
+        if args.baseline:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                            str(tmp / "base")], capture_output=True)
+
+
+if __name__ == "__main__":
+    main()
