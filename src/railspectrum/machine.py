@@ -6,12 +6,18 @@ validates it in two stages:
 
 1. structure and single values (pydantic): unknown keys, missing keys, wrong types, and
    values a machine cannot have (negative masses, efficiencies above 1, factors below 1);
-2. relations between values (:func:`_relation_errors`): a rod not thinner than its bore,
+2. plausibility (:data:`PLAUSIBLE`): every length, coordinate, mass, count, pressure and
+   factor within bounds no railroad excavator comes near (a link of 1e300 mm or 1e-300 mm,
+   99999999999999999999 cylinders), so that every number the model computes is finite;
+3. relations between values (:func:`_relation_errors`): a rod not thinner than its bore,
    a stroke whose ends the cylinder's pins cannot reach, a dead centre inside a stroke,
    a return pressure that leaves no push force.
 
-Every problem is reported as ``FILE: KEY: REASON``; all of a file's problems are reported
-together, one line each (:class:`MachineFileError`).
+Every problem is reported as ``FILE: KEY: REASON``; a file's problems are reported
+together, one line each, at most :data:`MAX_PROBLEMS` of them and then how many more
+(:class:`MachineFileError`). Only a regular file of at most :data:`MAX_FILE_BYTES` is read
+as a machine (a FIFO or a device is refused without reading it); UTF-8, with or without a
+byte-order mark.
 
 Units are in the key names: mm, kg, MPa. Frames follow ``docs/model.md``: absolute x across
 the track, y up, z along the track; each link's local x runs from its joint to its next
@@ -22,6 +28,9 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
+import re
+import stat
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -34,6 +43,9 @@ from railspectrum.errors import InputError, MachineFileError
 from railspectrum.gravity import DEFAULT_CANT_BASE_MM, MAX_GRADIENT_PERMILLE
 
 __all__ = [
+    "MAX_FILE_BYTES",
+    "MAX_PROBLEMS",
+    "PLAUSIBLE",
     "Cylinder",
     "Link",
     "Machine",
@@ -41,6 +53,7 @@ __all__ = [
     "builtin_machines",
     "load_machine",
     "parse_machine",
+    "require_machine",
     "validate_machine",
     "with_overrides",
 ]
@@ -51,6 +64,47 @@ CYLINDER_NAMES = ("C3", "C4", "C5")
 LINK_NAMES = ("L3", "L4", "L5")
 
 _DEAD_CENTRE_TOL_MM = 1e-3
+
+#: The largest machine file read, bytes (the default machine's file is 6 kB).
+MAX_FILE_BYTES = 1 << 20
+#: At most this many problems of a file are listed, then how many more there are.
+MAX_PROBLEMS = 20
+#: The deepest nesting of tables and lists a machine file may have (it needs 3).
+MAX_NESTING = 8
+#: The most parts a dotted key may have (``a.b.c`` has 3): Python's TOML reader takes a
+#: time that grows with the square of it (8000 parts: 1.4 s).
+MAX_KEY_PARTS = 32
+_SEGMENT = r"""(?:[A-Za-z0-9_-]++|"[^"\\\n]*+"|'[^'\n]*+')"""
+#: A key of more than :data:`MAX_KEY_PARTS` parts, followed by ``=`` or ``]``.
+_LONG_KEY = re.compile(rf"(?<![A-Za-z0-9_\-.\"'])(?:{_SEGMENT}[ \t]*+\.[ \t]*+)"
+                       rf"{{{MAX_KEY_PARTS},}}+{_SEGMENT}[ \t]*+[=\]]")
+#: The smallest distance of a cylinder's pin from its joint, mm (its lever arm).
+MIN_PIN_RADIUS_MM = 1.0
+
+#: Plausibility bounds, inclusive: a group of keys → (smallest, largest, unit). Wide beyond
+#: any railroad excavator (a 1000 t machine, 100 m links); they keep every number the model
+#: computes finite. ``*`` stands for any list index.
+PLAUSIBLE: dict[tuple[str, ...], tuple[float, float, str]] = {
+    ("track.half_gauge_mm", "track.half_wheelbase_mm", "track.cant_base_mm",
+     "links[*].length_mm", "cylinders[*].length_min_mm", "cylinders[*].length_max_mm"):
+        (1.0, 100_000.0, "mm"),
+    ("cylinders[*].bore_mm", "cylinders[*].rod_mm"): (1.0, 2_000.0, "mm"),
+    ("undercarriage.com_mm[*]", "undercarriage.slew_joint_mm[*]", "platform.com_mm[*]",
+     "platform.boom_joint_mm[*]", "links[*].com_mm[*]", "cylinders[*].base_pin_mm[*]",
+     "cylinders[*].rod_pin_mm[*]", "track.cant_mm", "working_field.min_height_mm",
+     "working_field.max_height_mm"): (-100_000.0, 100_000.0, "mm"),
+    ("tool.load_offset_mm", "working_field.min_reach_mm", "working_field.max_reach_mm"):
+        (0.0, 100_000.0, "mm"),
+    ("undercarriage.mass_kg", "platform.mass_kg", "links[*].mass_kg", "cylinders[*].mass_kg",
+     "tool.mass_kg"): (0.0, 1_000_000.0, "kg"),
+    ("cylinders[*].count",): (1, 16, "cylinders"),
+    ("cylinders[*].supply_pressure_mpa", "cylinders[*].return_pressure_mpa"):
+        (0.0, 10_000.0, "MPa"),
+    ("safety.stability_factor", "safety.hydraulic_factor"): (1.0, 10.0, ""),
+    ("track.max_wheel_load_kN",): (0.0, 100_000.0, "kN"),
+}
+#: The largest mass anything may have, kg (also the largest payload).
+MAX_MASS_KG = 1_000_000.0
 
 Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
@@ -288,33 +342,156 @@ def load_machine(machine: str | Path | None = None) -> Machine:
     """
     if machine is None:
         machine = DEFAULT_MACHINE
+    if not isinstance(machine, str | os.PathLike):
+        raise InputError(f"load_machine: machine must be a path or the name of a built-in "
+                         f"machine, got {type(machine).__name__}")
     text_path = Path(machine)
     name = str(machine)
     builtins = builtin_machines()
-    if name in builtins and not text_path.exists():
+    if name in builtins and not os.path.lexists(text_path):
         data = resources.files("railspectrum.machines").joinpath(f"{name}.toml").read_bytes()
         return parse_machine(data, f"built-in:{name}")
-    if not text_path.exists():
-        hint = f" (built-in machines: {', '.join(builtins)})" if builtins else ""
-        raise MachineFileError(name, (("", f"no such file or built-in machine{hint}"),))
-    if text_path.is_dir():
-        raise MachineFileError(name, (("", "is a directory, not a machine file"),))
+    return parse_machine(_read_file(text_path, name, builtins), name)
+
+
+def _read_file(path: Path, name: str, builtins: dict[str, str]) -> bytes:
+    """The bytes of a machine file: a regular file of at most :data:`MAX_FILE_BYTES`.
+
+    Anything else (a folder, a FIFO, a device) is refused without reading it, so that
+    nothing blocks or fills the memory.
+    """
+    def refuse(reason: str) -> MachineFileError:
+        return MachineFileError(name, (("", reason),))
+
     try:
-        data = text_path.read_bytes()
+        st = os.stat(path)
+    except FileNotFoundError:
+        hint = f" (built-in machines: {', '.join(builtins)})" if builtins else ""
+        raise refuse(f"no such file or built-in machine{hint}") from None
     except OSError as exc:
-        raise MachineFileError(name, (("", f"cannot be read: {exc.strerror}"),)) from None
-    return parse_machine(data, name)
+        raise refuse(f"cannot be read: {exc.strerror}") from None
+    _require_regular(st, refuse)
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) |
+                     getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise refuse(f"cannot be read: {exc.strerror}") from None
+    try:
+        _require_regular(os.fstat(fd), refuse)  # the file opened is the one looked at
+        chunks, size = [], 0
+        while size <= MAX_FILE_BYTES:
+            chunk = os.read(fd, MAX_FILE_BYTES + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise refuse(f"cannot be read: {exc.strerror}") from None
+    finally:
+        os.close(fd)
+    if size > MAX_FILE_BYTES:  # grew since it was looked at
+        raise refuse(_too_big(size, exact=False))
+    return b"".join(chunks)
+
+
+def _too_big(size: int, exact: bool = True) -> str:
+    got = f"{size} bytes" if exact else "more"
+    return (f"is too large for a machine file: {got}, at most {MAX_FILE_BYTES} (1 MiB; the "
+            f"default machine's file has 6 kB)")
+
+
+def _require_regular(st: os.stat_result, refuse: Any) -> None:
+    mode = st.st_mode
+    if stat.S_ISDIR(mode):
+        raise refuse("is a directory, not a machine file")
+    if not stat.S_ISREG(mode):
+        what = "a named pipe (FIFO)" if stat.S_ISFIFO(mode) else \
+            "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else \
+            "a socket" if stat.S_ISSOCK(mode) else "not a regular file"
+        raise refuse(f"is {what}, not a machine file (only regular files are read)")
+    if st.st_size > MAX_FILE_BYTES:
+        raise refuse(_too_big(st.st_size))
+
+
+def require_machine(machine: Any, where: str) -> Machine:
+    """``machine`` if it is a :class:`Machine`; else an :class:`InputError` naming ``where``.
+
+    Parameters
+    ----------
+    machine
+        What was given as the machine.
+    where
+        The function it was given to, for the message (``"run_sweep"``).
+
+    Raises
+    ------
+    InputError
+        ``run_sweep: machine must be a Machine (from railspectrum.load_machine), got NoneType``.
+    """
+    if not isinstance(machine, Machine):
+        raise InputError(f"{where}: machine must be a Machine (from railspectrum.load_machine), "
+                         f"got {type(machine).__name__}")
+    return machine
 
 
 def parse_machine(data: bytes, source: str = "<memory>") -> Machine:
-    """Validate the bytes of a machine file; ``source`` names it in messages."""
+    """Validate the bytes of a machine file; ``source`` names it in messages.
+
+    The text is UTF-8; a leading byte-order mark is allowed. ``sha256`` is of the bytes as
+    given.
+
+    Raises
+    ------
+    MachineFileError
+        If the bytes are more than :data:`MAX_FILE_BYTES`, not UTF-8, not TOML, nested
+        deeper than :data:`MAX_NESTING`, or not a machine (:func:`validate_machine`).
+    """
+    if len(data) > MAX_FILE_BYTES:
+        raise MachineFileError(source, (("", _too_big(len(data))),))
     try:
-        raw = tomllib.loads(data.decode("utf-8"))
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise MachineFileError(source, (("", "is not UTF-8 text"),)) from None
+    long_key = _LONG_KEY.search(text)
+    if long_key is not None:
+        line = text.count("\n", 0, long_key.start()) + 1
+        raise MachineFileError(source, (("", f"line {line}: a key of more than "
+                                             f"{MAX_KEY_PARTS} dotted parts; a machine file "
+                                             f"nests tables at most {MAX_NESTING} deep"),))
+    try:
+        raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise MachineFileError(source, (("", f"is not valid TOML: {exc}"),)) from None
+        raise MachineFileError(source, (("", f"is not valid TOML: {_short(str(exc), 200)}"),)) \
+            from None
+    except RecursionError:
+        raise MachineFileError(source, (("", f"is nested too deeply (a machine file nests "
+                                             f"tables and lists at most {MAX_NESTING} "
+                                             f"deep)"),)) from None
     return validate_machine(raw, source, hashlib.sha256(data).hexdigest())
+
+
+def _too_deep(raw: Any) -> str | None:
+    """The key of the first value nested deeper than :data:`MAX_NESTING`, or ``None``."""
+    stack: list[tuple[Any, tuple[int | str, ...]]] = [(raw, ())]
+    while stack:
+        node, loc = stack.pop()
+        if len(loc) > MAX_NESTING:
+            return _key(loc[:MAX_NESTING + 1])
+        if isinstance(node, dict):
+            stack.extend((v, (*loc, str(k))) for k, v in node.items())
+        elif isinstance(node, list):
+            stack.extend((v, (*loc, i)) for i, v in enumerate(node))
+    return None
+
+
+def _problems(source: str, problems: list[tuple[str, str]] | tuple[tuple[str, str], ...]
+              ) -> MachineFileError:
+    """The error for a file's problems: at most :data:`MAX_PROBLEMS`, then how many more."""
+    listed = tuple(problems[:MAX_PROBLEMS])
+    if len(problems) > MAX_PROBLEMS:
+        more = len(problems) - MAX_PROBLEMS
+        listed += (("", f"and {more} more problem{'s' if more > 1 else ''}"),)
+    return MachineFileError(source, listed)
 
 
 def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str = "") -> Machine:
@@ -325,6 +502,14 @@ def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str 
     MachineFileError
         With every problem found, each as ``(key, reason)``.
     """
+    if not isinstance(raw, dict):
+        raise InputError(f"validate_machine: raw must be a dict (the tables of a machine "
+                         f"file), got {type(raw).__name__}")
+    deep = _too_deep(raw)
+    if deep is not None:
+        raise MachineFileError(source, ((deep, f"nested too deeply (a machine file nests "
+                                               f"tables and lists at most {MAX_NESTING} "
+                                               f"deep)"),))
     for hidden in ("source_label", "sha256"):
         if hidden in raw:
             raise MachineFileError(source, ((hidden, "unknown key (a typo? see "
@@ -332,11 +517,12 @@ def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str 
     try:
         machine = Machine.model_validate(raw)
     except ValidationError as exc:
-        raise MachineFileError(source, tuple(_describe(err) for err in exc.errors())) \
-            from None
-    problems = _relation_errors(machine, raw)
+        raise _problems(source, [_describe(err) for err in exc.errors()]) from None
+    problems = _plausibility_errors(machine)
+    if not problems:  # relations compute with the values: only once they are plausible
+        problems = _relation_errors(machine, raw)
     if problems:
-        raise MachineFileError(source, tuple(problems))
+        raise _problems(source, problems)
     return machine.model_copy(update={"source_label": source, "sha256": sha256})
 
 
@@ -379,6 +565,34 @@ def _key(loc: tuple[int | str, ...]) -> str:
     return out
 
 
+def _short(text: str, limit: int = 60) -> str:
+    """``text`` cut to ``limit`` characters (``…`` where cut)."""
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _number(value: float | int) -> str:
+    """A number for a message: ``%g``, or the digits of an integer too large for that."""
+    if isinstance(value, int) and abs(value) >= 10**15:
+        digits = str(abs(value))
+        sign = "-" if value < 0 else ""
+        return sign + digits if len(digits) <= 30 else f"{sign}{digits[:6]}… ({len(digits)} " \
+            f"digits)"
+    return f"{value:g}"
+
+
+def _shown(value: Any) -> str:
+    """A value for a message, short: tables and lists by what they are."""
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"a list of {len(value)} values"
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, int | float):
+        return _number(value)
+    return _short(repr(value))
+
+
 def _describe(err: Any) -> tuple[str, str]:
     """Turn one pydantic error into ``(key, reason)`` in an engineer's words."""
     kind = err["type"]
@@ -393,11 +607,11 @@ def _describe(err: Any) -> tuple[str, str]:
         op = {"greater_than": ">", "greater_than_equal": "≥", "less_than": "<",
               "less_than_equal": "≤"}[kind]
         bound = next(iter(ctx.values()))
-        return _key(loc), f"must be {op} {bound:g}, got {value:g}" if isinstance(
+        return _key(loc), f"must be {op} {bound:g}, got {_number(value)}" if isinstance(
             value, int | float) else f"must be {op} {bound:g}"
     if kind in ("float_type", "int_type", "float_parsing", "int_parsing", "int_from_float"):
         want = "a whole number" if kind.startswith("int") else "a number"
-        return _key(loc), f"must be {want}, got {value!r}"
+        return _key(loc), f"must be {want}, got {_shown(value)}"
     if kind == "finite_number":
         return _key(loc), "must be a finite number"
     if kind in ("too_short", "too_long"):
@@ -409,13 +623,13 @@ def _describe(err: Any) -> tuple[str, str]:
             return _key(loc), f"needs exactly 3 {what}, got {got}"
         return _key(loc), f"must have {want} values, got {got}"
     if kind == "literal_error":
-        return _key(loc), f"must be {ctx.get('expected')}, got {value!r}"
+        return _key(loc), f"must be {ctx.get('expected')}, got {_shown(value)}"
     if kind in ("list_type", "model_type", "dict_type"):
         want = {"list_type": "a list", "model_type": "a table", "dict_type": "a table"}[kind]
-        return _key(loc), f"must be {want}, got {value!r}"
+        return _key(loc), f"must be {want}, got {_shown(value)}"
     if kind == "string_type":
-        return _key(loc), f"must be text, got {value!r}"
-    return _key(loc), str(err.get("msg", kind))
+        return _key(loc), f"must be text, got {_shown(value)}"
+    return _key(loc), _short(str(err.get("msg", kind)), 200)
 
 
 def _has_key(raw: dict[str, Any], key: str) -> bool:
@@ -437,9 +651,70 @@ def _has_key(raw: dict[str, Any], key: str) -> bool:
     return True
 
 
+def _values(machine: Machine, path: str) -> list[tuple[str, Any]]:
+    """The values at a key of :data:`PLAUSIBLE` (``[*]``: every list index), with their keys."""
+    out: list[tuple[str, Any]] = []
+
+    def walk(node: Any, parts: list[str], key: str) -> None:
+        if not parts:
+            out.append((key, node))
+            return
+        every = parts[0].endswith("[*]")
+        name = parts[0].removesuffix("[*]")
+        value = getattr(node, name, None)
+        if value is None:
+            return
+        here = f"{key}.{name}" if key else name
+        if every:
+            for k, item in enumerate(value):
+                walk(item, parts[1:], f"{here}[{k + 1}]")
+        else:
+            walk(value, parts[1:], here)
+
+    walk(machine, path.split("."), "")
+    return out
+
+
+def _plausibility_errors(machine: Machine) -> list[tuple[str, str]]:
+    """Values outside the bounds of :data:`PLAUSIBLE`, one problem each."""
+    problems: list[tuple[str, str]] = []
+    for keys, (lo, hi, unit) in PLAUSIBLE.items():
+        for path in keys:
+            for key, value in _values(machine, path):
+                if isinstance(value, int | float) and not lo <= value <= hi:
+                    u = f" {unit}" if unit else ""
+                    problems.append((key, f"{_number(value)}{u} is outside the plausible "
+                                          f"range {lo:g}…{hi:g}{u}"))
+    order = {key: i for i, key in enumerate(_all_keys(machine))}
+    problems.sort(key=lambda p: order.get(p[0], len(order)))
+    return problems
+
+
+def _all_keys(machine: Machine) -> list[str]:
+    """Every key of the machine, in the order of the file (for the order of messages)."""
+    keys: list[str] = []
+
+    def walk(node: Any, prefix: str) -> None:
+        if isinstance(node, BaseModel):
+            for name in type(node).model_fields:
+                walk(getattr(node, name), f"{prefix}.{name}" if prefix else name)
+        elif isinstance(node, list):
+            for k, item in enumerate(node):
+                walk(item, f"{prefix}[{k + 1}]")
+        else:
+            keys.append(prefix)
+
+    walk(machine, "")
+    return keys
+
+
 def _relation_errors(machine: Machine, raw: dict[str, Any]) -> list[tuple[str, str]]:
     """Problems that involve more than one value."""
     problems: list[tuple[str, str]] = []
+    if machine.mass_kg <= 0:
+        problems.append(("undercarriage.mass_kg", "the machine's masses add up to 0 kg; a "
+                                                  "machine that weighs nothing cannot stand "
+                                                  "on the rails"))
     for key in machine.estimated_keys:
         if not _has_key(raw, key):
             problems.append(("estimated_keys", f"{key!r} is not a key of this file"))
@@ -478,11 +753,13 @@ def _relation_errors(machine: Machine, raw: dict[str, Any]) -> list[tuple[str, s
             problems.append((f"{key}.length_min_mm",
                              f"{cname}: length_min_mm ({cyl.length_min_mm:g}) must be less "
                              f"than length_max_mm ({cyl.length_max_mm:g})"))
-        elif min(cyl.pin_radii_mm) == 0.0:
-            pin = "rod_pin_mm" if cyl.pin_radii_mm[0] == 0.0 else "base_pin_mm"
+        elif min(cyl.pin_radii_mm) < MIN_PIN_RADIUS_MM:
+            pin = "rod_pin_mm" if cyl.pin_radii_mm[0] < MIN_PIN_RADIUS_MM else "base_pin_mm"
+            where = "on" if min(cyl.pin_radii_mm) == 0.0 else \
+                f"within {MIN_PIN_RADIUS_MM:g} mm of"
             problems.append((f"{key}.{pin}",
-                             f"{cname}: the pin lies on the joint axis, so the cylinder has "
-                             f"no lever arm"))
+                             f"{cname}: the pin lies {where} the joint axis, so the cylinder "
+                             f"has no lever arm"))
         else:
             ra, rb = cyl.pin_radii_mm
             shortest, longest = abs(ra - rb), ra + rb
