@@ -122,13 +122,16 @@ __all__ = [
     "CHART_COLUMNS",
     "DEFAULT_RADII_START_MM",
     "DEFAULT_RADII_STEP_MM",
+    "MAX_CHART_CELLS",
     "MAX_RANGE_VALUES",
     "RANGE_DECIMALS",
     "TIE_RTOL",
     "ChartMode",
     "LiftCapacity",
     "LiftChart",
+    "all_round_count",
     "binding_names",
+    "chart_memory_bytes",
     "chart_modes",
     "curve_chart",
     "default_heights_mm",
@@ -226,6 +229,43 @@ def parse_range_mm(text: str, *, what: str | None = "range",
         With a one-line reason, for anything else.
     """
     return range_mm(text, what=what, allow_max=max_mm is not None).values(max_mm)
+
+
+# --------------------------------------------------------------------------------------
+# Size: the memory a chart needs (measured; README, "Size limits")
+
+#: The most cells (heights × radii) a chart may have: about an hour of computing.
+MAX_CHART_CELLS = 1_000_000
+#: The interpreter with numpy, pyarrow and matplotlib, bytes.
+CHART_BASE_BYTES = 160 << 20
+#: Per cell: the feasibility search over the redundancy (``samples`` per elbow branch).
+CELL_BYTES = 160 << 10
+#: Per cell and slew angle of its columns: the engine's block over the all-round angles.
+CELL_SLEW_BYTES = 1400
+
+
+def all_round_count(all_round_step_deg: float) -> int:
+    """The most slew angles of the all-round column at this step (0° and 90° included)."""
+    return math.floor(360.0 / all_round_step_deg + 1e-9) + 3
+
+
+def chart_memory_bytes(cells: int, all_round_step_deg: float = 2.0) -> int:
+    """An upper estimate of the peak memory of :func:`lift_chart`, bytes (exact integers).
+
+    Every cell is computed at once: the search for the feasible configurations and the
+    engine over the slew angles of the columns (:func:`all_round_count`, plus 0° and 90°).
+    Measured on the default machine with the default ``samples``, the estimate is 1.0–1.5
+    times the measured peak.
+
+    Parameters
+    ----------
+    cells
+        Heights × radii.
+    all_round_step_deg
+        Step of the all-round column, degrees.
+    """
+    slews = all_round_count(all_round_step_deg) + 2
+    return CHART_BASE_BYTES + int(cells) * (CELL_BYTES + CELL_SLEW_BYTES * slews)
 
 
 def _axis(values: ArrayLike, what: str, *, nonnegative: bool) -> FloatArray:
@@ -802,12 +842,15 @@ def lift_chart(
     ------
     InputError
         For empty, non-finite, repeated or negative radii, repeated heights, a bad slew
-        step or too few samples.
+        step, too few samples, or more than :data:`MAX_CHART_CELLS` cells.
     """
     heights = _axis(default_heights_mm() if heights_mm is None else heights_mm, "heights",
                     nonnegative=False)
     radii = _axis(default_radii_mm(machine) if radii_mm is None else radii_mm, "radii",
                   nonnegative=True)
+    if heights.size * radii.size > MAX_CHART_CELLS:
+        raise InputError(f"the chart has {heights.size} heights × {radii.size} radii = "
+                         f"{heights.size * radii.size} cells; at most {MAX_CHART_CELLS}")
     hh, rr = np.meshgrid(heights, radii, indexing="ij")
     cap = lift_capacity(machine, rr.ravel(), hh.ravel(), gravity=gravity,
                         all_round_step_deg=all_round_step_deg, samples=samples,

@@ -30,7 +30,7 @@ from railspectrum.errors import InputError
 from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
-from railspectrum.machine import Machine
+from railspectrum.machine import MAX_MASS_KG, Machine, require_machine
 from railspectrum.ranges import RangeSpec, parse_range
 from railspectrum.support import SUPPORT_MODELS, WHEELS, SupportModel
 
@@ -48,10 +48,12 @@ __all__ = [
     "iter_blocks",
     "parse_slew",
     "per_cylinder",
+    "run_output_bytes",
     "run_sweep",
     "slew_mask",
     "slew_range",
     "stroke_grid",
+    "sweep_memory_bytes",
     "working_positions",
 ]
 
@@ -130,10 +132,35 @@ def parse_slew(text: str, *, what: str | None = "slew range") -> FloatArray:
 
 
 def per_cylinder(positions: int) -> int:
-    """Stroke values per cylinder for about ``positions`` positions: round(N^(1/3))."""
+    """Stroke values per cylinder for about ``positions`` positions: round(N^(1/3)).
+
+    Any whole number ≥ 1, however large (beyond 2⁵³ the cube root is taken in integers).
+
+    Raises
+    ------
+    InputError
+        If ``positions`` is not a whole number ≥ 1.
+    """
+    if isinstance(positions, bool) or not isinstance(positions, int | np.integer):
+        raise InputError(f"positions must be a whole number ≥ 1, got {positions!r}")
+    positions = int(positions)
     if positions < 1:
         raise InputError(f"positions must be at least 1, got {positions}")
-    return max(1, math.floor(math.pow(positions, 1.0 / 3.0) + 0.5))
+    if positions <= 2**53:
+        return max(1, math.floor(math.pow(positions, 1.0 / 3.0) + 0.5))
+    # n = ⌊∛N + ½⌋ exactly: (2n − 1)³ ≤ 8N < (2n + 1)³, from m = ⌊∛(8N)⌋.
+    target = 8 * positions
+    m = 1 << -(-target.bit_length() // 3)  # above the root
+    while True:
+        nxt = (2 * m + target // (m * m)) // 3
+        if nxt >= m:
+            break
+        m = nxt
+    while m**3 > target:
+        m -= 1
+    while (m + 1) ** 3 <= target:
+        m += 1
+    return (m + 1) // 2
 
 
 def working_positions(machine: Machine, n: int) -> tuple[ArmPose, int]:
@@ -150,17 +177,20 @@ class SweepSettings:
     Attributes
     ----------
     slew_deg
-        Slew angles φ2, degrees.
+        Slew angles φ2, degrees: finite numbers (any sequence of them; kept as a tuple of
+        floats).
     per_cylinder
-        n: stroke values per cylinder (n³ grid positions).
+        n: stroke values per cylinder (n³ grid positions), a whole number ≥ 1.
     support
-        Support model for the wheel loads.
+        Support model for the wheel loads (:data:`railspectrum.support.SUPPORT_MODELS`).
 
     Raises
     ------
     InputError
-        For a payload that is not a finite number ≥ 0 kg, an unknown support model, fewer
-        than one stroke per cylinder or no slew angle.
+        Naming the argument: slew angles that are not a sequence of finite numbers (text,
+        NaN, inf) or none at all, ``per_cylinder`` not a whole number ≥ 1, an unknown
+        support model, a payload that is not a finite number from 0 to
+        :data:`railspectrum.machine.MAX_MASS_KG` kg.
     """
 
     slew_deg: tuple[float, ...] = tuple(float(x) for x in range(0, 91, 2))
@@ -171,16 +201,125 @@ class SweepSettings:
     plus this payload, kg, and where it is permitted."""
 
     def __post_init__(self) -> None:
-        if self.payload_kg is not None and not (math.isfinite(self.payload_kg)
-                                                and self.payload_kg >= 0):
-            raise InputError(f"payload must be a finite number ≥ 0 kg, got {self.payload_kg:g}")
-        if self.support not in SUPPORT_MODELS:
-            raise InputError(f"support model must be one of {', '.join(SUPPORT_MODELS)}, "
-                             f"got {self.support!r}")
-        if self.per_cylinder < 1:
-            raise InputError("per_cylinder must be at least 1")
-        if not self.slew_deg:
-            raise InputError("at least one slew angle is needed")
+        slews = self.slew_deg
+        if isinstance(slews, str | bytes) or not hasattr(slews, "__iter__"):
+            raise InputError(f"SweepSettings: slew_deg must be a sequence of angles in degrees "
+                             f"(text is read by railspectrum.sweep.parse_slew), got "
+                             f"{_shown(slews)}")
+        angles = tuple(_real(a, "slew_deg", "a finite angle in degrees") for a in slews)
+        if not angles:
+            raise InputError("SweepSettings: slew_deg: at least one slew angle is needed")
+        object.__setattr__(self, "slew_deg", angles)
+        n = self.per_cylinder
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise InputError(f"SweepSettings: per_cylinder must be a whole number ≥ 1, got "
+                             f"{_shown(n)}")
+        object.__setattr__(self, "per_cylinder", int(n))
+        if not isinstance(self.support, str) or self.support not in SUPPORT_MODELS:
+            raise InputError(f"SweepSettings: support must be one of "
+                             f"{', '.join(SUPPORT_MODELS)}, got {_shown(self.support)}")
+        if self.payload_kg is not None:
+            what = f"a finite number from 0 to {MAX_MASS_KG:g} kg"
+            payload = _real(self.payload_kg, "payload_kg", what)
+            if not 0 <= payload <= MAX_MASS_KG:
+                raise InputError(f"SweepSettings: payload_kg must be {what}, got {payload:g}")
+            object.__setattr__(self, "payload_kg", payload)
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:59] + "…"
+
+
+def _real(value: Any, name: str, what: str) -> float:
+    """``value`` as a finite float, or an :class:`InputError` naming the argument."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InputError(f"SweepSettings: {name} must be {what}, got {_shown(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise InputError(f"SweepSettings: {name} must be {what}, got {_shown(value)}")
+    return number
+
+
+# --------------------------------------------------------------------------------------
+# Sizes: the memory and the disk space a sweep needs (measured; README, "Size limits")
+
+#: The interpreter with numpy and pyarrow, bytes.
+BASE_BYTES = 128 << 20
+#: Per position of the stroke grid: strokes, arm poses, the engine's per-position arrays.
+GRID_POSITION_BYTES = 400
+#: Per configuration of a block of slew angles: the block, its columns, its Arrow table and
+#: the Parquet row group being written (``keep_positions=False``, streamed).
+BLOCK_CONFIGURATION_BYTES = 900
+#: Per configuration kept in ``SweepResult.positions`` (``keep_positions=True``).
+KEPT_CONFIGURATION_BYTES = 240
+#: The pictures (figures rendered in two forked workers, chart, report, explorer): a base
+#: and a part per grid position.
+PICTURES_BYTES = 384 << 20
+PICTURES_POSITION_BYTES = 1100
+#: ``positions.parquet`` per configuration (zstd; 100–160 B measured), and the pictures'
+#: files (figures, report, explorer: about 20 MB for the default run), bytes.
+PARQUET_CONFIGURATION_BYTES = 160
+PICTURE_FILES_BYTES = 32 << 20
+
+
+def _block_configurations(slews: int, grid: int) -> int:
+    return grid * min(slews, max(1, BLOCK_CONFIGURATIONS // max(grid, 1)))
+
+
+def sweep_memory_bytes(slews: int, per_cylinder: int, *, keep_positions: bool = False,
+                       figures: bool = False, level_sweep: bool = False) -> int:
+    """An upper estimate of the peak memory of a sweep, bytes (any size: exact integers).
+
+    Every grid position is taken to lie in the working field (an upper bound), and the
+    sweep is evaluated in blocks of slew angles of about :data:`BLOCK_CONFIGURATIONS`
+    configurations (at least one slew angle). Measured on the default machine, the estimate
+    is 1.0–1.6 times the measured peak (README, "Size limits").
+
+    Parameters
+    ----------
+    slews
+        Number of slew angles.
+    per_cylinder
+        Strokes per cylinder n (n³ grid positions).
+    keep_positions
+        Whether the table of every configuration is kept (:func:`run_sweep`).
+    figures
+        Whether the pictures are made too (``railspectrum run`` without ``--no-figures``);
+        they are made after the sweep, so the peak is the larger of the two.
+    level_sweep
+        Whether a second sweep on level track runs beside the pictures (a run on cant or a
+        gradient, for the report's comparison).
+
+    Returns
+    -------
+    int
+        Bytes.
+    """
+    grid = int(per_cylinder) ** 3
+    slews = int(slews)
+    block = _block_configurations(slews, grid)
+    sweep = GRID_POSITION_BYTES * grid + BLOCK_CONFIGURATION_BYTES * block
+    peak = sweep + (KEPT_CONFIGURATION_BYTES * slews * grid if keep_positions else 0)
+    if figures:
+        pictures = PICTURES_BYTES + PICTURES_POSITION_BYTES * grid + (sweep if level_sweep
+                                                                      else 0)
+        peak = max(peak, pictures)
+    return BASE_BYTES + peak
+
+
+def run_output_bytes(settings: SweepSettings, *, figures: bool = True) -> int:
+    """An estimate of the disk space of a run's folder, bytes (an upper bound).
+
+    ``positions.parquet`` at :data:`PARQUET_CONFIGURATION_BYTES` per configuration of the
+    whole grid, the small tables, and with ``figures`` :data:`PICTURE_FILES_BYTES`.
+    """
+    configurations = len(settings.slew_deg) * settings.per_cylinder ** 3
+    return PARQUET_CONFIGURATION_BYTES * configurations + (1 << 20) + (
+        PICTURE_FILES_BYTES if figures else 0)
 
 
 def _slews_per_block(positions: int) -> int:
@@ -464,8 +603,14 @@ def run_sweep(
     Raises
     ------
     InputError
-        If no position lies in the working field, or no slew angle in its slew range.
+        If ``machine`` is not a :class:`~railspectrum.machine.Machine` or ``settings`` not a
+        :class:`SweepSettings`, if no position lies in the working field, or no slew angle
+        in its slew range.
     """
+    require_machine(machine, "run_sweep")
+    if settings is not None and not isinstance(settings, SweepSettings):
+        raise InputError(f"run_sweep: settings must be a SweepSettings, got "
+                         f"{type(settings).__name__}")
     settings = settings or SweepSettings()
     pose, grid = working_positions(machine, settings.per_cylinder)
     if pose.size == 0:
