@@ -3,8 +3,9 @@
 :func:`write_run` sweeps the working space (:func:`railspectrum.sweep.run_sweep`), streams
 ``positions.parquet`` and writes ``spectrum.csv`` and ``summary.json``
 (:mod:`railspectrum.io`), and with the pictures the figures, the chart table, the report
-and the explorer (:mod:`railspectrum.render`). Files appear in the output folder only when
-all of them are complete (:class:`railspectrum.io.StagedOutput`).
+and the explorer (:mod:`railspectrum.render`). The output folder is replaced as a whole,
+only when every file is complete (:class:`railspectrum.io.StagedOutput`); ``summary.json``,
+written last, lists every other file with its sha256 (``"manifest"``).
 
 This module sits above the computing modules, ``io`` and ``render``; only the command line
 sits above it.
@@ -15,9 +16,21 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from railspectrum.io import StagedOutput, json_text, spectrum_csv_text, write_parquet_stream
+from railspectrum.io import (
+    RUN_FOLDER,
+    StagedOutput,
+    json_text,
+    spectrum_csv_text,
+    write_parquet_stream,
+)
 from railspectrum.machine import Machine
-from railspectrum.sweep import POSITIONS_SCHEMA, SweepResult, SweepSettings, run_sweep
+from railspectrum.sweep import (
+    POSITIONS_SCHEMA,
+    SweepResult,
+    SweepSettings,
+    run_output_bytes,
+    run_sweep,
+)
 
 __all__ = ["write_run"]
 
@@ -39,22 +52,38 @@ def write_run(
     lift-capacity chart (``chart.csv``, :mod:`railspectrum.chart`; its picture is made by
     ``railspectrum chart``), ``report.html`` and ``explorer.html``; on canted track or a
     gradient the report compares the headline results with a second sweep on level track.
-    Files appear in ``out_dir`` only when all of them are complete.
+
+    The new folder is built beside ``out_dir`` and replaces it as a whole, only when every
+    file is complete (:class:`railspectrum.io.StagedOutput`): at any moment ``out_dir``
+    holds the complete previous run or the complete new one. ``summary.json`` is
+    ``result.summary`` with a ``"manifest"``: ``{"files": {NAME: SHA256, ...}}`` for every
+    other file of the folder.
 
     Returns
     -------
     (SweepResult, list of Path)
         The result (without the per-configuration table) and the files written.
+
+    Raises
+    ------
+    railspectrum.io.OutputRefused
+        If ``out_dir`` is not empty and not a run folder, or holds a file that is not the
+        run's (it is never deleted).
+    railspectrum.io.OutputBusy
+        If another railspectrum process is writing ``out_dir``.
     """
-    with StagedOutput(out_dir) as stage:
+    with StagedOutput(out_dir, kind=RUN_FOLDER,
+                      needed_bytes=run_output_bytes(settings, figures=figures)) as stage:
         with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA) as write:
             result = run_sweep(machine, settings, keep_positions=False, on_table=write,
                                progress=progress)
         stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),
                                               encoding="utf-8")
-        stage.path("summary.json").write_text(json_text(result.summary), encoding="utf-8")
         if figures:
             _write_pictures(result, stage.stage, field_slew_deg)
+        stage.path("summary.json").write_text(
+            json_text({**result.summary, "manifest": {"files": stage.manifest()}}),
+            encoding="utf-8")
         written = stage.commit()
     return result, written
 
