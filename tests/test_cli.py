@@ -286,7 +286,7 @@ def test_interrupted_run_leaves_nothing(tmp_path: Path, run_cli: RunCli, small_r
     # With figures: nothing of them may appear either.
     code, _, err = run_cli(["run", "--out", str(out), "--slew", "0:90:2", "--positions", "343"])
     assert code == ExitStatus.interrupted() == 130
-    assert err.strip() == "railspectrum: error: interrupted; nothing was written"
+    assert err.strip() == "railspectrum: error: interrupted (SIGINT); nothing was written"
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 

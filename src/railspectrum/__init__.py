@@ -31,18 +31,26 @@ Around them:
   check) and the exit statuses; it imports nothing of railspectrum's.
 
 The names below are the Python API: load a machine, evaluate one configuration, sweep.
+They are loaded when first used (PEP 562): ``import railspectrum`` (and the command line's
+start) imports neither numpy nor pyarrow.
 """
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
 
 from railspectrum._version import __version__
 from railspectrum.errors import CheckFailed, InputError, MachineFileError
-from railspectrum.machine import Machine, builtin_machines, load_machine
-from railspectrum.sweep import (
-    PointResult,
-    SweepResult,
-    SweepSettings,
-    evaluate_point,
-    run_sweep,
-)
+
+if TYPE_CHECKING:
+    from railspectrum.machine import Machine, builtin_machines, load_machine
+    from railspectrum.sweep import (
+        PointResult,
+        SweepResult,
+        SweepSettings,
+        evaluate_point,
+        run_sweep,
+    )
 
 __all__ = [
     "CheckFailed",
@@ -58,3 +66,30 @@ __all__ = [
     "load_machine",
     "run_sweep",
 ]
+
+#: Where each lazily loaded name of the API lives.
+_LAZY = {
+    "Machine": "railspectrum.machine",
+    "builtin_machines": "railspectrum.machine",
+    "load_machine": "railspectrum.machine",
+    "PointResult": "railspectrum.sweep",
+    "SweepResult": "railspectrum.sweep",
+    "SweepSettings": "railspectrum.sweep",
+    "evaluate_point": "railspectrum.sweep",
+    "run_sweep": "railspectrum.sweep",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,4 +1,4 @@
-"""``python -m railspectrum``: the command line."""
+"""``python -m railspectrum``: the command line (:func:`railspectrum.cli.main`)."""
 
 import sys
 

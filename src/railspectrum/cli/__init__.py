@@ -1,21 +1,25 @@
 """The ``railspectrum`` command line: a thin layer over the Python API.
 
-This module holds the command group, :func:`main` and how each failure ends
-(:mod:`railspectrum.errors`); the commands are in :mod:`~railspectrum.cli.run`,
-:mod:`~railspectrum.cli.point` (``point``, ``draw``), :mod:`~railspectrum.cli.chart` and
-:mod:`~railspectrum.cli.check` (``machines``, ``check``), the option types in
-:mod:`~railspectrum.cli.params`, what they share in :mod:`~railspectrum.cli.common`.
+This module holds :func:`main`, and imports only the standard library: :func:`main`
+installs the signal handling (:mod:`~railspectrum.cli.signals`) before anything heavy is
+imported, so that an interrupt at any moment — during the imports too — ends in one line.
+The command group and how each failure ends are in :mod:`~railspectrum.cli.group` (``cli``
+and ``failure`` are also reachable here, loaded when first used); the commands are in
+:mod:`~railspectrum.cli.run`, :mod:`~railspectrum.cli.point` (``point``, ``draw``),
+:mod:`~railspectrum.cli.chart` and :mod:`~railspectrum.cli.check` (``machines``,
+``check``), the option types in :mod:`~railspectrum.cli.params`, what they share in
+:mod:`~railspectrum.cli.common`.
 
 Every failure ends in one line on standard error and an exit status
 (:class:`~railspectrum.errors.ExitStatus`):
 
-* bad input — an option, an argument, a machine file (:class:`~railspectrum.errors.InputError`,
-  :class:`~railspectrum.errors.MachineFileError`, a click usage error):
-  ``railspectrum: error: …``, 2;
-* a machine that fails ``check`` (:class:`~railspectrum.errors.CheckFailed`):
-  ``railspectrum: check failed: …``, 1; a file that cannot be written
-  (:class:`OSError`): ``railspectrum: error: FILE: REASON``, 1;
-* an interrupt (Ctrl-C): 130;
+* bad input — an option, an argument, a machine file, a size beyond the memory limit, an
+  output folder railspectrum may not replace: ``railspectrum: error: …``, 2;
+* a machine that fails ``check``: ``railspectrum: check failed: …``, 1; a file that cannot
+  be written, an output folder another railspectrum is writing, too little memory:
+  ``railspectrum: error: FILE: REASON``, 1;
+* an interrupt (SIGINT, SIGTERM, SIGHUP): ``railspectrum: error: interrupted (SIGTERM);
+  nothing was written``, 128 + the signal (130 for Ctrl-C, 143 for SIGTERM);
 * anything else is a defect of railspectrum: ``railspectrum: internal error, please
   report: TYPE: MESSAGE``, 70.
 
@@ -26,111 +30,37 @@ any failure.
 from __future__ import annotations
 
 import os
-import signal
 import sys
 import traceback
-from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
-import click
+from railspectrum.cli import signals
 
-# The command modules by module (railspectrum.cli.run stays the module, not the command).
-from railspectrum.cli import chart as _chart
-from railspectrum.cli import check as _check
-from railspectrum.cli import point as _point
-from railspectrum.cli import run as _run
-from railspectrum.cli.common import err_console
-from railspectrum.errors import CheckFailed, ExitStatus, InputError, MachineFileError
+if TYPE_CHECKING:
+    from railspectrum.cli.group import Session, cli, failure
 
-__all__ = ["cli", "failure", "main"]
+__all__ = ["DEBUG_ENV", "Session", "cli", "failure", "main"]
 
 #: The environment variable that, set to 1, does what ``--traceback`` does.
 DEBUG_ENV = "RAILSPECTRUM_DEBUG"
-#: What newer click raises for ``railspectrum`` without a command (its message is the help).
-_NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", None)
+
+_LAZY = ("Session", "cli", "failure")
 
 
-@dataclass
-class Session:
-    """What :func:`main` needs to know of the options once the command has ended."""
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        from railspectrum.cli import group
 
-    traceback: bool = False
-
-
-def _traceback_option(ctx: click.Context, param: click.Parameter, value: bool) -> None:
-    if value and isinstance(ctx.obj, Session):
-        ctx.obj.traceback = True
+        return getattr(group, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="railspectrum")
-@click.option("--traceback", is_flag=True, expose_value=False, is_eager=True,
-              callback=_traceback_option,
-              help=f"Show the full traceback of any error (also: {DEBUG_ENV}=1).")
-def cli() -> None:
-    """Allowable loads and rail-wheel load spectra of a railroad excavator.
-
-    MACHINE is a machine file (TOML) or the name of a built-in machine
-    (see `railspectrum machines`); without it, the built-in 22 t machine.
-    """
-
-
-for _command in (_check.machines, _run.run, _point.point, _chart.chart, _point.draw,
-                 _check.check):
-    cli.add_command(_command)
-
-
-def failure(exc: BaseException, *, traceback_shown: bool = False) -> tuple[ExitStatus | int,
-                                                                           list[str]]:
-    """How a failure ends: the exit status and the lines for standard error.
-
-    Parameters
-    ----------
-    exc
-        What ended the command.
-    traceback_shown
-        Whether the traceback is printed too (then the internal-error line does not
-        suggest ``--traceback``).
-
-    Returns
-    -------
-    (ExitStatus or int, list of str)
-        The status (:class:`~railspectrum.errors.ExitStatus`; 128 + the signal for an
-        interrupt) and one line per problem (the help, for no command at all).
-    """
-    if isinstance(exc, KeyboardInterrupt | click.exceptions.Abort):
-        return ExitStatus.interrupted(signal.SIGINT), [
-            _error_line("interrupted; nothing was written")]
-    if _NO_ARGS_IS_HELP is not None and isinstance(exc, _NO_ARGS_IS_HELP):
-        return ExitStatus.BAD_INPUT, exc.format_message().splitlines()  # the help, as it is
-    if isinstance(exc, click.ClickException):
-        return ExitStatus.BAD_INPUT, [_error_line(exc.format_message())]
-    if isinstance(exc, MachineFileError):
-        return ExitStatus.BAD_INPUT, [_error_line(line) for line in exc.lines()]
-    if isinstance(exc, InputError):
-        return ExitStatus.BAD_INPUT, [_error_line(str(exc))]
-    if isinstance(exc, CheckFailed):
-        return ExitStatus.FAILED, [_one_line(f"railspectrum: check failed: {line}")
-                                   for line in exc.lines()]
-    if isinstance(exc, OSError):
-        where = f"{exc.filename}: " if exc.filename else ""
-        return ExitStatus.FAILED, [_error_line(f"{where}{exc.strerror or exc}")]
-    message = str(exc)
-    what = f"{type(exc).__name__}: {message}" if message else type(exc).__name__
-    hint = "" if traceback_shown else " (run again with --traceback for the details)"
-    return ExitStatus.INTERNAL, [_one_line(f"railspectrum: internal error, please report: "
-                                           f"{what}{hint}")]
-
-
-def _one_line(text: str) -> str:
-    return " ".join(text.splitlines())
-
-
-def _error_line(message: str) -> str:
-    return _one_line(f"railspectrum: error: {message}")
-
-
-def _print(line: str) -> None:
-    err_console.print(line, markup=False, emoji=False, highlight=False, soft_wrap=True)
+def _write(line: str) -> None:
+    try:
+        sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):  # standard error closed: nothing more to say
+        pass
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -139,29 +69,78 @@ def main(argv: list[str] | None = None) -> int:
     Parameters
     ----------
     argv
-        The arguments (default: ``sys.argv[1:]``).
+        The arguments. ``None`` (the program itself: ``railspectrum``, ``python -m
+        railspectrum``) reads ``sys.argv[1:]`` and, once the command has ended, lets a late
+        signal end the process quietly; a list (a caller in Python, the tests) gets its
+        signal handlers back when the command has ended.
 
     Returns
     -------
     int
-        :class:`~railspectrum.errors.ExitStatus`: 0, or as :func:`failure` says.
+        :class:`~railspectrum.errors.ExitStatus`: 0, or as
+        :func:`~railspectrum.cli.group.failure` says.
     """
-    session = Session(traceback=os.environ.get(DEBUG_ENV) == "1")
+    previous = signals.install()
     try:
+        return _run(argv)
+    except (signals.Interrupted, KeyboardInterrupt) as exc:  # while reporting a failure
+        status, line = signals.interrupted_line(exc)
+        _write(line)
+        return status
+    finally:
+        if argv is None:
+            signals.finish()
+        else:
+            signals.restore(previous)
+
+
+def _run(argv: list[str] | None) -> int:
+    shown = os.environ.get(DEBUG_ENV) == "1"
+    session: Any = None
+    try:
+        from railspectrum.io.files import forget_committed
+
+        forget_committed()
+        from railspectrum.cli.group import Session, cli
+
+        session = Session(traceback=shown)
         rv = cli.main(args=argv, prog_name="railspectrum", standalone_mode=False, obj=session)
     except SystemExit as exc:  # click on a broken pipe, or sys.exit() in a library
+        from railspectrum.errors import ExitStatus
+
         if isinstance(exc.code, str):
-            _print(_error_line(exc.code))
+            _write(f"railspectrum: error: {exc.code}")
             return int(ExitStatus.FAILED)
         return int(exc.code or ExitStatus.OK)
-    except (Exception, KeyboardInterrupt) as exc:
-        if session.traceback:
+    except (Exception, KeyboardInterrupt, signals.Interrupted) as exc:
+        shown = session.traceback if session is not None else shown
+        if shown:
             traceback.print_exception(exc, file=sys.stderr)
-        status, lines = failure(exc, traceback_shown=session.traceback)
+        if isinstance(exc, signals.Interrupted | KeyboardInterrupt) or \
+                _is_abort(exc):
+            status, line = signals.interrupted_line(_cause(exc))
+            _write(line)
+            return status
+        from railspectrum.cli.group import failure
+
+        code, lines = failure(exc, traceback_shown=shown)
         for line in lines:
-            _print(line)
-        return int(status)
+            _write(line)
+        return int(code)
+    from railspectrum.errors import ExitStatus
+
     return rv if isinstance(rv, int) else int(ExitStatus.OK)
+
+
+def _is_abort(exc: BaseException) -> bool:
+    click = sys.modules.get("click")
+    return click is not None and isinstance(exc, click.exceptions.Abort)
+
+
+def _cause(exc: BaseException) -> BaseException:
+    """The interrupt behind click's abort (click turns a KeyboardInterrupt into one)."""
+    inner = exc.__cause__ or exc.__context__
+    return inner if isinstance(inner, signals.Interrupted | KeyboardInterrupt) else exc
 
 
 if __name__ == "__main__":  # pragma: no cover

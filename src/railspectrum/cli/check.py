@@ -8,11 +8,23 @@ from typing import Any
 import click
 from rich.table import Table
 
-from railspectrum.cli.common import MACHINE_ARG, console, load, overrides_options
+from railspectrum.cli.common import (
+    MACHINE_ARG,
+    MAX_MEMORY_OPT,
+    check_memory,
+    console,
+    load,
+    overrides_options,
+)
+from railspectrum.cli.params import OutPath
 from railspectrum.errors import CheckFailed
 from railspectrum.machine import DEFAULT_MACHINE, builtin_machines
 
-__all__ = ["check", "machines"]
+__all__ = ["CHECK_POSITION_BYTES", "check", "machines"]
+
+#: Memory of ``check`` per grid position, bytes (measured): the empty chain's cylinder
+#: forces at every slew angle of the circle (180 × 3 per position) and the engine.
+CHECK_POSITION_BYTES = 27_000
 
 
 @click.command()
@@ -27,15 +39,21 @@ def machines() -> None:
 @MACHINE_ARG
 @click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
               help="Grid positions checked: round(N^(1/3)) strokes per cylinder.")
-@click.option("--draw", "draw_path", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("--draw", "draw_path", type=OutPath(dir_okay=False, path_type=Path),
               default=None, help="Also draw the machine at mid-stroke into this PNG.")
 @overrides_options
+@MAX_MEMORY_OPT
 def check(machine: str | None, positions: int, draw_path: Path | None,
-          **options: Any) -> None:
+          max_memory: int | None, **options: Any) -> None:
     """Check a machine: masses, forces, ranges, and whether it can work. Exit 1 if not."""
     from railspectrum.check import check_machine
-    from railspectrum.sweep import per_cylinder
+    from railspectrum.sweep import BASE_BYTES, per_cylinder
 
+    n = per_cylinder(positions)
+    check_memory(BASE_BYTES + CHECK_POSITION_BYTES * n**3, max_memory,
+                 f"checking {n**3 if n < 10**8 else 'so many'} grid positions "
+                 f"({n if n < 10**8 else 'so many'} strokes per cylinder)",
+                 "give fewer --positions")
     m = load(machine, options)
     if draw_path is not None:
         from railspectrum.field import nominal_strokes
@@ -43,7 +61,7 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
 
         draw_machine(m, 0.0, nominal_strokes(m), draw_path)
         console.print(f"drew the machine at φ2 = 0°, mid-stroke: {draw_path}")
-    rep = check_machine(m, per_cylinder(positions))
+    rep = check_machine(m, n)
     console.print(f"[bold]{m.name}[/]  ({m.source_label}, sha256 {m.sha256[:12]})")
     t = Table(show_header=False, box=None, padding=(0, 2))
     t.add_row("mass", f"{rep.mass_kg:.0f} kg without tool, {rep.mass_with_tool_kg:.0f} kg with "

@@ -1,13 +1,18 @@
-"""What the commands share: the consoles, the common arguments and options, the machine.
+"""What the commands share: the consoles, the common arguments and options, the machine,
+the memory limit.
 
 :func:`load` reads the machine (``MACHINE``) and applies the override options
 (:data:`OVERRIDES`: ``--cant``, ``--max-height``, …), so that an impossible value is
 reported with its option's name; :func:`check_strokes` checks ``--strokes`` against the
-machine's cylinders.
+machine's cylinders; :func:`check_memory` refuses, before anything is allocated, work
+whose estimated memory exceeds the limit (:func:`memory_limit`: ``--max-memory``, or
+:data:`DEFAULT_MEMORY_FRACTION` of the memory this computer, or its container, has).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -15,21 +20,28 @@ from typing import Any, TypeVar
 import click
 from rich.console import Console
 
-from railspectrum.cli.params import NUMBER
+from railspectrum.cli.params import BYTE_SIZE, NUMBER, OutPath
 from railspectrum.errors import InputError, MachineFileError
+from railspectrum.io.files import format_bytes
 from railspectrum.machine import CYLINDER_NAMES, Machine, load_machine, with_overrides
 from railspectrum.support import SUPPORT_MODELS
 
 __all__ = [
+    "DEFAULT_MEMORY_FRACTION",
     "MACHINE_ARG",
+    "MAX_MEMORY_OPT",
     "OUT_OPT",
     "OVERRIDES",
     "SUPPORT_OPT",
+    "check_memory",
     "check_strokes",
     "console",
     "err_console",
     "load",
+    "memory_limit",
+    "out_option",
     "overrides_options",
+    "physical_memory_bytes",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -112,9 +124,85 @@ def check_strokes(strokes: tuple[float, float, float], machine: Machine
     return strokes
 
 
+#: The share of the computer's memory a command may plan to use, unless --max-memory says.
+DEFAULT_MEMORY_FRACTION = 0.5
+
+
+def physical_memory_bytes() -> int | None:
+    """The memory of this computer, bytes (``os.sysconf``), or less if a container (cgroup)
+    limits this process to less; ``None`` where it cannot be known."""
+    total: int | None = None
+    with contextlib.suppress(ValueError, OSError, AttributeError):
+        total = int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    for limit_file in ("/sys/fs/cgroup/memory.max",
+                       "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        with contextlib.suppress(OSError, ValueError):
+            with open(limit_file, encoding="ascii") as f:
+                limit = int(f.read().strip())
+            if 0 < limit < (total or 2**62):
+                total = limit
+            break
+    return total if total and total > 0 else None
+
+
+def memory_limit(max_memory: int | None) -> tuple[int | None, str]:
+    """The memory limit, bytes (``None``: unknown, no limit), and how to say it.
+
+    Parameters
+    ----------
+    max_memory
+        ``--max-memory``, bytes, or ``None`` for the default:
+        :data:`DEFAULT_MEMORY_FRACTION` of :func:`physical_memory_bytes`.
+    """
+    if max_memory is not None:
+        return max_memory, f"the limit of {format_bytes(max_memory)} (--max-memory)"
+    total = physical_memory_bytes()
+    if total is None:
+        return None, "no limit"
+    limit = int(total * DEFAULT_MEMORY_FRACTION)
+    return limit, (f"the limit of {format_bytes(limit)} (half of the {format_bytes(total)} "
+                   f"this computer has; --max-memory changes it)")
+
+
+def check_memory(needed: int, max_memory: int | None, what: str, shrink: str) -> None:
+    """Refuse, before anything is allocated, work that needs more memory than the limit.
+
+    Parameters
+    ----------
+    needed
+        The estimate, bytes (any size).
+    max_memory
+        ``--max-memory``, bytes, or ``None`` (:func:`memory_limit`).
+    what
+        What needs it, for the message (``"this sweep (46 slew angles × 4913 grid
+        positions)"``).
+    shrink
+        How to need less (``"give fewer --positions or slew angles"``).
+
+    Raises
+    ------
+    InputError
+        ``WHAT needs about X of memory, more than the limit of Y (…): SHRINK``.
+    """
+    limit, text = memory_limit(max_memory)
+    if limit is not None and needed > limit:
+        raise InputError(f"{what} needs about {format_bytes(needed)} of memory, more than "
+                         f"{text}: {shrink}")
+
+
+def out_option(default: str, help_text: str = "Output folder, replaced as a whole."
+               ) -> Callable[[F], F]:
+    """The ``--out`` option of a command whose output is a folder (default ``default``)."""
+    return click.option("--out", "out_dir", default=default, show_default=True,
+                        type=OutPath(file_okay=False, path_type=Path), help=help_text)
+
+
 MACHINE_ARG = click.argument("machine", required=False, metavar="[MACHINE]")
-OUT_OPT = click.option("--out", "out_dir", default="railspectrum-out", show_default=True,
-                       type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
+OUT_OPT = out_option("railspectrum-out")
+MAX_MEMORY_OPT = click.option(
+    "--max-memory", type=BYTE_SIZE, default=None,
+    help="Refuse work estimated to need more memory than this (4GiB, 500MB, 2G). "
+         "[default: half of this computer's memory]")
 SUPPORT_OPT = click.option(
     "--support", type=click.Choice(SUPPORT_MODELS), default="no-tension", show_default=True,
     help="Wheel-load model: no-tension (a lifted wheel carries nothing) or linear "

@@ -6,7 +6,10 @@
   lie within the cylinders is checked by the command, which has the machine:
   :func:`railspectrum.cli.common.check_strokes`);
 * :class:`FiniteFloat` — a finite number, optionally within bounds (``--payload``, the
-  angles, the machine-file overrides such as ``--cant``).
+  angles, the machine-file overrides such as ``--cant``);
+* :class:`ByteSize` — a size in bytes (``--max-memory 4GiB``);
+* :class:`OutPath` — an output folder or file (``--out``, ``--draw``): not empty, not a
+  dangling symbolic link.
 
 A bad value ends in one line that begins with the option's name
 (``--payload: must be a finite number ≥ 0 kg, got -3``, ``--slew '0:90:0': the step must be
@@ -16,6 +19,8 @@ positive, got 0``), through :class:`OptionError`: a click usage error, exit stat
 from __future__ import annotations
 
 import math
+import os
+import re
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -23,26 +28,31 @@ import click
 
 from railspectrum.chart import parse_range_mm, range_mm
 from railspectrum.errors import InputError
+from railspectrum.machine import MAX_MASS_KG
 from railspectrum.ranges import parse_number
 from railspectrum.sweep import parse_slew
 
 if TYPE_CHECKING:  # newer click: ParamType is generic in the type of its value
     _AnyType = click.ParamType[Any]
     _FloatType = click.ParamType[float]
+    _IntType = click.ParamType[int]
     _StrokesBase = click.ParamType[tuple[float, float, float]]
 else:  # older click (pyproject allows 8.1): not subscriptable at run time
-    _AnyType = _FloatType = _StrokesBase = click.ParamType
+    _AnyType = _FloatType = _IntType = _StrokesBase = click.ParamType
 
 __all__ = [
     "ANGLE_DEG",
+    "BYTE_SIZE",
     "HEIGHTS_MM",
     "NUMBER",
     "PAYLOAD_KG",
     "RADII_MM",
     "SLEW_RANGE",
     "STROKES_MM",
+    "ByteSize",
     "FiniteFloat",
     "OptionError",
+    "OutPath",
     "RangeType",
     "StrokesType",
     "option_name",
@@ -103,16 +113,21 @@ class FiniteFloat(_FloatType):
         Bounds, inclusive (``None``: none).
     metavar
         The value's name in the help (``"KG"``).
+    beyond
+        What a finite number above ``maximum`` is told (``--OPTION: must be BEYOND, got
+        VALUE``); default: ``what``.
     """
 
     name = "float"
 
     def __init__(self, what: str = "a finite number", *, minimum: float | None = None,
-                 maximum: float | None = None, metavar: str = "FLOAT") -> None:
+                 maximum: float | None = None, metavar: str = "FLOAT",
+                 beyond: str | None = None) -> None:
         self.what = what
         self.minimum = minimum
         self.maximum = maximum
         self.metavar = metavar
+        self.beyond = beyond
 
     def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
         """The value's name in the help."""
@@ -129,9 +144,72 @@ class FiniteFloat(_FloatType):
         if not (math.isfinite(number)
                 and (self.minimum is None or number >= self.minimum)
                 and (self.maximum is None or number <= self.maximum)):
-            raise OptionError(f"{option_name(param)}: must be {self.what}, got {number:g}",
+            what = self.what
+            if self.beyond and math.isfinite(number) and self.maximum is not None and \
+                    number > self.maximum:
+                what = self.beyond
+            raise OptionError(f"{option_name(param)}: must be {what}, got {number:g}",
                               ctx=ctx, param=param)
         return number
+
+
+#: Units of :class:`ByteSize`: K, M, G, T, P alone and KiB … PiB are powers of 1024;
+#: kB, KB, MB, GB, TB, PB powers of 1000; B bytes.
+_SIZE = re.compile(r"^\s*(?P<number>(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?)\s*"
+                   r"(?P<unit>([kKmMgGtTpP](i?[bB])?)|[bB])?\s*$")
+
+
+class ByteSize(_IntType):
+    """A size in bytes: ``4GiB``, ``500MB``, ``2G``, ``1.5T``, ``1000000`` (bytes).
+
+    ``K``, ``M``, ``G``, ``T``, ``P`` alone and ``KiB`` … ``PiB`` are powers of 1024;
+    ``kB``, ``MB``, ``GB``, ``TB``, ``PB`` powers of 1000. At least one byte.
+    """
+
+    name = "size"
+
+    def get_metavar(self, param: click.Parameter, ctx: click.Context | None = None) -> str:
+        """``SIZE`` in the help."""
+        return "SIZE"
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> int:
+        """The size, bytes."""
+        if isinstance(value, int):
+            return value
+        match = _SIZE.match(str(value))
+        number = float(match["number"]) if match else math.nan
+        unit = (match["unit"] or "B") if match else "B"
+        if unit[0] in "bB":
+            factor = 1
+        else:
+            power = "KMGTP".index(unit[0].upper()) + 1
+            factor = 1000**power if unit[1:].upper() == "B" else 1024**power
+        size = number * factor
+        if not (math.isfinite(size) and 1 <= size < 2**63):
+            raise OptionError(f"{option_name(param)}: must be a size such as 4GiB, 500MB or "
+                              f"2G, got {str(value)[:40]!r}", ctx=ctx, param=param)
+        return int(size)
+
+
+class OutPath(click.Path):
+    """An output folder or file: as :class:`click.Path`, and refused when empty (it would
+    name the current folder) or a dangling symbolic link."""
+
+    def convert(self, value: Any, param: click.Parameter | None,
+                ctx: click.Context | None) -> Any:
+        """The path, checked."""
+        if isinstance(value, str | os.PathLike):
+            text = os.fspath(value)
+            if str(text) == "":
+                raise OptionError(f"{option_name(param)}: give a name (an empty one names no "
+                                  f"{'folder' if not self.file_okay else 'file'})",
+                                  ctx=ctx, param=param)
+            if os.path.islink(text) and not os.path.exists(text):
+                raise OptionError(f"{option_name(param)} {str(text)!r}: is a symbolic link to "
+                                  f"{os.readlink(text)!r}, which does not exist",
+                                  ctx=ctx, param=param)
+        return super().convert(value, param, ctx)
 
 
 class StrokesType(_StrokesBase):
@@ -175,7 +253,10 @@ RADII_MM = RangeType(lambda text, option: range_mm(text, what=option, allow_max=
 STROKES_MM = StrokesType()
 #: A slew angle, degrees.
 ANGLE_DEG = FiniteFloat("a finite angle in degrees", metavar="DEGREES")
-#: ``--payload``: a mass, kg.
-PAYLOAD_KG = FiniteFloat("a finite number ≥ 0 kg", minimum=0.0, metavar="KG")
+#: ``--payload``: a mass, kg (at most :data:`railspectrum.machine.MAX_MASS_KG`).
+PAYLOAD_KG = FiniteFloat("a finite number ≥ 0 kg", minimum=0.0, maximum=MAX_MASS_KG,
+                         metavar="KG", beyond=f"at most {MAX_MASS_KG:g} kg (1000 t)")
+#: ``--max-memory``: bytes.
+BYTE_SIZE = ByteSize()
 #: The machine-file overrides (``--cant``, ``--max-height``, …).
 NUMBER = FiniteFloat()

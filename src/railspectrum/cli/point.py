@@ -17,7 +17,7 @@ from railspectrum.cli.common import (
     load,
     overrides_options,
 )
-from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, STROKES_MM
+from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, STROKES_MM, OutPath
 from railspectrum.machine import Machine
 
 __all__ = ["draw", "field_note", "point"]
@@ -114,7 +114,8 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
 @click.option("--strokes", type=STROKES_MM, default=None,
               help="Cylinder lengths C3,C4,C5 in mm (default: mid-stroke).")
 @click.option("--out", "out_path", default="machine.png", show_default=True,
-              type=click.Path(dir_okay=False, path_type=Path), help="PNG file to write.")
+              type=OutPath(dir_okay=False, path_type=Path),
+              help="PNG file to write (replaced in one step).")
 @SUPPORT_OPT
 @overrides_options
 def draw(machine: str | None, slew_deg: float, strokes: tuple[float, float, float] | None,

@@ -10,8 +10,10 @@ from rich.table import Table
 
 from railspectrum.cli.common import (
     MACHINE_ARG,
+    MAX_MEMORY_OPT,
     OUT_OPT,
     SUPPORT_OPT,
+    check_memory,
     console,
     load,
     overrides_options,
@@ -43,23 +45,36 @@ PROGRESS_CONFIGURATIONS = 1_000_000
               help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
                    "wheel load occurs).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors.")
+@MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
         payload: float | None, no_figures: bool, field_slew: float | None, quiet: bool,
-        **options: Any) -> None:
+        max_memory: int | None, **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
     Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
-    --no-figures also figures/, chart.csv, report.html and explorer.html.
+    --no-figures also figures/, chart.csv, report.html and explorer.html. The folder is
+    replaced as a whole when every file is complete; a folder that is not one of
+    railspectrum run is refused.
     """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from railspectrum.run import write_run
-    from railspectrum.sweep import SweepSettings, per_cylinder
+    from railspectrum.sweep import SweepSettings, per_cylinder, sweep_memory_bytes
 
     m = load(machine, options)
     settings = SweepSettings(tuple(float(s) for s in slews), per_cylinder(positions),
                              support, payload)  # type: ignore[arg-type]
-    configurations = len(slews) * settings.per_cylinder ** 3
+    n = settings.per_cylinder
+    level = bool(m.track.cant_mm or m.track.gradient_permille)
+    needed = sweep_memory_bytes(len(slews), n, figures=not no_figures,
+                                level_sweep=level and not no_figures)
+    check_memory(needed, max_memory,
+                 f"this sweep ({len(slews)} slew angle{'s' if len(slews) > 1 else ''} × "
+                 f"{_count(n**3)} grid positions, {_count(n)} strokes per cylinder"
+                 f"{'' if no_figures else ', with the pictures'})",
+                 "give fewer --positions or slew angles (--slew)"
+                 + ("" if no_figures else ", or --no-figures"))
+    configurations = len(slews) * n ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
     # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
     # processes while the bar is open, and a fork must not copy a thread holding the
@@ -77,6 +92,12 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
                                     figures=not no_figures, field_slew_deg=field_slew)
     if not quiet:
         _print_summary(result.summary, settings.slew_deg, out_dir, written)
+
+
+def _count(n: int) -> str:
+    """A count for a message: its digits, or how many digits it has when they are many."""
+    digits = str(n)
+    return digits if len(digits) <= 24 else f"a {len(digits)}-digit number of"
 
 
 def _slew_text(summary_slew: dict[str, Any], angles: tuple[float, ...]) -> str:
@@ -100,7 +121,10 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
                   f"support model {s['support_model']}")
     t = Table(show_header=False, box=None, padding=(0, 2))
     w = r["largest_wheel_load_kN"]
-    if w["value"] is None:
+    if w["value"] is None and s["positions_in_working_field"] and "payload" in r:
+        t.add_row("largest wheel load", f"none: the payload {r['payload']['payload_kg']:g} kg "
+                  f"is permitted nowhere in the working space")
+    elif w["value"] is None:
         t.add_row("largest wheel load", "none (no position in the working field)")
     else:
         t.add_row("largest wheel load",

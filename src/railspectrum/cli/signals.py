@@ -1,0 +1,173 @@
+"""Signals: SIGINT, SIGTERM and SIGHUP end a command cleanly, with one line.
+
+:func:`install` (the first thing :func:`railspectrum.cli.main` does) makes each of them
+raise :class:`Interrupted` in the main process, so that the command unwinds — staging
+removed, the output folder untouched, the lock released — and ends with one line and exit
+status 128 + the signal. A second signal while it unwinds gets the default action (it ends
+the process at once, quietly; what it leaves is removed by the next run). A forked worker
+(the figures) that gets one of them ends at once and quietly, without a traceback: only
+the main process unwinds.
+
+An exception raised by a signal handler is lost where Python cannot raise one — in a
+weak-reference callback or a ``__del__`` method, which Python reports as "Exception
+ignored in …" with a traceback. Such an :class:`Interrupted` is not reported (a
+:data:`sys.unraisablehook` catches it) but raised again a moment later (SIGALRM, 1 ms),
+until it is raised where the command can unwind.
+
+This module imports only the standard library (and :mod:`railspectrum.errors`, which does
+too), so that it can be installed before anything heavy is imported.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+from collections.abc import Callable
+from types import FrameType
+from typing import Any
+
+from railspectrum.errors import ExitStatus
+
+__all__ = ["HANDLED", "Interrupted", "finish", "install", "interrupted_line", "restore"]
+
+#: The signals handled (those of them this system has).
+HANDLED: tuple[signal.Signals, ...] = tuple(
+    s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM", "SIGHUP"))
+    if isinstance(s, signal.Signals))
+
+Handler = Callable[[int, FrameType | None], Any] | int | signal.Handlers | None
+
+
+class Interrupted(BaseException):
+    """The command was interrupted by signal ``signum`` (not an :class:`Exception`, so that
+    nothing but the command line catches it; not a :class:`KeyboardInterrupt`, so that
+    click does not turn it into its own abort)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = int(signum)
+
+    @property
+    def name(self) -> str:
+        """The signal's name: ``SIGTERM``."""
+        try:
+            return signal.Signals(self.signum).name
+        except ValueError:
+            return f"signal {self.signum}"
+
+
+def interrupted_line(exc: BaseException) -> tuple[int, str]:
+    """The exit status and the line of an interrupt (:class:`Interrupted` or a
+    :class:`KeyboardInterrupt`): what it left written, if anything."""
+    signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
+    name = exc.name if isinstance(exc, Interrupted) else "SIGINT"
+    files = sys.modules.get("railspectrum.io.files")
+    done = files.committed_outputs() if files is not None else ()
+    what = (f"after writing {', '.join(str(p) for p in done)} in full" if done
+            else "nothing was written")
+    return ExitStatus.interrupted(signum), f"railspectrum: error: interrupted ({name}); {what}"
+
+
+
+_main_pid: int | None = None
+#: The first signal received (``None``: none yet).
+_received: int | None = None
+#: The hook :func:`install` replaced.
+_previous_hook: Any = None
+#: The SIGALRM handler :func:`install` replaced (``None``: not yet replaced).
+_previous_alarm: Handler = None
+_RETRY_SECONDS = 0.001
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
+    global _received
+    if os.getpid() != _main_pid:
+        # A forked worker: end now, quietly; the parent cleans up.
+        os._exit(ExitStatus.interrupted(signum))
+    _received = signum
+    for s in HANDLED:  # a second signal while unwinding: the default action
+        with contextlib.suppress(ValueError, OSError):
+            signal.signal(s, signal.SIG_DFL)
+    raise Interrupted(signum)
+
+
+def _again(signum: int, frame: FrameType | None) -> None:
+    """SIGALRM: raise the interrupt that was lost, now."""
+    if _received is not None and os.getpid() == _main_pid:
+        raise Interrupted(_received)
+
+
+def _unraisable(unraisable: Any) -> None:
+    """An :class:`Interrupted` Python could not raise: raise it again in a moment."""
+    global _previous_alarm
+    if isinstance(unraisable.exc_value, Interrupted) and hasattr(signal, "setitimer"):
+        with contextlib.suppress(ValueError, OSError):
+            previous = signal.signal(signal.SIGALRM, _again)
+            if _previous_alarm is None:
+                _previous_alarm = previous
+        signal.setitimer(signal.ITIMER_REAL, _RETRY_SECONDS)
+        return
+    (_previous_hook or sys.__unraisablehook__)(unraisable)
+
+
+def install() -> dict[signal.Signals, Handler]:
+    """Make SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` in this process.
+
+    Returns
+    -------
+    dict
+        The handlers they had (for :func:`restore`); empty where handlers cannot be set
+        (not the main thread).
+    """
+    global _main_pid, _received, _previous_hook, _previous_alarm
+    _main_pid = os.getpid()
+    _received = None
+    _previous_alarm = None
+    previous: dict[signal.Signals, Handler] = {}
+    for s in HANDLED:
+        try:
+            previous[s] = signal.signal(s, _handler)
+        except (ValueError, OSError):  # not the main thread
+            break
+    if previous and sys.unraisablehook is not _unraisable:
+        _previous_hook = sys.unraisablehook
+        sys.unraisablehook = _unraisable
+    return previous
+
+
+def restore(previous: dict[signal.Signals, Handler]) -> None:
+    """Give the signals the handlers :func:`install` returned (and SIGALRM and
+    :data:`sys.unraisablehook` theirs)."""
+    global _previous_alarm, _previous_hook
+    for s, handler in previous.items():
+        with contextlib.suppress(ValueError, OSError, TypeError):
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+    if _previous_alarm is not None:
+        with contextlib.suppress(ValueError, OSError, TypeError):
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, _previous_alarm)
+        _previous_alarm = None
+    if sys.unraisablehook is _unraisable:
+        sys.unraisablehook = _previous_hook or sys.__unraisablehook__
+        _previous_hook = None
+
+
+def finish() -> None:
+    """After the command, in a program that is about to exit: the signals are ignored.
+
+    The command has ended and said so; a signal now changes nothing: the process ends with
+    the command's exit status. (Python, as it finalizes, gives handled signals their
+    default action back — which would end the process by the signal — but keeps an
+    ignored signal ignored.) Standard output and error are flushed first.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    if hasattr(signal, "setitimer"):
+        signal.setitimer(signal.ITIMER_REAL, 0)
+    for s in (*HANDLED, getattr(signal, "SIGALRM", None)):
+        if s is not None:
+            with contextlib.suppress(ValueError, OSError):
+                signal.signal(s, signal.SIG_IGN)
