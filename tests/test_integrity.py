@@ -1,0 +1,714 @@
+"""An output folder you can trust (issue 9): replaced as a whole, one run at a time, signals.
+
+At every moment — an error, an interrupt, a kill — the output folder holds either the
+complete previous output or the complete new one, compared here as whole trees (every name
+and every byte). The commit is broken at each of its file-system steps in turn, by an
+exception and by the death of the process; real runs are sent SIGTERM and SIGKILL at
+random moments; two runs into one folder meet.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import random
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import railspectrum
+from railspectrum import cli
+from railspectrum.io import files
+from railspectrum.io.files import RUN_FOLDER, StagedOutput, file_sha256
+
+SRC = str(Path(railspectrum.__file__).parent.parent)
+ENV = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+#: A tiny run: what the pictures would add does not matter here.
+TINY = ["--slew", "0:90:45", "--positions", "125", "--no-figures", "--quiet"]
+
+Tree = dict[str, bytes | None]
+
+
+def tree(folder: Path) -> Tree:
+    """Every entry of a folder: files with their bytes, folders as ``None``."""
+    out: Tree = {}
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder).as_posix()
+        out[rel] = None if p.is_dir() and not p.is_symlink() else p.read_bytes()
+    return out
+
+
+def beside(out: Path) -> list[str]:
+    """What railspectrum has left beside ``out`` (staging folders, lock)."""
+    return sorted(p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}."))
+
+
+def run_cli(capsys: pytest.CaptureFixture[str], args: list[str]) -> tuple[int, str, str]:
+    code = cli.main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Tree]:
+    """Two different tiny runs (``old``: on cant, ``new``: level), as trees."""
+    root = tmp_path_factory.mktemp("runs")
+    assert cli.main(["run", "--out", str(root / "old"), *TINY, "--cant", "50"]) == 0
+    assert cli.main(["run", "--out", str(root / "new"), *TINY]) == 0
+    return {"old": tree(root / "old"), "new": tree(root / "new")}
+
+
+def put(folder: Path, content: Tree) -> None:
+    """Make ``folder`` hold exactly ``content``."""
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    for rel, data in sorted(content.items()):
+        if data is None:
+            (folder / rel).mkdir(parents=True, exist_ok=True)
+        else:
+            (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+            (folder / rel).write_bytes(data)
+
+
+# --------------------------------------------------------------------------------------
+# The folder is replaced as a whole, and carries a manifest
+
+
+def test_a_run_replaces_the_folder_and_lists_its_files(tmp_path: Path, runs: dict[str, Tree],
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    out = tmp_path / "out"
+    put(out, runs["old"])
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 0, err
+    assert tree(out) == runs["new"]
+    assert beside(out) == []
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    listed = summary["manifest"]["files"]
+    assert sorted(listed) == ["positions.parquet", "spectrum.csv"]
+    assert all(file_sha256(out / name) == sha for name, sha in listed.items())
+
+
+@pytest.mark.slow
+def test_no_file_of_an_older_run_survives(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                          ) -> None:
+    """The issue's stale files: a full run, then one without pictures on cant."""
+    out = tmp_path / "out"
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), "--slew", "0:90:45",
+                                    "--positions", "125", "--quiet"])
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert {"report.html", "explorer.html", "chart.csv", "figures/fig7b.png"} <= set(
+        summary["manifest"]["files"])
+    assert sorted(summary["manifest"]["files"]) == sorted(
+        rel for rel, data in tree(out).items() if data is not None and rel != "summary.json")
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY, "--cant", "150"])
+    assert code == 0, err
+    assert sorted(tree(out)) == ["positions.parquet", "spectrum.csv", "summary.json"]
+
+
+def test_a_folder_that_is_not_a_run_folder_is_refused(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    out = tmp_path / "mine"
+    put(out, {"notes.txt": b"mine", "data": None, "data/x.csv": b"1,2\n"})
+    before = tree(out)
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 2
+    assert err.splitlines() == [
+        f"railspectrum: error: {out}: is not empty and is not a folder of railspectrum run "
+        f"(it has no summary.json of one); railspectrum replaces its output folder as a "
+        f"whole, so give a new or empty folder"]
+    assert tree(out) == before and beside(out) == []
+
+
+@pytest.mark.parametrize(("extra", "named"), [
+    ({"figures": None, "figures/my-sketch.png": b"mine"}, "figures/"),
+    ({"notes.txt": b"mine"}, "notes.txt"),
+    ({"spectrum.csv.bak": b"mine"}, "spectrum.csv.bak"),
+])
+def test_a_users_file_in_a_run_folder_is_never_deleted(extra: Tree, named: str,
+                                                       tmp_path: Path, runs: dict[str, Tree],
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    out = tmp_path / "out"
+    put(out, {**runs["old"], **extra})
+    before = tree(out)
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 2
+    assert err.splitlines() == [
+        f"railspectrum: error: {out}: holds {named}, which is not a file of the run written "
+        f"there; railspectrum replaces the folder as a whole and will not delete it: move it "
+        f"elsewhere or give another folder"]
+    assert tree(out) == before and beside(out) == []
+
+
+LEGACY: Tree = {
+    "summary.json": b'{"machine": {}, "settings": {}, "results": {}}\n',
+    "spectrum.csv": b"old\n", "positions.parquet": b"old", "chart.csv": b"old\n",
+    "chart.png": b"old", "report.html": b"old", "explorer.html": b"old",
+    "figures": None, "figures/fig3a.png": b"old", "figures/fig7b.svg": b"old",
+    # what the previous version's interrupted runs left inside its folder
+    ".railspectrum-ab12cd34": None, ".railspectrum-ab12cd34/positions.parquet": b"half",
+    ".spectrum.csv.ab12_d34.part": b"half",
+}
+
+
+def test_a_folder_of_the_previous_version_is_replaced(tmp_path: Path, runs: dict[str, Tree],
+                                                      capsys: pytest.CaptureFixture[str]
+                                                      ) -> None:
+    out = tmp_path / "out"
+    put(out, LEGACY)
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 0, err
+    assert tree(out) == runs["new"]
+
+
+@pytest.mark.parametrize(("extra", "named"), [
+    ({"figures/notes.txt": b"mine"}, "figures/notes.txt"),
+    ({"figures": b"a file where the folder was"}, "figures"),
+    ({"spectrum.csv": None}, "spectrum.csv/"),
+])
+def test_the_previous_versions_folder_with_anything_else_is_refused(
+        extra: Tree, named: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    content = {k: v for k, v in LEGACY.items() if not k.startswith(tuple(extra))}
+    put(out, {**content, **extra})
+    before = tree(out)
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 2
+    assert err.splitlines() == [
+        f"railspectrum: error: {out}: holds {named}, which is not a file of the run written "
+        f"there; railspectrum replaces the folder as a whole and will not delete it: move it "
+        f"elsewhere or give another folder"]
+    assert tree(out) == before
+
+
+def test_missing_parents_are_made_and_removed_again_on_failure(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import railspectrum.run as run_module
+
+    out = tmp_path / "a" / "b" / "out"
+
+    def broken(*args: object, **kwargs: object) -> object:
+        raise OSError(errno.EIO, "Input/output error")
+
+    with monkeypatch.context() as mp:
+        mp.setattr(run_module, "run_sweep", broken)
+        code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 1 and err.splitlines() == ["railspectrum: error: Input/output error"]
+    assert list(tmp_path.iterdir()) == []  # neither the folder nor its parents
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 0, err
+    assert sorted(tree(out)) == ["positions.parquet", "spectrum.csv", "summary.json"]
+
+
+def test_a_link_to_a_folder_writes_the_folder(tmp_path: Path, runs: dict[str, Tree],
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    real = tmp_path / "real"
+    put(real, runs["old"])
+    link = tmp_path / "link"
+    link.symlink_to(real, target_is_directory=True)
+    code, _, err = run_cli(capsys, ["run", "--out", str(link), *TINY])
+    assert code == 0, err
+    assert link.is_symlink() and tree(real) == runs["new"]
+
+
+@pytest.mark.parametrize(("make", "message"), [
+    (lambda t: os.symlink("nowhere", t / "out"),
+     "--out '{out}': is a symbolic link to 'nowhere', which does not exist"),
+    (lambda t: None, None),
+])
+def test_out_must_name_a_folder(make: Callable[[Path], Any], message: str | None,
+                                tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    make(tmp_path)
+    out = tmp_path / "out"
+    if message is None:  # an empty name, which would name the current folder
+        code, _, err = run_cli(capsys, ["run", "--out", "", *TINY])
+        assert code == 2
+        assert err.splitlines() == ["railspectrum: error: --out: give a name (an empty one "
+                                    "names no folder)"]
+        assert list(tmp_path.iterdir()) == []
+        return
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 2
+    assert err.splitlines() == ["railspectrum: error: " + message.format(out=out)]
+
+
+def test_the_current_folder_is_not_replaced(tmp_path: Path, runs: dict[str, Tree],
+                                            capsys: pytest.CaptureFixture[str],
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "out"
+    put(out, runs["old"])
+    monkeypatch.chdir(out)
+    code, _, err = run_cli(capsys, ["run", "--out", ".", *TINY])
+    assert code == 2
+    assert err.splitlines() == ["railspectrum: error: .: is the current folder or contains "
+                                "it; railspectrum replaces its output folder as a whole, so "
+                                "run it from outside or give another folder"]
+    assert tree(out) == runs["old"]
+
+
+# --------------------------------------------------------------------------------------
+# railspectrum chart: its own folder
+
+
+CHART = ["chart", "--heights", "0", "--radii", "3000", "--all-round-step", "45"]
+
+
+def test_chart_writes_its_own_folder(tmp_path: Path, runs: dict[str, Tree],
+                                     capsys: pytest.CaptureFixture[str],
+                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    code, out_text, err = run_cli(capsys, CHART)
+    assert code == 0, err
+    folder = tmp_path / "railspectrum-chart"
+    assert sorted(tree(folder)) == ["chart.csv", "chart.png", "manifest.json"]
+    doc = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
+    assert doc["kind"] == "chart" and sorted(doc["manifest"]["files"]) == ["chart.csv",
+                                                                          "chart.png"]
+    assert "wrote railspectrum-chart/: chart.csv, chart.png, manifest.json" in out_text
+    assert not (tmp_path / "railspectrum-out").exists()
+    # Again, with other heights: replaced as a whole.
+    first = tree(folder)
+    code, _, err = run_cli(capsys, [*CHART[:2], "1000", *CHART[3:]])
+    assert code == 0, err
+    assert sorted(tree(folder)) == sorted(first) and tree(folder) != first
+    # A run folder and a chart folder are not each other's.
+    run_out = tmp_path / "run"
+    put(run_out, runs["old"])
+    code, _, err = run_cli(capsys, [*CHART, "--out", str(run_out)])
+    assert code == 2 and err.splitlines() == [
+        f"railspectrum: error: {run_out}: is a folder of railspectrum run, not of "
+        f"railspectrum chart; give another folder"]
+    code, _, err = run_cli(capsys, ["run", "--out", str(folder), *TINY])
+    assert code == 2 and err.splitlines() == [
+        f"railspectrum: error: {folder}: is a folder of railspectrum chart, not of "
+        f"railspectrum run; give another folder"]
+
+
+def test_draw_writes_one_file_in_one_step(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "m.png"
+    target.write_bytes(b"old")
+    code, _, err = run_cli(capsys, ["draw", "--out", str(target)])
+    assert code == 0, err
+    assert target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.png"]
+
+
+# --------------------------------------------------------------------------------------
+# Messages name the user's paths
+
+
+def _stage_of(out: Path) -> Path:
+    (root,) = out.parent.glob(f".{out.name}.railspectrum-new-*")
+    return root / "tree"
+
+
+def test_a_write_error_names_the_users_file(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str],
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    import railspectrum.run as run_module
+
+    out = tmp_path / "out"
+
+    def read_only(table: object) -> str:
+        temp = _stage_of(out) / ".spectrum.csv.lvtog6e4.part"
+        raise OSError(errno.EROFS, "Read-only file system", str(temp))
+
+    monkeypatch.setattr(run_module, "spectrum_csv_text", read_only)
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 1
+    assert err.splitlines() == [f"railspectrum: error: {out}/spectrum.csv: Read-only file "
+                                f"system"]
+    assert not out.exists() and beside(out) == []
+
+
+def test_a_full_disk_names_the_folder_and_the_space_needed(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """As pyarrow says it: no errno, no file name."""
+    from railspectrum.io import tables
+
+    out = tmp_path / "out"
+
+    def full(self: object, table: object) -> None:
+        raise OSError("Error writing bytes to file. Detail: [errno 28] No space left on device")
+
+    monkeypatch.setattr(tables.write_parquet_stream, "write", full)
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 1
+    (line,) = err.splitlines()
+    assert re.fullmatch(rf"railspectrum: error: {re.escape(str(out))}: No space left on "
+                        rf"device; the run needs about 1\.1 MiB, [0-9.]+ [KMGTP]iB free there",
+                        line), line
+    assert not out.exists() and beside(out) == []
+
+
+@pytest.mark.slow
+def test_a_real_full_disk(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """On a file system of 256 KiB (a tmpfs, where this may mount one)."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs",
+                                            str(disk)], capture_output=True,
+                                           check=False).returncode != 0:
+        pytest.skip("cannot mount a small file system here")
+    try:
+        out = disk / "out"
+        code, _, err = run_cli(capsys, ["run", "--out", str(out), "--slew", "0:90:2",
+                                        "--no-figures"])
+        assert code == 1
+        (line,) = err.splitlines()
+        assert re.fullmatch(rf"railspectrum: error: {re.escape(str(out))}: No space left on "
+                            rf"device; the run needs about [0-9.]+ MiB, [0-9.]+ KiB free there",
+                            line), line
+        assert list(disk.iterdir()) == []
+    finally:
+        subprocess.run(["umount", str(disk)], check=False)
+
+
+# --------------------------------------------------------------------------------------
+# Faults at every step of the commit
+
+
+#: The file-system calls of the commit (and of the cleanup after it) that may fail.
+OS_CALLS = ("open", "fsync", "chmod", "rename", "replace", "rmdir", "unlink", "mkdir",
+            "scandir", "stat", "lstat")
+
+
+class Faults:
+    """Make the k-th file-system call from the start of the commit fail (``raise``) or
+    end the process on the spot (``exit``, in a forked child)."""
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch, k: int, how: str) -> None:
+        self.k, self.how, self.calls = k, how, 0
+        self.fired = False
+        self._mp = pytest.MonkeyPatch()
+        real_commit, real_exit = StagedOutput.commit, StagedOutput.__exit__
+
+        def commit(stage: StagedOutput) -> list[Path]:
+            self._arm()
+            return real_commit(stage)
+
+        def exit_(stage: StagedOutput, *exc: Any) -> None:
+            try:
+                real_exit(stage, *exc)
+            finally:
+                self._mp.undo()
+
+        monkeypatch.setattr(StagedOutput, "commit", commit)
+        monkeypatch.setattr(StagedOutput, "__exit__", exit_)
+
+    def _wrap(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def step(*args: Any, **kwargs: Any) -> Any:
+            self.calls += 1
+            if self.calls == self.k:
+                self.fired = True
+                if self.how == "exit":
+                    os._exit(0)
+                raise OSError(errno.EIO, "injected fault", str(args[0]) if args else None)
+            return fn(*args, **kwargs)
+        return step
+
+    def _arm(self) -> None:
+        for name in OS_CALLS:
+            self._mp.setattr(os, name, self._wrap(getattr(os, name)))
+        self._mp.setattr(shutil, "rmtree", self._wrap(shutil.rmtree))
+        self._mp.setattr(files, "exchange", self._wrap(files.exchange))
+
+
+def _stage_new(out: Path, new: Tree) -> None:
+    """What a run does: stage the new files, then commit."""
+    with StagedOutput(out, kind=RUN_FOLDER) as stage:
+        for rel, data in new.items():
+            if data is None:
+                stage.path(rel).mkdir(exist_ok=True)
+            else:
+                stage.path(rel).write_bytes(data)
+        stage.commit()
+
+
+@pytest.fixture(params=["exchange", "rename aside"])
+def swap(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
+    if request.param == "rename aside":  # a system or file system without the exchange
+        monkeypatch.setattr(files, "_RENAMEAT2", None)
+    yield request.param
+
+
+def test_an_error_at_any_step_of_the_commit_leaves_old_or_new(
+        swap: str, tmp_path: Path, runs: dict[str, Tree],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "out"
+    seen = {"old": 0, "new": 0}
+    for k in range(1, 500):
+        put(out, runs["old"])
+        with monkeypatch.context() as mp:
+            faults = Faults(mp, k, "raise")
+            try:
+                _stage_new(out, runs["new"])
+            except OSError as exc:
+                assert faults.fired and "injected fault" in str(exc)
+        state = tree(out)
+        assert state in (runs["old"], runs["new"]), f"a mix after a fault at step {k}"
+        seen["new" if state == runs["new"] else "old"] += 1
+        if not faults.fired:
+            break
+        # What a failed cleanup left beside the folder, the next run removes.
+        with StagedOutput(out):
+            pass
+        assert tree(out) == state and beside(out) == []
+    else:
+        pytest.fail("the commit never completed")
+    assert seen["old"] > 5 and seen["new"] >= 1, seen
+
+
+def test_a_kill_at_any_step_of_the_commit_leaves_old_or_new(
+        swap: str, tmp_path: Path, runs: dict[str, Tree],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "out"
+    for k in range(1, 500):
+        put(out, runs["old"])
+        pid = os.fork()
+        if pid == 0:  # the child: commit, and die at step k
+            try:
+                with monkeypatch.context() as mp:
+                    Faults(mp, k, "exit")
+                    _stage_new(out, runs["new"])
+            finally:
+                os._exit(3)  # the commit completed without reaching step k
+        _, status = os.waitpid(pid, 0)
+        completed = os.waitstatus_to_exitcode(status) == 3
+        if swap == "exchange":
+            assert tree(out) in (runs["old"], runs["new"]), f"a mix after a kill at step {k}"
+        # The next run repairs (rename aside) and removes what the killed one left.
+        with StagedOutput(out):
+            pass
+        assert tree(out) in (runs["old"], runs["new"]), f"a mix after a kill at step {k}"
+        assert beside(out) == []
+        if completed:
+            assert tree(out) == runs["new"]
+            break
+    else:
+        pytest.fail("the commit never completed")
+
+
+def test_leftovers_of_a_killed_run_are_removed_and_others_kept(
+        tmp_path: Path, runs: dict[str, Tree], capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    put(out, runs["old"])
+    ours = tmp_path / ".out.railspectrum-new-k1ll3d00"
+    put(ours, {"tree": None, "tree/spectrum.csv": b"half"})
+    (ours / files.MARKER_NAME).write_text(files._MARKER_TEXT + "\n", encoding="utf-8")
+    empty = tmp_path / ".out.railspectrum-new-3mpty000"  # killed before its marker
+    empty.mkdir()
+    lookalike = tmp_path / ".out.railspectrum-new-notours0"  # no marker: not ours
+    put(lookalike, {"x": b"someone's"})
+    stale_lock = tmp_path / ".out.railspectrum-lock"
+    stale_lock.write_text("999999\n", encoding="ascii")
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert (code, err) == (0, "")
+    assert tree(out) == runs["new"]
+    assert beside(out) == [lookalike.name]
+
+
+# --------------------------------------------------------------------------------------
+# One run at a time
+
+
+def _lock_holder(lock: Path, timeout: float = 60.0) -> str:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if lock.exists() and lock.read_text(encoding="ascii").strip():
+            return lock.read_text(encoding="ascii").strip()
+        time.sleep(0.01)
+    raise AssertionError("the first run never took the lock")
+
+
+@pytest.mark.slow
+def test_a_second_run_into_the_same_folder_refuses(tmp_path: Path, runs: dict[str, Tree],
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    put(out, runs["old"])
+    first = subprocess.Popen([sys.executable, "-m", "railspectrum", "run", "--out", str(out),
+                              "--slew", "0:90:0.1", "--positions", "4913", "--no-figures",
+                              "--quiet"], env=ENV, stderr=subprocess.PIPE, text=True)
+    try:
+        assert _lock_holder(tmp_path / ".out.railspectrum-lock") == str(first.pid)
+        code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+        assert code == 1
+        assert err.splitlines() == [f"railspectrum: error: {out}: another railspectrum (pid "
+                                    f"{first.pid}) is writing this folder; wait for it to end "
+                                    f"or stop it"]
+        first.send_signal(signal.SIGTERM)
+        _, first_err = first.communicate(timeout=60)
+    finally:
+        first.kill()
+    assert first.returncode == 143
+    assert first_err.splitlines() == ["railspectrum: error: interrupted (SIGTERM); nothing was "
+                                      "written"]
+    assert tree(out) == runs["old"] and beside(out) == []
+
+
+# --------------------------------------------------------------------------------------
+# Signals at random moments of real runs
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Whether process ``pid`` has its handler for SIGTERM (Linux: /proc/PID/status)."""
+    try:
+        with open(f"/proc/{pid}/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("SigCgt:"):
+                    return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
+INTERRUPTED = re.compile(r"railspectrum: error: interrupted \(SIGTERM\); (nothing was written"
+                         r"|after writing .+ in full)")
+
+
+def _signal_at(trials: list[tuple[Path, signal.Signals, float]], args: list[str]
+               ) -> list[tuple[Path, signal.Signals, subprocess.Popen[str]]]:
+    """Start a run per trial, all at once; send each its signal ``delay`` seconds after its
+    signal handling is in place (SIGTERM) or after its start (SIGKILL)."""
+    started = []
+    for out, how, delay in trials:
+        proc = subprocess.Popen([*args, "--out", str(out)], env=ENV, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        started.append((out, how, proc, delay, time.monotonic()))
+    pending = list(started)
+    ready: dict[int, float] = {}
+    while pending:
+        for trial in list(pending):
+            out, how, proc, delay, start = trial
+            if how == signal.SIGTERM and proc.pid not in ready and proc.poll() is None:
+                if not _catches_sigterm(proc.pid):
+                    continue
+                ready[proc.pid] = time.monotonic()
+            if proc.poll() is not None or time.monotonic() - ready.get(proc.pid, start) >= delay:
+                if proc.poll() is None:
+                    proc.send_signal(how)
+                pending.remove(trial)
+        time.sleep(0.001)
+    return [(out, how, proc) for out, how, proc, _, _ in started]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
+def test_sigterm_and_sigkill_at_random_moments(tmp_path: Path, runs: dict[str, Tree]) -> None:
+    """Ten runs, in pairs (a SIGTERM and a SIGKILL), each signalled at a random moment: half
+    anywhere in the run, half near its end (the commit)."""
+    args = [sys.executable, "-m", "railspectrum", "run", *TINY]
+    timed = [(tmp_path / f"timed{i}", signal.SIGTERM, 1e9) for i in range(2)]
+    for out, _, _ in timed:
+        put(out, runs["old"])
+    start = time.monotonic()
+    for _, _, proc in _signal_at(timed, args):
+        assert proc.wait(timeout=120) == 0
+    duration = time.monotonic() - start  # of a pair of runs at once
+    rng = random.Random(9)
+    outcomes = []
+    for pair in range(5):
+        trials = []
+        for how in (signal.SIGTERM, signal.SIGKILL):
+            out = tmp_path / f"{how.name}{pair}"
+            put(out, runs["old"])
+            share = rng.uniform(0.0, 1.0) if pair % 2 else rng.uniform(0.75, 1.05)
+            trials.append((out, how, share * duration))
+        for out, how, proc in _signal_at(trials, args):
+            _, err = proc.communicate(timeout=120)
+            state = tree(out)
+            assert state in (runs["old"], runs["new"]), f"{out.name}: a mix after {how.name}"
+            assert "Traceback" not in err
+            if how == signal.SIGTERM:
+                assert proc.returncode in (143, 0), err
+                if proc.returncode == 143:
+                    assert len(err.splitlines()) == 1 and INTERRUPTED.fullmatch(err.strip()), \
+                        err
+                else:
+                    assert err == "" and state == runs["new"]
+            else:
+                assert proc.returncode in (-signal.SIGKILL, 0)
+                # The next run succeeds, and leaves nothing beside the folder.
+                assert cli.main(["run", "--out", str(out), *TINY]) == 0
+                assert tree(out) == runs["new"]
+            assert beside(out) == [], f"{out.name}: leftovers after {how.name}"
+            outcomes.append((how.name, proc.returncode, state == runs["new"]))
+
+    assert any(not new for *_, new in outcomes), outcomes  # some were cut short
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
+def test_sigterm_while_the_figures_render_is_one_line(tmp_path: Path,
+                                                      runs: dict[str, Tree]) -> None:
+    """The figure workers end quietly with the main process: no line of theirs."""
+    out = tmp_path / "out"
+    put(out, runs["old"])
+    proc = subprocess.Popen([sys.executable, "-m", "railspectrum", "run", "--out", str(out),
+                             "--slew", "0:90:45", "--positions", "125", "--quiet"], env=ENV,
+                            stderr=subprocess.PIPE, text=True)
+    end = time.monotonic() + 120
+    while proc.poll() is None and time.monotonic() < end:
+        if list(tmp_path.glob(".out.railspectrum-new-*/tree/figures/*")):
+            break
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143
+    assert err.splitlines() == ["railspectrum: error: interrupted (SIGTERM); nothing was "
+                                "written"]
+    assert tree(out) == runs["old"] and beside(out) == []
+
+
+def test_an_interrupt_during_the_imports_is_one_line(tmp_path: Path) -> None:
+    """SIGTERM while click is being imported (the command line's heavy imports)."""
+    code = (
+        "import os, signal, sys\n"
+        "class Finder:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'click':\n"
+        "            os.kill(os.getpid(), signal.SIGTERM)\n"
+        "        return None\n"
+        "sys.meta_path.insert(0, Finder())\n"
+        "from railspectrum.cli import main\n"
+        "sys.exit(main())\n")
+    proc = subprocess.run([sys.executable, "-c", code, "run", "--out", str(tmp_path / "o")],
+                          env=ENV, capture_output=True, text=True, check=False)
+    assert proc.returncode == 143
+    assert proc.stderr.splitlines() == ["railspectrum: error: interrupted (SIGTERM); nothing "
+                                        "was written"]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_command_line_starts_light() -> None:
+    """Importing railspectrum (and its command line) loads none of the heavy libraries."""
+    code = ("import sys, railspectrum, railspectrum.cli\n"
+            "print(sorted(m for m in ('numpy', 'pyarrow', 'click', 'pydantic', 'matplotlib') "
+            "if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True,
+                          text=True, check=True)
+    assert proc.stdout.strip() == "[]"
+
+
+def test_signal_handlers_are_given_back(capsys: pytest.CaptureFixture[str]) -> None:
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    assert cli.main(["machines"]) == 0
+    assert {s: signal.getsignal(s) for s in before} == before
