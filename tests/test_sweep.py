@@ -150,15 +150,18 @@ def test_sweep_settings_default_is_the_papers_sweep() -> None:
 
 
 @pytest.mark.parametrize(("changes", "message"), [
-    ({"payload_kg": -1.0}, "payload must be a finite number"),
-    ({"payload_kg": math.inf}, "payload must be a finite number"),
-    ({"support": "rigid"}, "support model must be one of no-tension, linear"),
-    ({"per_cylinder": 0}, "per_cylinder must be at least 1"),
-    ({"slew_deg": ()}, "at least one slew angle is needed"),
+    ({"payload_kg": -1.0},
+     "SweepSettings: payload_kg must be a finite number from 0 to 1e+06 kg, got -1"),
+    ({"payload_kg": math.inf},
+     "SweepSettings: payload_kg must be a finite number from 0 to 1e+06 kg, got inf"),
+    ({"support": "rigid"}, "SweepSettings: support must be one of no-tension, linear, got 'rigid'"),
+    ({"per_cylinder": 0}, "SweepSettings: per_cylinder must be a whole number ≥ 1, got 0"),
+    ({"slew_deg": ()}, "SweepSettings: slew_deg: at least one slew angle is needed"),
 ])
 def test_sweep_settings_errors(changes: dict[str, object], message: str) -> None:
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(InputError) as info:
         SweepSettings(**changes)  # type: ignore[arg-type]
+    assert str(info.value) == message
 
 
 # --------------------------------------------------------------------------------------
