@@ -99,19 +99,21 @@ def test_a_run_replaces_the_folder_and_lists_its_files(tmp_path: Path, runs: dic
     assert all(file_sha256(out / name) == sha for name, sha in listed.items())
 
 
-@pytest.mark.slow
-def test_no_file_of_an_older_run_survives(tmp_path: Path, capsys: pytest.CaptureFixture[str]
-                                          ) -> None:
-    """The issue's stale files: a full run, then one without pictures on cant."""
+def test_no_file_of_an_older_run_survives(tmp_path: Path, runs: dict[str, Tree],
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """The issue's stale files: a full run (pictures and all), then one without pictures on
+    cant. (The manifest of a real full run is fixed by tests/data/golden-sha256.json.)"""
+    import hashlib
+
+    old = dict(runs["old"])
+    pictures: Tree = {"report.html": b"old", "explorer.html": b"old", "chart.csv": b"old\n",
+                      "figures/fig3a.png": b"old", "figures/fig7b.svg": b"old"}
+    summary = json.loads(old["summary.json"] or b"")
+    summary["manifest"]["files"].update(
+        {name: hashlib.sha256(data or b"").hexdigest() for name, data in pictures.items()})
+    old.update(pictures, figures=None, **{"summary.json": json.dumps(summary).encode()})
     out = tmp_path / "out"
-    code, _, err = run_cli(capsys, ["run", "--out", str(out), "--slew", "0:90:45",
-                                    "--positions", "125", "--quiet"])
-    assert code == 0, err
-    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-    assert {"report.html", "explorer.html", "chart.csv", "figures/fig7b.png"} <= set(
-        summary["manifest"]["files"])
-    assert sorted(summary["manifest"]["files"]) == sorted(
-        rel for rel, data in tree(out).items() if data is not None and rel != "summary.json")
+    put(out, old)
     code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY, "--cant", "150"])
     assert code == 0, err
     assert sorted(tree(out)) == ["positions.parquet", "spectrum.csv", "summary.json"]
@@ -273,20 +275,20 @@ def test_chart_writes_its_own_folder(tmp_path: Path, runs: dict[str, Tree],
                                      capsys: pytest.CaptureFixture[str],
                                      monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
+    folder = tmp_path / "railspectrum-chart"
+    # An older chart of this folder, with a file the new one does not have: replaced whole.
+    put(folder, {"chart.csv": b"old", "chart.png": b"old", "curves.csv": b"old",
+                 "manifest.json": b'{"kind": "chart", "manifest": {"files": {"chart.csv": "",'
+                                  b' "chart.png": "", "curves.csv": ""}}}'})
     code, out_text, err = run_cli(capsys, CHART)
     assert code == 0, err
-    folder = tmp_path / "railspectrum-chart"
     assert sorted(tree(folder)) == ["chart.csv", "chart.png", "manifest.json"]
     doc = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
-    assert doc["kind"] == "chart" and sorted(doc["manifest"]["files"]) == ["chart.csv",
-                                                                          "chart.png"]
+    assert doc["kind"] == "chart"
+    assert doc["manifest"]["files"] == {name: file_sha256(folder / name)
+                                        for name in ("chart.csv", "chart.png")}
     assert "wrote railspectrum-chart/: chart.csv, chart.png, manifest.json" in out_text
-    assert not (tmp_path / "railspectrum-out").exists()
-    # Again, with other heights: replaced as a whole.
-    first = tree(folder)
-    code, _, err = run_cli(capsys, [*CHART[:2], "1000", *CHART[3:]])
-    assert code == 0, err
-    assert sorted(tree(folder)) == sorted(first) and tree(folder) != first
+    assert not (tmp_path / "railspectrum-out").exists() and beside(folder) == []
     # A run folder and a chart folder are not each other's.
     run_out = tmp_path / "run"
     put(run_out, runs["old"])
