@@ -166,6 +166,27 @@ LEGACY: Tree = {
 }
 
 
+def test_a_users_file_among_the_figures_is_named(tmp_path: Path, runs: dict[str, Tree],
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    import hashlib
+
+    content = dict(runs["old"])
+    summary = json.loads(content["summary.json"] or b"")
+    summary["manifest"]["files"]["figures/fig3a.png"] = hashlib.sha256(b"fig").hexdigest()
+    content.update({"figures": None, "figures/fig3a.png": b"fig",
+                    "figures/my-sketch.png": b"mine",
+                    "summary.json": json.dumps(summary).encode()})
+    out = tmp_path / "out"
+    put(out, content)
+    code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
+    assert code == 2
+    assert err.splitlines() == [
+        f"railspectrum: error: {out}: holds figures/my-sketch.png, which is not a file of the "
+        f"run written there; railspectrum replaces the folder as a whole and will not delete "
+        f"it: move it elsewhere or give another folder"]
+    assert tree(out) == content
+
+
 def test_a_folder_of_the_previous_version_is_replaced(tmp_path: Path, runs: dict[str, Tree],
                                                       capsys: pytest.CaptureFixture[str]
                                                       ) -> None:

@@ -70,9 +70,9 @@ def main(argv: list[str] | None = None) -> int:
     ----------
     argv
         The arguments. ``None`` (the program itself: ``railspectrum``, ``python -m
-        railspectrum``) reads ``sys.argv[1:]`` and, once the command has ended, lets a late
-        signal end the process quietly; a list (a caller in Python, the tests) gets its
-        signal handlers back when the command has ended.
+        railspectrum``) reads ``sys.argv[1:]``, and once the command has ended a signal
+        changes nothing (the process ends with the command's status); a list (a caller in
+        Python, the tests) gets its signal handlers back when the command has ended.
 
     Returns
     -------
@@ -82,16 +82,19 @@ def main(argv: list[str] | None = None) -> int:
     """
     previous = signals.install()
     try:
-        return _run(argv)
-    except (signals.Interrupted, KeyboardInterrupt) as exc:  # while reporting a failure
+        try:
+            status = _run(argv)
+        finally:
+            signals.disarm()  # a signal before this is raised here; after it, none is
+    except (signals.Interrupted, KeyboardInterrupt) as exc:  # while ending, or reporting
         status, line = signals.interrupted_line(exc)
         _write(line)
-        return status
-    finally:
-        if argv is None:
-            signals.finish()
-        else:
-            signals.restore(previous)
+    # No signal raises from here on: disarmed, or (after one) left to its default action.
+    if argv is None:
+        signals.finish()
+    else:
+        signals.restore(previous)
+    return status
 
 
 def _run(argv: list[str] | None) -> int:

@@ -6,7 +6,8 @@ removed, the output folder untouched, the lock released — and ends with one li
 status 128 + the signal. A second signal while it unwinds gets the default action (it ends
 the process at once, quietly; what it leaves is removed by the next run). A forked worker
 (the figures) that gets one of them ends at once and quietly, without a traceback: only
-the main process unwinds.
+the main process unwinds. Once the command has ended (:func:`disarm`), a signal changes
+nothing: the process ends with the command's exit status.
 
 An exception raised by a signal handler is lost where Python cannot raise one — in a
 weak-reference callback or a ``__del__`` method, which Python reports as "Exception
@@ -30,7 +31,8 @@ from typing import Any
 
 from railspectrum.errors import ExitStatus
 
-__all__ = ["HANDLED", "Interrupted", "finish", "install", "interrupted_line", "restore"]
+__all__ = ["HANDLED", "Interrupted", "disarm", "finish", "install", "interrupted_line",
+           "restore"]
 
 #: The signals handled (those of them this system has).
 HANDLED: tuple[signal.Signals, ...] = tuple(
@@ -70,8 +72,9 @@ def interrupted_line(exc: BaseException) -> tuple[int, str]:
     return ExitStatus.interrupted(signum), f"railspectrum: error: interrupted ({name}); {what}"
 
 
-
 _main_pid: int | None = None
+#: Whether a signal raises :class:`Interrupted` (from :func:`install` to :func:`disarm`).
+_armed = False
 #: The first signal received (``None``: none yet).
 _received: int | None = None
 #: The hook :func:`install` replaced.
@@ -86,6 +89,8 @@ def _handler(signum: int, frame: FrameType | None) -> None:
     if os.getpid() != _main_pid:
         # A forked worker: end now, quietly; the parent cleans up.
         os._exit(ExitStatus.interrupted(signum))
+    if not _armed:
+        return  # the command has ended (and is saying how): nothing left to interrupt
     _received = signum
     for s in HANDLED:  # a second signal while unwinding: the default action
         with contextlib.suppress(ValueError, OSError):
@@ -95,7 +100,7 @@ def _handler(signum: int, frame: FrameType | None) -> None:
 
 def _again(signum: int, frame: FrameType | None) -> None:
     """SIGALRM: raise the interrupt that was lost, now."""
-    if _received is not None and os.getpid() == _main_pid:
+    if _armed and _received is not None and os.getpid() == _main_pid:
         raise Interrupted(_received)
 
 
@@ -121,9 +126,10 @@ def install() -> dict[signal.Signals, Handler]:
         The handlers they had (for :func:`restore`); empty where handlers cannot be set
         (not the main thread).
     """
-    global _main_pid, _received, _previous_hook, _previous_alarm
+    global _main_pid, _received, _previous_hook, _previous_alarm, _armed
     _main_pid = os.getpid()
     _received = None
+    _armed = True
     _previous_alarm = None
     previous: dict[signal.Signals, Handler] = {}
     for s in HANDLED:
@@ -135,6 +141,16 @@ def install() -> dict[signal.Signals, Handler]:
         _previous_hook = sys.unraisablehook
         sys.unraisablehook = _unraisable
     return previous
+
+
+def disarm() -> None:
+    """From now on a signal no longer raises :class:`Interrupted` (the command has ended).
+
+    Called as the command's last step; a signal before it is still raised there, and one
+    after it changes nothing.
+    """
+    global _armed
+    _armed = False
 
 
 def restore(previous: dict[signal.Signals, Handler]) -> None:
