@@ -1,15 +1,10 @@
 """The rated lift-capacity chart (ISO 10567): allowable load by load-point height and radius.
 
 Every excavator's manual carries this table: rows of load-point height, columns of radius
-from the slew axis, for the boom over the side, over the end and all round. Each cell of
+from the slew axis, for the boom over the side, over the end and all round, and rail
+machines' charts add named slew sectors ("±10° over the oscillating end"). Each cell of
 :func:`lift_chart` is the largest allowable load at that point **over every arm
 configuration that puts the load point exactly there**.
-
-The allowable load of one configuration is the engine's m_t (eq. 25):
-m_t = min(m_ts, m_t3, m_t4, m_t5), with the stability factor k_s and the hydraulic factor
-k_h of the machine file (ISO 10567 rates lift capacity at most 75 % of the tipping load
-and 87 % of the hydraulic capacity: k_s = 1/0.75, k_h = 1/0.87). m_t is the total mass at
-the load point, tool included; the payload is m_t minus the tool's mass m6.
 
 Where the point is
 ------------------
@@ -19,23 +14,31 @@ The load point hangs ``tool.load_offset_mm`` below the arm tip O6 (eq. 10 with
 the rails), so a cell (R, H) puts the arm tip at (u, v) = (R, H + offset) in the boom
 plane (:mod:`railspectrum.kinematics`).
 
-The slew columns
+The slew sectors
 ----------------
-``"0"``
-    Over the side: φ2 = 0°, the boom across the track over the rail at x = +a1.
-``"90"``
-    Over the end: φ2 = 90°, the boom along the track.
+The chart's columns are slew sectors (:func:`chart_sectors`). A sector's capacity is the
+smallest m_t over its slew angles, **the arm holding its configuration while the load
+slews** through the sector; the cell is the best configuration's: max over configurations
+of min over φ2, and ``governing_slew_deg`` says where the minimum is. The three default
+sectors come first:
+
+``"0"``, over the side
+    φ2 = 0°, the boom across the track over the rail at x = +a1.
+``"90"``, over the end
+    φ2 = 90°, the boom along the track.
 ``"all round"``
     The whole slew circle, 0° to 360° by ``all_round_step_deg`` (0° and 90° always
-    included). The arm keeps one configuration while the load is slewed all round, so a
-    configuration's capacity is its smallest m_t over the angles, and the cell is the best
-    configuration's: max over configurations of min over φ2. This is never above the
-    over-side or over-end cell; ``governing_slew_deg`` says where the minimum is.
+    included); never above the over-side or over-end cell.
+
+Then any others (:class:`SectorSpec`: a duty's ``sectors``, ``railspectrum chart --sector
+NAME:FROM:TO``): FROM to TO by the same step, TO and every multiple of 90° inside
+included (:func:`sector_angles`); their ``slew`` value is ``"FROM:TO"``.
 
 If the machine file limits the slew (``working_field.slew_min_deg``/``slew_max_deg``),
-"all round" covers the allowed range (its ends included), and the 0° and 90° columns are
-empty unless that angle (or the same direction ±360°) is allowed. No symmetry is assumed:
-a canted track or an off-axis undercarriage is handled by the engine as it is.
+"all round" and the other sectors cover the angles of theirs that the range allows (ends
+included), and the 0° and 90° columns are empty unless that angle (or the same direction
+±360°) is allowed. No symmetry is assumed: a canted track or an off-axis undercarriage is
+handled by the engine as it is.
 
 The redundancy
 --------------
@@ -76,10 +79,12 @@ Cells the arm cannot reach (or that lie outside the working field or the allowed
 are empty: ``mass_kg``, ``payload_kg``, ``limit`` and the rest are null.
 
 ``chart.csv`` (:func:`railspectrum.render.chart.write_chart`) is the long form, one row per
-(slew column, height, radius), heights then radii ascending, columns :data:`CHART_COLUMNS`:
+(sector, height, radius), heights then radii ascending, columns :data:`CHART_COLUMNS`
+(a chart per duty: the duties' rows one after the other):
 
 ``slew``
-    ``"0"``, ``"90"`` or ``"all round"``.
+    ``"0"``, ``"90"`` or ``"all round"`` for the default sectors, ``"FROM:TO"`` (degrees)
+    for the others.
 ``height_mm``, ``radius_mm``
     The load point, mm.
 ``mass_kg``, ``payload_kg``
@@ -88,9 +93,17 @@ are empty: ``mass_kg``, ``payload_kg``, ``limit`` and the rest are null.
 ``limit``, ``binding``
     What governs, as above.
 ``governing_slew_deg``
-    The slew angle where the value holds: 0, 90, or the all-round column's worst angle.
+    The slew angle where the value holds: 0, 90, or the sector's worst angle.
 ``c3_mm``, ``c4_mm``, ``c5_mm``
     The cylinder lengths of the best configuration.
+``duty``
+    The duty the chart rates by (:data:`PAPER_DUTY` for a machine file without duties).
+``sector``
+    The sector's name: ``"over the side"``, ``"over the end"``, ``"all round"``, or the
+    name given.
+``cant_mm``, ``gradient_permille``
+    The track the chart is for (the machine's ``[track]``), mm and ‰; empty for a chart
+    computed with a gravity vector given directly.
 """
 
 from __future__ import annotations
@@ -114,22 +127,27 @@ from railspectrum.kinematics import (
     joint_angle,
     wrap_angle,
 )
-from railspectrum.machine import Cylinder, Machine
-from railspectrum.ranges import RangeSpec, parse_range
+from railspectrum.machine import CYLINDER_NAMES, Cylinder, Machine
+from railspectrum.ranges import RangeSpec, parse_number, parse_range
 
 __all__ = [
     "ALL_ROUND",
     "CHART_COLUMNS",
     "DEFAULT_RADII_START_MM",
     "DEFAULT_RADII_STEP_MM",
+    "DEFAULT_SECTOR_NAMES",
     "MAX_RANGE_VALUES",
+    "PAPER_DUTY",
     "RANGE_DECIMALS",
     "TIE_RTOL",
     "ChartMode",
+    "ChartSector",
     "LiftCapacity",
     "LiftChart",
+    "SectorSpec",
     "binding_names",
     "chart_modes",
+    "chart_sectors",
     "curve_chart",
     "default_heights_mm",
     "default_radii_mm",
@@ -137,7 +155,9 @@ __all__ = [
     "lift_capacity",
     "lift_chart",
     "parse_range_mm",
+    "parse_sector",
     "range_mm",
+    "sector_angles",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -150,8 +170,15 @@ ALL_ROUND = "all round"
 #: Columns of ``chart.csv`` and of :attr:`LiftChart.table`, in order.
 CHART_COLUMNS = (
     "slew", "height_mm", "radius_mm", "mass_kg", "payload_kg", "limit", "binding",
-    "governing_slew_deg", "c3_mm", "c4_mm", "c5_mm",
+    "governing_slew_deg", "c3_mm", "c4_mm", "c5_mm", "duty", "sector", "cant_mm",
+    "gradient_permille",
 )
+
+#: The duty of a machine file without ``[[duties]]``: its ``[safety]`` factors, axle locked.
+PAPER_DUTY = "paper"
+
+#: Codes (into :data:`railspectrum.engine.LIMITS`) of the cylinders: the chart's asterisk.
+_CYLINDER_CODES = tuple(LIMITS.index(name) for name in CYLINDER_NAMES)
 
 #: Constraint violation (mm) still counted as feasible: configurations at the very edge of
 #: the workspace (a stroke at its end, the arm stretched straight) are single points of the
@@ -478,31 +505,129 @@ def _feasible_intervals(geo: _Geometry, tip_u: FloatArray, tip_v: FloatArray,
 
 
 # --------------------------------------------------------------------------------------
-# Slew columns
+# Slew sectors
+
+
+#: Names of the default sectors, in order: over the side (φ2 = 0°), over the end (90°) and
+#: all round.
+DEFAULT_SECTOR_NAMES = ("over the side", "over the end", ALL_ROUND)
 
 
 @dataclass(frozen=True)
-class ChartMode:
-    """One slew column of the chart.
+class SectorSpec:
+    """A slew sector asked for: a name and the slew angles it spans, degrees.
+
+    Parameters
+    ----------
+    name
+        The sector's name (``"over the front end"``), not empty.
+    from_deg, to_deg
+        The sector's first and last slew angle φ2, degrees (from +x toward +z),
+        ``from_deg < to_deg ≤ from_deg + 360``; any angle (−10 to 10 is ±10° about the
+        side).
+
+    Raises
+    ------
+    InputError
+        For an empty name, a non-finite angle, ``from_deg ≥ to_deg`` or a span above 360°.
+    """
+
+    name: str
+    from_deg: float
+    to_deg: float
+
+    def __post_init__(self) -> None:
+        if not self.name.strip():
+            raise InputError("a sector needs a name (NAME:FROM:TO, for example "
+                             "'over the front end:80:100')")
+        if not (math.isfinite(self.from_deg) and math.isfinite(self.to_deg)):
+            raise InputError(f"sector {self.name!r}: its angles must be finite numbers of "
+                             f"degrees, got {self.from_deg:g} and {self.to_deg:g}")
+        if self.from_deg >= self.to_deg:
+            raise InputError(f"sector {self.name!r}: FROM must be below TO, got "
+                             f"{self.from_deg:g}° to {self.to_deg:g}°")
+        if self.to_deg - self.from_deg > 360.0:
+            raise InputError(f"sector {self.name!r}: spans at most 360°, got "
+                             f"{self.from_deg:g}° to {self.to_deg:g}°")
+
+    @property
+    def key(self) -> str:
+        """The ``slew`` value of the sector in ``chart.csv``: ``"FROM:TO"`` (``"80:100"``)."""
+        return f"{self.from_deg:g}:{self.to_deg:g}"
+
+
+def parse_sector(text: str, what: str = "--sector") -> SectorSpec:
+    """A sector from ``"NAME:FROM:TO"`` (degrees; the name may contain colons).
+
+    Raises
+    ------
+    InputError
+        With one line beginning with ``what``, for a malformed text or a bad sector
+        (:class:`SectorSpec`).
+    """
+    parts = text.rsplit(":", 2)
+    subject = f"{what} {text!r}"
+    example = "for example 'over the front end:80:100'"
+    if len(parts) != 3:
+        raise InputError(f"{subject}: give NAME:FROM:TO in degrees, {example}")
+    name, a, b = (x.strip() for x in parts)
+    lo, hi = parse_number(a, subject), parse_number(b, subject)
+    if lo is None or hi is None:
+        raise InputError(f"{subject}: FROM and TO must be numbers of degrees, {example}")
+    try:
+        return SectorSpec(name, lo, hi)
+    except InputError as exc:
+        raise InputError(f"{what} {text!r}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class ChartSector:
+    """One slew sector of the chart: a column of the rated table.
+
+    A sector's capacity is the smallest m_t over its slew angles with the arm holding its
+    configuration while the load slews (module docstring).
 
     Attributes
     ----------
     key
-        The ``slew`` value in the table: ``"0"``, ``"90"`` or ``"all round"``.
-    title
-        A heading: ``"over side"``, ``"over end"``, ``"all round"``.
+        The ``slew`` value in the table: ``"0"``, ``"90"``, ``"all round"`` for the
+        default sectors, ``"FROM:TO"`` for the others.
+    name
+        The sector's name (the ``sector`` column): ``"over the side"``, ``"over the
+        end"``, ``"all round"``, or the name given.
     slew_deg
         The slew angles φ2 it covers, degrees (empty where the machine's slew range
         allows none).
+    span_deg
+        ``(FROM, TO)`` of a sector given by its angles, degrees; None for the default ones.
     """
 
     key: str
-    title: str
+    name: str
     slew_deg: FloatArray
+    span_deg: tuple[float, float] | None = None
+
+    @property
+    def title(self) -> str:
+        """The sector's heading: its name."""
+        return self.name
 
 
-def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[ChartMode, ...]:
-    """The three slew columns of the chart for ``machine`` (module docstring).
+#: The old name of :class:`ChartSector` (the chart's three "modes").
+ChartMode = ChartSector
+
+
+def _check_step(all_round_step_deg: float) -> None:
+    if not (math.isfinite(all_round_step_deg) and 0 < all_round_step_deg <= 90):
+        raise InputError(f"the all-round slew step must be more than 0° and at most 90°, "
+                         f"got {all_round_step_deg:g}°")
+
+
+def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[ChartSector, ...]:
+    """The three default sectors of the chart for ``machine`` (module docstring).
+
+    Over the side (φ2 = 0°), over the end (90°) and all round; :func:`chart_sectors` adds
+    others.
 
     Parameters
     ----------
@@ -516,9 +641,7 @@ def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[Char
     InputError
         If the step is not in (0°, 90°].
     """
-    if not (math.isfinite(all_round_step_deg) and 0 < all_round_step_deg <= 90):
-        raise InputError(f"the all-round slew step must be more than 0° and at most 90°, "
-                         f"got {all_round_step_deg:g}°")
+    _check_step(all_round_step_deg)
     wf = machine.working_field
     lo, hi = wf.slew_min_deg, wf.slew_max_deg
     if lo is not None:
@@ -549,10 +672,66 @@ def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[Char
     ring = ring[slew_mask(machine, ring)]
     empty = np.zeros(0)
     return (
-        ChartMode("0", "over side", np.array([side]) if side is not None else empty),
-        ChartMode("90", "over end", np.array([end]) if end is not None else empty),
-        ChartMode(ALL_ROUND, ALL_ROUND, ring),
+        ChartSector("0", DEFAULT_SECTOR_NAMES[0],
+                    np.array([side]) if side is not None else empty),
+        ChartSector("90", DEFAULT_SECTOR_NAMES[1], np.array([end]) if end is not None else empty),
+        ChartSector(ALL_ROUND, DEFAULT_SECTOR_NAMES[2], ring),
     )
+
+
+def sector_angles(machine: Machine, spec: SectorSpec,
+                  all_round_step_deg: float = 2.0) -> FloatArray:
+    """The slew angles of a sector, degrees.
+
+    FROM to TO by ``all_round_step_deg``, TO included, and every multiple of 90° inside
+    (so that a sector is never above the over-side or over-end value it contains); only
+    the angles the machine's slew range allows (:func:`railspectrum.field.slew_mask`).
+    """
+    _check_step(all_round_step_deg)
+    a, b = spec.from_deg, spec.to_deg
+    count = math.floor((b - a) / all_round_step_deg + 1e-9) + 1
+    angles = a + all_round_step_deg * np.arange(count, dtype=float)
+    quarters = 90.0 * np.arange(math.ceil(a / 90.0 - 1e-9), math.floor(b / 90.0 + 1e-9) + 1)
+    angles = np.unique(np.round(np.concatenate([angles, [b], quarters]), 9))
+    out: FloatArray = angles[slew_mask(machine, angles)]
+    return out
+
+
+def chart_sectors(machine: Machine, all_round_step_deg: float = 2.0,
+                  extra: Sequence[SectorSpec] = ()) -> tuple[ChartSector, ...]:
+    """The chart's sectors: the three defaults (:func:`chart_modes`), then ``extra``.
+
+    Parameters
+    ----------
+    machine
+        The machine; its slew range limits the angles.
+    all_round_step_deg
+        Step of the slew angles of the all-round and the extra sectors, degrees.
+    extra
+        Further sectors (a duty's ``sectors``, ``railspectrum chart --sector``), in order;
+        one given twice with the same angles counts once.
+
+    Raises
+    ------
+    InputError
+        If the step is not in (0°, 90°], or two sectors have the same name (a default's
+        included) but different angles.
+    """
+    out = list(chart_modes(machine, all_round_step_deg))
+    seen: dict[str, tuple[float, float] | None] = {s.name: None for s in out}
+    for spec in extra:
+        span = (float(spec.from_deg), float(spec.to_deg))
+        if spec.name in seen:
+            if seen[spec.name] == span:
+                continue
+            raise InputError(f"sector {spec.name!r} is given twice, with different angles"
+                             if seen[spec.name] is not None else
+                             f"sector {spec.name!r}: the name of a default sector; choose "
+                             f"another")
+        seen[spec.name] = span
+        out.append(ChartSector(spec.key, spec.name,
+                               sector_angles(machine, spec, all_round_step_deg), span))
+    return tuple(out)
 
 
 # --------------------------------------------------------------------------------------
@@ -563,7 +742,7 @@ def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[Char
 class LiftChart:
     """A rated lift-capacity chart (:func:`lift_chart`).
 
-    Arrays are indexed ``[mode, height, radius]`` (modes in the order of ``modes``).
+    Arrays are indexed ``[sector, height, radius]`` (sectors in the order of ``modes``).
 
     Attributes
     ----------
@@ -573,7 +752,7 @@ class LiftChart:
         The load-point heights above the support plane and radii from the slew axis, mm,
         ascending.
     modes
-        The slew columns (:func:`chart_modes`).
+        The slew sectors (:func:`chart_sectors`): the three defaults, then the others.
     mass_kg
         Allowable total mass at the load point m_t (eq. 25, tool included), kg; NaN where
         empty (unreachable, outside the working field or the allowed slew).
@@ -587,23 +766,26 @@ class LiftChart:
         Bit mask of every limit equal to the value (bit k for ``LIMITS[k]``;
         :func:`binding_names`), 0 where empty.
     governing_slew_deg
-        The slew angle where the value holds (the mode's angle, or the all-round
-        minimum), degrees; NaN where empty.
+        The slew angle where the value holds (the sector's angle, or its minimum),
+        degrees; NaN where empty.
     strokes_mm
         Cylinder lengths c3, c4, c5 of the best configuration, mm, shape
-        ``(3, modes, heights, radii)``; NaN where empty.
+        ``(3, sectors, heights, radii)``; NaN where empty.
     table
-        The long form (:data:`CHART_COLUMNS`), one row per (mode, height, radius), heights
-        then radii ascending; nulls where empty.
+        The long form (:data:`CHART_COLUMNS`), one row per (sector, height, radius),
+        heights then radii ascending; nulls where empty.
     settings
         What the chart was computed with (``gravity_m_s2``, ``all_round_step_deg``,
-        ``samples``, ``refine_samples``).
+        ``samples``, ``refine_samples``, ``sectors``: the extra sectors as
+        ``[name, from_deg, to_deg]``).
+    duty
+        The name of the duty the chart rates by.
     """
 
     machine: Machine
     heights_mm: FloatArray
     radii_mm: FloatArray
-    modes: tuple[ChartMode, ...]
+    modes: tuple[ChartSector, ...]
     mass_kg: FloatArray
     payload_kg: FloatArray
     limit: NDArray[np.int8]
@@ -612,11 +794,17 @@ class LiftChart:
     strokes_mm: FloatArray
     table: pa.Table
     settings: dict[str, Any]
+    duty: str = PAPER_DUTY
+
+    @property
+    def sectors(self) -> tuple[ChartSector, ...]:
+        """The slew sectors (the same as ``modes``)."""
+        return self.modes
 
     @property
     def hydraulic(self) -> BoolArray:
         """True where a cylinder (C3, C4 or C5) governs rather than stability (the asterisk)."""
-        out: BoolArray = self.limit > 0
+        out: BoolArray = np.isin(self.limit, _CYLINDER_CODES)
         return out
 
     @property
@@ -624,18 +812,52 @@ class LiftChart:
         """The tool's mass m6, kg (``mass_kg − payload_kg``)."""
         return float(self.machine.tool.mass_kg)
 
+    @property
+    def track(self) -> tuple[float | None, float | None]:
+        """The cant (mm) and gradient (‰) the chart was computed on.
+
+        The machine's ``[track]`` values; ``(None, None)`` for a chart computed with a
+        gravity vector given directly (``gravity``).
+        """
+        if self.settings.get("gravity_m_s2") is not None:
+            return None, None
+        t = self.machine.track
+        return float(t.cant_mm), float(t.gradient_permille)
+
+    @property
+    def reached_heights(self) -> BoolArray:
+        """True for each height with at least one reached cell (in any sector).
+
+        The rendered tables leave the other rows out (the 6 m row of the default heights);
+        ``chart.csv`` keeps them, empty.
+        """
+        out: BoolArray = np.any(self.limit >= 0, axis=(0, 2))
+        return out
+
     def cell(self, mode: str, height_mm: float, radius_mm: float) -> dict[str, Any]:
         """One cell as a dictionary (``mass_kg`` etc. ``None`` where empty).
+
+        Parameters
+        ----------
+        mode
+            The sector: its ``slew`` key (``"0"``, ``"90"``, ``"all round"``,
+            ``"80:100"``) or its name.
+        height_mm, radius_mm
+            The load point, mm.
 
         Raises
         ------
         KeyError
-            If the mode, height or radius is not in the chart.
+            If the sector, height or radius is not in the chart.
         """
+        names = [m.name for m in self.modes]
         keys = [m.key for m in self.modes]
-        if mode not in keys:
+        if mode in names:
+            i = names.index(mode)
+        elif mode in keys:
+            i = keys.index(mode)
+        else:
             raise KeyError(f"no slew column {mode!r}; the chart has {', '.join(keys)}")
-        i = keys.index(mode)
         hs = np.nonzero(np.isclose(self.heights_mm, height_mm, rtol=0, atol=1e-6))[0]
         rs = np.nonzero(np.isclose(self.radii_mm, radius_mm, rtol=0, atol=1e-6))[0]
         if hs.size == 0 or rs.size == 0:
@@ -647,7 +869,8 @@ class LiftChart:
             return float(x) if math.isfinite(x) else None
 
         return {
-            "slew": mode, "height_mm": float(self.heights_mm[h]),
+            "slew": keys[i], "sector": names[i], "duty": self.duty,
+            "height_mm": float(self.heights_mm[h]),
             "radius_mm": float(self.radii_mm[r]),
             "mass_kg": num(self.mass_kg[i, h, r]), "payload_kg": num(self.payload_kg[i, h, r]),
             "limit": LIMITS[code] if code >= 0 else None,
@@ -769,6 +992,7 @@ def lift_chart(
     *,
     gravity: ArrayLike | None = None,
     all_round_step_deg: float = 2.0,
+    sectors: Sequence[SectorSpec] = (),
     samples: int = 256,
     refine_samples: int = 25,
 ) -> LiftChart:
@@ -788,7 +1012,10 @@ def lift_chart(
         Gravity in the machine frame, m/s² (default: the machine's ``[track]`` cant and
         gradient), as for :class:`railspectrum.engine.Engine`.
     all_round_step_deg
-        Step of the slew angles of the all-round column, degrees.
+        Step of the slew angles of the all-round column and of the other sectors,
+        degrees.
+    sectors
+        Slew sectors beyond the three defaults (:func:`chart_sectors`).
     samples
         Values of the C3 stroke sampled per elbow branch to find the feasible intervals.
     refine_samples
@@ -802,7 +1029,7 @@ def lift_chart(
     ------
     InputError
         For empty, non-finite, repeated or negative radii, repeated heights, a bad slew
-        step or too few samples.
+        step, two sectors of one name or too few samples.
     """
     heights = _axis(default_heights_mm() if heights_mm is None else heights_mm, "heights",
                     nonnegative=False)
@@ -810,8 +1037,8 @@ def lift_chart(
                   nonnegative=True)
     hh, rr = np.meshgrid(heights, radii, indexing="ij")
     cap = lift_capacity(machine, rr.ravel(), hh.ravel(), gravity=gravity,
-                        all_round_step_deg=all_round_step_deg, samples=samples,
-                        refine_samples=refine_samples)
+                        all_round_step_deg=all_round_step_deg, sectors=sectors,
+                        samples=samples, refine_samples=refine_samples)
     shape = (len(cap.modes), heights.size, radii.size)
     mass3 = cap.mass_kg.reshape(shape)
     payload3 = cap.payload_kg.reshape(shape)
@@ -819,10 +1046,13 @@ def lift_chart(
     binding3 = cap.binding.reshape(shape)
     slew3 = cap.governing_slew_deg.reshape(shape)
     strokes3 = cap.strokes_mm.reshape((3, *shape))
+    explicit = gravity is not None
+    track = (None, None) if explicit else (float(machine.track.cant_mm),
+                                           float(machine.track.gradient_permille))
     table = _long_table(heights, radii, cap.modes, mass3, payload3, limit3, binding3, slew3,
-                        strokes3)
+                        strokes3, PAPER_DUTY, track)
     return LiftChart(machine, heights, radii, cap.modes, mass3, payload3, limit3, binding3,
-                     slew3, strokes3, table, cap.settings)
+                     slew3, strokes3, table, cap.settings, PAPER_DUTY)
 
 
 @dataclass(frozen=True)
@@ -853,6 +1083,7 @@ def lift_capacity(
     *,
     gravity: ArrayLike | None = None,
     all_round_step_deg: float = 2.0,
+    sectors: Sequence[SectorSpec] = (),
     samples: int = 256,
     refine_samples: int = 25,
 ) -> LiftCapacity:
@@ -868,7 +1099,7 @@ def lift_capacity(
     radius_mm, height_mm
         Load-point radii from the slew axis and heights above the support plane, mm; they
         broadcast against each other (1-D after broadcasting).
-    gravity, all_round_step_deg, samples, refine_samples
+    gravity, all_round_step_deg, sectors, samples, refine_samples
         As for :func:`lift_chart`.
 
     Returns
@@ -878,8 +1109,8 @@ def lift_capacity(
     Raises
     ------
     InputError
-        For a negative or non-finite radius, a non-finite height, a bad slew step or too
-        few samples.
+        For a negative or non-finite radius, a non-finite height, a bad slew step, two
+        sectors of one name or too few samples.
     """
     if samples < 3 or refine_samples < 3:
         raise InputError("samples and refine_samples must be at least 3")
@@ -892,7 +1123,7 @@ def lift_capacity(
     if np.any(ru < 0):
         raise InputError(f"a radius is a distance from the slew axis and cannot be negative "
                          f"(got {float(ru.min()):g} mm)")
-    modes = chart_modes(machine, all_round_step_deg)
+    modes = chart_sectors(machine, all_round_step_deg, sectors)
     geo = _Geometry.of(machine)
     tip_u = ru.astype(float).copy()
     tip_v = hv + machine.tool.load_offset_mm
@@ -913,6 +1144,7 @@ def lift_capacity(
     settings = {
         "gravity_m_s2": None if g is None else [float(x) for x in g],
         "all_round_step_deg": float(all_round_step_deg),
+        "sectors": [[m.name, *m.span_deg] for m in modes if m.span_deg is not None],
         "samples": samples,
         "refine_samples": refine_samples,
     }
@@ -996,11 +1228,14 @@ def binding_names(mask: int) -> str:
     return "+".join(name for k, name in enumerate(LIMITS) if mask >> k & 1)
 
 
-def _long_table(heights: FloatArray, radii: FloatArray, modes: Sequence[ChartMode],
+def _long_table(heights: FloatArray, radii: FloatArray, modes: Sequence[ChartSector],
                 mass: FloatArray, payload: FloatArray, limit: NDArray[np.int8],
-                binding: NDArray[np.int8], slew: FloatArray, strokes: FloatArray) -> pa.Table:
+                binding: NDArray[np.int8], slew: FloatArray, strokes: FloatArray,
+                duty: str, track: tuple[float | None, float | None]) -> pa.Table:
     n_m, n_h, n_r = mass.shape
+    n = n_m * n_h * n_r
     mode_keys = [m.key for m in modes for _ in range(n_h * n_r)]
+    mode_names = [m.name for m in modes for _ in range(n_h * n_r)]
     hh = np.tile(np.repeat(heights, n_r), n_m)
     rr = np.tile(radii, n_m * n_h)
     lim = limit.ravel()
@@ -1025,6 +1260,10 @@ def _long_table(heights: FloatArray, radii: FloatArray, modes: Sequence[ChartMod
         "c3_mm": col(strokes[0]),
         "c4_mm": col(strokes[1]),
         "c5_mm": col(strokes[2]),
+        "duty": pa.array([duty] * n, type=pa.string()),
+        "sector": pa.array(mode_names, type=pa.string()),
+        "cant_mm": pa.array([track[0]] * n, type=pa.float64()),
+        "gradient_permille": pa.array([track[1]] * n, type=pa.float64()),
     })
 
 
@@ -1046,4 +1285,5 @@ def curve_chart(chart: LiftChart, step_mm: float = 250.0) -> LiftChart:
     s = chart.settings
     return lift_chart(machine, chart.heights_mm, radii,
                       gravity=s["gravity_m_s2"], all_round_step_deg=s["all_round_step_deg"],
+                      sectors=[SectorSpec(n, a, b) for n, a, b in s["sectors"]],
                       samples=s["samples"], refine_samples=s["refine_samples"])
