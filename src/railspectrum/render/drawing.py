@@ -19,7 +19,9 @@ the three cylinder lengths):
   the page.
 
 :func:`railspectrum.field.nominal_strokes` gives the mid-stroke configuration
-(``railspectrum check --draw``).
+(``railspectrum check --draw``). The drawing carries a stamp at its bottom
+(:mod:`railspectrum.render.stamp`): the machine and the first 12 characters of its sha256,
+the cant and gradient, the support model and the payload where one is given.
 """
 
 from __future__ import annotations
@@ -38,10 +40,13 @@ from railspectrum.engine import PointResult, evaluate_point
 from railspectrum.field import working_field_outline
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import CYLINDER_NAMES, Machine
+from railspectrum.render.stamp import PNG_KEY, STAMP_GID, add_stamp, one_line, stamp_parts
 from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
 
 __all__ = [
     "draw_machine",
+    "drawing_metadata",
+    "drawing_stamp",
     "machine_figure",
 ]
 
@@ -52,6 +57,12 @@ DPI = 150
 
 #: Keys of the Agg PNG metadata that carry no date and no version: same inputs, same bytes.
 PNG_METADATA: dict[str, str | None] = {"Software": "railspectrum (matplotlib Agg)"}
+
+
+def drawing_metadata(fig: Figure) -> dict[str, str | None]:
+    """The PNG metadata of a drawing: :data:`PNG_METADATA` and the stamp (``Comment``)."""
+    stamps = [t.get_text() for t in fig.texts if t.get_gid() == STAMP_GID]
+    return {**PNG_METADATA, **({PNG_KEY: one_line(stamps[0])} if stamps else {})}
 
 _LINK_COLOURS = ("#f2c14e", "#f78154", "#4d9078")
 _INK = "#222222"
@@ -305,15 +316,22 @@ def machine_figure(
     slew_deg: float,
     strokes_mm: ArrayLike,
     support: SupportModel = "no-tension",
+    *,
+    payload_kg: float | None = None,
 ) -> tuple[Figure, PointResult]:
     """The figure of :func:`draw_machine`, and the point result it shows.
+
+    The figure's stamp (:mod:`railspectrum.render.stamp`, the text artist with ``gid``
+    ``"stamp"``) is :func:`drawing_stamp`.
 
     Raises
     ------
     InputError
-        If a stroke lies outside its cylinder's range.
+        If a stroke lies outside its cylinder's range, or the payload is not a finite
+        number ≥ 0 kg.
     """
-    res = evaluate_point(machine, slew_deg, strokes_mm, support=support)
+    res = evaluate_point(machine, slew_deg, strokes_mm, support=support,
+                         payload_kg=payload_kg)
     pose = arm_pose(machine, np.asarray(res.strokes_mm, dtype=float)[:, None])
     outline = working_field_outline(machine)
     fig = Figure(figsize=(13.0, 6.2), layout="constrained")
@@ -326,7 +344,20 @@ def machine_figure(
     fig.suptitle(f"{machine.name} ({machine.source_label})\nφ2 = {res.slew_deg:g}°, "
                  f"strokes C3, C4, C5 = {strokes} mm; tip reach {res.tip_reach_mm:.0f} mm, "
                  f"height {res.tip_height_mm:.0f} mm", fontsize=10)
+    add_stamp(fig, drawing_stamp(machine, res), fontsize=STAMP_FONTSIZE)
     return fig, res
+
+
+#: Font size of the drawing's stamp, points.
+STAMP_FONTSIZE = 8.0
+
+
+def drawing_stamp(machine: Machine, res: PointResult) -> list[str]:
+    """The parts of the drawing's stamp (:func:`railspectrum.render.stamp.stamp_parts`):
+    the machine and its sha256, the track, the support model and the payload if one is
+    given."""
+    return ["railspectrum", *stamp_parts(machine, support=res.support_model,
+                                         payload_kg=res.given_payload_kg)]
 
 
 def draw_machine(
@@ -335,6 +366,8 @@ def draw_machine(
     strokes_mm: ArrayLike,
     path: str | Path,
     support: SupportModel = "no-tension",
+    *,
+    payload_kg: float | None = None,
 ) -> Path:
     """Draw the machine at one configuration into a PNG file.
 
@@ -351,6 +384,9 @@ def draw_machine(
         The PNG file to write (atomically; its folder is created).
     support
         Support model of the wheel loads shown: ``"no-tension"`` or ``"linear"``.
+    payload_kg
+        The wheel loads are for the tool and this payload, kg (default: for the allowable
+        total mass m_t).
 
     Returns
     -------
@@ -360,12 +396,13 @@ def draw_machine(
     Raises
     ------
     InputError
-        If a stroke lies outside its cylinder's range.
+        If a stroke lies outside its cylinder's range, or the payload is not a finite
+        number ≥ 0 kg.
     """
     from railspectrum.io import atomic_path
 
-    fig, _ = machine_figure(machine, slew_deg, strokes_mm, support)
+    fig, _ = machine_figure(machine, slew_deg, strokes_mm, support, payload_kg=payload_kg)
     target = Path(path)
     with atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, metadata=PNG_METADATA)
+        fig.savefig(tmp, format="png", dpi=DPI, metadata=drawing_metadata(fig))
     return target

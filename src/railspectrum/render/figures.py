@@ -26,9 +26,14 @@ configuration reaches stay empty.
 The envelope of the working field (:func:`railspectrum.field.working_field_outline`)
 and the support plane Y6 = 0 are drawn on every field.
 
+Every figure carries a stamp at its bottom (:mod:`railspectrum.render.stamp`): the
+machine and the first 12 characters of its sha256, the cant and gradient, the support
+model and the payload where one is given.
+
 Output is deterministic: the same result gives the same bytes (fixed SVG hash salt, no
 dates in the metadata). Each file carries its caption as metadata (PNG ``Description``,
-SVG ``dc:description``), which the report shows (:mod:`railspectrum.render.report`).
+SVG ``dc:description``), which the report shows (:mod:`railspectrum.render.report`), and
+its stamp (PNG ``Comment``, SVG ``dc:source``).
 """
 
 from __future__ import annotations
@@ -53,6 +58,7 @@ from matplotlib.ticker import MultipleLocator
 from numpy.typing import NDArray
 
 from railspectrum.field import CellGrid, cell_grid, working_field_outline
+from railspectrum.render.stamp import PNG_KEY, SVG_KEY, add_stamp, one_line
 from railspectrum.support import WHEELS
 from railspectrum.sweep import SweepResult
 
@@ -61,6 +67,7 @@ __all__ = [
     "FigureSpec",
     "build_figures",
     "figure_specs",
+    "figure_stamp",
     "figures_in_background",
     "rc_params",
     "write_figures",
@@ -130,6 +137,8 @@ class FigureSpec:
         The figure's title.
     caption
         What the figure shows and where it differs from the paper's.
+    stamp
+        The footer that says what the figure is of (:func:`figure_stamp`).
     """
 
     name: str
@@ -138,6 +147,7 @@ class FigureSpec:
     slew_deg: float | None
     title: str
     caption: str
+    stamp: str = ""
 
 
 def _slews(result: SweepResult) -> FloatArray:
@@ -287,8 +297,24 @@ def figure_specs(result: SweepResult, field_slew_deg: float | None = None) -> li
         f"Fig. 7b. Allowable total mass m_t at the load point (eq. 25, tool included) over "
         f"the arm-tip coordinates (X6, Y6) at φ2 = {_fmt_angle(field_slew)}, the slew angle "
         f"of Fig. 7a; the paper's is at 38°. {cells} {estimated}"))
+    stamp = figure_stamp(result)
     return [FigureSpec(s.name, s.kind, s.columns, s.slew_deg, s.title,
-                       " ".join(s.caption.split())) for s in specs]
+                       " ".join(s.caption.split()), stamp) for s in specs]
+
+
+#: Font size of the stamp of a figure, points.
+STAMP_FONTSIZE = 6.5
+
+
+def figure_stamp(result: SweepResult) -> str:
+    """The stamp of every figure of a sweep (:func:`railspectrum.render.stamp.stamp_text`):
+    the machine and its sha256, the track, the support model and the payload if one is
+    given, broken to the width of the narrower figure."""
+    from railspectrum.render.stamp import MARGIN_PT, stamp_text
+
+    width = min(_SPECTRUM_SIZE[0], _FIELD_SIZE[0]) * 72.0 - 4.0 * MARGIN_PT
+    return stamp_text(result.machine, width_pt=width, fontsize=STAMP_FONTSIZE,
+                      support=result.settings.support, payload_kg=result.settings.payload_kg)
 
 
 # --------------------------------------------------------------------------------------
@@ -527,6 +553,7 @@ def build_figures(result: SweepResult, field_slew_deg: float | None = None
                 entry = at[float(spec.slew_deg)]  # type: ignore[arg-type]
                 fig = _field_figure(spec, entry["cols"], entry["row"], grid, outline,
                                     clims.get(spec.columns[0]))
+            add_stamp(fig, spec.stamp, fontsize=STAMP_FONTSIZE)
             out[spec.name] = (spec, fig)
     return out
 
@@ -538,11 +565,13 @@ def _save(fig: Figure, spec: FigureSpec, path: Path, fmt: str) -> None:
         if fmt == "png":
             fig.savefig(tmp, format="png", dpi=DPI, pil_kwargs={"compress_level": 4},
                         metadata={"Software": "railspectrum (matplotlib Agg)",
-                                  "Title": spec.title, "Description": spec.caption})
+                                  "Title": spec.title, "Description": spec.caption,
+                                  PNG_KEY: one_line(spec.stamp)})
         else:
             fig.savefig(tmp, format="svg",
                         metadata={"Date": None, "Creator": "railspectrum (matplotlib)",
-                                  "Title": spec.title, "Description": spec.caption})
+                                  "Title": spec.title, "Description": spec.caption,
+                                  SVG_KEY: one_line(spec.stamp)})
 
 
 def write_figures(result: SweepResult, out_dir: Path, field_slew_deg: float | None = None

@@ -365,7 +365,7 @@ def drawing_html(result: SweepResult) -> str:
     import matplotlib
 
     from railspectrum.field import nominal_strokes
-    from railspectrum.render.drawing import machine_figure
+    from railspectrum.render.drawing import drawing_metadata, machine_figure
     from railspectrum.render.figures import rc_params
 
     w = result.summary.get("results", {}).get("largest_wheel_load_kN") or {}
@@ -377,9 +377,11 @@ def drawing_html(result: SweepResult) -> str:
         slew, strokes = 0.0, list(nominal_strokes(result.machine))
         what = "at mid-stroke, φ2 = 0°"
     with matplotlib.rc_context(cast(Any, rc_params())):
-        fig, _ = machine_figure(result.machine, slew, strokes, result.settings.support)
+        fig, _ = machine_figure(result.machine, slew, strokes, result.settings.support,
+                                payload_kg=result.settings.payload_kg)
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=100, metadata={"Software": "railspectrum"})
+        fig.savefig(buf, format="png", dpi=100,
+                    metadata={**drawing_metadata(fig), "Software": "railspectrum"})
     return (f'<figure id="machine"><img src="{_b64_png(buf.getvalue())}" alt="drawing of the '
             f'machine"><figcaption><b>The machine</b> {_E(what)}: side view in the boom plane '
             f"(links, cylinders, pins, mass centres, the load point with its allowable total "
