@@ -12,7 +12,8 @@ from collections.abc import Callable
 from typing import Any
 
 from railspectrum import load_machine
-from railspectrum.chart import curve_chart, greatest_reach_mm, lift_chart, write_chart
+from railspectrum.chart import curve_chart, greatest_reach_mm, lift_chart
+from railspectrum.render.chart import write_chart
 
 
 def best_of(fn: Callable[[], Any], repeat: int = 5) -> tuple[float, float, Any]:

@@ -1,4 +1,4 @@
-"""``railspectrum chart``: the rated lift-capacity chart (ISO 10567)."""
+"""``railspectrum chart``: the rated lift-capacity chart (ISO 10567), one per duty."""
 
 from __future__ import annotations
 
@@ -9,16 +9,36 @@ import click
 import numpy as np
 from rich.table import Table
 
-from railspectrum.chart import DEFAULT_RADII_START_MM, DEFAULT_RADII_STEP_MM, default_heights_mm
+from railspectrum.chart import (
+    ALL_ROUND,
+    DEFAULT_RADII_START_MM,
+    DEFAULT_RADII_STEP_MM,
+    ChartSector,
+    LiftChart,
+    SectorSpec,
+    default_heights_mm,
+    parse_sector,
+)
 from railspectrum.cli.common import MACHINE_ARG, OUT_OPT, console, load, overrides_options
-from railspectrum.cli.params import HEIGHTS_MM, RADII_MM, FiniteFloat
+from railspectrum.cli.params import HEIGHTS_MM, RADII_MM, FiniteFloat, RangeType
+from railspectrum.errors import InputError
+from railspectrum.machine import Machine
 from railspectrum.ranges import RangeSpec, range_text
 
-__all__ = ["chart"]
+__all__ = ["chart", "duty_names", "sector_title"]
 
 #: The step of the all-round column, degrees.
 ALL_ROUND_STEP = FiniteFloat("an angle from 0.1° to 90°", minimum=0.1, maximum=90.0,
                              metavar="DEGREES")
+#: ``--sector NAME:FROM:TO`` (:func:`railspectrum.chart.parse_sector`).
+SECTOR = RangeType(lambda text, option: parse_sector(text, option))
+
+
+def duty_names(machine: Machine) -> list[str]:
+    """The names of the machine's duties, the default first."""
+    from railspectrum.chart import PAPER_DUTY
+
+    return [PAPER_DUTY]
 
 
 @click.command()
@@ -32,46 +52,78 @@ ALL_ROUND_STEP = FiniteFloat("an angle from 0.1° to 90°", minimum=0.1, maximum
                    f"reach).  [default: {DEFAULT_RADII_START_MM:g}:max:"
                    f"{DEFAULT_RADII_STEP_MM:g}]")
 @click.option("--all-round-step", default=2.0, show_default=True, type=ALL_ROUND_STEP,
-              help="Slew step of the all-round column, degrees.")
+              help="Slew step of the all-round column and the other sectors, degrees.")
+@click.option("--sector", "sectors", type=SECTOR, multiple=True, metavar="NAME:FROM:TO",
+              help="A slew sector to add to the chart, degrees (repeatable), e.g. "
+                   "'over the front end:80:100'.")
+@click.option("--duty", "duty", default=None, metavar="NAME",
+              help="Only this duty's chart (default: one chart per duty of the machine).")
 @overrides_options
 def chart(machine: str | None, out_dir: Path, heights_mm: Any, radii: RangeSpec | None,
-          all_round_step: float, **options: Any) -> None:
-    """Rated lift-capacity chart (ISO 10567): chart.csv and chart.png."""
-    from railspectrum.chart import curve_chart, greatest_reach_mm, lift_chart
+          all_round_step: float, sectors: tuple[SectorSpec, ...], duty: str | None,
+          **options: Any) -> None:
+    """Rated lift-capacity charts (ISO 10567): chart.csv and a PNG per duty."""
+    from railspectrum.chart import chart_sectors, curve_chart, greatest_reach_mm, lift_chart
     from railspectrum.io import StagedOutput
     from railspectrum.render.chart import write_chart
 
     m = load(machine, options)
+    names = duty_names(m)
+    if duty is not None and duty not in names:
+        raise InputError(f"--duty {duty!r}: no such duty in {m.source_label} (its duties: "
+                         f"{', '.join(repr(n) for n in names)})")
+    chosen = names if duty is None else [duty]
+    try:
+        chart_sectors(m, all_round_step, sectors)
+    except InputError as exc:
+        raise InputError(f"--sector: {exc}") from None
     # Without --radii the chart's own default (railspectrum.chart.default_radii_mm); 'max'
     # is the machine's greatest reach, and only its checks are left to do here.
     radii_mm = None if radii is None else radii.values(
         greatest_reach_mm(m) if radii.needs_max else None)
-    ch = lift_chart(m, heights_mm, radii_mm, all_round_step_deg=all_round_step)
+    charts = [lift_chart(m, heights_mm, radii_mm, all_round_step_deg=all_round_step,
+                         sectors=sectors) for _ in chosen]
     with StagedOutput(out_dir) as stage:
-        write_chart(ch, stage.stage, curves=curve_chart(ch))
+        write_chart(charts, stage.stage, curves=[curve_chart(c) for c in charts],
+                    duties=names)
         written = stage.commit()
-    console.print(f"[bold]{m.name}[/]  ({m.source_label})")
-    tr = m.track
+    console.print(f"[bold]{m.name}[/]")
+    console.print(f"  {m.source_label}, sha256 {m.sha256[:12] or '—'}")
     console.print(f"  rated lift capacity, payload in kg (tool {m.tool.name} {m.tool.mass_kg:g} "
-                  f"kg not included); * = limited by the hydraulics; cant {tr.cant_mm:g} mm, "
-                  f"gradient {tr.gradient_permille:g} ‰")
-    for k, mode in enumerate(ch.modes):
-        t = Table(title=_title(mode.key), title_justify="left", box=None, padding=(0, 1))
+                  f"kg not included)")
+    console.print("  * = limited by the hydraulics; heights with no cell in reach are left out")
+    for ch in charts:
+        _print_chart(m, ch)
+    files = ", ".join(p.relative_to(out_dir).as_posix() for p in written)
+    console.print(f"  wrote {out_dir}/: {files}")
+
+
+def _print_chart(m: Machine, ch: LiftChart) -> None:
+    tr = m.track
+    console.print(f"\n[bold]duty {ch.duty}[/]: cant {tr.cant_mm:g} mm, gradient "
+                  f"{tr.gradient_permille:g} ‰")
+    shown = [h for h in range(ch.heights_mm.size - 1, -1, -1) if bool(ch.reached_heights[h])]
+    for k, sector in enumerate(ch.modes):
+        t = Table(title=sector_title(sector), title_justify="left", box=None, padding=(0, 1))
         t.add_column("height \\ radius")
         for r in ch.radii_mm:
             t.add_column(f"{r / 1000:g} m", justify="right")
-        for h_i, h in enumerate(ch.heights_mm[::-1]):
-            row = ch.heights_mm.size - 1 - h_i
+        for row in shown:
             cells = []
             for r_i in range(ch.radii_mm.size):
                 v = ch.payload_kg[k, row, r_i]
                 star = "*" if ch.hydraulic[k, row, r_i] else ""
                 cells.append("" if not np.isfinite(v) else f"{v:.0f}{star}")
-            t.add_row(f"{h / 1000:+g} m", *cells)
+            t.add_row(f"{ch.heights_mm[row] / 1000:+g} m", *cells)
         console.print(t)
-    names = ", ".join(p.relative_to(out_dir).as_posix() for p in written)
-    console.print(f"  wrote {out_dir}/: {names}")
 
 
-def _title(key: str) -> str:
-    return {"0": "over the side (φ2 = 0°)", "90": "over the end (φ2 = 90°)"}.get(key, key)
+def sector_title(sector: ChartSector) -> str:
+    """A sector's title in the terminal: ``"over the side (φ2 = 0°)"``, ``"all round"``,
+    ``"over the front end (φ2 = 80° to 100°)"``."""
+    if sector.key == ALL_ROUND:
+        return ALL_ROUND
+    if sector.span_deg is None:
+        return f"{sector.name} (φ2 = {sector.key}°)"
+    a, b = sector.span_deg
+    return f"{sector.name} (φ2 = {a:g}° to {b:g}°)"
