@@ -1,8 +1,12 @@
 """Every output byte of two full runs against sha256 recorded before the house move.
 
-The default run and a run on canted track with a gradient are written in full (tables,
-figures, chart, report, explorer) and each file's sha256 is compared with
-``tests/data/golden-sha256.json``. A change that means to change output bytes updates that
+The paper's machine as it was built in before the duties (issue 8),
+``tests/data/paper-22t.toml``, is run as ``railspectrum run tests/data/paper-22t.toml``
+and with ``--cant 150 --gradient 10``, from the project's root (so that the file label in
+the outputs is that relative path). Each run is written in full (tables, figures, chart,
+report, explorer) and each file's sha256 is compared with
+``tests/data/golden-sha256.json``. Its one duty is the paper's ([safety]'s factors, axle
+locked): these are the paper's numbers, bit for bit. A change that means to change output bytes updates that
 file in the same commit and says why.
 
 Bytes depend on the libraries that write them (the PNGs on matplotlib and Pillow, the
@@ -22,7 +26,10 @@ import pytest
 
 from railspectrum import cli
 
-GOLDEN = Path(__file__).parent / "data" / "golden-sha256.json"
+ROOT = Path(__file__).resolve().parents[1]
+GOLDEN = ROOT / "tests" / "data" / "golden-sha256.json"
+#: The machine of the golden runs, relative to ROOT: the built-in file before issue 8.
+MACHINE = "tests/data/paper-22t.toml"
 RUNS = {"default": [], "cant": ["--cant", "150", "--gradient", "10"]}
 
 #: Which library's version each kind of file depends on (beyond numpy).
@@ -36,8 +43,11 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def outputs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("golden")
-    for name, extra in RUNS.items():
-        assert cli.main(["run", "--quiet", "--out", str(root / name), *extra]) == 0
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(ROOT)
+        for name, extra in RUNS.items():
+            assert cli.main(["run", MACHINE, "--quiet", "--out", str(root / name),
+                             *extra]) == 0
     return root
 
 
