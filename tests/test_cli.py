@@ -131,9 +131,13 @@ def test_point_json_matches_the_api(run_cli: RunCli) -> None:
     doc = json.loads(out)
     for key in ("slew_deg", "strokes_mm", "joint_angles_deg", "tip_mm", "allowable_mass_kg",
                 "limited_by", "payload_kg", "reduced_force_kN", "reduced_moment_kNm",
-                "wheel_loads_kN", "support_model"):
+                "wheel_loads_kN", "support_model", "duty", "axle"):
         assert key in doc
-    assert set(doc["allowable_mass_kg"]) == {"stability", "C3", "C4", "C5", "total"}
+    assert list(doc["allowable_mass_kg"]) == ["stability", "wheel_lift", "min_wheel_load",
+                                              "C3", "C4", "C5", "total"]
+    assert (doc["duty"], doc["axle"]) == ("paper", "locked")
+    assert doc["allowable_mass_kg"]["wheel_lift"] is None  # not part of the paper's duty
+    assert doc["allowable_mass_kg"]["min_wheel_load"] is None
     assert set(doc["wheel_loads_kN"]) == {"O11", "O12", "O13", "O14"}
     ref = evaluate_point(load_machine(), 38.0, [1200, 1500, 2000])
     assert doc["allowable_mass_kg"]["total"] == ref.mt_kg

@@ -6,8 +6,8 @@ and with ``--cant 150 --gradient 10``, from the project's root (so that the file
 the outputs is that relative path). Each run is written in full (tables, figures, chart,
 report, explorer) and each file's sha256 is compared with
 ``tests/data/golden-sha256.json``. Its one duty is the paper's ([safety]'s factors, axle
-locked): these are the paper's numbers, bit for bit. A change that means to change output bytes updates that
-file in the same commit and says why.
+locked): these are the paper's numbers, bit for bit. A change that means to change
+output bytes updates that file in the same commit and says why.
 
 Bytes depend on the libraries that write them (the PNGs on matplotlib and Pillow, the
 Parquet file on pyarrow, the explorer on plotly.js). Where an installed version differs

@@ -751,7 +751,7 @@ class _Objective:
             worst = np.argmin(block.mt_kg, axis=0)
             cols = np.arange(idx.size)
             mt = block.mt_kg[worst, cols]
-            each = np.concatenate([block.mts_kg[None], block.mti_kg], axis=0)[:, worst, cols]
+            each = block.limits_kg[:, worst, cols]
             tied = each <= mt * (1.0 + TIE_RTOL)
             value[idx] = mt
             limit[idx] = np.argmax(tied, axis=0).astype(np.int8)

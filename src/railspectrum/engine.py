@@ -41,7 +41,7 @@ from railspectrum.field import field_mask
 from railspectrum.gravity import gravity_vector
 from railspectrum.hydraulics import JointStatics, boom_plane_gravity, joint_statics
 from railspectrum.kinematics import ArmPose, arm_pose, lump_masses, to_absolute
-from railspectrum.machine import CYLINDER_NAMES, Machine
+from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
 from railspectrum.stability import EdgeStability, edge_stability
 from railspectrum.support import (
     WHEELS,
@@ -74,8 +74,12 @@ def _usable_cores() -> int:
 #: inside its loops; each chunk writes its own slice, so the bytes do not depend on it).
 THREADS = min(2, _usable_cores())
 
-#: Names of the limits of eq. (25), in the order of ``Block.limited_by`` codes.
-LIMITS = ("stability", *CYLINDER_NAMES)
+#: Names of the limits of a duty's rated mass (eq. 25 and issue 8), in the order of
+#: ``Block.limited_by`` codes: tipping (two wheels unloaded), one wheel unloaded, the
+#: minimum wheel load, the three cylinders. Ties go to the earlier name.
+LIMITS = ("stability", "wheel-lift", "min-wheel-load", *CYLINDER_NAMES)
+#: Code of C3 in :data:`LIMITS` (C4, C5 follow).
+_C3 = LIMITS.index("C3")
 
 
 @dataclass(frozen=True)
@@ -92,7 +96,8 @@ class Block:
     mti_kg
         Hydraulic limits m_t3, m_t4, m_t5 (eq. 23), kg, shape ``(3, S, P)``.
     mt_kg
-        Allowable total mass at the load point m_t (eq. 25), tool included, kg.
+        Allowable total mass at the load point m_t (eq. 25; the duty's rated mass), tool
+        included, kg.
     limited_by
         Index into :data:`LIMITS` of the governing limit (ties go to the earlier name).
     moment_nmm
@@ -108,6 +113,15 @@ class Block:
         The total mass at the load point that F_o, M_o and the wheel loads are evaluated
         with: m_t itself (the paper's allowable-load mode) or a given mass (tool plus a
         real payload), kg.
+    duty
+        The duty the masses are rated for (:class:`railspectrum.machine.Duty`).
+    wheel_lift_kg
+        The wheel-lift limit after its factor, kg: m_1/k_1 with the axle locked, the
+        three-point tipping load over k_1 with it free; +inf where no wheel lifts; ``None``
+        where the duty has no wheel-lift factor.
+    min_wheel_load_kg
+        The mass at which the least wheel load falls to the duty's ``min_wheel_load_kN``,
+        kg (no factor); +inf where it never does; ``None`` where the duty has none.
     """
 
     slew_deg: FloatArray
@@ -120,6 +134,22 @@ class Block:
     machine_mass_kg: float
     gravity: FloatArray
     load_kg: FloatArray
+    duty: Duty
+    wheel_lift_kg: FloatArray | None = None
+    min_wheel_load_kg: FloatArray | None = None
+
+    @property
+    def limits_kg(self) -> FloatArray:
+        """Every limit in the order of :data:`LIMITS`, kg, shape ``(6, S, P)``.
+
+        +inf where a limit is unlimited or not part of the duty; ``limited_by`` indexes
+        the first axis, and ``mt_kg`` is the minimum over it.
+        """
+        inf = np.full(self.mt_kg.shape, np.inf)
+        return np.stack([self.mts_kg,
+                         inf if self.wheel_lift_kg is None else self.wheel_lift_kg,
+                         inf if self.min_wheel_load_kg is None else self.min_wheel_load_kg,
+                         *self.mti_kg])
 
     @property
     def force_n(self) -> FloatArray:
@@ -163,13 +193,19 @@ class Engine:
         Gravity in the machine frame, m/s²; default: from the machine's ``[track]`` cant
         and gradient (:func:`railspectrum.gravity.gravity_vector`; level: (0, −g, 0)).
     support
-        Support model for the wheel loads: ``"no-tension"`` or ``"linear"``.
+        Support model for the wheel loads with the axle locked: ``"no-tension"`` or
+        ``"linear"`` (with the axle free the three-point support is statically
+        determinate and needs no model).
+    duty
+        The duty to rate for (:class:`railspectrum.machine.Duty`), or its name; default
+        the machine's first (:meth:`railspectrum.machine.Machine.duty`).
 
     Raises
     ------
     railspectrum.errors.InputError
         If ``gravity`` is not three finite numbers with a negative y component (zero
-        gravity included), or ``support`` is not a support model.
+        gravity included), ``support`` is not a support model, or ``duty`` is not one of
+        the machine's duties.
     """
 
     def __init__(
@@ -178,15 +214,17 @@ class Engine:
         pose: ArmPose,
         gravity: ArrayLike | None = None,
         support: SupportModel = "no-tension",
+        duty: Duty | str | None = None,
     ) -> None:
         self.machine = machine
         self.pose = pose
         self.support: SupportModel = check_support_model(support, "support")
+        self.duty: Duty = duty if isinstance(duty, Duty) else machine.duty(duty)
         self.gravity = machine_gravity(machine) if gravity is None else _check_gravity(gravity)
         g = self.gravity
         self.a1 = machine.track.half_gauge_mm
         self.b1 = machine.track.half_wheelbase_mm
-        self.k_s = machine.safety.stability_factor
+        self.k_s = self.duty.stability_factor
         self.axis_x = machine.undercarriage.slew_joint_mm[0]
 
         masses = lump_masses(machine)
@@ -210,14 +248,14 @@ class Engine:
             self.mass, self.G0, self.U, self.V, self.axis_x, self.ut, self.vt,
             self.a1, self.b1, g, self.k_s)
 
-        self.statics: JointStatics = joint_statics(machine, pose)
+        self.statics: JointStatics = joint_statics(machine, pose, self.duty.hydraulic_factor)
         # In-plane gravity: g_u = g·(cos φ2, 0, sin φ2), g_v = g·j. Level track: g_u = 0,
         # so the hydraulic limits do not depend on φ2 and are computed once here.
         self._level = bool(g[0] == 0.0 and g[2] == 0.0)
         self._mti_level = self.statics.limits(0.0, g[1]) if self._level else None
         if self._mti_level is not None:  # their least and its code (eq. 25), once too
             self._hyd_min_level = np.min(self._mti_level, axis=0)
-            self._hyd_code_level = np.argmin(self._mti_level, axis=0).astype(np.int8) + 1
+            self._hyd_code_level = np.argmin(self._mti_level, axis=0).astype(np.int8) + _C3
 
     @property
     def size(self) -> int:
@@ -272,7 +310,7 @@ class Engine:
             hyd_code = np.broadcast_to(self._hyd_code_level, (n_s, n_p))
         else:
             hyd_min = np.min(mti, axis=0)
-            hyd_code = (np.argmin(mti, axis=0) + 1).astype(np.int8)
+            hyd_code = (np.argmin(mti, axis=0) + _C3).astype(np.int8)
         mt_kg = np.empty((n_s, n_p))
         out = Block(
             slew_deg=slew,
@@ -285,6 +323,7 @@ class Engine:
             machine_mass_kg=self.mass,
             gravity=self.gravity,
             load_kg=mt_kg if load_kg is None else np.full((n_s, n_p), float(load_kg)),
+            duty=self.duty,
         )
         step = max(1, CHUNK_CONFIGURATIONS // max(n_s, 1))
         cos = np.cos(rad)[:, None]
@@ -432,6 +471,12 @@ class PointResult:
     support_model: str
     cant_mm: float
     gradient_permille: float
+    duty: Duty
+    wheel_lift_kg: float | None = None
+    """The wheel-lift limit after its factor; ``None`` where unlimited or not part of the
+    duty (``duty.wheel_lift_factor is None``)."""
+    min_wheel_load_kg: float | None = None
+    """The minimum-wheel-load mass; ``None`` where unlimited or not part of the duty."""
 
     @property
     def track_force_kn(self) -> tuple[float, float]:
@@ -444,11 +489,20 @@ class PointResult:
 
     def to_json_dict(self) -> dict[str, Any]:
         """The ``point --json`` document of docs/interfaces.md (plus compatible extras)."""
-        allowable: dict[str, float | None] = {"stability": self.mts_kg}
+        allowable: dict[str, float | None] = {"stability": self.mts_kg,
+                                              "wheel_lift": self.wheel_lift_kg,
+                                              "min_wheel_load": self.min_wheel_load_kg}
         allowable.update(self.mti_kg)
         allowable["total"] = self.mt_kg
+        duty = self.duty
         doc: dict[str, Any] = {
             "machine": self.machine,
+            "duty": duty.name,
+            "axle": duty.axle,
+            "duty_factors": {"stability_factor": duty.stability_factor,
+                             "wheel_lift_factor": duty.wheel_lift_factor,
+                             "hydraulic_factor": duty.hydraulic_factor,
+                             "min_wheel_load_kN": duty.min_wheel_load_kN},
             "slew_deg": self.slew_deg,
             "strokes_mm": list(self.strokes_mm),
             "joint_angles_deg": list(self.joint_angles_deg),
@@ -482,6 +536,7 @@ def evaluate_point(
     support: SupportModel = "no-tension",
     gravity: ArrayLike | None = None,
     payload_kg: float | None = None,
+    duty: Duty | str | None = None,
 ) -> PointResult:
     """Evaluate one configuration: :class:`Engine` at one slew angle and one position.
 
@@ -503,6 +558,8 @@ def evaluate_point(
     payload_kg
         ``None``: loads at the allowable mass m_t (the paper). A number: loads with the
         tool plus this payload, kg, and whether it is permitted there.
+    duty
+        The duty (or its name) to rate for; default the machine's first.
 
     Returns
     -------
@@ -512,8 +569,8 @@ def evaluate_point(
     ------
     railspectrum.errors.InputError
         If the slew angle is not finite, the strokes are not three finite lengths within
-        their cylinders' ranges, the payload is not a finite number ≥ 0, or ``gravity``
-        or ``support`` is bad (:class:`Engine`). One line, naming the argument.
+        their cylinders' ranges, the payload is not a finite number ≥ 0, or ``gravity``,
+        ``support`` or ``duty`` is bad (:class:`Engine`). One line, naming the argument.
     """
     if not math.isfinite(slew_deg):
         raise InputError(f"slew_deg: must be a finite angle in degrees, got {slew_deg:g}")
@@ -533,7 +590,7 @@ def evaluate_point(
     if payload_kg is not None and not (math.isfinite(payload_kg) and payload_kg >= 0):
         raise InputError(f"payload_kg: must be a finite number ≥ 0 kg, got {payload_kg:g}")
     pose = arm_pose(machine, c[:, None])
-    engine = Engine(machine, pose, gravity, support)
+    engine = Engine(machine, pose, gravity, support, duty)
     load = None if payload_kg is None else machine.tool.mass_kg + payload_kg
     b = engine.evaluate([slew_deg], load_kg=load)
     mt = float(b.mt_kg[0, 0])
@@ -568,6 +625,11 @@ def evaluate_point(
         support_model=support,
         cant_mm=machine.track.cant_mm,
         gradient_permille=machine.track.gradient_permille,
+        duty=engine.duty,
+        wheel_lift_kg=None if b.wheel_lift_kg is None
+        else _finite_or_none(float(b.wheel_lift_kg[0, 0])),
+        min_wheel_load_kg=None if b.min_wheel_load_kg is None
+        else _finite_or_none(float(b.min_wheel_load_kg[0, 0])),
     )
 
 

@@ -178,7 +178,8 @@ class JointStatics:
         return out
 
 
-def joint_statics(machine: Machine, pose: ArmPose) -> JointStatics:
+def joint_statics(machine: Machine, pose: ArmPose, hydraulic_factor: float | None = None
+                  ) -> JointStatics:
     """Collect the slew-independent sums of eqs. (17)–(19) and (22) for ``pose``.
 
     Parameters
@@ -187,6 +188,9 @@ def joint_statics(machine: Machine, pose: ArmPose) -> JointStatics:
         The machine (masses, cylinders, k_h).
     pose
         Arm poses at P positions (:func:`railspectrum.kinematics.arm_pose`).
+    hydraulic_factor
+        k_h ≥ 1 (a duty's, :class:`railspectrum.machine.Duty`); default
+        ``machine.safety.hydraulic_factor``.
 
     Returns
     -------
@@ -217,5 +221,5 @@ def joint_statics(machine: Machine, pose: ArmPose) -> JointStatics:
         # eq. (22): a_i × e_ci (the moment of the extending force), not e_ci × a_i.
         lever[k] = ((au - ou) * cv - (av - ov) * cu) / length
     push, pull = cylinder_forces(machine)
-    return JointStatics(su, sv, du, dv, lever, push[:, None], pull[:, None],
-                        machine.safety.hydraulic_factor)
+    k_h = machine.safety.hydraulic_factor if hydraulic_factor is None else hydraulic_factor
+    return JointStatics(su, sv, du, dv, lever, push[:, None], pull[:, None], k_h)

@@ -28,16 +28,22 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from annotated_types import Len
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic_core import PydanticCustomError
 
 from railspectrum.errors import InputError, MachineFileError
 from railspectrum.gravity import DEFAULT_CANT_BASE_MM, MAX_GRADIENT_PERMILLE
 
 __all__ = [
+    "AXLE_STATES",
+    "OSCILLATING_AXLES",
     "Cylinder",
+    "Duty",
+    "DutyEntry",
     "Link",
     "Machine",
     "MachineFileError",
+    "Sector",
     "builtin_machines",
     "load_machine",
     "parse_machine",
@@ -79,6 +85,9 @@ class Track(_Section):
     """Distance between the rail-head centres over which cant is measured, mm."""
     max_wheel_load_kN: Positive | None = None
     """Largest wheel load the track may take, kN: positions above it are flagged."""
+    oscillating_axle: Literal["none", "front", "rear"] = "none"
+    """The rail axle that can oscillate (issue 8, :class:`Duty`): ``"front"`` (wheels O11,
+    O13 at z = +b1), ``"rear"`` (O12, O14 at z = −b1) or ``"none"``."""
 
 
 class Safety(_Section):
@@ -209,6 +218,85 @@ class WorkingField(_Section):
     """Largest slew angle the work may use, degrees."""
 
 
+# --------------------------------------------------------------------------------------
+# Duties (issue 8): how the machine is rated, and its oscillating axle
+
+#: The values of ``track.oscillating_axle``.
+OSCILLATING_AXLES = ("none", "front", "rear")
+#: The values of a duty's ``axle``.
+AXLE_STATES = ("locked", "free")
+
+Factor = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=1)]
+
+
+def _angle_pair(value: Any) -> Any:
+    """``[from, to]`` of a sector: two values (their type is checked next)."""
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise PydanticCustomError(
+            "angle_pair", "must be two angles [from, to] in degrees, got {value}",
+            {"value": repr(value)})
+    return tuple(value)
+
+
+class Sector(_Section):
+    """A named slew sector of a duty, for its charts (``[[duties]] sectors``).
+
+    The sector runs from ``slew_deg[0]`` to ``slew_deg[1]`` (degrees, φ2 increasing), so
+    it spans ``slew_deg[1] − slew_deg[0]``, more than 0° and at most 360°.
+    """
+
+    name: str
+    slew_deg: Annotated[tuple[Finite, Finite], BeforeValidator(_angle_pair)]
+    """(from, to), degrees: φ2 from ``from`` up to ``to``."""
+
+    @property
+    def span_deg(self) -> float:
+        """The angle the sector spans, degrees."""
+        return self.slew_deg[1] - self.slew_deg[0]
+
+
+class DutyEntry(_Section):
+    """One ``[[duties]]`` table as written; :attr:`Machine.duties` completes it.
+
+    A factor left out takes ``[safety]``'s; ``wheel_lift_factor`` and ``min_wheel_load_kN``
+    left out are not part of the duty.
+    """
+
+    name: str
+    axle: Literal["locked", "free"] = "locked"
+    stability_factor: Factor | None = None
+    wheel_lift_factor: Factor | None = None
+    hydraulic_factor: Factor | None = None
+    min_wheel_load_kN: NonNegative | None = None
+    sectors: list[Sector] = Field(default_factory=list)
+
+
+class Duty(_Section):
+    """How the machine is rated in one state of work (issue 8; docs/model.md "Duties").
+
+    The rated total mass at the load point is the least of m_tip/k_s (tipping: two wheels
+    unloaded), m_1/k_1 (one wheel unloaded; with a free axle k_1 acts on the tipping load),
+    the minimum-wheel-load mass and the hydraulic limits with k_h (:mod:`railspectrum.
+    engine`). The duty ``"paper"`` ([safety]'s factors, axle locked, nothing else) is the
+    paper's rating (eq. 25).
+    """
+
+    name: str
+    axle: Literal["locked", "free"]
+    """``"locked"``: four-wheel support; ``"free"``: the oscillating axle swings, three-point
+    support (``track.oscillating_axle``)."""
+    stability_factor: Factor
+    """k_s ≥ 1 on the tipping load (two wheels unloaded)."""
+    wheel_lift_factor: Factor | None
+    """k_1 ≥ 1 on the load that fully unloads one wheel; ``None``: not part of the duty."""
+    hydraulic_factor: Factor
+    """k_h ≥ 1 on the hydraulic capacity (eq. 22)."""
+    min_wheel_load_kN: NonNegative | None
+    """Least load any wheel must keep, kN (no factor); ``None``: not part of the duty."""
+    sectors: tuple[Sector, ...] = ()
+    """Named slew sectors for this duty's charts."""
+
+
 class Machine(_Section):
     """A railroad excavator, as read from a machine file (``docs/interfaces.md``).
 
@@ -227,6 +315,8 @@ class Machine(_Section):
     cylinders: Annotated[list[Cylinder], Len(3, 3)]
     tool: Tool
     working_field: WorkingField = WorkingField()
+    duty_entries: list[DutyEntry] | None = Field(default=None, alias="duties")
+    """The ``[[duties]]`` tables as written (key ``duties``); see :attr:`duties`."""
     estimated_keys: list[str] = Field(default_factory=list)
     """Keys (as ``section.key`` or ``links[2].com_mm``) whose values are estimates rather
     than data; the report marks them."""
@@ -234,6 +324,64 @@ class Machine(_Section):
     # Set by parse_machine; not part of the file.
     source_label: str = Field(default="<memory>", exclude=True)
     sha256: str = Field(default="", exclude=True)
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_by_alias=True,
+                              validate_by_name=False, serialize_by_alias=True)
+
+    @property
+    def duties(self) -> tuple[Duty, ...]:
+        """The machine's duties, the default first (issue 8).
+
+        The ``[[duties]]`` tables, each factor left out taken from ``[safety]``; without
+        them one duty, ``"paper"``: [safety]'s factors, axle locked, no wheel-lift factor
+        and no minimum wheel load (the paper's rating).
+        """
+        entries = self.duty_entries or [DutyEntry(name="paper")]
+        safety = self.safety
+        return tuple(Duty(
+            name=e.name, axle=e.axle,
+            stability_factor=safety.stability_factor if e.stability_factor is None
+            else e.stability_factor,
+            wheel_lift_factor=e.wheel_lift_factor,
+            hydraulic_factor=safety.hydraulic_factor if e.hydraulic_factor is None
+            else e.hydraulic_factor,
+            min_wheel_load_kN=e.min_wheel_load_kN,
+            sectors=tuple(e.sectors)) for e in entries)
+
+    def duty(self, name: str | None = None) -> Duty:
+        """The duty called ``name``; ``None``: the default (the first).
+
+        Raises
+        ------
+        railspectrum.errors.InputError
+            If the machine has no duty of that name (the message lists its duties).
+        """
+        duties = self.duties
+        if name is None:
+            return duties[0]
+        for d in duties:
+            if d.name == name:
+                return d
+        names = ", ".join(repr(d.name) for d in duties)
+        raise InputError(f"duty {name!r} is not a duty of {self.source_label} (its duties: "
+                         f"{names})")
+
+    def with_default_duty(self, name: str | None) -> Machine:
+        """The machine with the duty ``name`` first, so that it is the default.
+
+        For consumers that take the machine's default duty (a drawing, a chart); ``None``
+        returns the machine itself. Raises :class:`~railspectrum.errors.InputError` as
+        :meth:`duty` does.
+        """
+        if name is None:
+            return self
+        chosen = self.duty(name)
+        entries = list(self.duty_entries or [DutyEntry(name="paper")])
+        k = next(i for i, e in enumerate(entries) if e.name == chosen.name)
+        if k == 0:
+            return self
+        return self.model_copy(update={"duty_entries": [entries[k], *entries[:k],
+                                                        *entries[k + 1:]]})
 
     @property
     def slewing_mass_kg(self) -> float:
@@ -334,7 +482,7 @@ def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str 
     except ValidationError as exc:
         raise MachineFileError(source, tuple(_describe(err) for err in exc.errors())) \
             from None
-    problems = _relation_errors(machine, raw)
+    problems = _relation_errors(machine, raw) + _duty_errors(machine)
     if problems:
         raise MachineFileError(source, tuple(problems))
     return machine.model_copy(update={"source_label": source, "sha256": sha256})
@@ -509,4 +657,51 @@ def _relation_errors(machine: Machine, raw: dict[str, Any]) -> list[tuple[str, s
                              f"{cname}: with return pressure {cyl.return_pressure_mpa:g} MPa "
                              f"against supply {cyl.supply_pressure_mpa:g} MPa the cylinder "
                              f"has no {'pull' if cyl.pull_force_n <= 0 else 'push'} force"))
+    return problems
+
+
+def _duty_errors(machine: Machine) -> list[tuple[str, str]]:
+    """Problems of the ``[[duties]]`` tables and the oscillating axle (issue 8)."""
+    problems: list[tuple[str, str]] = []
+    entries = machine.duty_entries
+    if entries is None:
+        return problems
+    if not entries:
+        problems.append(("duties", "give at least one [[duties]] table, or leave the key out "
+                                   "for the paper's duty"))
+    seen: dict[str, int] = {}
+    for k, duty in enumerate(entries, start=1):
+        key = f"duties[{k}]"
+        if not duty.name.strip():
+            problems.append((f"{key}.name", "a duty needs a name"))
+        elif duty.name in seen:
+            problems.append((f"{key}.name", f"duty {duty.name!r} is named twice (also "
+                                            f"duties[{seen[duty.name]}])"))
+        else:
+            seen[duty.name] = k
+        if duty.axle == "free" and machine.track.oscillating_axle == "none":
+            problems.append((f"{key}.axle", f"duty {duty.name!r}: a free axle needs an "
+                                            f"oscillating one, and track.oscillating_axle "
+                                            f"is \"none\""))
+        sector_names: dict[str, int] = {}
+        for j, sector in enumerate(duty.sectors, start=1):
+            skey = f"{key}.sectors[{j}]"
+            if not sector.name.strip():
+                problems.append((f"{skey}.name", "a sector needs a name"))
+            elif sector.name in sector_names:
+                problems.append((f"{skey}.name",
+                                 f"sector {sector.name!r} is named twice in duty "
+                                 f"{duty.name!r} (also sectors[{sector_names[sector.name]}])"))
+            else:
+                sector_names[sector.name] = j
+            lo, hi = sector.slew_deg
+            if not hi > lo:
+                problems.append((f"{skey}.slew_deg",
+                                 f"sector {sector.name!r}: [{lo:g}, {hi:g}] is empty; a sector "
+                                 f"runs from the first angle up to the second, which must be "
+                                 f"greater"))
+            elif hi - lo > 360.0:
+                problems.append((f"{skey}.slew_deg",
+                                 f"sector {sector.name!r}: [{lo:g}, {hi:g}] spans "
+                                 f"{hi - lo:g}°, more than the full circle (at most 360°)"))
     return problems

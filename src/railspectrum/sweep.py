@@ -69,6 +69,8 @@ POSITION_COLUMNS = (
     # Extensions (appended, docs/interfaces.md stays valid): the track's in-plane force and
     # twist, the load the wheel loads are for, and the flags of payload mode and wheel limit.
     "Fx_kN", "Fz_kN", "Moy_kNm", "load_kg", "permitted", "wheel_max_kN", "within_wheel_limit",
+    # The duty's limits beyond the paper's (issue 8): null where not part of the duty.
+    "wheel_lift_kg", "min_wheel_load_kg",
 )
 
 _SPECTRUM_QUANTITIES = ("mt_kg", "Gt_kN", "Fo_kN", "Mo_kNm", "Mox_kNm", "Moz_kNm",
@@ -169,6 +171,9 @@ class SweepSettings:
     payload_kg: float | None = None
     """``None``: the paper's mode, loads at the allowable mass. A number: loads with the tool
     plus this payload, kg, and where it is permitted."""
+    duty: str | None = None
+    """The name of the duty to rate for (:attr:`railspectrum.machine.Machine.duties`);
+    ``None``: the machine's first."""
 
     def __post_init__(self) -> None:
         if self.payload_kg is not None and not (math.isfinite(self.payload_kg)
@@ -245,6 +250,10 @@ def block_columns(engine: Engine, block: Block) -> dict[str, NDArray[Any]]:
         cols["within_wheel_limit"] = np.full((s, p), np.nan)  # no limit given: null
     else:
         cols["within_wheel_limit"] = (cols["wheel_max_kN"] <= limit).astype(float)
+    absent = np.full((s, p), np.nan)  # not part of the duty: null
+    cols["wheel_lift_kg"] = absent if block.wheel_lift_kg is None else block.wheel_lift_kg
+    cols["min_wheel_load_kg"] = absent if block.min_wheel_load_kg is None \
+        else block.min_wheel_load_kg
     return cols
 
 
@@ -270,7 +279,8 @@ def columns_table(cols: dict[str, NDArray[Any]]) -> pa.Table:
             arrays.append(pa.array(a, type=pa.bool_()))
         elif name == "within_wheel_limit":
             arrays.append(pa.array(a == 1.0, mask=np.isnan(a), type=pa.bool_()))
-        elif name in ("mts_kg", "mt3_kg", "mt4_kg", "mt5_kg"):
+        elif name in ("mts_kg", "mt3_kg", "mt4_kg", "mt5_kg", "wheel_lift_kg",
+                      "min_wheel_load_kg"):
             arrays.append(pa.array(a, mask=~np.isfinite(a), type=pa.float64()))
         else:
             arrays.append(pa.array(a, type=pa.float64()))
@@ -472,7 +482,7 @@ def run_sweep(
         raise InputError(f"{machine.source_label}: none of the {grid} positions of the stroke "
                          f"grid puts the arm tip inside the working field (see "
                          f"[working_field] and the --min-/--max-reach and -height options)")
-    engine = Engine(machine, pose, support=settings.support)
+    engine = Engine(machine, pose, support=settings.support, duty=settings.duty)
     asked = np.asarray(settings.slew_deg, dtype=float)
     slews = asked[slew_mask(machine, asked)]
     if slews.size == 0:
@@ -565,8 +575,14 @@ def _summary(machine: Machine, settings: SweepSettings, engine: Engine, grid: in
                       "gradient_permille": track.gradient_permille,
                       "max_wheel_load_kN": track.max_wheel_load_kN},
             "gravity_m_s2": [float(x) for x in engine.gravity],
-            "stability_factor": machine.safety.stability_factor,
-            "hydraulic_factor": machine.safety.hydraulic_factor,
+            "stability_factor": engine.duty.stability_factor,
+            "hydraulic_factor": engine.duty.hydraulic_factor,
+            "duty": {"name": engine.duty.name, "axle": engine.duty.axle,
+                     "oscillating_axle": track.oscillating_axle,
+                     "stability_factor": engine.duty.stability_factor,
+                     "wheel_lift_factor": engine.duty.wheel_lift_factor,
+                     "hydraulic_factor": engine.duty.hydraulic_factor,
+                     "min_wheel_load_kN": engine.duty.min_wheel_load_kN},
         },
         "results": results,
     }

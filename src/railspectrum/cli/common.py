@@ -21,10 +21,12 @@ from railspectrum.machine import CYLINDER_NAMES, Machine, load_machine, with_ove
 from railspectrum.support import SUPPORT_MODELS
 
 __all__ = [
+    "DUTY_OPT",
     "MACHINE_ARG",
     "OUT_OPT",
     "OVERRIDES",
     "SUPPORT_OPT",
+    "check_duty",
     "check_strokes",
     "console",
     "err_console",
@@ -112,6 +114,21 @@ def check_strokes(strokes: tuple[float, float, float], machine: Machine
     return strokes
 
 
+def check_duty(name: str | None, machine: Machine) -> str | None:
+    """``--duty`` against the machine's duties; ``None`` (the default duty) passes.
+
+    Raises
+    ------
+    InputError
+        ``--duty: …``, listing the machine's duties, for a name that is not one of them.
+    """
+    try:
+        machine.duty(name)
+    except InputError as exc:
+        raise InputError(f"--duty: {exc}") from None
+    return name
+
+
 MACHINE_ARG = click.argument("machine", required=False, metavar="[MACHINE]")
 OUT_OPT = click.option("--out", "out_dir", default="railspectrum-out", show_default=True,
                        type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
@@ -119,3 +136,7 @@ SUPPORT_OPT = click.option(
     "--support", type=click.Choice(SUPPORT_MODELS), default="no-tension", show_default=True,
     help="Wheel-load model: no-tension (a lifted wheel carries nothing) or linear "
          "(eqs. 26-29 as printed, negative = lift-off).")
+DUTY_OPT = click.option(
+    "--duty", default=None, metavar="NAME",
+    help="The duty to rate for (a [[duties]] name of the machine file; `railspectrum check` "
+         "lists them).  [default: the machine's first]")

@@ -10,8 +10,10 @@ import click
 from rich.table import Table
 
 from railspectrum.cli.common import (
+    DUTY_OPT,
     MACHINE_ARG,
     SUPPORT_OPT,
+    check_duty,
     check_strokes,
     console,
     load,
@@ -49,23 +51,33 @@ def field_note(machine: Machine, reach_mm: float, height_mm: float) -> str:
               help="Cylinder lengths C3,C4,C5 in mm, e.g. 1200,1500,2000.")
 @click.option("--json", "as_json", is_flag=True, help="Print the JSON document instead.")
 @SUPPORT_OPT
+@DUTY_OPT
 @click.option("--payload", type=PAYLOAD_KG, default=None,
               help="Loads with this payload on the tool, kg (default: the allowable load).")
 @overrides_options
 def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, float],
-          as_json: bool, support: str, payload: float | None, **options: Any) -> None:
+          as_json: bool, support: str, duty: str | None, payload: float | None,
+          **options: Any) -> None:
     """Evaluate one configuration: allowable load, reduced force and moment, wheel loads."""
     from railspectrum.engine import evaluate_point
     from railspectrum.io import json_text
 
     m = load(machine, options)
-    res = evaluate_point(m, slew_deg, check_strokes(strokes, m),
-                         support=support, payload_kg=payload)  # type: ignore[arg-type]
+    res = evaluate_point(m, slew_deg, check_strokes(strokes, m), support=support,  # type: ignore[arg-type]
+                         payload_kg=payload, duty=check_duty(duty, m))
     if as_json:
         sys.stdout.write(json_text(res.to_json_dict()))
         return
     console.print(f"[bold]{m.name}[/]  ({m.source_label})")
     t = Table(show_header=False, box=None, padding=(0, 2))
+    d = res.duty
+    factors = [f"k_s {d.stability_factor:.4g}"]
+    if d.wheel_lift_factor is not None:
+        factors.append(f"k_1 {d.wheel_lift_factor:.4g}")
+    factors.append(f"k_h {d.hydraulic_factor:.4g}")
+    if d.min_wheel_load_kN is not None:
+        factors.append(f"least wheel load {d.min_wheel_load_kN:g} kN")
+    t.add_row("duty", f"{d.name!r}: axle {d.axle}, {', '.join(factors)}")
     t.add_row("slew angle φ2", f"{res.slew_deg:g}°")
     t.add_row("strokes C3, C4, C5", ", ".join(f"{c:g} mm" for c in res.strokes_mm))
     t.add_row("joint angles θ3, θ4, θ5", ", ".join(f"{a:.2f}°" for a in res.joint_angles_deg))
@@ -76,6 +88,12 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
     t.add_row("allowable mass, stability",
               "unlimited (load point inside the support rectangle)" if res.mts_kg is None
               else f"{res.mts_kg:.0f} kg")
+    if d.wheel_lift_factor is not None:
+        t.add_row("allowable mass, wheel lift", "unlimited (no wheel lifts)"
+                  if res.wheel_lift_kg is None else f"{res.wheel_lift_kg:.0f} kg")
+    if d.min_wheel_load_kN is not None:
+        t.add_row("allowable mass, least wheel load", "unlimited"
+                  if res.min_wheel_load_kg is None else f"{res.min_wheel_load_kg:.0f} kg")
     for name, value in res.mti_kg.items():
         t.add_row(f"allowable mass, {name}", "unlimited" if value is None else f"{value:.0f} kg")
     t.add_row("allowable total mass m_t", f"{res.mt_kg:.0f} kg, limited by {res.limited_by}")
@@ -116,14 +134,16 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
 @click.option("--out", "out_path", default="machine.png", show_default=True,
               type=click.Path(dir_okay=False, path_type=Path), help="PNG file to write.")
 @SUPPORT_OPT
+@DUTY_OPT
 @overrides_options
 def draw(machine: str | None, slew_deg: float, strokes: tuple[float, float, float] | None,
-         out_path: Path, support: str, **options: Any) -> None:
+         out_path: Path, support: str, duty: str | None, **options: Any) -> None:
     """Draw the machine: side view in the boom plane and plan of the wheels with their loads."""
     from railspectrum.field import nominal_strokes
     from railspectrum.render.drawing import draw_machine
 
     m = load(machine, options)
+    m = m.with_default_duty(check_duty(duty, m))  # the drawing rates for the default duty
     lengths = nominal_strokes(m) if strokes is None else check_strokes(strokes, m)
     draw_machine(m, slew_deg, lengths, out_path, support=support)  # type: ignore[arg-type]
     console.print(f"drew {m.name} at φ2 = {slew_deg:g}°, strokes "

@@ -9,9 +9,11 @@ import click
 from rich.table import Table
 
 from railspectrum.cli.common import (
+    DUTY_OPT,
     MACHINE_ARG,
     OUT_OPT,
     SUPPORT_OPT,
+    check_duty,
     console,
     load,
     overrides_options,
@@ -33,6 +35,7 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
               help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
 @SUPPORT_OPT
+@DUTY_OPT
 @click.option("--payload", type=PAYLOAD_KG, default=None,
               help="Evaluate with this payload on the tool, kg, and show where it is "
                    "permitted (default: at the allowable load, as the paper).")
@@ -44,8 +47,8 @@ PROGRESS_CONFIGURATIONS = 1_000_000
                    "wheel load occurs).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors.")
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
-        payload: float | None, no_figures: bool, field_slew: float | None, quiet: bool,
-        **options: Any) -> None:
+        duty: str | None, payload: float | None, no_figures: bool, field_slew: float | None,
+        quiet: bool, **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
     Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
@@ -58,7 +61,7 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
 
     m = load(machine, options)
     settings = SweepSettings(tuple(float(s) for s in slews), per_cylinder(positions),
-                             support, payload)  # type: ignore[arg-type]
+                             support, payload, check_duty(duty, m))  # type: ignore[arg-type]
     configurations = len(slews) * settings.per_cylinder ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
     # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
@@ -89,6 +92,17 @@ def _slew_text(summary_slew: dict[str, Any], angles: tuple[float, ...]) -> str:
     return ", ".join(f"{a:g}°" for a in angles)
 
 
+def _duty_text(duty: dict[str, Any]) -> str:
+    """A duty's axle and factors in words (``settings.duty`` of ``summary.json``)."""
+    parts = [f"axle {duty['axle']}", f"k_s {duty['stability_factor']:.4g}"]
+    if duty["wheel_lift_factor"] is not None:
+        parts.append(f"k_1 {duty['wheel_lift_factor']:.4g}")
+    parts.append(f"k_h {duty['hydraulic_factor']:.4g}")
+    if duty["min_wheel_load_kN"] is not None:
+        parts.append(f"least wheel load {duty['min_wheel_load_kN']:g} kN")
+    return ", ".join(parts)
+
+
 def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: Path,
                    written: list[Path]) -> None:
     s, r = summary["settings"], summary["results"]
@@ -98,6 +112,8 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
                   f"{s['positions_in_working_field']} positions in the working field (of "
                   f"{s['grid_positions']}: {s['strokes_per_cylinder']} strokes per cylinder); "
                   f"support model {s['support_model']}")
+    d = s["duty"]
+    console.print(f"  duty {d['name']!r}: {_duty_text(d)}")
     t = Table(show_header=False, box=None, padding=(0, 2))
     w = r["largest_wheel_load_kN"]
     if w["value"] is None:
