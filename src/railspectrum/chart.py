@@ -6,6 +6,19 @@ machines' charts add named slew sectors ("±10° over the oscillating end"). Eac
 :func:`lift_chart` is the largest allowable load at that point **over every arm
 configuration that puts the load point exactly there**.
 
+The allowable load of one configuration is the engine's m_t for the chart's **duty**
+(:class:`railspectrum.engine.Engine`, :class:`railspectrum.machine.Duty`): the least of
+the tipping load over k_s, the load that fully unloads one wheel over k_1 (where the duty
+gives k_1), the load at which a wheel keeps only the duty's ``min_wheel_load_kN`` (where
+it gives one) and the hydraulic limits with k_h, on four wheels with the oscillating axle
+locked or on three points with it free. The duty ``"paper"`` of a machine file without
+``[[duties]]`` is eq. (25), m_t = min(m_ts, m_t3, m_t4, m_t5) with the ``[safety]``
+factors (ISO 10567 rates lift capacity at most 75 % of the tipping load and 87 % of the
+hydraulic capacity: k_s = 1/0.75, k_h = 1/0.87). m_t is the total mass at the load point,
+tool included; the payload is m_t minus the tool's mass m6. :func:`lift_chart` makes the
+chart of one duty; a chart per duty is one call per duty (``railspectrum chart`` makes
+them all).
+
 Where the point is
 ------------------
 The load point hangs ``tool.load_offset_mm`` below the arm tip O6 (eq. 10 with
@@ -67,8 +80,9 @@ takes about 0.15 s.
 
 What governs
 ------------
-``limit`` names the limit of eq. (25) that sets the value: ``"stability"``, or a cylinder
-``"C3"``, ``"C4"``, ``"C5"`` (a manual's asterisk: the hydraulics, not tipping, set the
+``limit`` names the limit that sets the value (:data:`railspectrum.engine.LIMITS`):
+``"stability"`` (tipping), ``"wheel-lift"``, ``"min-wheel-load"``, or a cylinder ``"C3"``,
+``"C4"``, ``"C5"`` (a manual's asterisk: the hydraulics, not the support, set the
 value). The best configuration often sits where two limits cross — along the redundancy
 the stability limit falls while a cylinder's rises — so both bind there; limits within
 :data:`TIE_RTOL` of the value all appear in ``binding`` (``"stability+C3"``) and ``limit``
@@ -97,7 +111,8 @@ are empty: ``mass_kg``, ``payload_kg``, ``limit`` and the rest are null.
 ``c3_mm``, ``c4_mm``, ``c5_mm``
     The cylinder lengths of the best configuration.
 ``duty``
-    The duty the chart rates by (:data:`PAPER_DUTY` for a machine file without duties).
+    The name of the duty the chart rates by (``"paper"`` for a machine file without
+    duties).
 ``sector``
     The sector's name: ``"over the side"``, ``"over the end"``, ``"all round"``, or the
     name given.
@@ -127,17 +142,18 @@ from railspectrum.kinematics import (
     joint_angle,
     wrap_angle,
 )
-from railspectrum.machine import CYLINDER_NAMES, Cylinder, Machine
+from railspectrum.machine import CYLINDER_NAMES, Cylinder, Duty, Machine
 from railspectrum.ranges import RangeSpec, parse_number, parse_range
+from railspectrum.support import SupportModel
 
 __all__ = [
     "ALL_ROUND",
     "CHART_COLUMNS",
+    "CHART_SUPPORT",
     "DEFAULT_RADII_START_MM",
     "DEFAULT_RADII_STEP_MM",
     "DEFAULT_SECTOR_NAMES",
     "MAX_RANGE_VALUES",
-    "PAPER_DUTY",
     "RANGE_DECIMALS",
     "TIE_RTOL",
     "ChartMode",
@@ -151,6 +167,7 @@ __all__ = [
     "curve_chart",
     "default_heights_mm",
     "default_radii_mm",
+    "duty_sectors",
     "greatest_reach_mm",
     "lift_capacity",
     "lift_chart",
@@ -174,8 +191,9 @@ CHART_COLUMNS = (
     "gradient_permille",
 )
 
-#: The duty of a machine file without ``[[duties]]``: its ``[safety]`` factors, axle locked.
-PAPER_DUTY = "paper"
+#: The support model the chart's engine rates with (it enters a duty's minimum wheel load
+#: with the axle locked; with it free the three-point support needs none).
+CHART_SUPPORT: SupportModel = "no-tension"
 
 #: Codes (into :data:`railspectrum.engine.LIMITS`) of the cylinders: the chart's asterisk.
 _CYLINDER_CODES = tuple(LIMITS.index(name) for name in CYLINDER_NAMES)
@@ -734,6 +752,11 @@ def chart_sectors(machine: Machine, all_round_step_deg: float = 2.0,
     return tuple(out)
 
 
+def duty_sectors(duty: Duty) -> list[SectorSpec]:
+    """A duty's own sectors (``[[duties]] sectors``) as :class:`SectorSpec`."""
+    return [SectorSpec(s.name, float(s.slew_deg[0]), float(s.slew_deg[1])) for s in duty.sectors]
+
+
 # --------------------------------------------------------------------------------------
 # The chart
 
@@ -776,10 +799,12 @@ class LiftChart:
         heights then radii ascending; nulls where empty.
     settings
         What the chart was computed with (``gravity_m_s2``, ``all_round_step_deg``,
-        ``samples``, ``refine_samples``, ``sectors``: the extra sectors as
-        ``[name, from_deg, to_deg]``).
+        ``samples``, ``refine_samples``, ``sectors``: the sectors given beyond the
+        defaults and the duty's, as ``[name, from_deg, to_deg]``; ``support``:
+        :data:`CHART_SUPPORT`).
     duty
-        The name of the duty the chart rates by.
+        The duty the chart rates by (:class:`railspectrum.machine.Duty`): its factors,
+        its axle and its sectors.
     """
 
     machine: Machine
@@ -794,7 +819,7 @@ class LiftChart:
     strokes_mm: FloatArray
     table: pa.Table
     settings: dict[str, Any]
-    duty: str = PAPER_DUTY
+    duty: Duty
 
     @property
     def sectors(self) -> tuple[ChartSector, ...]:
@@ -869,7 +894,7 @@ class LiftChart:
             return float(x) if math.isfinite(x) else None
 
         return {
-            "slew": keys[i], "sector": names[i], "duty": self.duty,
+            "slew": keys[i], "sector": names[i], "duty": self.duty.name,
             "height_mm": float(self.heights_mm[h]),
             "radius_mm": float(self.radii_mm[r]),
             "mass_kg": num(self.mass_kg[i, h, r]), "payload_kg": num(self.payload_kg[i, h, r]),
@@ -945,10 +970,12 @@ def default_radii_mm(machine: Machine, start_mm: float = DEFAULT_RADII_START_MM,
 class _Objective:
     """m_t of configurations for one slew column: min over its angles (eq. 25)."""
 
-    def __init__(self, geo: _Geometry, slew_deg: FloatArray, gravity: ArrayLike | None) -> None:
+    def __init__(self, geo: _Geometry, slew_deg: FloatArray, gravity: ArrayLike | None,
+                 duty: Duty) -> None:
         self.geo = geo
         self.slew = slew_deg
         self.gravity = gravity
+        self.duty = duty
 
     def __call__(self, strokes: FloatArray, ok: BoolArray
                  ) -> tuple[FloatArray, NDArray[np.int8], FloatArray, NDArray[np.int8]]:
@@ -969,7 +996,7 @@ class _Objective:
         idx = np.nonzero(okf)[0]
         if idx.size:
             engine = Engine(self.geo.machine, arm_pose(self.geo.machine, flat[:, idx]),
-                            self.gravity)
+                            self.gravity, support=CHART_SUPPORT, duty=self.duty)
             block = engine.evaluate(self.slew)
             worst = np.argmin(block.mt_kg, axis=0)
             cols = np.arange(idx.size)
@@ -993,6 +1020,7 @@ def lift_chart(
     gravity: ArrayLike | None = None,
     all_round_step_deg: float = 2.0,
     sectors: Sequence[SectorSpec] = (),
+    duty: Duty | str | None = None,
     samples: int = 256,
     refine_samples: int = 25,
 ) -> LiftChart:
@@ -1015,7 +1043,11 @@ def lift_chart(
         Step of the slew angles of the all-round column and of the other sectors,
         degrees.
     sectors
-        Slew sectors beyond the three defaults (:func:`chart_sectors`).
+        Slew sectors beyond the three defaults and the duty's own (:func:`chart_sectors`).
+    duty
+        The duty to rate by (:class:`railspectrum.machine.Duty` or its name; default the
+        machine's first, :meth:`railspectrum.machine.Machine.duty`): its factors and axle
+        set m_t (:class:`railspectrum.engine.Engine`), its ``sectors`` follow the defaults.
     samples
         Values of the C3 stroke sampled per elbow branch to find the feasible intervals.
     refine_samples
@@ -1029,7 +1061,8 @@ def lift_chart(
     ------
     InputError
         For empty, non-finite, repeated or negative radii, repeated heights, a bad slew
-        step, two sectors of one name or too few samples.
+        step, two sectors of one name, a duty the machine does not have or too few
+        samples.
     """
     heights = _axis(default_heights_mm() if heights_mm is None else heights_mm, "heights",
                     nonnegative=False)
@@ -1037,7 +1070,7 @@ def lift_chart(
                   nonnegative=True)
     hh, rr = np.meshgrid(heights, radii, indexing="ij")
     cap = lift_capacity(machine, rr.ravel(), hh.ravel(), gravity=gravity,
-                        all_round_step_deg=all_round_step_deg, sectors=sectors,
+                        all_round_step_deg=all_round_step_deg, sectors=sectors, duty=duty,
                         samples=samples, refine_samples=refine_samples)
     shape = (len(cap.modes), heights.size, radii.size)
     mass3 = cap.mass_kg.reshape(shape)
@@ -1050,9 +1083,9 @@ def lift_chart(
     track = (None, None) if explicit else (float(machine.track.cant_mm),
                                            float(machine.track.gradient_permille))
     table = _long_table(heights, radii, cap.modes, mass3, payload3, limit3, binding3, slew3,
-                        strokes3, PAPER_DUTY, track)
+                        strokes3, cap.duty.name, track)
     return LiftChart(machine, heights, radii, cap.modes, mass3, payload3, limit3, binding3,
-                     slew3, strokes3, table, cap.settings, PAPER_DUTY)
+                     slew3, strokes3, table, cap.settings, cap.duty)
 
 
 @dataclass(frozen=True)
@@ -1074,6 +1107,7 @@ class LiftCapacity:
     governing_slew_deg: FloatArray
     strokes_mm: FloatArray
     settings: dict[str, Any]
+    duty: Duty
 
 
 def lift_capacity(
@@ -1084,6 +1118,7 @@ def lift_capacity(
     gravity: ArrayLike | None = None,
     all_round_step_deg: float = 2.0,
     sectors: Sequence[SectorSpec] = (),
+    duty: Duty | str | None = None,
     samples: int = 256,
     refine_samples: int = 25,
 ) -> LiftCapacity:
@@ -1099,7 +1134,7 @@ def lift_capacity(
     radius_mm, height_mm
         Load-point radii from the slew axis and heights above the support plane, mm; they
         broadcast against each other (1-D after broadcasting).
-    gravity, all_round_step_deg, sectors, samples, refine_samples
+    gravity, all_round_step_deg, sectors, duty, samples, refine_samples
         As for :func:`lift_chart`.
 
     Returns
@@ -1110,7 +1145,7 @@ def lift_capacity(
     ------
     InputError
         For a negative or non-finite radius, a non-finite height, a bad slew step, two
-        sectors of one name or too few samples.
+        sectors of one name, a duty the machine does not have or too few samples.
     """
     if samples < 3 or refine_samples < 3:
         raise InputError("samples and refine_samples must be at least 3")
@@ -1123,7 +1158,8 @@ def lift_capacity(
     if np.any(ru < 0):
         raise InputError(f"a radius is a distance from the slew axis and cannot be negative "
                          f"(got {float(ru.min()):g} mm)")
-    modes = chart_sectors(machine, all_round_step_deg, sectors)
+    rated = duty if isinstance(duty, Duty) else machine.duty(duty)
+    modes = chart_sectors(machine, all_round_step_deg, [*duty_sectors(rated), *sectors])
     geo = _Geometry.of(machine)
     tip_u = ru.astype(float).copy()
     tip_v = hv + machine.tool.load_offset_mm
@@ -1137,20 +1173,21 @@ def lift_capacity(
         for m, mode in enumerate(modes):
             if mode.slew_deg.size == 0:
                 continue
-            objective = _Objective(geo, mode.slew_deg, gravity)
+            objective = _Objective(geo, mode.slew_deg, gravity, rated)
             f = objective(strokes, ok)[0]
             _best_per_cell(geo, objective, iv, ts, f, tip_u, tip_v, cells, m)
     g = np.asarray(gravity, dtype=float) if gravity is not None else None
     settings = {
         "gravity_m_s2": None if g is None else [float(x) for x in g],
         "all_round_step_deg": float(all_round_step_deg),
-        "sectors": [[m.name, *m.span_deg] for m in modes if m.span_deg is not None],
+        "sectors": [[spec.name, spec.from_deg, spec.to_deg] for spec in sectors],
+        "support": CHART_SUPPORT,
         "samples": samples,
         "refine_samples": refine_samples,
     }
     return LiftCapacity(machine, ru.astype(float), hv.astype(float), modes, cells.mass,
                         cells.mass - machine.tool.mass_kg, cells.limit, cells.binding,
-                        cells.slew, cells.strokes, settings)
+                        cells.slew, cells.strokes, settings, rated)
 
 
 @dataclass(frozen=True)
@@ -1286,4 +1323,4 @@ def curve_chart(chart: LiftChart, step_mm: float = 250.0) -> LiftChart:
     return lift_chart(machine, chart.heights_mm, radii,
                       gravity=s["gravity_m_s2"], all_round_step_deg=s["all_round_step_deg"],
                       sectors=[SectorSpec(n, a, b) for n, a, b in s["sectors"]],
-                      samples=s["samples"], refine_samples=s["refine_samples"])
+                      duty=chart.duty, samples=s["samples"], refine_samples=s["refine_samples"])
