@@ -19,9 +19,10 @@ the three cylinder lengths):
   the page.
 
 :func:`railspectrum.field.nominal_strokes` gives the mid-stroke configuration
-(``railspectrum check --draw``). The drawing carries a stamp at its bottom
-(:mod:`railspectrum.render.stamp`): the machine and the first 12 characters of its sha256,
-the cant and gradient, the support model and the payload where one is given.
+(``railspectrum check --draw``). The drawing rates for a duty (default the machine's
+first), and carries a stamp at its bottom (:mod:`railspectrum.render.stamp`): the machine and the
+first 12 characters of its sha256, the duty and its axle, the cant and gradient, the
+support model and the payload where one is given.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from railspectrum.engine import PointResult, evaluate_point
 from railspectrum.field import working_field_outline
 from railspectrum.kinematics import ArmPose, arm_pose
-from railspectrum.machine import CYLINDER_NAMES, Machine
+from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
 from railspectrum.render.stamp import PNG_KEY, STAMP_GID, add_stamp, one_line, stamp_parts
 from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
 
@@ -318,20 +319,21 @@ def machine_figure(
     support: SupportModel = "no-tension",
     *,
     payload_kg: float | None = None,
+    duty: Duty | str | None = None,
 ) -> tuple[Figure, PointResult]:
     """The figure of :func:`draw_machine`, and the point result it shows.
 
     The figure's stamp (:mod:`railspectrum.render.stamp`, the text artist with ``gid``
-    ``"stamp"``) is :func:`drawing_stamp`.
+    ``"stamp"``) is :func:`drawing_stamp`. Arguments as :func:`draw_machine`.
 
     Raises
     ------
     InputError
-        If a stroke lies outside its cylinder's range, or the payload is not a finite
-        number ≥ 0 kg.
+        If a stroke lies outside its cylinder's range, the payload is not a finite number
+        ≥ 0 kg, or the machine has no such duty.
     """
     res = evaluate_point(machine, slew_deg, strokes_mm, support=support,
-                         payload_kg=payload_kg)
+                         payload_kg=payload_kg, duty=duty)
     pose = arm_pose(machine, np.asarray(res.strokes_mm, dtype=float)[:, None])
     outline = working_field_outline(machine)
     fig = Figure(figsize=(13.0, 6.2), layout="constrained")
@@ -354,9 +356,9 @@ STAMP_FONTSIZE = 8.0
 
 def drawing_stamp(machine: Machine, res: PointResult) -> list[str]:
     """The parts of the drawing's stamp (:func:`railspectrum.render.stamp.stamp_parts`):
-    the machine and its sha256, the track, the support model and the payload if one is
-    given."""
-    return ["railspectrum", *stamp_parts(machine, support=res.support_model,
+    the machine and its sha256, the duty and its axle, the track, the support model and
+    the payload if one is given."""
+    return ["railspectrum", *stamp_parts(machine, duty=res.duty, support=res.support_model,
                                          payload_kg=res.given_payload_kg)]
 
 
@@ -368,6 +370,7 @@ def draw_machine(
     support: SupportModel = "no-tension",
     *,
     payload_kg: float | None = None,
+    duty: Duty | str | None = None,
 ) -> Path:
     """Draw the machine at one configuration into a PNG file.
 
@@ -387,6 +390,9 @@ def draw_machine(
     payload_kg
         The wheel loads are for the tool and this payload, kg (default: for the allowable
         total mass m_t).
+    duty
+        The duty m_t is rated for (:class:`railspectrum.machine.Duty` or its name; default
+        the machine's first).
 
     Returns
     -------
@@ -396,12 +402,13 @@ def draw_machine(
     Raises
     ------
     InputError
-        If a stroke lies outside its cylinder's range, or the payload is not a finite
-        number ≥ 0 kg.
+        If a stroke lies outside its cylinder's range, the payload is not a finite number
+        ≥ 0 kg, or the machine has no such duty.
     """
     from railspectrum.io import atomic_path
 
-    fig, _ = machine_figure(machine, slew_deg, strokes_mm, support, payload_kg=payload_kg)
+    fig, _ = machine_figure(machine, slew_deg, strokes_mm, support, payload_kg=payload_kg,
+                            duty=duty)
     target = Path(path)
     with atomic_path(target) as tmp:
         fig.savefig(tmp, format="png", dpi=DPI, metadata=drawing_metadata(fig))

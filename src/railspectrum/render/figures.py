@@ -27,8 +27,8 @@ The envelope of the working field (:func:`railspectrum.field.working_field_outli
 and the support plane Y6 = 0 are drawn on every field.
 
 Every figure carries a stamp at its bottom (:mod:`railspectrum.render.stamp`): the
-machine and the first 12 characters of its sha256, the cant and gradient, the support
-model and the payload where one is given.
+machine and the first 12 characters of its sha256, the duty and its axle, the cant and
+gradient, the support model and the payload where one is given.
 
 Output is deterministic: the same result gives the same bytes (fixed SVG hash salt, no
 dates in the metadata). Each file carries its caption as metadata (PNG ``Description``,
@@ -308,13 +308,14 @@ STAMP_FONTSIZE = 6.5
 
 def figure_stamp(result: SweepResult) -> str:
     """The stamp of every figure of a sweep (:func:`railspectrum.render.stamp.stamp_text`):
-    the machine and its sha256, the track, the support model and the payload if one is
-    given, broken to the width of the narrower figure."""
+    the machine and its sha256, the duty and its axle, the track, the support model and
+    the payload if one is given, broken to the width of the narrower figure."""
     from railspectrum.render.stamp import MARGIN_PT, stamp_text
 
     width = min(_SPECTRUM_SIZE[0], _FIELD_SIZE[0]) * 72.0 - 4.0 * MARGIN_PT
     return stamp_text(result.machine, width_pt=width, fontsize=STAMP_FONTSIZE,
-                      support=result.settings.support, payload_kg=result.settings.payload_kg)
+                      duty=result.engine.duty, support=result.settings.support,
+                      payload_kg=result.settings.payload_kg)
 
 
 # --------------------------------------------------------------------------------------

@@ -5,7 +5,7 @@ Every picture railspectrum draws carries at its bottom, small but legible and cl
 axes, the text of :func:`stamp_text`:
 
 * the machine: its name and the first 12 characters of the sha256 of its file;
-* the duty and the state of the oscillating axle (where the picture rates by a duty);
+* the duty and the state of the oscillating axle;
 * the track: cant (mm) and gradient (‰), or the gravity vector where it was given as such;
 * the support model of the wheel loads;
 * the payload, where one is given.
@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 
-from railspectrum.machine import Machine
+from railspectrum.machine import Duty, Machine
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -68,7 +68,7 @@ def _number(x: float) -> str:
 def stamp_parts(
     machine: Machine,
     *,
-    duty: str | None = None,
+    duty: Duty | str | None = None,
     axle: str | None = None,
     support: str | None = None,
     payload_kg: float | None = None,
@@ -84,11 +84,15 @@ def stamp_parts(
         The machine: its ``name`` and ``sha256`` (the first 12 characters; "not from a
         file" for a machine made in memory).
     duty
-        The duty's name, or None where the picture rates by no duty.
+        The duty (:class:`railspectrum.machine.Duty`) or its name, or None where the
+        picture rates by no duty.
     axle
-        The state of the oscillating axle under that duty: ``"locked"`` or ``"free"``.
+        The state of the oscillating axle under that duty, ``"locked"`` or ``"free"``
+        (default: the duty's).
     support
         The support model of the wheel loads (``"no-tension"``, ``"linear"``), or None.
+        With the axle free the machine stands on three points, statically determinate,
+        whatever the model: the stamp says ``support three-point``.
     payload_kg
         The payload the loads are for, kg, or None (the allowable load).
     cant_mm, gradient_permille
@@ -100,14 +104,17 @@ def stamp_parts(
     Returns
     -------
     list of str
-        ``["Railroad excavator 22 t … (sha256 79514f36b268)", "duty paper, axle locked",
+        ``["Railroad excavator 22 t … (sha256 79514f36b268)", "duty paper (axle locked)",
         "cant 150 mm, gradient 10 ‰", "support no-tension", "payload 1200 kg"]``, the parts
         that apply.
     """
     digest = machine.sha256[:12] if machine.sha256 else "not from a file"
     parts = [f"{machine.name} (sha256 {digest})"]
+    if isinstance(duty, Duty):
+        axle = duty.axle if axle is None else axle
+        duty = duty.name
     if duty is not None:
-        parts.append(f"duty {duty}" + (f", axle {axle}" if axle else ""))
+        parts.append(f"duty {duty}" + (f" (axle {axle})" if axle else ""))
     if gravity_m_s2 is not None:
         parts.append("gravity (" + ", ".join(f"{g:.4g}" for g in gravity_m_s2) + ") m/s²")
     else:
@@ -116,7 +123,7 @@ def stamp_parts(
             else gradient_permille
         parts.append(f"cant {_number(cant)} mm, gradient {_number(gradient)} ‰")
     if support is not None:
-        parts.append(f"support {support}")
+        parts.append("support three-point" if axle == "free" else f"support {support}")
     if payload_kg is not None:
         parts.append(f"payload {_number(payload_kg)} kg")
     return parts
@@ -168,7 +175,7 @@ def stamp_text(machine: Machine, *, width_pt: float | None = None, fontsize: flo
     -------
     str
         For example ``"railspectrum · Railroad excavator 22 t (Jovanović et al., Table 1)
-        (sha256 79514f36b268) · duty paper, axle locked · cant 150 mm, gradient 10 ‰ ·
+        (sha256 79514f36b268) · duty paper (axle locked) · cant 150 mm, gradient 10 ‰ ·
         support no-tension"``.
     """
     parts = ["railspectrum", *stamp_parts(machine, **what)]  # type: ignore[arg-type]
