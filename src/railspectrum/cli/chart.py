@@ -19,13 +19,20 @@ from railspectrum.chart import (
     default_heights_mm,
     parse_sector,
 )
-from railspectrum.cli.common import MACHINE_ARG, OUT_OPT, console, load, overrides_options
+from railspectrum.cli.common import (
+    MACHINE_ARG,
+    OUT_OPT,
+    check_duty,
+    console,
+    load,
+    overrides_options,
+)
 from railspectrum.cli.params import HEIGHTS_MM, RADII_MM, FiniteFloat, RangeType
 from railspectrum.errors import InputError
-from railspectrum.machine import Machine
+from railspectrum.machine import Duty, Machine
 from railspectrum.ranges import RangeSpec, range_text
 
-__all__ = ["chart", "duty_names", "sector_title"]
+__all__ = ["chart", "duty_names", "duty_words", "sector_title"]
 
 #: The step of the all-round column, degrees.
 ALL_ROUND_STEP = FiniteFloat("an angle from 0.1° to 90°", minimum=0.1, maximum=90.0,
@@ -36,9 +43,18 @@ SECTOR = RangeType(lambda text, option: parse_sector(text, option))
 
 def duty_names(machine: Machine) -> list[str]:
     """The names of the machine's duties, the default first."""
-    from railspectrum.chart import PAPER_DUTY
+    return [d.name for d in machine.duties]
 
-    return [PAPER_DUTY]
+
+def duty_words(duty: Duty) -> str:
+    """A duty's axle and factors in words: ``"axle locked, k_s 1.333, k_h 1.149"``."""
+    parts = [f"axle {duty.axle}", f"k_s {duty.stability_factor:.4g}"]
+    if duty.wheel_lift_factor is not None:
+        parts.append(f"k_1 {duty.wheel_lift_factor:.4g}")
+    parts.append(f"k_h {duty.hydraulic_factor:.4g}")
+    if duty.min_wheel_load_kN is not None:
+        parts.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
+    return ", ".join(parts)
 
 
 @click.command()
@@ -63,26 +79,30 @@ def chart(machine: str | None, out_dir: Path, heights_mm: Any, radii: RangeSpec 
           all_round_step: float, sectors: tuple[SectorSpec, ...], duty: str | None,
           **options: Any) -> None:
     """Rated lift-capacity charts (ISO 10567): chart.csv and a PNG per duty."""
-    from railspectrum.chart import chart_sectors, curve_chart, greatest_reach_mm, lift_chart
+    from railspectrum.chart import (
+        chart_sectors,
+        curve_chart,
+        duty_sectors,
+        greatest_reach_mm,
+        lift_chart,
+    )
     from railspectrum.io import StagedOutput
     from railspectrum.render.chart import write_chart
 
     m = load(machine, options)
     names = duty_names(m)
-    if duty is not None and duty not in names:
-        raise InputError(f"--duty {duty!r}: no such duty in {m.source_label} (its duties: "
-                         f"{', '.join(repr(n) for n in names)})")
-    chosen = names if duty is None else [duty]
-    try:
-        chart_sectors(m, all_round_step, sectors)
-    except InputError as exc:
-        raise InputError(f"--sector: {exc}") from None
+    chosen = names if duty is None else [m.duty(check_duty(duty, m)).name]
+    for name in chosen:
+        try:
+            chart_sectors(m, all_round_step, [*duty_sectors(m.duty(name)), *sectors])
+        except InputError as exc:
+            raise InputError(f"--sector: {exc}") from None
     # Without --radii the chart's own default (railspectrum.chart.default_radii_mm); 'max'
     # is the machine's greatest reach, and only its checks are left to do here.
     radii_mm = None if radii is None else radii.values(
         greatest_reach_mm(m) if radii.needs_max else None)
     charts = [lift_chart(m, heights_mm, radii_mm, all_round_step_deg=all_round_step,
-                         sectors=sectors) for _ in chosen]
+                         sectors=sectors, duty=name) for name in chosen]
     with StagedOutput(out_dir) as stage:
         write_chart(charts, stage.stage, curves=[curve_chart(c) for c in charts],
                     duties=names)
@@ -100,11 +120,12 @@ def chart(machine: str | None, out_dir: Path, heights_mm: Any, radii: RangeSpec 
 
 def _print_chart(m: Machine, ch: LiftChart) -> None:
     tr = m.track
-    console.print(f"\n[bold]duty {ch.duty}[/]: cant {tr.cant_mm:g} mm, gradient "
-                  f"{tr.gradient_permille:g} ‰")
+    console.print(f"\n[bold]duty {ch.duty.name!r}[/]: {duty_words(ch.duty)}; cant "
+                  f"{tr.cant_mm:g} mm, gradient {tr.gradient_permille:g} ‰")
     shown = [h for h in range(ch.heights_mm.size - 1, -1, -1) if bool(ch.reached_heights[h])]
     for k, sector in enumerate(ch.modes):
-        t = Table(title=sector_title(sector), title_justify="left", box=None, padding=(0, 1))
+        console.print(sector_title(sector))  # not the table's title: that wraps to its width
+        t = Table(box=None, padding=(0, 1))
         t.add_column("height \\ radius")
         for r in ch.radii_mm:
             t.add_column(f"{r / 1000:g} m", justify="right")

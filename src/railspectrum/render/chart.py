@@ -27,6 +27,7 @@ import numpy as np
 
 from railspectrum.chart import ALL_ROUND, CHART_COLUMNS, ChartSector, LiftChart
 from railspectrum.io import atomic_path, format_number
+from railspectrum.machine import Duty
 from railspectrum.render.stamp import (
     MARGIN_PT,
     PNG_KEY,
@@ -47,6 +48,7 @@ __all__ = [
     "chart_png_names",
     "chart_stamp",
     "chart_title",
+    "rating_words",
     "sector_heading",
     "slug",
     "write_chart",
@@ -105,10 +107,37 @@ def _quantity_words(chart: LiftChart, quantity: Quantity) -> str:
     return f"allowable total mass in kg, tool ({tool.name}, {tool.mass_kg:g} kg) included"
 
 
+def _percent(factor: float) -> str:
+    return f"{100.0 / factor:.0f} %"
+
+
+def rating_words(duty: Duty) -> str:
+    """How a duty rates, in words: ``"Rated as in ISO 10567: the smaller of 75 % of the
+    tipping load and 87 % of the hydraulic capacity."`` for the paper's duty."""
+    if duty.axle == "free":
+        tipping = "the tipping load on three points (the oscillating axle free)"
+    else:
+        tipping = "the tipping load"
+    terms = [f"{_percent(duty.stability_factor)} of {tipping}"]
+    if duty.wheel_lift_factor is not None:
+        if duty.axle == "free":
+            terms[0] = (f"{_percent(max(duty.stability_factor, duty.wheel_lift_factor))} of "
+                        f"{tipping}")
+        else:
+            terms.append(f"{_percent(duty.wheel_lift_factor)} of the load that unloads one "
+                         f"wheel")
+    if duty.min_wheel_load_kN is not None:
+        terms.append(f"the load at which a wheel keeps {duty.min_wheel_load_kN:g} kN")
+    terms.append(f"{_percent(duty.hydraulic_factor)} of the hydraulic capacity")
+    least = "the smaller" if len(terms) == 2 else "the least"
+    listed = ", ".join(terms[:-1]) + " and " + terms[-1]
+    lead = "Rated as in ISO 10567" if len(terms) == 2 and duty.axle == "locked" else \
+        f"Rated for the duty {duty.name} (axle {duty.axle})"
+    return f"{lead}: {least} of {listed}."
+
+
 def _rating_words(chart: LiftChart) -> str:
-    s = chart.machine.safety
-    return (f"Rated as in ISO 10567: the smaller of {100 / s.stability_factor:.0f} % of the "
-            f"tipping load and {100 / s.hydraulic_factor:.0f} % of the hydraulic capacity.")
+    return rating_words(chart.duty)
 
 
 def _legend(chart: LiftChart, quantity: Quantity) -> str:
@@ -130,16 +159,17 @@ def sector_heading(sector: ChartSector) -> str:
 
 def chart_title(chart: LiftChart) -> str:
     """The chart's title: ``"Rated lift capacity, MACHINE, duty NAME"``."""
-    return f"Rated lift capacity, {chart.machine.name}, duty {chart.duty}"
+    return f"Rated lift capacity, {chart.machine.name}, duty {chart.duty.name}"
 
 
 def chart_stamp(chart: LiftChart, width_pt: float | None = None) -> str:
     """The stamp of a chart (:func:`railspectrum.render.stamp.stamp_text`): the machine and
-    its sha256, the duty, the cant and gradient (or the gravity vector it was computed
-    with), broken to ``width_pt`` points."""
+    its sha256, the duty and its axle, the cant and gradient (or the gravity vector it was
+    computed with) and the support model the engine rated with, broken to ``width_pt``
+    points."""
     g = chart.settings.get("gravity_m_s2")
     return stamp_text(chart.machine, width_pt=width_pt, fontsize=STAMP_FONTSIZE,
-                      duty=chart.duty, gravity_m_s2=g)
+                      duty=chart.duty, gravity_m_s2=g, support=chart.settings["support"])
 
 
 def _rows(chart: LiftChart) -> list[int]:
@@ -243,13 +273,14 @@ def write_chart(charts: LiftChart | Sequence[LiftChart], out_dir: str | Path, *,
     fine = items if curves is None else _charts(curves)
     if len(fine) != len(items):
         raise ValueError("give one curves chart per chart")
-    names = chart_png_names(list(duties) if duties is not None else [c.duty for c in items])
+    names = chart_png_names(list(duties) if duties is not None
+                            else [c.duty.name for c in items])
     csv_path = out / "chart.csv"
     with atomic_path(csv_path) as tmp:
         tmp.write_text(chart_csv_text(items), encoding="utf-8")
     written = [csv_path]
     for chart, curve in zip(items, fine, strict=True):
-        png_path = out / names[chart.duty]
+        png_path = out / names[chart.duty.name]
         with atomic_path(png_path) as tmp:
             chart_figure_save(chart, curve, quantity, tmp)
         written.append(png_path)
