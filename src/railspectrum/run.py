@@ -13,6 +13,7 @@ sits above it.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 from railspectrum.io import StagedOutput, json_text, spectrum_csv_text, write_parquet_stream
@@ -36,9 +37,11 @@ def write_run(
     ``positions.parquet`` is streamed block by block (one row group per block of slew
     angles), so a fine sweep never holds its whole table. With ``figures`` (default) the
     folder also gets ``figures/`` (the paper's Figs. 3–7, :mod:`railspectrum.render.figures`), the
-    lift-capacity chart (``chart.csv``, :mod:`railspectrum.chart`; its picture is made by
-    ``railspectrum chart``), ``report.html`` and ``explorer.html``; on canted track or a
-    gradient the report compares the headline results with a second sweep on level track.
+    lift-capacity chart of every duty (``chart.csv``, :mod:`railspectrum.chart`; its pictures
+    are made by ``railspectrum chart``), ``report.html`` (with the duties compared: the
+    sweep is repeated for each other duty, without its positions) and ``explorer.html``; on
+    canted track or a gradient the report compares the headline results with a second sweep
+    on level track.
     Files appear in ``out_dir`` only when all of them are complete.
 
     Returns
@@ -60,20 +63,29 @@ def write_run(
 
 
 def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None) -> None:
-    """Figures, chart table, report and explorer of a sweep, into ``folder``."""
+    """Figures, chart table, report and explorer of a sweep, into ``folder``.
+
+    ``chart.csv`` holds the chart of every duty of the machine; the report shows them all
+    and compares the duties: the sweep is repeated, without its positions, for each duty
+    other than its own. Both happen while the figures render.
+    """
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
     from railspectrum.render.chart import chart_csv_text, chart_html
     from railspectrum.render.explorer import write_explorer
     from railspectrum.render.figures import figures_in_background
-    from railspectrum.render.report import drawing_html, write_report
+    from railspectrum.render.report import DutyHeadline, charts_html, drawing_html, write_report
 
     machine = result.machine
+    own = result.engine.duty
     with figures_in_background(result, folder, field_slew_deg) as figures:
-        # While the figures render: the chart, the level-track comparison, the explorer
-        # and the drawing of the machine.
-        chart = lift_chart(machine)
-        (folder / "chart.csv").write_text(chart_csv_text(chart), encoding="utf-8")
+        # While the figures render: the charts, the duties' headlines, the level-track
+        # comparison, the explorer and the drawing of the machine.
+        charts = [lift_chart(machine, duty=duty) for duty in machine.duties]
+        (folder / "chart.csv").write_text(chart_csv_text(charts), encoding="utf-8")
+        headlines = [DutyHeadline(duty, result.summary if duty.name == own.name else run_sweep(
+            machine, replace(result.settings, duty=duty.name), keep_positions=False).summary)
+            for duty in machine.duties]
         level = None
         if machine.track.cant_mm or machine.track.gradient_permille:
             flat = with_overrides(machine, {"track.cant_mm": 0.0,
@@ -81,5 +93,6 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
             level = run_sweep(flat, result.settings, keep_positions=False).summary
         write_explorer(result, folder)
         drawing = drawing_html(result)
-    write_report(result, folder, figures.files, chart_fragment=chart_html(chart),
-                 level_summary=level, drawing=drawing)
+    fragment = charts_html([(chart.duty, chart_html(chart)) for chart in charts])
+    write_report(result, folder, figures.files, chart_fragment=fragment,
+                 level_summary=level, drawing=drawing, duties=headlines)

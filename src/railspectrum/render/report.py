@@ -10,12 +10,14 @@ mailed, archived and opened offline:
    marked;
 2. a drawing of the machine at the configuration of the largest wheel load
    (:func:`railspectrum.render.drawing.machine_figure`);
-3. the sweep's settings and support model, and the headline results;
+3. the sweep's settings and support model, and the headline results; the duties table
+   (:func:`duties_html`: for each duty of the machine the least and greatest rated mass,
+   the governing shares and the largest wheel load);
 4. every figure (:mod:`railspectrum.render.figures`) with its caption: what it shows and where
    it differs from the paper's;
-5. a lift-capacity chart, if one is given (any long-form table with columns ``slew``,
-   ``height_mm``, ``radius_mm`` and ``payload_kg``, shown as one grid per slew angle;
-   other tables as they are);
+5. the lift-capacity chart of every duty (:func:`charts_html`), or any long-form table with
+   columns ``slew``, ``height_mm``, ``radius_mm`` and ``payload_kg``, shown as one grid
+   per slew angle (other tables as they are);
 6. the model's assumptions and the errata of the paper it corrects.
 
 All text from the machine file, the summary and the chart is escaped.
@@ -33,14 +35,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
-from railspectrum.machine import Machine
+from railspectrum.machine import Duty, Machine
 
 if TYPE_CHECKING:
     import pyarrow as pa
 
     from railspectrum.sweep import SweepResult
 
-__all__ = ["Table1Row", "drawing_html", "report_html", "table1_rows", "write_report"]
+__all__ = [
+    "DutyHeadline",
+    "Table1Row",
+    "charts_html",
+    "drawing_html",
+    "duties_html",
+    "report_html",
+    "table1_rows",
+    "write_report",
+]
 
 
 # --------------------------------------------------------------------------------------
@@ -378,7 +389,8 @@ def drawing_html(result: SweepResult) -> str:
         what = "at mid-stroke, φ2 = 0°"
     with matplotlib.rc_context(cast(Any, rc_params())):
         fig, _ = machine_figure(result.machine, slew, strokes, result.settings.support,
-                                payload_kg=result.settings.payload_kg)
+                                payload_kg=result.settings.payload_kg,
+                                duty=result.engine.duty)
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=100,
                     metadata={**drawing_metadata(fig), "Software": "railspectrum"})
@@ -389,6 +401,78 @@ def drawing_html(result: SweepResult) -> str:
             f"rectangle with the wheel loads and the point where the resultant weight meets "
             f"the support plane. Drawn from the machine file: check that it is the machine "
             f"you meant.</figcaption></figure>")
+
+
+@dataclass(frozen=True)
+class DutyHeadline:
+    """One duty's row of the report's duties table.
+
+    Attributes
+    ----------
+    duty
+        The duty (:class:`railspectrum.machine.Duty`).
+    summary
+        The ``summary.json`` document of the sweep rated for that duty (its ``results``:
+        the least and greatest rated mass, the governing shares, the largest wheel load).
+    """
+
+    duty: Duty
+    summary: dict[str, Any]
+
+
+def _factor_words(duty: Duty) -> str:
+    parts = [f"k_s {duty.stability_factor:.4g}"]
+    if duty.wheel_lift_factor is not None:
+        parts.append(f"k_1 {duty.wheel_lift_factor:.4g}")
+    parts.append(f"k_h {duty.hydraulic_factor:.4g}")
+    if duty.min_wheel_load_kN is not None:
+        parts.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
+    return ", ".join(parts)
+
+
+def _mass_cell(m: dict[str, Any]) -> str:
+    if m.get("value") is None:
+        return "—"
+    return (f"{_fixed(m['value'], 0)} kg, {m.get('limited_by')}, φ2 = "
+            f"{_fmt(m.get('slew_deg'))}°")
+
+
+def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str:
+    """The report's duties table: for each duty its axle and factors, the least and the
+    greatest rated total mass (with what limits it and where), the share of the working
+    space each limit governs, and the largest wheel load. ``current`` names the duty the
+    rest of the report is for. All text is escaped."""
+    head = ("<tr><th>duty</th><th>axle</th><th>factors</th><th>least rated mass</th>"
+            "<th>greatest rated mass</th><th>governing limits (share of the working space)"
+            "</th><th>largest wheel load</th></tr>")
+    body = []
+    for row in rows:
+        d, r = row.duty, row.summary.get("results", {})
+        share = r.get("limited_by_share") or {}
+        shares = ", ".join(f"{k} {100.0 * float(v):.1f} %" for k, v in share.items()
+                           if float(v) > 0.0) or "—"
+        w = r.get("largest_wheel_load_kN") or {}
+        wheel = "—" if w.get("value") is None else \
+            f"{_fixed(w['value'], 1)} kN on {w.get('support')}, φ2 = {_fmt(w.get('slew_deg'))}°"
+        name = d.name + (" (this report)" if d.name == current else "")
+        cells = [name, d.axle, _factor_words(d),
+                 _mass_cell(r.get("smallest_allowable_mass_kg") or {}),
+                 _mass_cell(r.get("largest_allowable_mass_kg") or {}), shares, wheel]
+        body.append("<tr>" + "".join(f"<td>{_E(c)}</td>" for c in cells) + "</tr>")
+    return ("<p>The same sweep rated for each duty of the machine file: the rated total "
+            "mass at the load point (tool included) over the working space, what governs "
+            "it, and the largest wheel load at that mass (or at the payload).</p>"
+            f'<table class="duties">{head}{"".join(body)}</table>')
+
+
+def charts_html(fragments: Sequence[tuple[Duty, str]]) -> str:
+    """The charts of the duties (:func:`railspectrum.render.chart.chart_html` each), one
+    after the other under the duty's name, axle and factors."""
+    parts = []
+    for duty, fragment in fragments:
+        parts.append(f"<h3>Duty {_E(duty.name)}</h3><p>Axle {_E(duty.axle)}; "
+                     f"{_E(_factor_words(duty))}.</p>{fragment}")
+    return "".join(parts)
 
 
 def _chart(chart: pa.Table) -> str:
@@ -536,7 +620,8 @@ def report_html(result: SweepResult, figures: Sequence[Path],
                 chart: pa.Table | None = None, with_drawing: bool = True, *,
                 chart_fragment: str | None = None, chart_png: Path | None = None,
                 level_summary: dict[str, Any] | None = None,
-                drawing: str | None = None) -> str:
+                drawing: str | None = None,
+                duties: Sequence[DutyHeadline] | None = None) -> str:
     """The text of ``report.html`` (see :func:`write_report`)."""
     summary = result.summary
     mach = summary.get("machine", {})
@@ -565,13 +650,16 @@ def report_html(result: SweepResult, figures: Sequence[Path],
         _results(summary),
         *(["<h3>Level track and the track asked for</h3>", _comparison(summary, level_summary)]
           if level_summary is not None else []),
+        *(["<h3>The duties</h3>", duties_html(duties, result.engine.duty.name)]
+          if duties is not None else []),
         "<h2>Figures</h2>",
         "<p>The figures of Section 3 of the paper (Figs. 3–7), drawn from the same numbers as "
         "<code>spectrum.csv</code> and <code>positions.parquet</code>.</p>",
         _figures(figures),
     ]
     if chart_fragment is not None or chart is not None:
-        sections.append("<h2>Lift-capacity chart</h2>")
+        sections.append("<h2>Lift-capacity charts</h2>" if duties is not None and
+                        len(duties) > 1 else "<h2>Lift-capacity chart</h2>")
         sections.append(chart_fragment if chart_fragment is not None else
                         _chart(chart))
         if chart_png is not None and chart_png.exists():
@@ -591,7 +679,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
                  chart: pa.Table | None = None, *, chart_fragment: str | None = None,
                  chart_png: Path | None = None,
                  level_summary: dict[str, Any] | None = None,
-                 drawing: str | None = None) -> Path:
+                 drawing: str | None = None,
+                 duties: Sequence[DutyHeadline] | None = None) -> Path:
     """Write ``out_dir/report.html``, one self-contained page documenting the sweep.
 
     Parameters
@@ -608,7 +697,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
         ``mass_kg``, ``payload_kg``, ``limit``), or None.
     chart_fragment
         The chart as an HTML fragment (:func:`railspectrum.render.chart.chart_html`, escaped,
-        with the asterisks of hydraulic limits); used instead of ``chart``.
+        with the asterisks of hydraulic limits; the charts of every duty one after the
+        other, :func:`charts_html`); used instead of ``chart``.
     chart_png
         ``chart.png`` to embed below the chart.
     level_summary
@@ -616,6 +706,9 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
         a gradient: the report compares the headline results.
     drawing
         The machine drawing's HTML (:func:`drawing_html`) if already made.
+    duties
+        The headline of the sweep rated for each duty of the machine (:class:`DutyHeadline`),
+        for the duties table, or None.
 
     Returns
     -------
@@ -625,7 +718,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
     from railspectrum.io import atomic_path
 
     text = report_html(result, figures, chart, chart_fragment=chart_fragment,
-                       chart_png=chart_png, level_summary=level_summary, drawing=drawing)
+                       chart_png=chart_png, level_summary=level_summary, drawing=drawing,
+                       duties=duties)
     target = Path(out_dir) / "report.html"
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
