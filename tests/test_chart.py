@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from duty_machines import duty_machine
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
@@ -18,18 +19,28 @@ from railspectrum.chart import (
     ALL_ROUND,
     CHART_COLUMNS,
     LiftChart,
+    SectorSpec,
     chart_modes,
+    chart_sectors,
     curve_chart,
     default_radii_mm,
     greatest_reach_mm,
     lift_capacity,
     lift_chart,
     parse_range_mm,
+    parse_sector,
+    sector_angles,
 )
 from railspectrum.engine import LIMITS, Engine, evaluate_point
 from railspectrum.kinematics import arm_pose, cylinder_length, joint_angle
 from railspectrum.machine import Machine, validate_machine
-from railspectrum.render.chart import chart_csv_text, chart_html, write_chart
+from railspectrum.render.chart import (
+    chart_csv_text,
+    chart_figure,
+    chart_html,
+    chart_png_names,
+    write_chart,
+)
 from railspectrum.sweep import field_mask, stroke_grid
 
 FloatArray = NDArray[np.float64]
@@ -100,20 +111,22 @@ def _configurations(machine: Machine, radius: float, height: float,
     return np.clip(strokes, lo, hi), np.concatenate(which)
 
 
-def _capacity(machine: Machine, strokes: FloatArray, slews: FloatArray) -> FloatArray:
-    """Smallest m_t over the slew angles of each configuration; −inf outside the field."""
+def _capacity(machine: Machine, strokes: FloatArray, slews: FloatArray,
+              duty: str | None = None) -> FloatArray:
+    """Smallest m_t (of ``duty``) over the slew angles of each configuration; −inf outside
+    the field."""
     if strokes.shape[1] == 0:
         return np.zeros(0)
     pose = arm_pose(machine, strokes)
-    mt = Engine(machine, pose).evaluate(slews).mt_kg.min(axis=0)
+    mt = Engine(machine, pose, duty=duty).evaluate(slews).mt_kg.min(axis=0)
     out: FloatArray = np.where(field_mask(machine, pose), mt, -np.inf)
     return out
 
 
 def _brute_force_fast(machine: Machine, radius: float, height: float, slews: FloatArray,
-                      n: int = 4000) -> float:
-    """Best allowable load at a point: dense θ3 samples, then two dense zooms around the
-    five best samples. NaN where no configuration reaches the point."""
+                      n: int = 4000, duty: str | None = None) -> float:
+    """Best allowable load (of ``duty``) at a point: dense θ3 samples, then two dense zooms
+    around the five best samples. NaN where no configuration reaches the point."""
     c3 = machine.cylinders[0]
     lo, hi = (float(joint_angle(c3, x)) for x in (c3.length_min_mm, c3.length_max_mm))
     theta = np.linspace(lo, hi, n)
@@ -121,7 +134,7 @@ def _brute_force_fast(machine: Machine, radius: float, height: float, slews: Flo
     best = -np.inf
     for _zoom in range(3):
         strokes, which = _configurations(machine, radius, height, theta)
-        values = _capacity(machine, strokes, slews)
+        values = _capacity(machine, strokes, slews, duty)
         if values.size == 0 or not np.isfinite(values).any():
             break
         best = max(best, float(values.max()))
@@ -512,3 +525,200 @@ def test_html_is_escaped(machine: Machine) -> None:
     text = chart_html(small)
     assert "A &lt;b&gt; &amp; &quot;c&quot;" in text and "<b>" not in text
     assert text.count("<tr>") == 1 + 2 and "lift-chart" in text
+
+
+# --------------------------------------------------------------------------------------
+# Slew sectors
+
+
+def test_a_sector_is_the_minimum_over_its_angles(machine: Machine) -> None:
+    """A sector's cell is the best configuration's smallest m_t over the sector's angles,
+    the arm holding its pose while the load slews: the dense local search over those
+    angles, never above a default sector it contains, and held at each of its angles."""
+    spec = SectorSpec("over the front end", 80.0, 100.0)
+    angles = sector_angles(machine, spec, 5.0)
+    assert angles.tolist() == [80.0, 85.0, 90.0, 95.0, 100.0]
+    points = [(4500.0, 0.0), (3000.0, -1500.0), (6000.0, 3000.0)]
+    cap = lift_capacity(machine, [r for r, _ in points], [h for _, h in points],
+                        all_round_step_deg=5.0, sectors=[spec])
+    assert [m.name for m in cap.modes] == ["over the side", "over the end", ALL_ROUND,
+                                           "over the front end"]
+    sector = cap.modes[3]
+    assert sector.key == "80:100" and sector.span_deg == (80.0, 100.0)
+    np.testing.assert_array_equal(sector.slew_deg, angles)
+    for p, (radius, height) in enumerate(points):
+        expected = _brute_force_fast(machine, radius, height, angles, n=1500)
+        assert cap.mass_kg[3, p] == pytest.approx(expected, rel=1e-7, abs=2e-3)
+        assert cap.mass_kg[3, p] <= cap.mass_kg[1, p] * (1 + 1e-9)  # 90° is in the sector
+        held = Engine(machine, arm_pose(machine, cap.strokes_mm[:, 3, p:p + 1])).evaluate(
+            angles).mt_kg[:, 0]
+        assert held.min() == pytest.approx(cap.mass_kg[3, p], rel=1e-9)
+        assert float(cap.governing_slew_deg[3, p]) == float(angles[int(np.argmin(held))])
+
+
+def test_sector_angles() -> None:
+    machine = load_machine()
+    # The step from FROM, TO included, and every multiple of 90° inside.
+    assert sector_angles(machine, SectorSpec("a", 85.0, 95.0), 4.0).tolist() == [
+        85.0, 89.0, 90.0, 93.0, 95.0]
+    assert sector_angles(machine, SectorSpec("b", -10.0, 10.0), 10.0).tolist() == [
+        -10.0, 0.0, 10.0]
+    # Only the angles the machine's slew range allows.
+    narrow = _variant(machine, working_field__slew_min_deg=-30.0,
+                      working_field__slew_max_deg=30.0)
+    assert sector_angles(narrow, SectorSpec("c", 20.0, 60.0), 10.0).tolist() == [20.0, 30.0]
+    assert sector_angles(narrow, SectorSpec("d", 40.0, 60.0), 10.0).size == 0
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    (":80:100", "--sector ':80:100': a sector needs a name"),
+    ("  :80:100", "a sector needs a name"),
+    ("front:100:80", "--sector 'front:100:80': sector 'front': FROM must be below TO, got "
+                     "100° to 80°"),
+    ("front:80:80", "FROM must be below TO"),
+    ("front:0:361", "spans at most 360°"),
+    ("front:a:100", "FROM and TO must be numbers of degrees"),
+    ("front:80", "give NAME:FROM:TO in degrees"),
+    ("front:80:inf", "inf is not a finite number"),
+])
+def test_bad_sectors(text: str, message: str) -> None:
+    with pytest.raises(ValueError, match=message) as info:
+        parse_sector(text)
+    assert "\n" not in str(info.value)
+
+
+def test_sector_names() -> None:
+    machine = load_machine()
+    spec = parse_sector("a: b:10:20")  # the name may hold a colon
+    assert (spec.name, spec.from_deg, spec.to_deg) == ("a: b", 10.0, 20.0)
+    twice = chart_sectors(machine, 10.0, [spec, SectorSpec("a: b", 10.0, 20.0)])
+    assert [s.name for s in twice].count("a: b") == 1
+    with pytest.raises(ValueError, match="'a: b' is given twice, with different angles"):
+        chart_sectors(machine, 10.0, [spec, SectorSpec("a: b", 10.0, 30.0)])
+    with pytest.raises(ValueError, match="the name of a default sector"):
+        chart_sectors(machine, 10.0, [SectorSpec("all round", 10.0, 30.0)])
+
+
+# --------------------------------------------------------------------------------------
+# A chart per duty
+
+
+@pytest.fixture(scope="module")
+def duties(tmp_path_factory: pytest.TempPathFactory) -> Machine:
+    return duty_machine(tmp_path_factory.mktemp("duties"))[0]
+
+
+DUTY_CELLS = [(4500.0, 0.0), (3000.0, 3000.0), (6000.0, 1500.0), (3000.0, -3000.0)]
+
+
+@pytest.mark.parametrize("duty", ["rail static, axle locked", "rail lift-and-carry, axle free"])
+def test_duty_cell_equals_a_dense_local_search(duties: Machine, duty: str) -> None:
+    """Each duty's cells against the brute force with ``Engine(..., duty=...)``, in every
+    sector (the duty's own included)."""
+    cap = lift_capacity(duties, [r for r, _ in DUTY_CELLS], [h for _, h in DUTY_CELLS],
+                        all_round_step_deg=15.0, duty=duty)
+    assert cap.duty == duties.duty(duty)
+    own = [s.name for s in duties.duty(duty).sectors]
+    assert [m.name for m in cap.modes] == ["over the side", "over the end", ALL_ROUND, *own]
+    for m, mode in enumerate(cap.modes):
+        for p, (radius, height) in enumerate(DUTY_CELLS):
+            expected = _brute_force_fast(duties, radius, height, mode.slew_deg,
+                                         n=4000 if mode.slew_deg.size == 1 else 800, duty=duty)
+            got = float(cap.mass_kg[m, p])
+            if math.isnan(expected):
+                assert math.isnan(got), (mode.name, radius, height)
+            else:
+                assert got == pytest.approx(expected, rel=1e-7, abs=2e-3), (mode.name, radius,
+                                                                            height)
+    assert np.isfinite(cap.mass_kg).any()
+
+
+def test_duty_chart_cells_are_the_engines(duties: Machine) -> None:
+    duty = "rail lift-and-carry, axle free"
+    chart = lift_chart(duties, [0.0, 3000.0], [4500.0], all_round_step_deg=30.0, duty=duty)
+    assert chart.duty.name == duty and chart.duty.axle == "free"
+    for m, h, r in zip(*np.nonzero(np.isfinite(chart.mass_kg)), strict=True):
+        slew = float(chart.governing_slew_deg[m, h, r])
+        point = evaluate_point(duties, slew, chart.strokes_mm[:, m, h, r], duty=duty)
+        assert point.mt_kg == pytest.approx(chart.mass_kg[m, h, r], rel=1e-9)
+        assert point.limited_by in chart.table["binding"][int(
+            (m * chart.heights_mm.size + h) * chart.radii_mm.size + r)].as_py().split("+")
+    rows = chart.table.to_pylist()
+    assert {r["duty"] for r in rows} == {duty}
+    # The duty's own factors rate the chart: k_s 1.5 with the axle free is below the paper.
+    paper = lift_chart(duties, [0.0, 3000.0], [4500.0], all_round_step_deg=30.0)
+    assert paper.duty.name == "paper"
+    assert np.all(chart.mass_kg[0] <= paper.mass_kg[0] * (1 + 1e-9))
+
+
+def test_default_duty_is_the_first(machine: Machine, chart: LiftChart) -> None:
+    assert chart.duty == machine.duties[0] and chart.duty.name == "paper"
+    assert chart.duty.axle == "locked"
+    with pytest.raises(ValueError, match="not a duty of"):
+        lift_chart(machine, [0.0], [3000.0], duty="nothere")
+
+
+# --------------------------------------------------------------------------------------
+# chart.csv
+
+
+def test_chart_csv_columns(machine: Machine, chart: LiftChart) -> None:
+    assert CHART_COLUMNS == (
+        "slew", "height_mm", "radius_mm", "mass_kg", "payload_kg", "limit", "binding",
+        "governing_slew_deg", "c3_mm", "c4_mm", "c5_mm", "duty", "sector", "cant_mm",
+        "gradient_permille")
+    rows = list(csv.DictReader(io.StringIO(chart_csv_text(chart))))
+    assert len(rows) == 3 * 7 * 3
+    sectors = {"0": "over the side", "90": "over the end", ALL_ROUND: ALL_ROUND}
+    for row in rows:
+        assert row["duty"] == "paper"
+        assert row["sector"] == sectors[row["slew"]]
+        assert row["cant_mm"] == "0" and row["gradient_permille"] == "0"
+    canted = lift_chart(_variant(machine, track__cant_mm=150.0, track__gradient_permille=-8.0),
+                        [0.0], [4500.0], all_round_step_deg=45.0,
+                        sectors=[SectorSpec("front, ±10°", 80.0, 100.0)])
+    rows = list(csv.DictReader(io.StringIO(chart_csv_text(canted))))
+    assert [(r["slew"], r["sector"]) for r in rows] == [
+        ("0", "over the side"), ("90", "over the end"), (ALL_ROUND, ALL_ROUND),
+        ("80:100", "front, ±10°")]
+    assert {(r["cant_mm"], r["gradient_permille"]) for r in rows} == {("150", "-8")}
+    assert '"front, ±10°"' in chart_csv_text(canted)  # quoted: the name has a comma
+    tilted = lift_chart(machine, [0.0], [4500.0], gravity=[0.5, -9.79, 0.0],
+                        all_round_step_deg=45.0)
+    rows = list(csv.DictReader(io.StringIO(chart_csv_text(tilted))))
+    assert {(r["cant_mm"], r["gradient_permille"]) for r in rows} == {("", "")}
+
+
+def test_chart_csv_of_every_duty(duties: Machine, tmp_path: Path) -> None:
+    charts = [lift_chart(duties, [0.0, 6000.0], [4500.0], all_round_step_deg=45.0, duty=d)
+              for d in duties.duties]
+    written = write_chart(charts, tmp_path)
+    assert [p.name for p in written] == [
+        "chart.csv", "chart.png", "chart-rail-static-axle-locked.png",
+        "chart-rail-lift-and-carry-axle-free.png"]
+    text = (tmp_path / "chart.csv").read_text(encoding="utf-8")
+    assert text == chart_csv_text(charts)
+    rows = list(csv.DictReader(io.StringIO(text)))
+    per_duty = [2 * 1 * len(c.modes) for c in charts]
+    assert per_duty == [6, 8, 6]  # the locked duty has its sector over the front end
+    assert [r["duty"] for r in rows] == [d.name for d, n in zip(duties.duties, per_duty,
+                                                                strict=True) for _ in range(n)]
+    assert [r["sector"] for r in rows if r["duty"] == "rail static, axle locked"][-2:] == [
+        "over the front end"] * 2
+    assert chart_png_names([d.name for d in duties.duties]) == {
+        "paper": "chart.png", "rail static, axle locked": "chart-rail-static-axle-locked.png",
+        "rail lift-and-carry, axle free": "chart-rail-lift-and-carry-axle-free.png"}
+    assert chart_png_names(["a", "A!", "a?"]) == {"a": "chart.png", "A!": "chart-a.png",
+                                                  "a?": "chart-a-2.png"}
+
+
+def test_drawn_tables_leave_out_unreached_heights(chart: LiftChart) -> None:
+    assert chart.reached_heights.tolist() == [True] * 6 + [False]  # the 6 m row
+    html_text = chart_html(chart)
+    assert '<th scope="row">6</th>' not in html_text
+    assert '<th scope="row">4.5</th>' in html_text
+    assert html_text.count('<th scope="row">') == 6
+    fig = chart_figure(chart)
+    table = fig.axes[0]
+    labels = [t.get_text() for t in table.texts]
+    assert "6" not in labels and "4.5" in labels and "-3" in labels

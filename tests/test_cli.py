@@ -320,6 +320,7 @@ def test_chart_command(tmp_path: Path, run_cli: RunCli) -> None:
     assert "over the side (φ2 = 0°)" in out and "* = limited by the hydraulics" in out
     with (tmp_path / "chart.csv").open(encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
+    rows = [r for r in rows if r["duty"] == rows[0]["duty"]]  # the default duty's chart
     assert [(r["slew"], float(r["radius_mm"])) for r in rows] == [
         ("0", 3000.0), ("0", 4500.0), ("90", 3000.0), ("90", 4500.0),
         ("all round", 3000.0), ("all round", 4500.0)]

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import base64
+import csv
+import html
 import io
 import json
 import os
 import stat
 import tomllib
+from dataclasses import replace
 from html.parser import HTMLParser
 from importlib import resources
 from pathlib import Path
@@ -15,12 +18,13 @@ from typing import Any
 
 import pyarrow as pa
 import pytest
+from duty_machines import duty_machine
 from PIL import Image
 
 from railspectrum import load_machine
 from railspectrum.machine import validate_machine
 from railspectrum.render.figures import FIGURE_NAMES, figure_specs, write_figures
-from railspectrum.render.report import report_html, table1_rows, write_report
+from railspectrum.render.report import DutyHeadline, report_html, table1_rows, write_report
 from railspectrum.run import write_run
 from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
 
@@ -209,3 +213,66 @@ def test_report_is_deterministic(run_dir: Any, tmp_path: Path) -> None:
     umask = os.umask(0)
     os.umask(umask)
     assert stat.S_IMODE(again.stat().st_mode) == 0o666 & ~umask  # shareable, not 0600
+
+
+# --------------------------------------------------------------------------------------
+# The duties
+
+
+@pytest.fixture(scope="module")
+def duty_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResult]:
+    folder = tmp_path_factory.mktemp("duties")
+    machine, _ = duty_machine(folder)
+    result, _ = write_run(machine, SMALL, folder / "out")
+    return folder / "out", result
+
+
+def test_report_compares_the_duties(duty_run: Any) -> None:
+    out, result = duty_run
+    machine = result.machine
+    text = (out / "report.html").read_text(encoding="utf-8")
+    page = _parse(text)
+    head = ["duty", "axle", "factors", "least rated mass", "greatest rated mass",
+            "governing limits (share of the working space)", "largest wheel load"]
+    start = next(i for i, (_, cells) in enumerate(page.rows) if cells == head)
+    rows = [cells for _, cells in page.rows[start + 1:start + 1 + len(machine.duties)]]
+    assert [r[0] for r in rows] == ["paper (this report)", "rail static, axle locked",
+                                    "rail lift-and-carry, axle free"]
+    assert [r[1] for r in rows] == ["locked", "locked", "free"]
+    assert rows[1][2] == "k_s 1.333, k_1 1.111, k_h 1.149"
+    assert rows[2][2] == "k_s 1.5, k_h 1.149, least wheel load 10 kN"
+    for duty, row in zip(machine.duties, rows, strict=True):
+        summary = run_sweep(machine, replace(SMALL, duty=duty.name),
+                            keep_positions=False).summary["results"]
+        low, high = summary["smallest_allowable_mass_kg"], summary["largest_allowable_mass_kg"]
+        assert row[3] == f"{low['value']:.0f} kg, {low['limited_by']}, φ2 = {low['slew_deg']:g}°"
+        assert row[4] == (f"{high['value']:.0f} kg, {high['limited_by']}, "
+                          f"φ2 = {high['slew_deg']:g}°")
+        shares = [f"{k} {100 * v:.1f} %" for k, v in summary["limited_by_share"].items()
+                  if v > 0]
+        assert row[5] == ", ".join(shares)
+        wheel = summary["largest_wheel_load_kN"]
+        assert row[6] == (f"{wheel['value']:.1f} kN on {wheel['support']}, "
+                          f"φ2 = {wheel['slew_deg']:g}°")
+
+
+def test_report_shows_the_chart_of_every_duty(duty_run: Any) -> None:
+    out, result = duty_run
+    text = (out / "report.html").read_text(encoding="utf-8")
+    assert "<h2>Lift-capacity charts</h2>" in text
+    for duty in result.machine.duties:
+        assert f"<h3>Duty {html.escape(duty.name)}</h3>" in text
+        assert f"<caption>Rated lift capacity, {html.escape(result.machine.name)}, duty " \
+               f"{html.escape(duty.name)}</caption>" in text
+    assert text.count('<table class="lift-chart">') == 3
+    assert "over the front end (80° to 100°)" in text  # the locked duty's own sector
+    rows = list(csv.DictReader(io.StringIO((out / "chart.csv").read_text(encoding="utf-8"))))
+    assert [d for d in dict.fromkeys(r["duty"] for r in rows)] == [
+        d.name for d in result.machine.duties]
+
+
+def test_report_of_one_duty_has_a_one_row_duties_table(run_dir: Any, tmp_path: Path) -> None:
+    _, result, figures = run_dir
+    text = report_html(result, figures, with_drawing=False,
+                       duties=[DutyHeadline(result.engine.duty, result.summary)])
+    assert text.count("(this report)") == 1 and "<h3>The duties</h3>" in text

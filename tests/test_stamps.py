@@ -9,10 +9,12 @@ figure and overlap no other text, axes or legend (checked on the text extents).
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
+from duty_machines import duty_machine
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.transforms import Bbox
@@ -87,7 +89,7 @@ def test_stamp_text_names_everything(machine: Machine, canted: Machine) -> None:
     parts = stamp_parts(canted, duty="rail static, axle locked", axle="locked",
                         support="no-tension", payload_kg=1200.0)
     assert parts == [f"{machine.name} (sha256 {machine.sha256[:12]})",
-                     "duty rail static, axle locked, axle locked",
+                     "duty rail static, axle locked (axle locked)",
                      "cant 150 mm, gradient 10 ‰", "support no-tension", "payload 1200 kg"]
     assert stamp_parts(machine) == [f"{machine.name} (sha256 {machine.sha256[:12]})",
                                     "cant 0 mm, gradient 0 ‰"]
@@ -96,6 +98,11 @@ def test_stamp_text_names_everything(machine: Machine, canted: Machine) -> None:
     assert stamp_parts(machine, gravity_m_s2=(0.5, -9.79, 0.0))[1] == \
         "gravity (0.5, -9.79, 0) m/s²"
     # Broken between parts only; one line again for the metadata.
+    free = stamp_parts(machine, duty=machine.duty(), support="no-tension")
+    assert free[1:] == ["duty paper (axle locked)", "cant 0 mm, gradient 0 ‰",
+                        "support no-tension"]
+    assert stamp_parts(machine, duty="x", axle="free", support="no-tension")[1:] == [
+        "duty x (axle free)", "cant 0 mm, gradient 0 ‰", "support three-point"]
     text = stamp_text(canted, width_pt=250.0, support="linear")
     assert "\n" in text
     assert one_line(text) == SEPARATOR.join(["railspectrum", *stamp_parts(canted,
@@ -163,9 +170,10 @@ def test_a_canted_chart_says_so(machine: Machine, canted: Machine, tmp_path: Pat
         fig = chart_figure(chart)
         text = one_line(_stamp(fig).get_text())
         assert text == one_line(chart_stamp(chart))
-        assert f"duty {chart.duty}" in text and f"sha256 {machine.sha256[:12]}" in text
+        assert f"duty {chart.duty.name} (axle locked)" in text
+        assert f"sha256 {machine.sha256[:12]}" in text
         _clear_of_everything(fig)
-    (csv_path, png) = write_chart(tilted, tmp_path)
+    (_, png) = write_chart(tilted, tmp_path)
     with Image.open(png) as img:
         meta: Any = img
         assert "cant 150 mm" in meta.text["Comment"]
@@ -177,3 +185,22 @@ def test_chart_with_a_gravity_vector_says_so(machine: Machine) -> None:
                        all_round_step_deg=45.0)
     assert "gravity (0.5, -9.79, 0) m/s²" in chart_stamp(chart)
     assert "cant" not in chart_stamp(chart)
+
+
+def test_stamps_name_the_duty(tmp_path: Path) -> None:
+    machine, _ = duty_machine(tmp_path)
+    free = "rail lift-and-carry, axle free"
+    res = run_sweep(machine, replace(SMALL, duty=free, payload_kg=None), keep_positions=False)
+    for name, (_, fig) in build_figures(res).items():
+        text = one_line(_stamp(fig).get_text())
+        assert f"duty {free} (axle free)" in text, name
+        assert "support three-point" in text and "no-tension" not in text, name
+    fig, _ = machine_figure(machine, 0.0, nominal_strokes(machine), duty=free)
+    assert f"duty {free} (axle free)" in one_line(_stamp(fig).get_text())
+    fig, _ = machine_figure(machine, 0.0, nominal_strokes(machine))
+    text = one_line(_stamp(fig).get_text())
+    assert "duty paper (axle locked)" in text and "support no-tension" in text
+    chart = lift_chart(machine, [0.0], [4500.0], all_round_step_deg=45.0,
+                       duty="rail static, axle locked")
+    assert "duty rail static, axle locked (axle locked)" in chart_stamp(chart)
+    _clear_of_everything(chart_figure(chart))
