@@ -45,6 +45,7 @@ from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
 from railspectrum.stability import EdgeStability, edge_stability
 from railspectrum.support import (
     WHEELS,
+    FreeAxle,
     SupportModel,
     check_support_model,
     normal_load,
@@ -52,6 +53,9 @@ from railspectrum.support import (
     reduced_moment,
     resultant_point,
     resultant_xz,
+    three_point_loads,
+    wheel_load_coefficients,
+    wheel_load_mass,
     wheel_loads,
 )
 
@@ -243,10 +247,20 @@ class Engine:
         self.ut = pose.u["load"]
         self.vt = pose.v["load"]
 
-        #: Eqs. (20), (21): the slew-independent coefficients of the edge stability.
+        # The duty (issue 8): the support polygon, and which limits beyond eq. (25) it has.
+        duty = self.duty
+        #: The free axle's name ("front"/"rear") when the duty frees it, else "none".
+        self.free_axle: FreeAxle = machine.track.oscillating_axle if duty.axle == "free" \
+            else "none"
+        self._k1 = duty.wheel_lift_factor
+        self._least_n = None if duty.min_wheel_load_kN is None else duty.min_wheel_load_kN * 1e3
+        #: Eqs. (20), (21): the slew-independent coefficients of the edge stability, over
+        #: the rectangle with k_s (the paper's, bit for bit), or over the triangle of the
+        #: free axle at k = 1 (m_tip; the kernel divides by k_s and by k_1).
         self.stability: EdgeStability = edge_stability(
             self.mass, self.G0, self.U, self.V, self.axis_x, self.ut, self.vt,
-            self.a1, self.b1, g, self.k_s)
+            self.a1, self.b1, g, self.k_s if self.free_axle == "none" else 1.0,
+            self.free_axle)
 
         self.statics: JointStatics = joint_statics(machine, pose, self.duty.hydraulic_factor)
         # In-plane gravity: g_u = g·(cos φ2, 0, sin φ2), g_v = g·j. Level track: g_u = 0,
@@ -324,6 +338,8 @@ class Engine:
             gravity=self.gravity,
             load_kg=mt_kg if load_kg is None else np.full((n_s, n_p), float(load_kg)),
             duty=self.duty,
+            wheel_lift_kg=None if self._k1 is None else np.empty((n_s, n_p)),
+            min_wheel_load_kg=None if self._least_n is None else np.empty((n_s, n_p)),
         )
         step = max(1, CHUNK_CONFIGURATIONS // max(n_s, 1))
         cos = np.cos(rad)[:, None]
@@ -397,16 +413,57 @@ class Engine:
 
     def _kernel(self, out: Block, sl: slice, cos: FloatArray, sin: FloatArray,
                 hyd_min: FloatArray, hyd_code: NDArray[np.int8]) -> None:
-        """Evaluate positions ``sl`` at every slew angle of ``out``, writing into ``out``."""
-        # 1. Stability limit m_ts (eqs. 20, 21).
-        mts = out.mts_kg[:, sl]
-        self.stability.limit_into(mts, cos, sin, sl)
+        """Evaluate positions ``sl`` at every slew angle of ``out``, writing into ``out``.
 
-        # 2. Eq. (25): m_t = min(m_ts, m_t3, m_t4, m_t5); ties go to stability.
+        The paper's duty (axle locked, no wheel-lift factor, no minimum wheel load) runs
+        exactly today's steps; a duty's further limits are formed only when it has them.
+        """
+        # 1. Stability limit m_ts (eqs. 20, 21): rectangle with k_s, or the free axle's
+        #    triangle at k = 1 over k_s; with a free axle one wheel lifting is tipping, so
+        #    its wheel-lift limit is the same tipping load over k_1.
+        mts = out.mts_kg[:, sl]
+        if self.free_axle == "none":
+            self.stability.limit_into(mts, cos, sin, sl)
+        else:
+            tip = np.empty(mts.shape)
+            self.stability.limit_into(tip, cos, sin, sl)
+            np.divide(tip, self.k_s, out=mts)
+            if out.wheel_lift_kg is not None and self._k1 is not None:
+                np.divide(tip, self._k1, out=out.wheel_lift_kg[:, sl])
+
+        # 1b. Locked axle: one wheel fully unloaded (m_1 / k_1); any axle state: the
+        #     minimum wheel load (no factor). Both from f_k(m) = A_k + m·B_k.
+        extra = out.min_wheel_load_kg is not None or (
+            out.wheel_lift_kg is not None and self.free_axle == "none")
+        if extra:
+            a, b = self._wheel_load_lines(cos, sin, sl)
+            if out.wheel_lift_kg is not None and self.free_axle == "none" and \
+                    self._k1 is not None:
+                wl = out.wheel_lift_kg[:, sl]
+                wheel_load_mass(a, b, 0.0, out=wl)
+                wl /= self._k1
+            if out.min_wheel_load_kg is not None and self._least_n is not None:
+                wheel_load_mass(a, b, self._least_n, out=out.min_wheel_load_kg[:, sl])
+
+        # 2. The rated mass: the least limit (eq. 25 for the paper's duty); ties go to the
+        #    earlier name of LIMITS.
         hmin = hyd_min[:, sl]
         mt = out.mt_kg[:, sl]
-        np.minimum(mts, hmin, out=mt)
-        out.limited_by[:, sl] = np.where(mts <= hmin, np.int8(0), hyd_code[:, sl])
+        if out.wheel_lift_kg is None and out.min_wheel_load_kg is None:
+            np.minimum(mts, hmin, out=mt)
+            out.limited_by[:, sl] = np.where(mts <= hmin, np.int8(0), hyd_code[:, sl])
+        else:
+            code = np.zeros(mt.shape, dtype=np.int8)
+            np.copyto(mt, mts)
+            for k, limit in ((1, out.wheel_lift_kg), (2, out.min_wheel_load_kg)):
+                if limit is not None:
+                    lower = limit[:, sl] < mt
+                    np.copyto(mt, limit[:, sl], where=lower)
+                    code[lower] = k
+            lower = hmin < mt
+            np.copyto(mt, hmin, where=lower)
+            np.copyto(code, hyd_code[:, sl], where=lower)
+            out.limited_by[:, sl] = code
 
         # 3. Eqs. (14), (15) with m_t (or the given load) at the load point.
         mt = out.load_kg[:, sl]
@@ -415,9 +472,37 @@ class Engine:
         total = np.add(mt, self.mass)
         normal = normal_load(total, self.gravity, out=total)
 
-        # 4. Wheel loads from W and the resultant point (e_x, e_z) = (−M_oz, M_ox)/W.
+        # 4. Wheel loads from W and the resultant point (e_x, e_z) = (−M_oz, M_ox)/W: four
+        #    wheels (the support model) with the axle locked, three points with it free.
         ex, ez = resultant_xz(normal, moment)
-        wheel_loads(normal, ex, ez, self.a1, self.b1, self.support, out=out.wheel_n[:, :, sl])
+        if self.free_axle == "none":
+            wheel_loads(normal, ex, ez, self.a1, self.b1, self.support,
+                        out=out.wheel_n[:, :, sl])
+        else:
+            three_point_loads(normal, ex, ez, self.a1, self.b1, self.free_axle,
+                              out=out.wheel_n[:, :, sl])
+
+    def _wheel_load_lines(self, cos: FloatArray, sin: FloatArray, sl: slice
+                          ) -> tuple[FloatArray, FloatArray]:
+        """A_k, B_k of the wheel loads f_k(m) = A_k + m·B_k at positions ``sl``, (4, S, p).
+
+        :func:`railspectrum.support.wheel_load_coefficients` of the machine's first moment
+        G = G0 + (U·cos φ2, V, U·sin φ2) and the load point (x_axis + u_t·cos φ2, v_t,
+        u_t·sin φ2); four linear wheels with the axle locked, three points with it free.
+        """
+        U, ut = self.U[sl], self.ut[sl]
+        shape = np.broadcast_shapes(cos.shape, U.shape)
+        gx = np.multiply(U, cos)
+        gx += self.G0[0]
+        gy = np.broadcast_to(self.G0[1] + self.V[sl], shape)
+        gz = np.multiply(U, sin)
+        gz += self.G0[2]
+        rx = np.multiply(ut, cos)
+        rx += self.axis_x
+        ry = np.broadcast_to(self.vt[sl], shape)
+        rz = np.multiply(ut, sin)
+        return wheel_load_coefficients(self.mass, (gx, gy, gz), (rx, ry, rz), self.gravity,
+                                       self.a1, self.b1, self.free_axle)
 
 
 def machine_gravity(machine: Machine) -> FloatArray:

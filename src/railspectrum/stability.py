@@ -43,6 +43,18 @@ origin) both give the same m_ts; the edge form stays right when they do not.
 :func:`penetration_point` and :func:`stability_limit_projection` implement the paper's
 form **only as a cross-check for the tests**; the engine never calls them.
 
+The support polygon and the duties (issue 8)
+--------------------------------------------
+With the axle locked the polygon is the rectangle (:data:`EDGES`). With the oscillating
+axle free (docs/model.md "Duties: wheel lift, the oscillating axle (beyond the paper)") it
+is the triangle of the fixed axle's two wheels and the pivot P = (0, ±b1) of the free one,
+at the support plane: its edges are the fixed axle's edge and the lines from each fixed
+wheel to P (:func:`support_edges`). The edge form holds for any edge: n_k its outward
+normal in the support plane, p_k a point on it. On the triangle a wheel reaching zero load
+is the resultant reaching an edge, so the free axle's tipping load is also its wheel-lift
+load. Oscillation stops are ignored (conservative). The engine takes m_tip at k = 1 and
+divides by the duty's factors (:mod:`railspectrum.engine`).
+
 Erratum, eq. (12) (docs/model.md "Errata of the printed paper"): the switch between the
 two branches of r_s is at φ2 = arctan(b1/a1) (73.4° for Table 1), not arctan(a1/b1) as
 printed: the ray at φ2 meets the edge x = a1 at (a1, a1·tan φ2) while a1·tan φ2 ≤ b1.
@@ -57,15 +69,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from railspectrum.gravity import STANDARD_GRAVITY
+from railspectrum.support import FreeAxle
 
 __all__ = [
     "EDGES",
     "EdgeStability",
+    "SupportEdges",
     "edge_stability",
     "edge_vectors",
     "penetration_point",
     "stability_limit",
     "stability_limit_projection",
+    "support_edges",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -81,7 +96,68 @@ _NORMALS = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 0, 1.0], [0, 0, -1.0]])
 _PAIRS = (0, 2)
 
 
-def edge_vectors(a1_mm: float, b1_mm: float, gravity: ArrayLike) -> tuple[FloatArray, FloatArray]:
+@dataclass(frozen=True)
+class SupportEdges:
+    """The edges of a support polygon in the support plane (y = 0).
+
+    Attributes
+    ----------
+    names
+        One name per edge: :data:`EDGES` for the rectangle; for the triangle of a free
+        axle the fixed axle's edge (``"z-"`` or ``"z+"``) and ``"O12-pivot"``,
+        ``"O14-pivot"`` (front axle free) or ``"O11-pivot"``, ``"O13-pivot"`` (rear).
+    normals
+        Outward unit normals n_k, in the support plane, shape ``(K, 3)``.
+    points
+        A point p_k on each edge, mm, shape ``(K, 3)``.
+    paired
+        True when edges 2k and 2k + 1 are opposite (the rectangle): the engine then forms
+        one lever per pair.
+    """
+
+    names: tuple[str, ...]
+    normals: FloatArray
+    points: FloatArray
+    paired: bool
+
+
+def support_edges(a1_mm: float, b1_mm: float, free_axle: FreeAxle = "none") -> SupportEdges:
+    """The potential overturning lines: the rectangle, or the triangle of a free axle.
+
+    Parameters
+    ----------
+    a1_mm, b1_mm
+        Half gauge and half wheelbase, mm.
+    free_axle
+        ``"none"``: the axle locked, the rectangle of O11…O14 (:data:`EDGES`). ``"front"``:
+        the front axle (O11, O13) swings about its pivot P = (0, +b1) at the support plane;
+        the machine stands on O12 (+a1, −b1), O14 (−a1, −b1) and P, and the triangle's
+        edges are z = −b1 (normal −k), O12–P and O14–P. ``"rear"``: the mirror z → −z.
+
+    Notes
+    -----
+    The line from a fixed wheel (±a1, ∓b1) to P = (0, ±b1) runs along (∓a1, ±2·b1); its
+    outward normal (away from the other fixed wheel) is (±2·b1, 0, ±a1)/√(4·b1² + a1²)
+    with the signs of the wheel's x and of P's z. docs/model.md "Duties: wheel lift, the
+    oscillating axle (beyond the paper)".
+    """
+    if free_axle == "none":
+        return SupportEdges(EDGES, _NORMALS, _NORMALS * np.array([a1_mm, 0.0, b1_mm]), True)
+    side = 1.0 if free_axle == "front" else -1.0  # z of the pivot, in units of b1
+    length = math.hypot(2.0 * b1_mm, a1_mm)
+    fixed_z = "z-" if side > 0 else "z+"
+    wheels = ("O12", "O14") if side > 0 else ("O11", "O13")
+    normals = np.array([[0.0, 0.0, -side],
+                        [2.0 * b1_mm / length, 0.0, side * a1_mm / length],
+                        [-2.0 * b1_mm / length, 0.0, side * a1_mm / length]])
+    pivot = np.array([0.0, 0.0, side * b1_mm])
+    points = np.array([-pivot, pivot, pivot])
+    return SupportEdges((fixed_z, f"{wheels[0]}-pivot", f"{wheels[1]}-pivot"), normals, points,
+                        False)
+
+
+def edge_vectors(a1_mm: float, b1_mm: float, gravity: ArrayLike,
+                 free_axle: FreeAxle = "none") -> tuple[FloatArray, FloatArray]:
     """Per edge, ``w_k = g × ê_k`` and ``c_k = p_k·w_k`` (eq. 20, edge form).
 
     Parameters
@@ -90,26 +166,31 @@ def edge_vectors(a1_mm: float, b1_mm: float, gravity: ArrayLike) -> tuple[FloatA
         Half gauge and half wheelbase of the support rectangle, mm.
     gravity
         Gravity in the machine frame, m/s², shape ``(3,)``.
+    free_axle
+        The support polygon (:func:`support_edges`): ``"none"``, the rectangle.
 
     Returns
     -------
     w : numpy.ndarray
-        m/s², shape ``(4, 3)``, in the order of :data:`EDGES`. Opposite edges have exactly
-        opposite ``w_k`` (their axes ê_k are opposite).
+        m/s², shape ``(K, 3)``, in the order of the polygon's edges (:data:`EDGES` for the
+        rectangle, whose opposite edges have exactly opposite ``w_k``).
     c : numpy.ndarray
-        mm·m/s², shape ``(4,)``.
+        mm·m/s², shape ``(K,)``.
 
     Notes
     -----
-    The tipping moment of a mass m at r about edge k is ``m·(r·w_k − c_k)``, N·mm
-    (docs/model.md "Stability (eqs. 12, 16, 20, 21)").
+    For any edge with outward normal n_k in the support plane and a point p_k on it,
+    ê_k = j × n_k is the axis about which tipping over the edge is a positive rotation,
+    and the tipping moment of a mass m at r about the edge is
+    ``m·((r − p_k) × g)·ê_k = m·(r·w_k − c_k)``, N·mm (docs/model.md "Stability (eqs. 12,
+    16, 20, 21)").
     """
+    edges = support_edges(a1_mm, b1_mm, free_axle)
     g = np.asarray(gravity, dtype=float)
     up = np.array([0.0, 1.0, 0.0])
-    axes = np.cross(up, _NORMALS)
+    axes = np.cross(up, edges.normals)
     w = np.cross(g, axes)
-    points = _NORMALS * np.array([a1_mm, 0.0, b1_mm])
-    c = np.einsum("kj,kj->k", points, w)
+    c = np.einsum("kj,kj->k", edges.points, w)
     return w, c
 
 
@@ -135,9 +216,9 @@ def _coefficients(
         tipping_k   = w_k·r_t − c_k   = gamma_k + alpha_k(φ2)·u_t,
 
     alpha_k(φ2) = w_kx·cos φ2 + w_kz·sin φ2. Returns ``beta`` (N·mm) and ``gamma``
-    (N·mm/kg), shape ``(4, *V.shape)``.
+    (N·mm/kg), shape ``(K, *V.shape)`` for the K edges.
     """
-    col = (4,) + (1,) * height_moment_kgmm.ndim
+    col = (w.shape[0],) + (1,) * height_moment_kgmm.ndim
     wy = w[:, 1].reshape(col)
     beta = (machine_mass_kg * c - w @ fixed_moment_kgmm).reshape(col) - wy * height_moment_kgmm
     gamma = (w[:, 0] * axis_x_mm - c).reshape(col) + wy * load_height_mm
@@ -178,6 +259,33 @@ def _fold_edge_pair(
         np.minimum(mts, ratio, out=mts)
 
 
+def _fold_edge(
+    mts: FloatArray,
+    least_restoring: FloatArray,
+    edge: NDArray[np.int8] | None,
+    k: int,
+    beta: FloatArray,
+    gamma: FloatArray,
+    lever: FloatArray,
+    load_lever: FloatArray,
+    scratch: tuple[FloatArray, FloatArray, FloatArray],
+) -> None:
+    """Fold one edge ``k`` into ``mts`` (eqs. 20, 21), as :func:`_fold_edge_pair` does.
+
+    For polygons without opposite edges (the triangle of a free axle); ``lever`` =
+    alpha_k·U and ``load_lever`` = alpha_k·u_t of this edge.
+    """
+    restoring, overturning, ratio = scratch
+    np.subtract(beta[k], lever, out=restoring)
+    np.add(gamma[k], load_lever, out=overturning)
+    np.minimum(least_restoring, restoring, out=least_restoring)
+    np.divide(restoring, overturning, out=ratio)
+    np.copyto(ratio, np.inf, where=overturning <= 0)
+    if edge is not None:
+        edge[ratio < mts] = k
+    np.minimum(mts, ratio, out=mts)
+
+
 def _finish_limit(mts: FloatArray, least_restoring: FloatArray, stability_factor: float) -> None:
     """Apply k_s (eq. 20) and the empty machine's tipping (m_ts = 0) in place."""
     mts /= stability_factor
@@ -207,7 +315,10 @@ class EdgeStability:
     load_reach_mm
         u_t, the load point's distance from the slew axis in the boom plane, mm, ``(P,)``.
     stability_factor
-        k_s ≥ 1.
+        k_s ≥ 1 (1 for the tipping load itself).
+    paired
+        True for the rectangle (edges 2k, 2k + 1 opposite: one lever per pair); False for
+        the triangle of a free axle (one lever per edge).
     """
 
     w: FloatArray
@@ -216,6 +327,7 @@ class EdgeStability:
     reach_moment_kgmm: FloatArray
     load_reach_mm: FloatArray
     stability_factor: float
+    paired: bool = True
 
     @property
     def size(self) -> int:
@@ -260,12 +372,20 @@ class EdgeStability:
         lever = np.empty(shape)
         load_lever = np.empty(shape)
         with np.errstate(divide="ignore", invalid="ignore"):
-            for first in _PAIRS:
-                alpha = w[first, 0] * cos + w[first, 2] * sin
-                np.multiply(alpha, U, out=lever)
-                np.multiply(alpha, ut, out=load_lever)
-                _fold_edge_pair(out, least_restoring, None, first, beta, gamma, lever,
-                                load_lever, scratch)
+            if self.paired:
+                for first in _PAIRS:
+                    alpha = w[first, 0] * cos + w[first, 2] * sin
+                    np.multiply(alpha, U, out=lever)
+                    np.multiply(alpha, ut, out=load_lever)
+                    _fold_edge_pair(out, least_restoring, None, first, beta, gamma, lever,
+                                    load_lever, scratch)
+            else:
+                for k in range(w.shape[0]):
+                    alpha = w[k, 0] * cos + w[k, 2] * sin
+                    np.multiply(alpha, U, out=lever)
+                    np.multiply(alpha, ut, out=load_lever)
+                    _fold_edge(out, least_restoring, None, k, beta, gamma, lever, load_lever,
+                               scratch)
         _finish_limit(out, least_restoring, self.stability_factor)
 
     def limit(self, slew_rad: ArrayLike) -> FloatArray:
@@ -288,6 +408,7 @@ def edge_stability(
     b1_mm: float,
     gravity: ArrayLike,
     stability_factor: float,
+    free_axle: FreeAxle = "none",
 ) -> EdgeStability:
     """The slew-independent coefficients of eqs. (20), (21) in edge form, for P positions.
 
@@ -313,9 +434,13 @@ def edge_stability(
         Gravity in the machine frame, m/s².
     stability_factor
         k_s ≥ 1.
+    free_axle
+        The support polygon (:func:`support_edges`): ``"none"`` (default) the rectangle;
+        ``"front"`` or ``"rear"`` the triangle of that axle free.
     """
-    w, c = edge_vectors(a1_mm, b1_mm, gravity)
-    if not (np.array_equal(w[1], -w[0]) and np.array_equal(w[3], -w[2])):
+    w, c = edge_vectors(a1_mm, b1_mm, gravity, free_axle)
+    paired = free_axle == "none"
+    if paired and not (np.array_equal(w[1], -w[0]) and np.array_equal(w[3], -w[2])):
         raise AssertionError("opposite edges must have opposite w_k")  # cannot happen
     U = np.asarray(reach_moment_kgmm, dtype=float)
     ut = np.asarray(load_reach_mm, dtype=float)
@@ -323,7 +448,7 @@ def edge_stability(
         w, c, machine_mass_kg, np.asarray(fixed_moment_kgmm, dtype=float),
         np.asarray(height_moment_kgmm, dtype=float), axis_x_mm,
         np.asarray(load_height_mm, dtype=float))
-    return EdgeStability(w, beta, gamma, U, ut, stability_factor)
+    return EdgeStability(w, beta, gamma, U, ut, stability_factor, paired)
 
 
 def stability_limit(
@@ -334,6 +459,7 @@ def stability_limit(
     b1_mm: float,
     gravity: ArrayLike,
     stability_factor: float,
+    free_axle: FreeAxle = "none",
 ) -> tuple[FloatArray, NDArray[np.int8]]:
     """m_ts, the total load mass the machine's stability allows (eqs. 20, 21, edge form).
 
@@ -356,17 +482,20 @@ def stability_limit(
         Gravity in the machine frame, m/s².
     stability_factor
         k_s ≥ 1.
+    free_axle
+        The support polygon (:func:`support_edges`): ``"none"`` (default) the rectangle.
 
     Returns
     -------
     m_ts : numpy.ndarray
-        kg; +inf where the load point is inside the support rectangle (stability sets no
+        kg; +inf where the load point is inside the support polygon (stability sets no
         limit), 0 where the empty machine tips.
     edge : numpy.ndarray of int8
-        Index into :data:`EDGES` of the governing edge; −1 where the load lies beyond no
-        edge (m_ts unlimited, or 0 only because the empty machine tips).
+        Index into the polygon's edges (:data:`EDGES` for the rectangle) of the governing
+        edge; −1 where the load lies beyond no edge (m_ts unlimited, or 0 only because the
+        empty machine tips).
     """
-    w, c = edge_vectors(a1_mm, b1_mm, gravity)
+    w, c = edge_vectors(a1_mm, b1_mm, gravity, free_axle)
     gm = np.asarray(machine_moment_kgmm, dtype=float)
     rt = np.asarray(load_mm, dtype=float)
     shape = np.broadcast_shapes(gm.shape[1:], rt.shape[1:])
@@ -379,11 +508,18 @@ def stability_limit(
     lever = np.empty(shape)
     load_lever = np.empty(shape)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for first in _PAIRS:
-            np.add(w[first, 0] * gm[0], w[first, 2] * gm[2], out=lever)
-            np.add(w[first, 0] * rt[0], w[first, 2] * rt[2], out=load_lever)
-            _fold_edge_pair(mts, least_restoring, edge, first, beta, gamma, lever,
-                            load_lever, scratch)
+        if free_axle == "none":
+            for first in _PAIRS:
+                np.add(w[first, 0] * gm[0], w[first, 2] * gm[2], out=lever)
+                np.add(w[first, 0] * rt[0], w[first, 2] * rt[2], out=load_lever)
+                _fold_edge_pair(mts, least_restoring, edge, first, beta, gamma, lever,
+                                load_lever, scratch)
+        else:
+            for k in range(w.shape[0]):
+                np.add(w[k, 0] * gm[0], w[k, 2] * gm[2], out=lever)
+                np.add(w[k, 0] * rt[0], w[k, 2] * rt[2], out=load_lever)
+                _fold_edge(mts, least_restoring, edge, k, beta, gamma, lever, load_lever,
+                           scratch)
     _finish_limit(mts, least_restoring, stability_factor)
     return mts, edge
 

@@ -38,6 +38,18 @@ paper (docs/model.md "Errata of the printed paper"): its remark that F13 = F14 =
 zone cannot come from eqs. (20)–(29) and is not reproduced; the tensile loads of eqs.
 (26)–(29) are not shown as zero (that would no longer balance the machine).
 
+Beyond the paper, for the duties of issue 8 (docs/model.md "Duties: wheel lift, the
+oscillating axle (beyond the paper)"):
+
+* :func:`three_point_loads`: the wheel loads with the oscillating axle free — the machine
+  stands on the two wheels of the fixed axle and the axle's pivot, statically determinate;
+* :func:`wheel_load_coefficients`: every wheel load is linear in the mass m at the load
+  point, f_k(m) = A_k + m·B_k (the linear four-wheel loads of eqs. 26–29, or the three-point
+  loads); A_k and B_k per configuration;
+* :func:`wheel_load_mass`: from A_k, B_k in closed form, the mass at which the least wheel
+  load falls to a given value — 0 N: m_1, the mass that fully unloads one wheel; the
+  duty's ``min_wheel_load_kN``: the minimum-wheel-load mass.
+
 The engine (:class:`railspectrum.engine.Engine`) calls these functions with ``out=``
 arrays; there is no second implementation of these equations in the package.
 """
@@ -56,6 +68,7 @@ __all__ = [
     "SUPPORT_MODELS",
     "WHEELS",
     "WHEEL_SIGNS",
+    "FreeAxle",
     "SupportModel",
     "check_support_model",
     "normal_load",
@@ -63,11 +76,17 @@ __all__ = [
     "reduced_moment",
     "resultant_point",
     "resultant_xz",
+    "three_point_loads",
+    "wheel_load_coefficients",
+    "wheel_load_mass",
     "wheel_loads",
 ]
 
 FloatArray = NDArray[np.float64]
 SupportModel = Literal["no-tension", "linear"]
+#: The oscillating axle that swings freely: none (four wheels, axle locked), the front axle
+#: (O11, O13 at z = +b1) or the rear one (O12, O14 at z = −b1).
+FreeAxle = Literal["none", "front", "rear"]
 SUPPORT_MODELS: tuple[SupportModel, ...] = ("no-tension", "linear")
 
 #: Relative distance (of a1, b1) beyond an edge still taken as on it.
@@ -255,6 +274,23 @@ def resultant_point(
     return w, ex, ez
 
 
+def _linear_loads(w: FloatArray, xi: FloatArray, zeta: FloatArray,
+                  out: FloatArray | None) -> FloatArray:
+    """Eqs. (26)–(29), compressive: f = W/4 + (W/4)·sx·ξ + (W/4)·sz·ζ, into ``out``."""
+    quarter = 0.25 * w
+    qx = quarter * xi
+    qz = quarter * zeta
+    base_p = quarter + qx
+    base_m = quarter - qx
+    if out is None:
+        out = np.empty((4, *np.shape(base_p)))
+    np.add(base_p, qz, out=out[0])
+    np.subtract(base_p, qz, out=out[1])
+    np.add(base_m, qz, out=out[2])
+    np.subtract(base_m, qz, out=out[3])
+    return out
+
+
 def wheel_loads(
     normal_n: ArrayLike,
     ex_mm: ArrayLike,
@@ -296,18 +332,7 @@ def wheel_loads(
     w = np.asarray(normal_n, dtype=float)
     xi = np.asarray(ex_mm, dtype=float) / a1_mm
     zeta = np.asarray(ez_mm, dtype=float) / b1_mm
-    # Linear distribution (eqs. 26-29): f = W/4 + (W/4)·sx·ξ + (W/4)·sz·ζ.
-    quarter = 0.25 * w
-    qx = quarter * xi
-    qz = quarter * zeta
-    base_p = quarter + qx
-    base_m = quarter - qx
-    if out is None:
-        out = np.empty((4, *np.shape(base_p)))
-    np.add(base_p, qz, out=out[0])
-    np.subtract(base_p, qz, out=out[1])
-    np.add(base_m, qz, out=out[2])
-    np.subtract(base_m, qz, out=out[3])
+    out = _linear_loads(w, xi, zeta, out)
     if model == "linear":
         return out
     # No tension: where the linear load of a corner is negative (|ξ| + |ζ| > 1), that
@@ -333,3 +358,194 @@ def wheel_loads(
             three[outside] = np.nan
             out[k][lifts] = three
     return out
+
+
+# --------------------------------------------------------------------------------------
+# Beyond the paper (issue 8): the oscillating axle, and the masses that unload a wheel
+
+
+def three_point_loads(
+    normal_n: ArrayLike,
+    ex_mm: ArrayLike,
+    ez_mm: ArrayLike,
+    a1_mm: float,
+    b1_mm: float,
+    free_axle: Literal["front", "rear"],
+    out: FloatArray | None = None,
+    *,
+    keep_negative: bool = False,
+) -> FloatArray:
+    """Compressive loads of O11…O14 with the oscillating axle free (three-point support).
+
+    docs/model.md "Duties: wheel lift, the oscillating axle (beyond the paper)". The free
+    axle pivots about a longitudinal axis through its centre, taken at the support plane:
+    the machine stands on the two wheels of the fixed axle and the pivot P = (0, ±b1).
+    Three unknowns, three equations (Σ normal forces = W, their moments about the z and the
+    x axis = W·e_x and W·e_z), with ξ = e_x/a1, ζ = e_z/b1. Front axle free (P = (0, +b1),
+    fixed wheels O12, O14):
+
+        F_P = W/2·(1 + ζ),   F_11 = F_13 = F_P/2 = W/4·(1 + ζ),
+        F_12 = W/4·(1 − ζ) + W/2·ξ,   F_14 = W/4·(1 − ζ) − W/2·ξ;
+
+    rear axle free (P = (0, −b1), fixed wheels O11, O13), the mirror z → −z:
+
+        F_12 = F_14 = W/4·(1 − ζ),   F_11 = W/4·(1 + ζ) + W/2·ξ,   F_13 = W/4·(1 + ζ) − W/2·ξ.
+
+    The pivot's load is shared equally by its two wheels (the axle is a beam on two wheels,
+    loaded at its centre). At ξ = 0 these are the four-wheel loads of eqs. (26)–(29). A
+    load reaches zero exactly where the resultant reaches an edge of the support triangle
+    (F_P: the fixed axle's edge; F_14 or F_12 and the like: the line from the other fixed
+    wheel to the pivot): on three points one wheel lifting *is* tipping. Oscillation stops
+    are ignored (the axle is free to any angle), which is conservative: a stop would carry
+    part of the moment.
+
+    Parameters
+    ----------
+    normal_n
+        W, the load normal to the support plane, N.
+    ex_mm, ez_mm
+        Where W meets the support plane, mm.
+    a1_mm, b1_mm
+        Half gauge and half wheelbase, mm.
+    free_axle
+        ``"front"`` (O11, O13 swing) or ``"rear"`` (O12, O14).
+    out
+        An array of shape ``(4, ...)`` to write the loads into (returned).
+    keep_negative
+        Keep negative (tensile) values, the equations as they are; by default a load below
+        ``−EDGE_TOLERANCE·W`` means the resultant is outside the triangle (the machine
+        tips, no static solution): NaN in all four; a load within the tolerance below 0 is
+        on the edge: 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        N, shape ``(4, ...)``, in the order of :data:`WHEELS`.
+    """
+    w = np.asarray(normal_n, dtype=float)
+    xi = np.asarray(ex_mm, dtype=float) / a1_mm
+    zeta = np.asarray(ez_mm, dtype=float) / b1_mm
+    quarter = 0.25 * w
+    half_x = 0.5 * w * xi
+    pivot_pair = quarter * (1.0 + zeta) if free_axle == "front" else quarter * (1.0 - zeta)
+    fixed = quarter * (1.0 - zeta) if free_axle == "front" else quarter * (1.0 + zeta)
+    if out is None:
+        out = np.empty((4, *np.shape(pivot_pair)))
+    if free_axle == "front":  # pivot wheels O11, O13; fixed O12 (+x), O14 (−x)
+        out[0] = pivot_pair
+        out[2] = pivot_pair
+        np.add(fixed, half_x, out=out[1])
+        np.subtract(fixed, half_x, out=out[3])
+    else:  # pivot wheels O12, O14; fixed O11 (+x), O13 (−x)
+        out[1] = pivot_pair
+        out[3] = pivot_pair
+        np.add(fixed, half_x, out=out[0])
+        np.subtract(fixed, half_x, out=out[2])
+    if keep_negative:
+        return out
+    least = np.min(out, axis=0)
+    tol = EDGE_TOLERANCE * np.abs(w)
+    np.maximum(out, 0.0, out=out, where=out > -tol)
+    tips = least < -tol
+    if np.any(tips):
+        out[:, tips] = np.nan
+    return out
+
+
+def wheel_load_coefficients(
+    machine_mass_kg: float,
+    machine_moment_kgmm: Components,
+    load_mm: Components,
+    gravity: ArrayLike,
+    a1_mm: float,
+    b1_mm: float,
+    free_axle: FreeAxle = "none",
+) -> tuple[FloatArray, FloatArray]:
+    """A_k and B_k of the wheel loads f_k(m) = A_k + m·B_k, N and N/kg, shape ``(4, ...)``.
+
+    docs/model.md "Duties: wheel lift, the oscillating axle (beyond the paper)". With the
+    machine's first moment G = Σ m·r (without the load) and the load point r_t,
+    W(m) = −g_y·(M + m) and M_o(m) = (G + m·r_t) × g (eqs. 14, 15) are linear in m, and
+    every wheel load is a linear combination of W·1, W·e_x = −M_oz and W·e_z = M_ox
+    (eqs. 26–29, or :func:`three_point_loads`). So A_k is the load of the empty machine,
+    f_k(W_0, e_0) with W_0 = −g_y·M, e_0 = (−M_oz, M_ox)/W_0 of G × g, and B_k that of 1 kg
+    at the load point, f_k(W_1, e_1) with W_1 = −g_y, e_1 from r_t × g (where the load's
+    weight meets the support plane along g). On tilted track W is the normal component
+    and M_ox, M_oz the support-plane moments, as for the wheel loads themselves.
+
+    Parameters
+    ----------
+    machine_mass_kg
+        M, the machine without the load, kg.
+    machine_moment_kgmm
+        G = Σ m·r of the machine without the load, kg·mm, ``(3, ...)`` or three arrays.
+    load_mm
+        The load point r_t, mm, ``(3, ...)`` or three arrays.
+    gravity
+        g in the machine frame, m/s².
+    a1_mm, b1_mm
+        Half gauge and half wheelbase, mm.
+    free_axle
+        ``"none"``: the axle locked, the linear four-wheel loads (eqs. 26–29 as printed,
+        tension kept); ``"front"`` or ``"rear"``: that axle free, the three-point loads.
+
+    Returns
+    -------
+    (A, B)
+        N and N/kg, shape ``(4, ...)``, in the order of :data:`WHEELS`; compressive
+        positive.
+    """
+    g = np.asarray(gravity, dtype=float)
+    parts = []
+    for mass, first_moment in ((machine_mass_kg, machine_moment_kgmm), (1.0, load_mm)):
+        moment = reduced_moment(first_moment, g)
+        w = np.full(moment.shape[1:], mass * -g[1])
+        ex, ez = resultant_xz(w, moment)
+        if free_axle == "none":
+            parts.append(_linear_loads(w, ex / a1_mm, ez / b1_mm, None))
+        else:
+            parts.append(three_point_loads(w, ex, ez, a1_mm, b1_mm, free_axle,
+                                           keep_negative=True))
+    return parts[0], parts[1]
+
+
+def wheel_load_mass(a_n: ArrayLike, b_n_per_kg: ArrayLike, least_n: float = 0.0,
+                    out: FloatArray | None = None) -> FloatArray:
+    """The mass at the load point at which the least wheel load falls to ``least_n``, kg.
+
+    docs/model.md "Duties: wheel lift, the oscillating axle (beyond the paper)". With the
+    wheel loads f_k(m) = A_k + m·B_k (:func:`wheel_load_coefficients`) and F = ``least_n``,
+    per wheel
+
+        m_k = (A_k − F) / (−B_k)   where B_k < 0 and A_k > F   (the load unloads wheel k),
+        m_k = 0                    where A_k ≤ F               (the empty machine already has),
+        m_k = +inf                 where B_k ≥ 0 and A_k > F   (the load never unloads it),
+
+    and the result is min over k. With F = 0 and the linear four-wheel loads this is m_1,
+    the mass that fully unloads one wheel (the resultant reaches the rhombus
+    |e_x|/a1 + |e_z|/b1 = 1; the no-tension model lifts that wheel at the same mass). With
+    F = the duty's ``min_wheel_load_kN`` it is the minimum-wheel-load mass; for F > 0 and the
+    axle locked no wheel has lifted yet, so the linear loads are the no-tension ones.
+
+    Parameters
+    ----------
+    a_n, b_n_per_kg
+        A_k (N) and B_k (N/kg), shape ``(4, ...)``.
+    least_n
+        F, N (≥ 0).
+    out
+        Where to write the result, shape ``(...)`` (returned).
+
+    Returns
+    -------
+    numpy.ndarray
+        kg, shape ``(...)``.
+    """
+    a = np.asarray(a_n, dtype=float)
+    b = np.asarray(b_n_per_kg, dtype=float)
+    room = a - least_n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        each = np.where(b < 0.0, room / -b, np.inf)
+    each[room <= 0.0] = 0.0
+    res: FloatArray = np.min(each, axis=0, out=out)
+    return res
