@@ -66,21 +66,21 @@ def test_one_duty(machine_file: Path, tmp_path: Path, run_cli: RunCli) -> None:
     assert "duty 'paper'" not in out and f"duty {duty!r}: axle free" in out
     with Image.open(tmp_path / "chart-rail-lift-and-carry-axle-free.png") as img:
         meta: Any = img
-        assert f"duty {duty} (axle free)" in meta.text["Comment"]
+        assert f"duty {duty}" in meta.text["Comment"]
         assert "support three-point" in meta.text["Comment"]
 
 
 def test_sectors(machine_file: Path, tmp_path: Path, run_cli: RunCli) -> None:
-    code, out, err = run_cli(["chart", "--out", str(tmp_path), *SMALL,
+    code, out, err = run_cli(["chart", str(machine_file), "--out", str(tmp_path), *SMALL,
                               "--sector", "±10° over the side:-10:10",
                               "--sector", "behind, left:170:200"])
     assert code == 0, err
-    rows = _rows(tmp_path)
+    rows = [r for r in _rows(tmp_path) if r["duty"] == "paper"]
     assert [(r["slew"], r["sector"]) for r in rows if r["height_mm"] == "0"] == [
         ("0", "over the side"), ("90", "over the end"), ("all round", "all round"),
         ("-10:10", "±10° over the side"), ("170:200", "behind, left")]
-    assert "±10° over the side (φ2 = -10° to 10°)" in out
-    assert "behind, left (φ2 = 170° to 200°)" in out
+    assert out.count("±10° over the side (φ2 = -10° to 10°)") == 3  # every duty's chart
+    assert out.count("behind, left (φ2 = 170° to 200°)") == 3
 
 
 @pytest.mark.parametrize(("args", "line"), [

@@ -89,7 +89,7 @@ def test_stamp_text_names_everything(machine: Machine, canted: Machine) -> None:
     parts = stamp_parts(canted, duty="rail static, axle locked", axle="locked",
                         support="no-tension", payload_kg=1200.0)
     assert parts == [f"{machine.name} (sha256 {machine.sha256[:12]})",
-                     "duty rail static, axle locked (axle locked)",
+                     "duty rail static, axle locked",
                      "cant 150 mm, gradient 10 ‰", "support no-tension", "payload 1200 kg"]
     assert stamp_parts(machine) == [f"{machine.name} (sha256 {machine.sha256[:12]})",
                                     "cant 0 mm, gradient 0 ‰"]
@@ -193,14 +193,14 @@ def test_stamps_name_the_duty(tmp_path: Path) -> None:
     res = run_sweep(machine, replace(SMALL, duty=free, payload_kg=None), keep_positions=False)
     for name, (_, fig) in build_figures(res).items():
         text = one_line(_stamp(fig).get_text())
-        assert f"duty {free} (axle free)" in text, name
+        assert f"duty {free}" in text, name
         assert "support three-point" in text and "no-tension" not in text, name
     fig, _ = machine_figure(machine, 0.0, nominal_strokes(machine), duty=free)
-    assert f"duty {free} (axle free)" in one_line(_stamp(fig).get_text())
+    assert f"duty {free}" in one_line(_stamp(fig).get_text())
     fig, _ = machine_figure(machine, 0.0, nominal_strokes(machine))
     text = one_line(_stamp(fig).get_text())
     assert "duty paper (axle locked)" in text and "support no-tension" in text
     chart = lift_chart(machine, [0.0], [4500.0], all_round_step_deg=45.0,
                        duty="rail static, axle locked")
-    assert "duty rail static, axle locked (axle locked)" in chart_stamp(chart)
+    assert "duty rail static, axle locked ·" in one_line(chart_stamp(chart))
     _clear_of_everything(chart_figure(chart))

@@ -132,7 +132,7 @@ def rating_words(duty: Duty) -> str:
     least = "the smaller" if len(terms) == 2 else "the least"
     listed = ", ".join(terms[:-1]) + " and " + terms[-1]
     lead = "Rated as in ISO 10567" if len(terms) == 2 and duty.axle == "locked" else \
-        f"Rated for the duty {duty.name} (axle {duty.axle})"
+        f"Rated for the duty {duty.name}"
     return f"{lead}: {least} of {listed}."
 
 

@@ -88,7 +88,8 @@ def stamp_parts(
         picture rates by no duty.
     axle
         The state of the oscillating axle under that duty, ``"locked"`` or ``"free"``
-        (default: the duty's).
+        (default: the duty's); left out where the duty's name says it (``"rail
+        lift-and-carry, axle free"``).
     support
         The support model of the wheel loads (``"no-tension"``, ``"linear"``), or None.
         With the axle free the machine stands on three points, statically determinate,
@@ -113,8 +114,9 @@ def stamp_parts(
     if isinstance(duty, Duty):
         axle = duty.axle if axle is None else axle
         duty = duty.name
-    if duty is not None:
-        parts.append(f"duty {duty}" + (f" (axle {axle})" if axle else ""))
+    if duty is not None:  # the axle, unless the duty's name says it already
+        said = axle is None or f"axle {axle}" in duty.lower()
+        parts.append(f"duty {duty}" + ("" if said else f" (axle {axle})"))
     if gravity_m_s2 is not None:
         parts.append("gravity (" + ", ".join(f"{g:.4g}" for g in gravity_m_s2) + ") m/s²")
     else:
