@@ -722,3 +722,12 @@ def test_drawn_tables_leave_out_unreached_heights(chart: LiftChart) -> None:
     table = fig.axes[0]
     labels = [t.get_text() for t in table.texts]
     assert "6" not in labels and "4.5" in labels and "-3" in labels
+
+
+def test_a_duty_sector_named_like_a_default_one(duties: Machine) -> None:
+    raw = duties.model_dump(exclude={"source_label", "sha256"}, by_alias=True)
+    raw["duties"][1]["sectors"] = [{"name": "all round", "slew_deg": [0, 90]}]
+    odd = validate_machine(raw, "odd.toml")
+    with pytest.raises(ValueError, match=r"^odd.toml: duty 'rail static, axle locked': "
+                                         r"sector 'all round': the name of a default sector"):
+        lift_chart(odd, [0.0], [4500.0], duty="rail static, axle locked")

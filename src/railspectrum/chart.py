@@ -1159,7 +1159,12 @@ def lift_capacity(
         raise InputError(f"a radius is a distance from the slew axis and cannot be negative "
                          f"(got {float(ru.min()):g} mm)")
     rated = duty if isinstance(duty, Duty) else machine.duty(duty)
-    modes = chart_sectors(machine, all_round_step_deg, [*duty_sectors(rated), *sectors])
+    own = duty_sectors(rated)
+    try:
+        chart_sectors(machine, all_round_step_deg, own)
+    except InputError as exc:  # a duty's sectors come from the machine file: say where
+        raise InputError(f"{machine.source_label}: duty {rated.name!r}: {exc}") from None
+    modes = chart_sectors(machine, all_round_step_deg, [*own, *sectors])
     geo = _Geometry.of(machine)
     tip_u = ru.astype(float).copy()
     tip_v = hv + machine.tool.load_offset_mm
