@@ -10,7 +10,10 @@ track (cant, gradient):
 * whether every cylinder holds the empty chain (no tool, no load) everywhere (eq. 22 with
   m = 0): a machine that cannot is not usable there;
 * the empty machine's stability margin: how far inside the support rectangle the empty
-  machine's centre of gravity stays (eq. 20 with m = 0), mm.
+  machine's centre of gravity stays (eq. 20 with m = 0), mm;
+* each duty (issue 8, :attr:`railspectrum.machine.Machine.duties`): its axle and factors,
+  the least and greatest rated mass over the working field and the slew range, and whether
+  it can work — a duty whose rated mass is 0 everywhere cannot.
 
 A machine whose stroke passes a dead centre is already refused when its file is read
 (:mod:`railspectrum.machine`).
@@ -24,12 +27,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from railspectrum.engine import Engine
-from railspectrum.field import stroke_grid
+from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.kinematics import arm_pose, joint_angle
-from railspectrum.machine import CYLINDER_NAMES, Machine
+from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
 from railspectrum.stability import EDGES
 
-__all__ = ["CheckReport", "CylinderCheck", "check_machine"]
+__all__ = ["CheckReport", "CylinderCheck", "DutyCheck", "check_machine"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,26 @@ class CylinderCheck:
     theta_max_deg: float
     holds_empty_chain: bool
     positions_not_held: int
+
+
+@dataclass(frozen=True)
+class DutyCheck:
+    """One duty over the working field and the slew range (every 2°, the grid's poses).
+
+    ``rated_min_kg``, ``rated_max_kg``: the least and greatest rated total mass, kg (NaN
+    without a position in the working field); ``zero_share``: the share of configurations
+    where it is 0; ``can_work``: the rated mass is above 0 somewhere.
+    """
+
+    duty: Duty
+    rated_min_kg: float
+    rated_max_kg: float
+    zero_share: float
+
+    @property
+    def can_work(self) -> bool:
+        """True when the rated mass is above 0 somewhere."""
+        return bool(self.rated_max_kg > 0.0)
 
 
 @dataclass(frozen=True)
@@ -64,6 +87,7 @@ class CheckReport:
     margin_slew_deg: float
     margin_strokes_mm: tuple[float, float, float]
     problems: list[str] = field(default_factory=list)
+    duties: tuple[DutyCheck, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -129,6 +153,21 @@ def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float
     if margin <= 0:
         problems.append(f"the empty machine tips over edge {EDGES[e]} at slew "
                         f"{slews[i]:g}° (centre of gravity {-margin:.0f} mm outside)")
+
+    # Each duty: its rated mass over the working field's poses and the slew range.
+    duties = []
+    field = field_mask(machine, pose)
+    duty_slews = slews[slew_mask(machine, slews)]
+    if field.any() and duty_slews.size:
+        field_pose = pose.subset(field)
+        for duty in machine.duties:
+            rated = Engine(machine, field_pose, duty=duty).evaluate(duty_slews).mt_kg
+            check = DutyCheck(duty, float(rated.min()), float(rated.max()),
+                              float(np.mean(rated <= 0.0)))
+            duties.append(check)
+            if not check.can_work:
+                problems.append(f"duty {duty.name!r} cannot work: its rated mass is 0 in "
+                                f"every position of the working field")
     return CheckReport(
         machine=machine, per_cylinder=per_cylinder, mass_kg=machine.mass_kg,
         mass_with_tool_kg=machine.mass_kg + machine.tool.mass_kg,
@@ -136,5 +175,5 @@ def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float
         field_positions=int(inside.sum()), grid_positions=pose.size,
         stability_margin_mm=margin, margin_edge=EDGES[e], margin_slew_deg=float(slews[i]),
         margin_strokes_mm=tuple(float(x) for x in strokes[:, j]),  # type: ignore[arg-type]
-        problems=problems,
+        problems=problems, duties=tuple(duties),
     )

@@ -13,13 +13,25 @@ edge_stability`), the joint statics and, on level track, the hydraulic limits
 angles × positions, calling the model's functions with preallocated ``out=`` arrays:
 
 1. the stability limit m_ts (eqs. 20, 21): :meth:`railspectrum.stability.EdgeStability.
-   limit_into`;
-2. m_t = min(m_ts, m_t3, m_t4, m_t5) (eq. 25) and which limit governs (here);
+   limit_into` — over the support rectangle, or with the duty's axle free over the triangle
+   of the three-point support;
+1b. the duty's further limits (issue 8), only when it has them: the wheel-lift limit (m_1/k_1
+   with the axle locked, :func:`railspectrum.support.wheel_load_mass` of
+   :func:`railspectrum.support.wheel_load_coefficients`; the triangle's tipping load over k_1
+   with it free) and the minimum-wheel-load mass;
+2. m_t = min(m_ts, [wheel lift], [minimum wheel load], m_t3, m_t4, m_t5) (eq. 25 for the
+   paper's duty) and which limit governs (here, :data:`LIMITS`);
 3. the first moment H = Σ m·r of machine and load (here: the slew split of eq. 15's sum),
    M_o = H × g (:func:`railspectrum.support.reduced_moment`) and W = −F_o·j
    (:func:`railspectrum.support.normal_load`, eq. 14);
 4. the resultant point and the wheel loads (eqs. 26–29):
-   :func:`railspectrum.support.resultant_xz`, :func:`railspectrum.support.wheel_loads`.
+   :func:`railspectrum.support.resultant_xz`, :func:`railspectrum.support.wheel_loads`
+   (axle locked) or :func:`railspectrum.support.three_point_loads` (axle free).
+
+The duty (:class:`railspectrum.machine.Duty`, docs/model.md "Duties: wheel lift, the
+oscillating axle (beyond the paper)") sets k_s, k_h, the axle state and the further limits;
+the default duty of a machine without ``[[duties]]``, ``paper``, runs exactly the paper's
+steps, bit for bit and at the same speed.
 
 The engine works none of these equations out itself: there is one implementation of each.
 :func:`evaluate_point` is the same engine at one configuration, with a labelled result.

@@ -558,6 +558,8 @@ def _describe(err: Any) -> tuple[str, str]:
         return _key(loc), f"must have {want} values, got {got}"
     if kind == "literal_error":
         return _key(loc), f"must be {ctx.get('expected')}, got {value!r}"
+    if kind == "list_type" and loc == ("duties",):
+        return "duties", f"must be [[duties]] tables (double brackets), got {value!r}"
     if kind in ("list_type", "model_type", "dict_type"):
         want = {"list_type": "a list", "model_type": "a table", "dict_type": "a table"}[kind]
         return _key(loc), f"must be {want}, got {value!r}"
@@ -699,7 +701,7 @@ def _duty_errors(machine: Machine) -> list[tuple[str, str]]:
                 problems.append((f"{skey}.slew_deg",
                                  f"sector {sector.name!r}: [{lo:g}, {hi:g}] is empty; a sector "
                                  f"runs from the first angle up to the second, which must be "
-                                 f"greater"))
+                                 f"greater (across 0°, write for example [350, 370])"))
             elif hi - lo > 360.0:
                 problems.append((f"{skey}.slew_deg",
                                  f"sector {sector.name!r}: [{lo:g}, {hi:g}] spans "

@@ -431,16 +431,11 @@ def three_point_loads(
     fixed = quarter * (1.0 - zeta) if free_axle == "front" else quarter * (1.0 + zeta)
     if out is None:
         out = np.empty((4, *np.shape(pivot_pair)))
-    if free_axle == "front":  # pivot wheels O11, O13; fixed O12 (+x), O14 (−x)
-        out[0] = pivot_pair
-        out[2] = pivot_pair
-        np.add(fixed, half_x, out=out[1])
-        np.subtract(fixed, half_x, out=out[3])
-    else:  # pivot wheels O12, O14; fixed O11 (+x), O13 (−x)
-        out[1] = pivot_pair
-        out[3] = pivot_pair
-        np.add(fixed, half_x, out=out[0])
-        np.subtract(fixed, half_x, out=out[2])
+    pivots, (plus, minus) = ((0, 2), (1, 3)) if free_axle == "front" else ((1, 3), (0, 2))
+    out[pivots[0], ...] = pivot_pair  # the pivot's load, half on each of its wheels
+    out[pivots[1], ...] = pivot_pair
+    np.add(fixed, half_x, out=out[plus, ...])  # the fixed wheel at +x
+    np.subtract(fixed, half_x, out=out[minus, ...])  # and at −x
     if keep_negative:
         return out
     least = np.min(out, axis=0)

@@ -474,9 +474,11 @@ def run_sweep(
     Raises
     ------
     InputError
-        If no position lies in the working field, or no slew angle in its slew range.
+        If no position lies in the working field, no slew angle in its slew range, or the
+        settings' duty is not one of the machine's.
     """
     settings = settings or SweepSettings()
+    machine.duty(settings.duty)  # an unknown duty fails before any work
     pose, grid = working_positions(machine, settings.per_cylinder)
     if pose.size == 0:
         raise InputError(f"{machine.source_label}: none of the {grid} positions of the stroke "

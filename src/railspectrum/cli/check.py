@@ -75,11 +75,26 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
         f"{tr.gradient_permille:g} ‰"
     if tr.max_wheel_load_kN is not None:
         track += f", wheel-load limit {tr.max_wheel_load_kN:g} kN"
+    if tr.oscillating_axle != "none":
+        track += f", oscillating axle: {tr.oscillating_axle}"
     t.add_row("track", track)
     t.add_row("empty machine stability",
               f"centre of gravity (projected along g) at least {rep.stability_margin_mm:.0f} mm "
               f"inside the support rectangle (closest: edge {rep.margin_edge}, "
               f"φ2 = {rep.margin_slew_deg:g}°)")
+    for d in rep.duties:
+        duty = d.duty
+        factors = [f"k_s {duty.stability_factor:.4g}"]
+        if duty.wheel_lift_factor is not None:
+            factors.append(f"k_1 {duty.wheel_lift_factor:.4g}")
+        factors.append(f"k_h {duty.hydraulic_factor:.4g}")
+        if duty.min_wheel_load_kN is not None:
+            factors.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
+        verdict = (f"rated {d.rated_min_kg:.0f} to {d.rated_max_kg:.0f} kg"
+                   + (f" (0 in {d.zero_share * 100:.1f} % of the configurations)"
+                      if d.zero_share else "")) if d.can_work else \
+            "[red]cannot work: rated 0 kg everywhere[/]"
+        t.add_row(f"duty {duty.name!r}", f"axle {duty.axle}, {', '.join(factors)}; {verdict}")
     console.print(t)
     if rep.problems:  # printed by main() as "railspectrum: check failed: …" lines, exit 1
         raise CheckFailed(m.source_label, rep.problems)

@@ -60,8 +60,10 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     from railspectrum.sweep import SweepSettings, per_cylinder
 
     m = load(machine, options)
+    # The duty asked for first, so that the pictures (chart, drawing) rate for it too.
+    m = m.with_default_duty(check_duty(duty, m))
     settings = SweepSettings(tuple(float(s) for s in slews), per_cylinder(positions),
-                             support, payload, check_duty(duty, m))  # type: ignore[arg-type]
+                             support, payload, duty)  # type: ignore[arg-type]
     configurations = len(slews) * settings.per_cylinder ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
     # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
