@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -545,3 +546,189 @@ def assert_close(actual: object, expected: object, *, scale: float = 0.0, rel: f
     bad = err > tol
     assert not bad.any(), (f"{what}: got {a[ok][bad]}, expected {e[ok][bad]} "
                            f"(error {err[bad]}, tolerance {tol[bad]})")
+
+
+# --------------------------------------------------------------------------------------
+# Duties (issue 8): wheel lift, the oscillating axle, the minimum wheel load, on any track
+#
+# Written from the physics, not from the package: gravity is a vector g (cant and
+# gradient as docs model.md defines them); every weight's moment is m·(r × g); stability
+# is the moment of the weights about each edge of the support polygon, whose edges and
+# outward normals are built here from its corners; the three-point wheel loads are the
+# solution of the 3×3 equilibrium (numpy.linalg.solve); the masses that unload a wheel
+# are found by bisection on the wheel load, not from a closed form.
+
+
+def gravity_of(machine: Machine) -> np.ndarray:
+    """g in the machine frame for the machine's cant and gradient, m/s² (model.md)."""
+    t = machine.track
+    up_x = t.cant_mm / t.cant_base_mm
+    up_z = t.gradient_permille / math.hypot(1000.0, t.gradient_permille)
+    up_y = math.sqrt(1.0 - up_x * up_x - up_z * up_z)
+    return -G * np.array([up_x, up_y, up_z])
+
+
+def weights(machine: Machine, geo: Geometry, mt: float, g: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """F_o = Σ m·g and M_o = Σ m·(r × g) of the machine and ``mt`` at the load point."""
+    lumps = [(m, p) for m, p, _ in machine_lumps(machine, geo)] + [(mt, geo.r_load)]
+    force = sum(m for m, _ in lumps) * g
+    moment = np.zeros(3)
+    for m, p in lumps:
+        moment = moment + m * cross(p, g)
+    return force, moment
+
+
+def support_corners(machine: Machine, free_axle: str) -> list[np.ndarray]:
+    """The corners of the support polygon (y = 0), mm: the four wheels, or with an axle
+    free the two wheels of the fixed axle and the free axle's pivot at its centre."""
+    a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
+    if free_axle == "none":
+        return [np.array([sx * a1, 0.0, sz * b1]) for sx, sz in
+                ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+    zp = b1 if free_axle == "front" else -b1
+    return [np.array([a1, 0.0, -zp]), np.array([-a1, 0.0, -zp]), np.array([0.0, 0.0, zp])]
+
+
+def polygon_edges(corners: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(outward unit normal, a point) of each side of a convex polygon in the plane y = 0."""
+    centre = sum(corners) / len(corners)
+    out = []
+    for k, p in enumerate(corners):
+        q = corners[(k + 1) % len(corners)]
+        n = cross(q - p, J_)
+        n = n / np.linalg.norm(n)
+        if (centre - p) @ n > 0:
+            n = -n
+        out.append((n, p))
+    return out
+
+
+def tipping_mass(machine: Machine, geo: Geometry, g: np.ndarray, free_axle: str) -> float:
+    """m_tip (k = 1): the least load mass whose moment about an edge of the support polygon
+    equals the machine's restoring moment; +inf if the load is beyond no edge, 0 if the
+    empty machine tips over an edge. Moments about the edge, axis j × n, weights m·g."""
+    lumps = [(m, p) for m, p, _ in machine_lumps(machine, geo)]
+    best, tips = math.inf, False
+    for n, p in polygon_edges(support_corners(machine, free_axle)):
+        axis = cross(J_, n)
+        restoring = -sum(float(cross(q - p, m * g) @ axis) for m, q in lumps)
+        tips = tips or restoring < 0.0
+        overturning = float(cross(geo.r_load - p, g) @ axis)
+        if overturning > 0.0:
+            best = min(best, restoring / overturning)
+    return 0.0 if tips else best
+
+
+def hydraulic_limit_g(machine: Machine, geo: Geometry, i: int, g: np.ndarray,
+                      k_h: float) -> float:
+    """m_ti (eq. 23, force range) with gravity g and factor k_h, kg."""
+    tau = sum(float(cross(p - geo.r[i], m * g) @ geo.e[i])
+              for m, p in distal_lumps(machine, geo, i))
+    per_kg = float(cross(geo.r_load - geo.r[i], g) @ geo.e[i])
+    lam = lever_arm(geo, i)
+    push, pull = push_pull(machine.cylinders[i - 3])
+    f0 = -tau / lam
+    if not (-pull <= f0 <= push):
+        return 0.0
+    if per_kg == 0.0:
+        return math.inf
+    slope = -k_h * per_kg / lam
+    return max(((push if slope > 0 else -pull) - f0) / slope, 0.0)
+
+
+def three_point_wheel_loads(machine: Machine, fo: np.ndarray, mo: np.ndarray,
+                            free_axle: str) -> np.ndarray:
+    """Compressive loads O11…O14 on three points (axle ``free_axle`` free), N: the normal
+    forces at the fixed wheels and the pivot from ΣF = W and the moments about the x and
+    z axes (numpy.linalg.solve), the pivot's force shared equally by its two wheels."""
+    a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
+    w = -(fo @ J_)
+    ex, ez = -(mo @ K_) / w, (mo @ I_) / w
+    zp = b1 if free_axle == "front" else -b1
+    points = [(a1, -zp), (-a1, -zp), (0.0, zp)]          # fixed +x, fixed −x, pivot
+    mat = np.array([[1.0, 1.0, 1.0], [x for x, _ in points], [z for _, z in points]])
+    f_plus, f_minus, f_pivot = np.linalg.solve(mat, np.array([w, w * ex, w * ez]))
+    if free_axle == "front":   # pivot wheels O11, O13; fixed O12 (+x), O14 (−x)
+        return np.array([f_pivot / 2, f_plus, f_pivot / 2, f_minus])
+    return np.array([f_plus, f_pivot / 2, f_minus, f_pivot / 2])
+
+
+def first_mass_below(least_load: Any, threshold: float) -> float:
+    """Smallest m ≥ 0 with least_load(m) ≤ threshold, by bisection; +inf beyond 1e13 kg.
+
+    ``least_load`` is the least wheel load at load mass m (concave in m: a minimum of
+    linear loads), so the masses above the threshold form an interval from 0."""
+    if least_load(0.0) <= threshold:
+        return 0.0
+    hi = 1.0
+    while least_load(hi) > threshold:
+        hi *= 2.0
+        if hi > 1e13:
+            return math.inf
+    lo = 0.0
+    for _ in range(400):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        if least_load(mid) > threshold:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+@dataclass
+class DutyResult:
+    """The reference's rating of one configuration for one duty."""
+
+    limits_kg: dict[str, float]   # "stability", "wheel-lift", "min-wheel-load", "C3"… (nan: absent)
+    mt_kg: float
+    limited_by: str
+    wheels_n: np.ndarray
+
+
+def evaluate_duty(machine: Machine, slew_deg: float, strokes_mm: tuple[float, float, float],
+                  duty: Any, support: str = "no-tension") -> DutyResult:
+    """A duty's limits, rated mass and wheel loads at one configuration (issue 8).
+
+    Locked axle: tipping over the rectangle / k_s; one wheel fully unloaded on the linear
+    four-wheel loads / k_1; the minimum wheel load on the linear loads. Free axle: tipping
+    over the triangle / k_s and / k_1; the minimum wheel load on the three-point loads.
+    Hydraulics with the duty's k_h. The wheel loads at the rated mass: the support model
+    (locked) or the three-point loads (free; NaN where the machine tips)."""
+    geo = geometry(machine, slew_deg, strokes_mm)
+    g = gravity_of(machine)
+    free = machine.track.oscillating_axle if duty.axle == "free" else "none"
+    tip = tipping_mass(machine, geo, g, free)
+
+    def loads(m: float) -> np.ndarray:
+        fo, mo = weights(machine, geo, m, g)
+        if free == "none":
+            return wheel_loads_linear(machine, fo, mo)
+        return three_point_wheel_loads(machine, fo, mo, free)
+
+    limits = {name: math.nan for name in ("stability", "wheel-lift", "min-wheel-load",
+                                          "C3", "C4", "C5")}
+    limits["stability"] = tip / duty.stability_factor
+    if duty.wheel_lift_factor is not None:
+        one = tip if free != "none" else first_mass_below(lambda m: float(min(loads(m))), 0.0)
+        limits["wheel-lift"] = one / duty.wheel_lift_factor
+    if duty.min_wheel_load_kN is not None:
+        limits["min-wheel-load"] = first_mass_below(lambda m: float(min(loads(m))),
+                                                    duty.min_wheel_load_kN * 1e3)
+    for i in (3, 4, 5):
+        limits[f"C{i}"] = hydraulic_limit_g(machine, geo, i, g, duty.hydraulic_factor)
+    present = [(v, k) for k, v in limits.items() if not math.isnan(v)]
+    mt = min(v for v, _ in present)
+    limited_by = next(k for v, k in present if v == mt)
+    fo, mo = weights(machine, geo, mt, g)
+    if free == "none":
+        wheels = wheel_loads_linear(machine, fo, mo) if support == "linear" else \
+            wheel_loads_no_tension(machine, fo, mo)
+    else:
+        wheels = three_point_wheel_loads(machine, fo, mo, free)
+        if min(wheels) < -1e-9 * abs(fo @ J_):
+            wheels = np.full(4, math.nan)
+        wheels = np.maximum(wheels, 0.0)
+    return DutyResult(limits, mt, limited_by, wheels)

@@ -304,3 +304,51 @@ def random_configurations(machine: Machine, rng: np.random.Generator, n: int,
                         for c in machine.cylinders)
         out.append((slew, strokes))
     return out  # type: ignore[return-value]
+
+
+# --------------------------------------------------------------------------------------
+# Duties (issue 8)
+
+#: Duties for the tests, by the axle state: every limit of issue 8 present.
+TEST_DUTIES: list[dict[str, Any]] = [
+    {"name": "locked, all limits", "axle": "locked", "stability_factor": 1.25,
+     "wheel_lift_factor": 1.1, "hydraulic_factor": 1.2, "min_wheel_load_kN": 8.0},
+    {"name": "free, all limits", "axle": "free", "stability_factor": 1.4,
+     "wheel_lift_factor": 1.6, "hydraulic_factor": 1.1, "min_wheel_load_kN": 5.0},
+    {"name": "free, k_s only", "axle": "free", "stability_factor": 1.5},
+]
+
+
+def with_duties(machine: Machine, oscillating_axle: str = "front",
+                duties: list[dict[str, Any]] | None = None) -> Machine:
+    """``machine`` with an oscillating axle and ``duties`` (default :data:`TEST_DUTIES`)."""
+    raw = copy.deepcopy(machine_dict(machine))
+    raw["track"]["oscillating_axle"] = oscillating_axle
+    raw["duties"] = copy.deepcopy(TEST_DUTIES if duties is None else duties)
+    raw.pop("estimated_keys", None)
+    return validate_machine(raw, f"<{machine.name} with duties>")
+
+
+@st.composite
+def duty_machine_dicts(draw: st.DrawFn, **kw: bool | None) -> dict[str, Any]:
+    """A random machine file (:func:`machine_dicts`) with an oscillating axle and a locked
+    and a free duty, each with random factors and optional limits."""
+    raw = draw(machine_dicts(**kw))
+    raw["track"]["oscillating_axle"] = draw(st.sampled_from(("front", "rear")))
+    duties = []
+    for axle in ("locked", "free"):
+        duty: dict[str, Any] = {"name": axle, "axle": axle,
+                                "stability_factor": draw(_f(1.0, 2.0)),
+                                "hydraulic_factor": draw(_f(1.0, 1.5))}
+        if draw(st.booleans()):
+            duty["wheel_lift_factor"] = draw(_f(1.0, 2.0))
+        if draw(st.booleans()):
+            duty["min_wheel_load_kN"] = draw(_f(0.0, 40.0))
+        duties.append(duty)
+    raw["duties"] = duties
+    return raw
+
+
+def duty_machines(**kw: bool | None) -> st.SearchStrategy[Machine]:
+    """Random valid machines with duties (keywords as :func:`machine_dicts`)."""
+    return duty_machine_dicts(**kw).map(lambda raw: validate_machine(raw, "<random machine>"))
