@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import base64
+import csv
+import html
 import io
 import json
+import os
 import stat
 import tomllib
+from dataclasses import replace
 from html.parser import HTMLParser
 from importlib import resources
 from pathlib import Path
@@ -14,13 +18,17 @@ from typing import Any
 
 import pyarrow as pa
 import pytest
-from conftest import PictureRun
+from duty_machines import duty_machine
 from PIL import Image
 
-from railspectrum.machine import Machine, validate_machine
-from railspectrum.render.figures import FIGURE_NAMES, figure_specs
-from railspectrum.render.report import report_html, table1_rows, write_report
-from railspectrum.sweep import SweepSettings, run_sweep
+from railspectrum import load_machine
+from railspectrum.machine import validate_machine
+from railspectrum.render.figures import FIGURE_NAMES, figure_specs, write_figures
+from railspectrum.render.report import DutyHeadline, report_html, table1_rows, write_report
+from railspectrum.run import write_run
+from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
+
+SMALL = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
 
 
 class _Page(HTMLParser):
@@ -60,9 +68,17 @@ def _parse(text: str) -> _Page:
     return page
 
 
-@pytest.mark.slow
-def test_report_names_the_machine_files_hash(picture_run: PictureRun) -> None:
-    out = picture_run.out
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResult, list[Path]]:
+    out = tmp_path_factory.mktemp("run")
+    result, _ = write_run(load_machine(), SMALL, out)
+    figures = write_figures(result, out)
+    write_report(result, out, figures)
+    return out, result, figures
+
+
+def test_report_names_the_machine_files_hash(run_dir: Any) -> None:
+    out, _, _ = run_dir
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     text = (out / "report.html").read_text(encoding="utf-8")
     assert len(summary["machine"]["sha256"]) == 64
@@ -70,9 +86,8 @@ def test_report_names_the_machine_files_hash(picture_run: PictureRun) -> None:
     assert summary["machine"]["file"] in text
 
 
-@pytest.mark.slow
-def test_report_is_self_contained(picture_run: PictureRun) -> None:
-    out, figures = picture_run.out, picture_run.figures
+def test_report_is_self_contained(run_dir: Any) -> None:
+    out, _, figures = run_dir
     text = (out / "report.html").read_text(encoding="utf-8")
     assert "http://" not in text and "https://" not in text
     page = _parse(text)
@@ -96,9 +111,8 @@ def test_report_is_self_contained(picture_run: PictureRun) -> None:
             assert img.width > 0
 
 
-@pytest.mark.slow
-def test_report_has_every_caption_and_the_headline_results(picture_run: PictureRun) -> None:
-    out, result = picture_run.out, picture_run.result
+def test_report_has_every_caption_and_the_headline_results(run_dir: Any) -> None:
+    out, result, _ = run_dir
     text = (out / "report.html").read_text(encoding="utf-8")
     from html import escape
 
@@ -115,9 +129,8 @@ def test_report_has_every_caption_and_the_headline_results(picture_run: PictureR
     assert "Lift-capacity chart" not in text
 
 
-@pytest.mark.slow
-def test_table1_marks_exactly_the_estimated_values(picture_run: PictureRun) -> None:
-    out, result = picture_run.out, picture_run.result
+def test_table1_marks_exactly_the_estimated_values(run_dir: Any) -> None:
+    out, result, _ = run_dir
     machine = result.machine
     page = _parse((out / "report.html").read_text(encoding="utf-8"))
     table = [(cls, cells) for cls, cells in page.rows if len(cells) == 6 and cells[0] !=
@@ -134,8 +147,11 @@ def test_table1_marks_exactly_the_estimated_values(picture_run: PictureRun) -> N
         if is_estimate:
             marked_keys.update(k for k in keys if k in machine.estimated_keys)
     # Every estimated key of the machine file has its row, and the paper's values are
-    # unmarked: a1 = 717, b1 = 2400 (Table 1).
-    assert marked_keys == set(machine.estimated_keys)
+    # unmarked: a1 = 717, b1 = 2400 (Table 1). The duties and the oscillating axle are
+    # beyond the paper's Table 1 (issue 8): their estimates are not rows of it.
+    beyond_table1 = {k for k in machine.estimated_keys
+                     if k.startswith("duties[") or k == "track.oscillating_axle"}
+    assert marked_keys == set(machine.estimated_keys) - beyond_table1
     gauge = next(cells for cls, cells in table if cells[5] == "track.half_gauge_mm")
     assert gauge[2] == "2×717" and gauge[3] == "mm"
     assert next(cls for cls, cells in table if cells[5] == "track.half_gauge_mm") is None
@@ -150,7 +166,7 @@ def _hostile_machine() -> Any:
     return validate_machine(raw, "<evil>.toml", "f" * 64)
 
 
-def test_report_escapes_all_text() -> None:
+def test_report_escapes_all_text(tmp_path: Path) -> None:
     machine = _hostile_machine()
     result = run_sweep(machine, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
                        keep_positions=False)
@@ -165,8 +181,8 @@ def test_report_escapes_all_text() -> None:
     assert "&lt;evil&gt;.toml" in text
 
 
-def test_chart_section_is_rendered_as_grids(default_machine: Machine) -> None:
-    result = run_sweep(default_machine, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
+def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
+    result = run_sweep(load_machine(), SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
                        keep_positions=False)
     chart = pa.table({
         "slew": [0.0, 0.0, 0.0, 90.0],
@@ -178,25 +194,88 @@ def test_chart_section_is_rendered_as_grids(default_machine: Machine) -> None:
     })
     text = report_html(result, [], chart, with_drawing=False)
     assert "Lift-capacity chart" in text
-    assert "over side (0°)" in text and "over end (90°)" in text
+    assert "Slew 0°" in text and "Slew 90°" in text
     page = _parse(text)
-    grid = [cells for _, cells in page.rows if cells and cells[0] in ("1.5", "0")]
-    # As `railspectrum chart` shows it: heights 1.5 m and 0 (top down), radii 3 m and 4.5 m,
-    # each over the side and over the end; an asterisk where a cylinder limits.
-    assert grid[0] == ["1.5", "2\u2009700*", "", "", ""]
-    assert grid[1] == ["0", "3\u2009000", "5\u2009000*", "1\u2009900", ""]
-    assert '<td class="hydraulic">2\u2009700*</td>' in text
+    grid = [cells for _, cells in page.rows if cells and cells[0] in ("1500", "0")]
+    # Slew 0°: heights 1500 and 0 (top down), radii 3000 and 4500; slew 90°: one cell.
+    assert grid[0] == ["1500", "2700", ""]
+    assert grid[1] == ["0", "3000", "1900"]
+    assert grid[2] == ["0", "5000"]
+    assert 'title="limited by C3"' in text
     # A table of another shape is shown as it is.
     other = pa.table({"a": [1, 2], "b": ["x", "y"]})
     text = report_html(result, [], other, with_drawing=False)
     assert [cells for _, cells in _parse(text).rows][-2:] == [["1", "x"], ["2", "y"]]
 
 
-@pytest.mark.slow
-def test_report_is_deterministic(picture_run: PictureRun, tmp_path: Path,
-                                 shareable_mode: int) -> None:
-    out, result, figures = picture_run.out, picture_run.result, picture_run.figures
+def test_report_is_deterministic(run_dir: Any, tmp_path: Path) -> None:
+    out, result, figures = run_dir
     again = write_report(result, tmp_path, figures)
     assert again == tmp_path / "report.html"
     assert again.read_bytes() == (out / "report.html").read_bytes()
-    assert stat.S_IMODE(again.stat().st_mode) == shareable_mode  # shareable, not 0600
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(again.stat().st_mode) == 0o666 & ~umask  # shareable, not 0600
+
+
+# --------------------------------------------------------------------------------------
+# The duties
+
+
+@pytest.fixture(scope="module")
+def duty_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResult]:
+    folder = tmp_path_factory.mktemp("duties")
+    machine, _ = duty_machine(folder)
+    result, _ = write_run(machine, SMALL, folder / "out")
+    return folder / "out", result
+
+
+def test_report_compares_the_duties(duty_run: Any) -> None:
+    out, result = duty_run
+    machine = result.machine
+    text = (out / "report.html").read_text(encoding="utf-8")
+    page = _parse(text)
+    head = ["duty", "axle", "factors", "least rated mass", "greatest rated mass",
+            "governing limits (share of the working space)", "largest wheel load"]
+    start = next(i for i, (_, cells) in enumerate(page.rows) if cells == head)
+    rows = [cells for _, cells in page.rows[start + 1:start + 1 + len(machine.duties)]]
+    assert [r[0] for r in rows] == ["paper (this report)", "rail static, axle locked",
+                                    "rail lift-and-carry, axle free"]
+    assert [r[1] for r in rows] == ["locked", "locked", "free"]
+    assert rows[1][2] == "k_s 1.333, k_1 1.111, k_h 1.149"
+    assert rows[2][2] == "k_s 1.5, k_h 1.149, least wheel load 10 kN"
+    for duty, row in zip(machine.duties, rows, strict=True):
+        summary = run_sweep(machine, replace(SMALL, duty=duty.name),
+                            keep_positions=False).summary["results"]
+        low, high = summary["smallest_allowable_mass_kg"], summary["largest_allowable_mass_kg"]
+        assert row[3] == f"{low['value']:.0f} kg, {low['limited_by']}, φ2 = {low['slew_deg']:g}°"
+        assert row[4] == (f"{high['value']:.0f} kg, {high['limited_by']}, "
+                          f"φ2 = {high['slew_deg']:g}°")
+        shares = [f"{k} {100 * v:.1f} %" for k, v in summary["limited_by_share"].items()
+                  if v > 0]
+        assert row[5] == ", ".join(shares)
+        wheel = summary["largest_wheel_load_kN"]
+        assert row[6] == (f"{wheel['value']:.1f} kN on {wheel['support']}, "
+                          f"φ2 = {wheel['slew_deg']:g}°")
+
+
+def test_report_shows_the_chart_of_every_duty(duty_run: Any) -> None:
+    out, result = duty_run
+    text = (out / "report.html").read_text(encoding="utf-8")
+    assert "<h2>Lift-capacity charts</h2>" in text
+    for duty in result.machine.duties:
+        assert f"<h3>Duty {html.escape(duty.name)}</h3>" in text
+        assert f"<caption>Rated lift capacity, {html.escape(result.machine.name)}, duty " \
+               f"{html.escape(duty.name)}</caption>" in text
+    assert text.count('<table class="lift-chart">') == 3
+    assert "over the front end (80° to 100°)" in text  # the locked duty's own sector
+    rows = list(csv.DictReader(io.StringIO((out / "chart.csv").read_text(encoding="utf-8"))))
+    assert [d for d in dict.fromkeys(r["duty"] for r in rows)] == [
+        d.name for d in result.machine.duties]
+
+
+def test_report_of_one_duty_has_a_one_row_duties_table(run_dir: Any, tmp_path: Path) -> None:
+    _, result, figures = run_dir
+    text = report_html(result, figures, with_drawing=False,
+                       duties=[DutyHeadline(result.engine.duty, result.summary)])
+    assert text.count("(this report)") == 1 and "<h3>The duties</h3>" in text

@@ -28,11 +28,13 @@ from railspectrum.support import SUPPORT_MODELS
 
 __all__ = [
     "DEFAULT_MEMORY_FRACTION",
+    "DUTY_OPT",
     "MACHINE_ARG",
     "MAX_MEMORY_OPT",
     "OUT_OPT",
     "OVERRIDES",
     "SUPPORT_OPT",
+    "check_duty",
     "check_memory",
     "check_strokes",
     "console",
@@ -197,6 +199,21 @@ def out_option(default: str, help_text: str = "Output folder, replaced as a whol
                         type=OutPath(file_okay=False, path_type=Path), help=help_text)
 
 
+def check_duty(name: str | None, machine: Machine) -> str | None:
+    """``--duty`` against the machine's duties; ``None`` (the default duty) passes.
+
+    Raises
+    ------
+    InputError
+        ``--duty: …``, listing the machine's duties, for a name that is not one of them.
+    """
+    try:
+        machine.duty(name)
+    except InputError as exc:
+        raise InputError(f"--duty: {exc}") from None
+    return name
+
+
 MACHINE_ARG = click.argument("machine", required=False, metavar="[MACHINE]")
 OUT_OPT = out_option("railspectrum-out")
 MAX_MEMORY_OPT = click.option(
@@ -207,3 +224,7 @@ SUPPORT_OPT = click.option(
     "--support", type=click.Choice(SUPPORT_MODELS), default="no-tension", show_default=True,
     help="Wheel-load model: no-tension (a lifted wheel carries nothing) or linear "
          "(eqs. 26-29 as printed, negative = lift-off).")
+DUTY_OPT = click.option(
+    "--duty", default=None, metavar="NAME",
+    help="The duty to rate for (a [[duties]] name of the machine file; `railspectrum check` "
+         "lists them).  [default: the machine's first]")

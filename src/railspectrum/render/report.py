@@ -10,12 +10,14 @@ mailed, archived and opened offline:
    marked;
 2. a drawing of the machine at the configuration of the largest wheel load
    (:func:`railspectrum.render.drawing.machine_figure`);
-3. the sweep's settings and support model, and the headline results;
+3. the sweep's settings and support model, and the headline results; the duties table
+   (:func:`duties_html`: for each duty of the machine the least and greatest rated mass,
+   the governing shares and the largest wheel load);
 4. every figure (:mod:`railspectrum.render.figures`) with its caption: what it shows and where
    it differs from the paper's;
-5. a lift-capacity chart, if one is given (a :class:`railspectrum.chart.LiftChart` or its
-   long form, ``chart.csv``'s columns, drawn by :func:`railspectrum.render.chart.chart_html`
-   as in ``railspectrum chart``; other tables as they are);
+5. the lift-capacity chart of every duty (:func:`charts_html`), or any long-form table with
+   columns ``slew``, ``height_mm``, ``radius_mm`` and ``payload_kg``, shown as one grid
+   per slew angle (other tables as they are);
 6. the model's assumptions and the errata of the paper it corrects.
 
 All text from the machine file, the summary and the chart is escaped.
@@ -27,21 +29,29 @@ import base64
 import html
 import io
 import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
-from railspectrum.machine import Machine
-from railspectrum.render.assets import static_text
+from railspectrum.machine import Duty, Machine
 
 if TYPE_CHECKING:
     import pyarrow as pa
 
-    from railspectrum.chart import LiftChart
     from railspectrum.sweep import SweepResult
 
-__all__ = ["Table1Row", "drawing_html", "report_html", "table1_rows", "write_report"]
+__all__ = [
+    "DutyHeadline",
+    "Table1Row",
+    "charts_html",
+    "drawing_html",
+    "duties_html",
+    "report_html",
+    "table1_rows",
+    "write_report",
+]
 
 
 # --------------------------------------------------------------------------------------
@@ -198,6 +208,29 @@ def table1_rows(machine: Machine) -> list[Table1Row]:
 
 _E = html.escape
 
+_CSS = """
+body { font-family: Georgia, "Times New Roman", serif; color: #1a1a1a; max-width: 60em;
+       margin: 2em auto; padding: 0 1.2em; line-height: 1.45; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { font-size: 1.25em; margin-top: 2em; border-bottom: 1px solid #ccc; padding-bottom: 0.2em; }
+h3 { font-size: 1.05em; margin-top: 1.4em; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
+th, td { border: 1px solid #cfcfcf; padding: 0.25em 0.55em; text-align: left;
+         vertical-align: top; }
+th { background: #f1f1f1; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+tr.estimated td { background: #fff6e0; }
+span.badge { font-size: 0.78em; background: #e8a33d; color: white; border-radius: 3px;
+             padding: 0 0.35em; margin-left: 0.3em; font-family: sans-serif; }
+code, .mono { font-family: "DejaVu Sans Mono", Consolas, monospace; font-size: 0.88em;
+              word-break: break-all; }
+figure { margin: 1.6em 0; }
+figure img { max-width: 100%; height: auto; border: 1px solid #e3e3e3; }
+figcaption { font-size: 0.92em; color: #333; margin-top: 0.4em; }
+.meta { color: #555; }
+table.chart td { text-align: right; font-variant-numeric: tabular-nums; }
+"""
+
 
 def _b64_png(data: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
@@ -343,7 +376,7 @@ def drawing_html(result: SweepResult) -> str:
     import matplotlib
 
     from railspectrum.field import nominal_strokes
-    from railspectrum.render.drawing import machine_figure
+    from railspectrum.render.drawing import drawing_metadata, machine_figure
     from railspectrum.render.figures import rc_params
 
     w = result.summary.get("results", {}).get("largest_wheel_load_kN") or {}
@@ -355,9 +388,12 @@ def drawing_html(result: SweepResult) -> str:
         slew, strokes = 0.0, list(nominal_strokes(result.machine))
         what = "at mid-stroke, φ2 = 0°"
     with matplotlib.rc_context(cast(Any, rc_params())):
-        fig, _ = machine_figure(result.machine, slew, strokes, result.settings.support)
+        fig, _ = machine_figure(result.machine, slew, strokes, result.settings.support,
+                                payload_kg=result.settings.payload_kg,
+                                duty=result.engine.duty)
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=100, metadata={"Software": "railspectrum"})
+        fig.savefig(buf, format="png", dpi=100,
+                    metadata={**drawing_metadata(fig), "Software": "railspectrum"})
     return (f'<figure id="machine"><img src="{_b64_png(buf.getvalue())}" alt="drawing of the '
             f'machine"><figcaption><b>The machine</b> {_E(what)}: side view in the boom plane '
             f"(links, cylinders, pins, mass centres, the load point with its allowable total "
@@ -367,20 +403,118 @@ def drawing_html(result: SweepResult) -> str:
             f"you meant.</figcaption></figure>")
 
 
-def _chart(chart: LiftChart | pa.Table, machine: Machine) -> str:
-    """The lift-capacity chart's section: :func:`railspectrum.render.chart.chart_html` of a
-    chart or of its long form; a table of another shape as it is."""
-    from railspectrum.chart import LiftChart
-    from railspectrum.render.chart import CHART_TABLE_COLUMNS, chart_from_table, chart_html
+@dataclass(frozen=True)
+class DutyHeadline:
+    """One duty's row of the report's duties table.
 
-    if isinstance(chart, LiftChart):
-        return chart_html(chart)
+    Attributes
+    ----------
+    duty
+        The duty (:class:`railspectrum.machine.Duty`).
+    summary
+        The ``summary.json`` document of the sweep rated for that duty (its ``results``:
+        the least and greatest rated mass, the governing shares, the largest wheel load).
+    """
+
+    duty: Duty
+    summary: dict[str, Any]
+
+
+def _factor_words(duty: Duty) -> str:
+    parts = [f"k_s {duty.stability_factor:.4g}"]
+    if duty.wheel_lift_factor is not None:
+        parts.append(f"k_1 {duty.wheel_lift_factor:.4g}")
+    parts.append(f"k_h {duty.hydraulic_factor:.4g}")
+    if duty.min_wheel_load_kN is not None:
+        parts.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
+    return ", ".join(parts)
+
+
+def _mass_cell(m: dict[str, Any]) -> str:
+    if m.get("value") is None:
+        return "—"
+    return (f"{_fixed(m['value'], 0)} kg, {m.get('limited_by')}, φ2 = "
+            f"{_fmt(m.get('slew_deg'))}°")
+
+
+def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str:
+    """The report's duties table: for each duty its axle and factors, the least and the
+    greatest rated total mass (with what limits it and where), the share of the working
+    space each limit governs, and the largest wheel load. ``current`` names the duty the
+    rest of the report is for. All text is escaped."""
+    head = ("<tr><th>duty</th><th>axle</th><th>factors</th><th>least rated mass</th>"
+            "<th>greatest rated mass</th><th>governing limits (share of the working space)"
+            "</th><th>largest wheel load</th></tr>")
+    body = []
+    for row in rows:
+        d, r = row.duty, row.summary.get("results", {})
+        share = r.get("limited_by_share") or {}
+        shares = ", ".join(f"{k} {100.0 * float(v):.1f} %" for k, v in share.items()
+                           if float(v) > 0.0) or "—"
+        w = r.get("largest_wheel_load_kN") or {}
+        wheel = "—" if w.get("value") is None else \
+            f"{_fixed(w['value'], 1)} kN on {w.get('support')}, φ2 = {_fmt(w.get('slew_deg'))}°"
+        name = d.name + (" (this report)" if d.name == current else "")
+        cells = [name, d.axle, _factor_words(d),
+                 _mass_cell(r.get("smallest_allowable_mass_kg") or {}),
+                 _mass_cell(r.get("largest_allowable_mass_kg") or {}), shares, wheel]
+        body.append("<tr>" + "".join(f"<td>{_E(c)}</td>" for c in cells) + "</tr>")
+    return ("<p>The same sweep rated for each duty of the machine file: the rated total "
+            "mass at the load point (tool included) over the working space, what governs "
+            "it, and the largest wheel load at that mass (or at the payload).</p>"
+            f'<table class="duties">{head}{"".join(body)}</table>')
+
+
+def charts_html(fragments: Sequence[tuple[Duty, str]]) -> str:
+    """The charts of the duties (:func:`railspectrum.render.chart.chart_html` each), one
+    after the other under the duty's name, axle and factors."""
+    parts = []
+    for duty, fragment in fragments:
+        parts.append(f"<h3>Duty {_E(duty.name)}</h3><p>Axle {_E(duty.axle)}; "
+                     f"{_E(_factor_words(duty))}.</p>{fragment}")
+    return "".join(parts)
+
+
+def _chart(chart: pa.Table) -> str:
     names = list(chart.column_names)
-    if CHART_TABLE_COLUMNS <= set(names):
-        return chart_html(chart_from_table(chart, machine))
     rows = chart.to_pylist()
     head = (f"<p>{len(rows)} rows, columns {_E(', '.join(names))}. Payload = allowable "
             f"total mass minus the tool.</p>")
+    if {"slew", "height_mm", "radius_mm", "payload_kg"} <= set(names):
+        by_slew: dict[Any, list[dict[str, Any]]] = {}
+        for row in rows:
+            by_slew.setdefault(row["slew"], []).append(row)
+        parts = [head]
+        for slew, items in by_slew.items():
+            radii = sorted({float(r["radius_mm"]) for r in items if r["radius_mm"] is not None})
+            heights = sorted({float(r["height_mm"]) for r in items
+                              if r["height_mm"] is not None}, reverse=True)
+            cell = {(float(r["height_mm"]), float(r["radius_mm"])): r for r in items
+                    if r["height_mm"] is not None and r["radius_mm"] is not None}
+            header = "".join(f"<th>{_E(_fmt(x))}</th>" for x in radii)
+            body = []
+            for h in heights:
+                tds = []
+                for x in radii:
+                    r = cell.get((h, x))
+                    if r is None or r.get("payload_kg") is None:
+                        tds.append("<td></td>")
+                        continue
+                    why = ""
+                    if r.get("limit") is not None:
+                        why = f"limited by {r['limit']}"
+                        if r.get("governing_slew_deg") is not None:
+                            why += f" at φ2 = {_fmt(r['governing_slew_deg'])}°"
+                    tip = f' title="{_E(why)}"' if why else ""
+                    tds.append(f"<td{tip}>{_E(_fmt(round(float(r['payload_kg']))))}</td>")
+                body.append(f"<tr><th>{_E(_fmt(h))}</th>{''.join(tds)}</tr>")
+            text = str(slew) if isinstance(slew, str) else _fmt(slew)
+            label = f"{text}°" if re.fullmatch(r"[+-]?\d+(\.\d+)?", text) else text
+            parts.append(f"<h3>Slew {_E(str(label))}</h3><p>Payload (kg) by height (rows, mm) "
+                         f"and radius (columns, mm); hover a value for its governing "
+                         f"limit.</p><table class=\"chart\"><tr><th>height \\ radius</th>"
+                         f"{header}</tr>{''.join(body)}</table>")
+        return "".join(parts)
     header = "".join(f"<th>{_E(n)}</th>" for n in names)
     table_body = "".join("<tr>" + "".join(f"<td>{_E(_fmt(r[n]))}</td>" for n in names)
                          + "</tr>" for r in rows)
@@ -483,10 +617,11 @@ def _comparison(summary: dict[str, Any], level: dict[str, Any]) -> str:
 
 
 def report_html(result: SweepResult, figures: Sequence[Path],
-                chart: LiftChart | pa.Table | None = None, with_drawing: bool = True, *,
+                chart: pa.Table | None = None, with_drawing: bool = True, *,
                 chart_fragment: str | None = None, chart_png: Path | None = None,
                 level_summary: dict[str, Any] | None = None,
-                drawing: str | None = None) -> str:
+                drawing: str | None = None,
+                duties: Sequence[DutyHeadline] | None = None) -> str:
     """The text of ``report.html`` (see :func:`write_report`)."""
     summary = result.summary
     mach = summary.get("machine", {})
@@ -515,16 +650,18 @@ def report_html(result: SweepResult, figures: Sequence[Path],
         _results(summary),
         *(["<h3>Level track and the track asked for</h3>", _comparison(summary, level_summary)]
           if level_summary is not None else []),
+        *(["<h3>The duties</h3>", duties_html(duties, result.engine.duty.name)]
+          if duties is not None else []),
         "<h2>Figures</h2>",
         "<p>The figures of Section 3 of the paper (Figs. 3–7), drawn from the same numbers as "
         "<code>spectrum.csv</code> and <code>positions.parquet</code>.</p>",
         _figures(figures),
     ]
-    if chart_fragment is None and chart is not None:
-        chart_fragment = _chart(chart, machine)
-    if chart_fragment is not None:
-        sections.append("<h2>Lift-capacity chart</h2>")
-        sections.append(chart_fragment)
+    if chart_fragment is not None or chart is not None:
+        sections.append("<h2>Lift-capacity charts</h2>" if duties is not None and
+                        len(duties) > 1 else "<h2>Lift-capacity chart</h2>")
+        sections.append(chart_fragment if chart_fragment is not None else
+                        _chart(chart))
         if chart_png is not None and chart_png.exists():
             sections.append(f'<figure id="chart"><img src="{_b64_png(chart_png.read_bytes())}" '
                             f'alt="lift-capacity chart"><figcaption>The chart as a table and '
@@ -534,17 +671,16 @@ def report_html(result: SweepResult, figures: Sequence[Path],
     body = "\n".join(sections)
     return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-            f"<title>railspectrum report: {_E(name)}</title>\n"
-            f"<style>\n{static_text('report.css')}</style>\n"
+            f"<title>railspectrum report: {_E(name)}</title>\n<style>{_CSS}</style>\n"
             f"</head>\n<body>\n{body}\n</body>\n</html>\n")
 
 
 def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
-                 chart: LiftChart | pa.Table | None = None, *,
-                 chart_fragment: str | None = None,
+                 chart: pa.Table | None = None, *, chart_fragment: str | None = None,
                  chart_png: Path | None = None,
                  level_summary: dict[str, Any] | None = None,
-                 drawing: str | None = None) -> Path:
+                 drawing: str | None = None,
+                 duties: Sequence[DutyHeadline] | None = None) -> Path:
     """Write ``out_dir/report.html``, one self-contained page documenting the sweep.
 
     Parameters
@@ -557,13 +693,12 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
         The figure files (:func:`railspectrum.render.figures.write_figures`); the PNGs are
         embedded, with the captions they carry.
     chart
-        The lift-capacity chart (:func:`railspectrum.chart.lift_chart`) or its long form
-        (``chart.csv``'s columns, at least ``slew``, ``height_mm``, ``radius_mm`` and
-        ``payload_kg``: :func:`railspectrum.render.chart.chart_from_table`), shown by
-        :func:`railspectrum.render.chart.chart_html` (escaped, an asterisk where the
-        hydraulics limit); a table of another shape is shown as it is. None: no chart.
+        A lift-capacity table (long form: ``slew``, ``height_mm``, ``radius_mm``,
+        ``mass_kg``, ``payload_kg``, ``limit``), or None.
     chart_fragment
-        The chart as an HTML fragment already made; used instead of ``chart``.
+        The chart as an HTML fragment (:func:`railspectrum.render.chart.chart_html`, escaped,
+        with the asterisks of hydraulic limits; the charts of every duty one after the
+        other, :func:`charts_html`); used instead of ``chart``.
     chart_png
         ``chart.png`` to embed below the chart.
     level_summary
@@ -571,6 +706,9 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
         a gradient: the report compares the headline results.
     drawing
         The machine drawing's HTML (:func:`drawing_html`) if already made.
+    duties
+        The headline of the sweep rated for each duty of the machine (:class:`DutyHeadline`),
+        for the duties table, or None.
 
     Returns
     -------
@@ -580,7 +718,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
     from railspectrum.io import atomic_path
 
     text = report_html(result, figures, chart, chart_fragment=chart_fragment,
-                       chart_png=chart_png, level_summary=level_summary, drawing=drawing)
+                       chart_png=chart_png, level_summary=level_summary, drawing=drawing,
+                       duties=duties)
     target = Path(out_dir) / "report.html"
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
