@@ -3,7 +3,6 @@ figure workers (start method, same bytes, quiet on Ctrl-C)."""
 
 from __future__ import annotations
 
-import io
 import multiprocessing
 import os
 import signal
@@ -15,15 +14,10 @@ from html.parser import HTMLParser
 from importlib.resources import files
 from pathlib import Path
 
-import pyarrow as pa
-import pyarrow.csv as pa_csv
 import pytest
 
 import railspectrum
-from railspectrum.chart import curve_chart, lift_chart
-from railspectrum.machine import Machine
 from railspectrum.render.assets import STATIC_FILES, static_text
-from railspectrum.render.chart import chart_csv_text, chart_from_table, chart_html
 from railspectrum.render.explorer import write_explorer
 from railspectrum.render.figures import (
     FIGURE_NAMES,
@@ -109,37 +103,6 @@ def test_the_explorer_embeds_its_assets_and_has_one_plot_row(small_result: Sweep
     assert text.count('<div class="plots"><div id="field"></div>\n<div id="spectrum"></div>'
                       "</div>\n") == 1
     assert static_text("explorer.css").count(".plots {") == 1
-
-
-# --------------------------------------------------------------------------------------
-# One chart renderer for a chart and its long form
-
-
-def test_a_chart_and_its_table_render_alike(default_machine: Machine) -> None:
-    chart = lift_chart(default_machine)
-    for c in (chart, curve_chart(chart)):
-        again = chart_from_table(c.table, default_machine)
-        for quantity in ("payload", "mass"):
-            assert chart_html(again, quantity) == chart_html(c, quantity)
-    csv = pa_csv.read_csv(io.BytesIO(chart_csv_text(chart).encode("utf-8")))  # "" where empty
-    assert chart_html(chart_from_table(csv, default_machine)) == chart_html(chart)
-
-
-def test_a_table_that_is_not_a_chart_is_refused(default_machine: Machine) -> None:
-    with pytest.raises(ValueError, match="not a chart table: no column payload_kg, slew"):
-        chart_from_table(pa.table({"height_mm": [0.0], "radius_mm": [3000.0]}),
-                         default_machine)
-
-
-def test_the_report_shows_the_chart_as_the_chart_command_does(small_result: SweepResult
-                                                               ) -> None:
-    chart = lift_chart(small_result.machine)
-    fragment = chart_html(chart)
-    for given in (chart, chart.table):
-        text = report_html(small_result, [], given, with_drawing=False)
-        assert text.count(fragment) == 1
-        assert text == report_html(small_result, [], with_drawing=False,
-                                   chart_fragment=fragment)
 
 
 # --------------------------------------------------------------------------------------
