@@ -10,6 +10,7 @@ they fail.
 from __future__ import annotations
 
 import base64
+import itertools
 import os
 import shutil
 import tempfile
@@ -24,7 +25,12 @@ from conftest import SMALL, PictureRun
 
 from railspectrum.field import cell_grid
 from railspectrum.machine import Machine
-from railspectrum.render.explorer import QUANTITIES, explorer_data, write_explorer
+from railspectrum.render.explorer import (
+    QUANTITIES,
+    explorer_cells,
+    explorer_data,
+    write_explorer,
+)
 from railspectrum.sweep import SweepResult, SweepSettings, block_columns, run_sweep
 
 _CHROMIUM = ("chromium", "chromium-browser", "google-chrome")
@@ -127,11 +133,9 @@ def _field_z(drv: Any) -> list[list[float | None]]:
 
 
 def _expected_field(result: SweepResult, slew: float, column: str) -> np.ma.MaskedArray:
-    block = result.engine.evaluate([slew])
+    block = result.engine.evaluate([slew], load_kg=result.load_kg)
     cols = block_columns(result.engine, block)
-    pose = result.engine.pose
-    grid = cell_grid(pose.u["O6"], pose.v["O6"])
-    return grid.reduce_max(cols[column][0])
+    return explorer_cells(result).reduce_max(cols[column][0])
 
 
 def _as_masked(z: list[list[float | None]]) -> np.ma.MaskedArray:
@@ -163,8 +167,7 @@ def test_explorer_slider_changes_the_field(driver: Any, picture_run: PictureRun)
         np.testing.assert_array_equal(np.ma.getmaskarray(shown), np.ma.getmaskarray(expected))
         tol = data["quantities"][q]["scale"]
         np.testing.assert_allclose(shown.compressed(), expected.compressed(), rtol=0, atol=tol)
-        title = driver.execute_script(
-            "return document.getElementById('field').layout.title.text;")
+        title = driver.find_element(By.ID, "field-title").text
         assert title == f"{label} at φ2 = {slews[index]:g}°"
 
     check(start, 0)
@@ -182,8 +185,7 @@ def test_explorer_slider_changes_the_field(driver: Any, picture_run: PictureRun)
     # Another quantity: a wheel load.
     q = next(i for i, item in enumerate(QUANTITIES) if item[0] == "F11_kN")
     Select(driver.find_element(By.ID, "quantity")).select_by_value(str(q))
-    _wait(lambda: "O11" in driver.execute_script(
-        "return document.getElementById('field').layout.title.text;"))
+    _wait(lambda: "O11" in driver.find_element(By.ID, "field-title").text)
     check(moved, q)
     spectrum = driver.execute_script("return document.getElementById('spectrum').data[0].y;")
     np.testing.assert_allclose(spectrum, result.spectrum["F11_max_kN"].to_numpy())
@@ -211,7 +213,7 @@ def test_explorer_hover_reads_out_the_configuration(driver: Any,
     slew = result.summary["results"]["largest_wheel_load_kN"]["slew_deg"]
     cols = block_columns(result.engine, result.engine.evaluate([slew]))
     pose = result.engine.pose
-    grid = cell_grid(pose.u["O6"], pose.v["O6"])
+    grid = explorer_cells(result)
     in_cell = np.nonzero((grid.iy == r) & (grid.ix == c))[0]
     best = in_cell[int(np.argmax(cols["mt_kg"][0][in_cell]))]
     assert f"{pose.strokes_mm[0][best]:.0f}" in text
@@ -231,8 +233,7 @@ def test_explorer_hover_says_where_a_payload_is_permitted(driver: Any, tmp_path:
     slew_deg = explorer_data(result)["slews"][slew]
     cols = block_columns(result.engine, result.engine.evaluate(
         [slew_deg], load_kg=result.machine.tool.mass_kg + 3000.0))
-    pose = result.engine.pose
-    grid = cell_grid(pose.u["O6"], pose.v["O6"])
+    grid = explorer_cells(result)
     z = _as_masked(_field_z(driver))
     custom = driver.execute_script("return document.getElementById('field').data[0].customdata;")
     answers: dict[str, tuple[int, int]] = {}
@@ -269,46 +270,112 @@ def _decode(q: dict[str, Any]) -> np.ndarray:
 def test_explorer_data_round_trips_within_its_resolution(picture_run: PictureRun) -> None:
     result = picture_run.result
     data = explorer_data(result)
-    assert data["slews"] == data["slews_all"] == list(SMALL.slew_deg)
-    assert not data["thinned"]
-    block = result.engine.evaluate(data["slews"])
-    cols = block_columns(result.engine, block)
+    assert data["slews"] == list(SMALL.slew_deg)
+    grid = explorer_cells(result)
+    assert grid.cell_mm == cell_grid(result.engine.pose.u["O6"],
+                                     result.engine.pose.v["O6"]).cell_mm
+    cells = np.flatnonzero(grid.occupied().ravel())
+    assert data["cells"] == list(cells)
+    cols = block_columns(result.engine, result.engine.evaluate(data["slews"]))
     for q, (column, *_rest) in zip(data["quantities"], QUANTITIES, strict=True):
         assert q["column"] == column
-        expected = np.asarray(cols[column], dtype=float).ravel()
-        got = _decode(q)
-        assert got.shape == expected.shape
-        np.testing.assert_array_equal(np.isnan(got), ~np.isfinite(expected))
-        ok = np.isfinite(expected)
-        np.testing.assert_allclose(got[ok], expected[ok], rtol=0, atol=0.5 * q["scale"] + 1e-9)
+        got = _decode(q).reshape(len(data["slews"]), cells.size)
+        for k in range(len(data["slews"])):
+            expected = grid.reduce_max(cols[column][k]).ravel()[cells]
+            np.testing.assert_array_equal(np.isnan(got[k]), np.ma.getmaskarray(expected))
+            ok = ~np.ma.getmaskarray(expected)
+            np.testing.assert_allclose(got[k][ok], np.minimum(expected[ok], q["hi"]),
+                                       rtol=0, atol=0.5 * q["scale"] + 1e-9)
         assert q["spectrum_max"] == list(result.spectrum[f"{q['column'].split('_')[0]}_max_"
                                                           f"{q['unit']}"].to_numpy())
-    limits = np.frombuffer(base64.b64decode(data["limited_by"]), dtype=np.uint8)
-    np.testing.assert_array_equal(limits, np.asarray(cols["limited_by"]).ravel())
-    pose = result.engine.pose
-    grid = cell_grid(pose.u["O6"], pose.v["O6"])
-    assert data["cell"] == list(grid.iy * grid.shape[1] + grid.ix)
 
 
-def test_explorer_thins_large_sweeps(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
-                                     default_machine: Machine) -> None:
+def test_explorer_keeps_every_slew_angle_and_says_which_are_the_same_pose(
+        tmp_path: Path, default_machine: Machine) -> None:
     import railspectrum.render.explorer as explorer
 
-    result = run_sweep(default_machine, SweepSettings(
-        slew_deg=tuple(float(x) for x in range(0, 360, 10)), per_cylinder=5),
-        keep_positions=False)
-    monkeypatch.setattr(explorer, "MAX_CONFIGURATIONS", 5 * result.engine.size)
+    slews = tuple(float(x) for x in range(0, 361, 10))
+    result = run_sweep(default_machine, SweepSettings(slew_deg=slews, per_cylinder=5),
+                       keep_positions=False)
     data = explorer.explorer_data(result)
-    assert data["thinned"]
-    assert len(data["slews_all"]) == 36
-    wheel = result.summary["results"]["largest_wheel_load_kN"]["slew_deg"]
-    assert wheel in data["slews"]
-    assert 5 <= len(data["slews"]) <= 6
-    assert data["slews"][0] == 0.0 and data["slews"][-1] == 350.0
+    assert data["slews"] == list(slews)
+    assert data["same_pose"] == [None] * 36 + [0]
+    cells = len(data["cells"])
     for q in data["quantities"]:
-        assert len(base64.b64decode(q["data"])) == 2 * len(data["slews"]) * result.engine.size
+        assert len(base64.b64decode(q["data"])) == 2 * 37 * cells
     page = explorer.write_explorer(result, tmp_path).read_text(encoding="utf-8")
-    assert f"shows {len(data['slews'])} of the 36 slew angles" in page
+    assert "1 of the slew angles are a whole turn from an earlier one" in page
+
+
+def test_explorer_cells_grow_to_keep_the_page_small(default_machine: Machine) -> None:
+    slews = tuple(float(x) for x in range(0, 361, 1))
+    result = run_sweep(default_machine, SweepSettings(slew_deg=slews, per_cylinder=17),
+                       keep_positions=False)
+    grid = explorer_cells(result)
+    pose = result.engine.pose
+    assert grid.cell_mm > cell_grid(pose.u["O6"], pose.v["O6"]).cell_mm
+    from railspectrum.render.explorer import MAX_CELL_SLEWS
+
+    assert 361 * int(grid.occupied().sum()) <= MAX_CELL_SLEWS
+
+
+@pytest.mark.slow
+def test_explorer_of_the_readme_full_circle_is_small(tmp_path: Path,
+                                                     default_machine: Machine) -> None:
+    """README: ``run --slew 0:360:2 --positions 68921``: every angle, under 15 MB."""
+    slews = tuple(float(x) for x in range(0, 361, 2))
+    result = run_sweep(default_machine, SweepSettings(slew_deg=slews, per_cylinder=41),
+                       keep_positions=False)
+    page = write_explorer(result, tmp_path)
+    assert page.stat().st_size < 15_000_000
+    data = explorer_data(result)
+    assert data["slews"] == list(slews)
+
+
+@pytest.mark.slow
+def test_explorer_slider_visits_every_angle_of_a_full_circle(driver: Any, tmp_path: Path,
+                                                             default_machine: Machine) -> None:
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    slews = tuple(float(x) for x in range(0, 361, 2))
+    result = run_sweep(default_machine, SweepSettings(slew_deg=slews, per_cylinder=5),
+                       keep_positions=False)
+    page = write_explorer(result, tmp_path)
+    data = explorer_data(result)
+    tol = data["quantities"][0]["scale"]
+    grid = explorer_cells(result)
+    cols = block_columns(result.engine, result.engine.evaluate(list(slews)))
+    _open(driver, page)
+    _wait(lambda: driver.execute_script("return document.body.dataset.ready === '1';"))
+    slider = driver.find_element(By.ID, "slew")
+    slider.send_keys(Keys.HOME)
+    seen: list[list[list[float | None]]] = []
+    for k in range(len(slews)):
+        if k:
+            slider.send_keys(Keys.ARROW_RIGHT)
+        _wait(lambda k=k: driver.find_element(By.ID, "slew-value").text.startswith(
+            f"φ2 = {slews[k]:g}° ({k + 1} of {len(slews)})"))
+        z = _field_z(driver)
+        shown = _as_masked(z)
+        expected = grid.reduce_max(cols["mt_kg"][k])
+        np.testing.assert_array_equal(np.ma.getmaskarray(shown), np.ma.getmaskarray(expected))
+        np.testing.assert_allclose(shown.compressed(), expected.compressed(), rtol=0,
+                                   atol=tol)
+        seen.append(z)
+    assert "the same pose as 0°" in driver.find_element(By.ID, "slew-value").text
+    # The field changes from angle to angle (m_t is the same at some neighbouring angles,
+    # where the cylinders limit it everywhere).
+    assert sum(1 for a, b in itertools.pairwise(seen) if a != b) >= 100
+    assert _errors(driver) == []
+
+
+def test_explorer_titles_are_html_above_the_plots(small_result: SweepResult,
+                                                  tmp_path: Path) -> None:
+    """Plotly's toolbar sits at the plots' top right: the titles are not in the plots."""
+    text = write_explorer(small_result, tmp_path).read_text(encoding="utf-8")
+    assert '<h2 id="field-title"></h2><div id="field">' in text
+    assert "layout.title" not in text and "title: {text: q.label + \" at" not in text
 
 
 @pytest.mark.slow

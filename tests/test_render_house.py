@@ -106,8 +106,9 @@ def test_the_explorer_embeds_its_assets_and_has_one_plot_row(small_result: Sweep
     assert page.text["script"][-1] == "\n" + static_text("explorer.js")
     plots = [attrs for tag, attrs in page.tags if tag == "div" and attrs.get("class") == "plots"]
     assert len(plots) == 1
-    assert text.count('<div class="plots"><div id="field"></div>\n<div id="spectrum"></div>'
-                      "</div>\n") == 1
+    assert text.count('<div class="plots"><div class="plot"><h2 id="field-title"></h2>'
+                      '<div id="field"></div></div>\n<div class="plot"><h2 id="spectrum-title">'
+                      '</h2><div id="spectrum"></div></div></div>\n') == 1
     assert static_text("explorer.css").count(".plots {") == 1
 
 

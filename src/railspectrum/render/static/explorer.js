@@ -7,25 +7,36 @@
     for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
     return out;
   }
-  const P = D.positions, S = D.slews.length;
-  const Q = D.quantities.map(function (q) {
-    const raw = bytes(q.data);
+  function u16(enc) {
+    const raw = bytes(enc.data);
     const dv = new DataView(raw.buffer);
     const n = raw.length / 2;
     const v = new Float64Array(n);
     for (let i = 0; i < n; i++) {
       const k = dv.getUint16(2 * i, true);
-      v[i] = k === 65535 ? NaN : q.lo + k * q.scale;
+      v[i] = k === 65535 ? NaN : enc.lo + k * enc.scale;
     }
-    return Object.assign({}, q, {values: v});
+    return v;
+  }
+  function ints(b64, width) {
+    const raw = bytes(b64);
+    const dv = new DataView(raw.buffer);
+    const n = raw.length / width;
+    const v = new Uint32Array(n);
+    for (let i = 0; i < n; i++) {
+      v[i] = width === 2 ? dv.getUint16(width * i, true) : dv.getUint32(width * i, true);
+    }
+    return v;
+  }
+  const S = D.slews.length, C = D.cells.length;
+  const Q = D.quantities.map(function (q) {
+    return Object.assign({}, q, {values: u16(q), ranks: ints(q.rank, D.rank_bytes),
+                                 flags: bytes(q.flags), mts: q.mt === null ? null : u16(q.mt)});
   });
-  const limited = bytes(D.limited_by);
-  const permitted = D.permitted === null ? null : bytes(D.permitted);
-  const byColumn = {};
-  Q.forEach(function (q) { byColumn[q.column] = q; });
-  const wheelQ = D.wheel_columns.map(function (c) { return byColumn[c]; });
-  const mtQ = byColumn["mt_kg"];
-
+  const tipX = u16(D.tip[0]), tipY = u16(D.tip[1]);
+  const strokes = D.strokes.map(u16);
+  const wheelsAtMt = D.wheels_at_mt.map(u16);
+  const hasPayload = D.payload_kg !== null;
   const select = document.getElementById("quantity");
   Q.forEach(function (q, i) {
     const o = document.createElement("option");
@@ -55,41 +66,40 @@
 
   function fieldAt(qi, si) {
     const q = Q[qi];
-    const n = D.rows * D.cols;
-    const best = new Float64Array(n).fill(-Infinity);
-    const arg = new Int32Array(n).fill(-1);
-    const base = si * P;
-    for (let p = 0; p < P; p++) {
-      const v = q.values[base + p];
-      if (Number.isNaN(v)) continue;
-      const c = D.cell[p];
-      if (v > best[c]) { best[c] = v; arg[c] = p; }
-    }
     const z = [], custom = [];
     for (let r = 0; r < D.rows; r++) {
-      const zr = [], cr = [];
-      for (let c = 0; c < D.cols; c++) {
-        const k = r * D.cols + c, p = arg[k];
-        if (p < 0) { zr.push(null); cr.push(null); continue; }
-        zr.push(best[k]);
-        const i = base + p;
-        cr.push([D.x6[p], D.y6[p], D.strokes[0][p], D.strokes[1][p], D.strokes[2][p],
-                 fmt(mtQ.values[i], 0), D.limits[limited[i]],
-                 fmt(wheelQ[0].values[i], 1), fmt(wheelQ[1].values[i], 1),
-                 fmt(wheelQ[2].values[i], 1), fmt(wheelQ[3].values[i], 1),
-                 permitted === null ? "" : (permitted[i] ? "yes" : "no"),
-                 D.max_wheel_load_kN === null ? "" :
-                   (Math.max(wheelQ[0].values[i], wheelQ[1].values[i], wheelQ[2].values[i],
-                             wheelQ[3].values[i]) <= D.max_wheel_load_kN
-                    ? "within" : "EXCEEDED")]);
-      }
-      z.push(zr); custom.push(cr);
+      z.push(new Array(D.cols).fill(null));
+      custom.push(new Array(D.cols).fill(null));
+    }
+    for (let c = 0; c < C; c++) {
+      const i = si * C + c, v = q.values[i];
+      if (Number.isNaN(v)) continue;
+      const cell = D.cells[c], r = Math.floor(cell / D.cols), col = cell % D.cols;
+      const p = D.start[c] + q.ranks[i], f = q.flags[i];
+      const mt = q.mts === null ? v : q.mts[i];
+      const w = q.mts === null ? wheelsAtMt.map(function (a) { return fmt(a[i], 1); })
+        : ["", "", "", ""];
+      z[r][col] = v;
+      custom[r][col] = [tipX[p], tipY[p], strokes[0][p], strokes[1][p], strokes[2][p],
+                        fmt(mt, 0), D.limits[f & 15], w[0], w[1], w[2], w[3],
+                        hasPayload ? ((f & 16) ? "yes" : "no") : "",
+                        D.max_wheel_load_kN === null ? "" : ((f & 32) ? "within" : "EXCEEDED")];
     }
     return {z: z, customdata: custom};
   }
 
+  function slewText(si) {
+    const same = D.same_pose[si];
+    return "\u03c62 = " + D.slews[si] + "\u00b0 (" + (si + 1) + " of " + S + ")" +
+      (same === null ? "" : ", the same pose as " + D.slews[same] + "\u00b0");
+  }
+
   const fieldDiv = document.getElementById("field");
   const spectrumDiv = document.getElementById("spectrum");
+  const fieldTitle = document.getElementById("field-title");
+  const spectrumTitle = document.getElementById("spectrum-title");
+  // The titles are HTML above the plots, so plotly's toolbar (top right) covers none.
+  const CONFIG = {responsive: true, displaylogo: false};
 
   function drawField() {
     const qi = Number(select.value), si = Number(slider.value);
@@ -100,10 +110,10 @@
       "<b>cell maximum: %{z:." + q.digits + "f} " + q.unit + "</b><br>" +
       "tip X6 %{customdata[0]:.0f} mm, Y6 %{customdata[1]:.0f} mm<br>" +
       "strokes C3 %{customdata[2]:.0f}, C4 %{customdata[3]:.0f}, C5 %{customdata[4]:.0f} mm<br>" +
-      "m_t %{customdata[5]} kg, limited by %{customdata[6]}<br>" +
-      "wheel loads (kN): " + w[0] + " %{customdata[7]}, " + w[1] + " %{customdata[8]}, " +
-      w[2] + " %{customdata[9]}, " + w[3] + " %{customdata[10]}" +
-      (permitted === null ? "" : "<br>payload " + D.payload_kg + " kg permitted: " +
+      "m_t %{customdata[5]} kg, limited by %{customdata[6]}" +
+      (q.mt !== null ? "" : "<br>wheel loads (kN): " + w[0] + " %{customdata[7]}, " + w[1] +
+       " %{customdata[8]}, " + w[2] + " %{customdata[9]}, " + w[3] + " %{customdata[10]}") +
+      (!hasPayload ? "" : "<br>payload " + D.payload_kg + " kg permitted: " +
        "%{customdata[11]}") +
       (D.max_wheel_load_kN === null ? "" : "<br>wheel-load limit " + D.max_wheel_load_kN +
        " kN: %{customdata[12]}") + "<extra></extra>";
@@ -122,39 +132,39 @@
                  x: [D.x_centres[0] - D.cell_mm, D.x_centres[D.x_centres.length - 1] + D.cell_mm],
                  y: [0, 0], line: {color: "#8b4513", width: 2}, hoverinfo: "skip",
                  name: "support plane Y6 = 0"});
+    fieldTitle.textContent = q.label + " at \u03c62 = " + D.slews[si] + "\u00b0";
     const layout = {
-      title: {text: q.label + " at \u03c62 = " + D.slews[si] + "\u00b0"},
       xaxis: {title: {text: "X6, reach from the slew axis (mm)"}, constrain: "domain"},
       yaxis: {title: {text: "Y6, height above the support plane (mm)"},
               scaleanchor: "x", scaleratio: 1},
       legend: {orientation: "h", y: -0.12},
-      margin: {l: 70, r: 20, t: 50, b: 90},
+      margin: {l: 70, r: 20, t: 40, b: 90},
       uirevision: "field"
     };
-    Plotly.react(fieldDiv, traces, layout, {responsive: true, displaylogo: false});
-    slewLabel.textContent = "\u03c62 = " + D.slews[si] + "\u00b0 (" + (si + 1) + " of " + S + ")";
+    Plotly.react(fieldDiv, traces, layout, CONFIG);
+    slewLabel.textContent = slewText(si);
     drawMarker();
   }
 
   function drawSpectrum() {
     const q = Q[Number(select.value)];
     const traces = [
-      {type: "scatter", mode: "lines", x: D.slews_all, y: q.spectrum_max, name: "maximum",
+      {type: "scatter", mode: "lines", x: D.slews, y: q.spectrum_max, name: "maximum",
        line: {color: "#1f77b4", width: 2},
        hovertemplate: "max %{y:." + q.digits + "f} " + q.unit + "<extra></extra>"},
-      {type: "scatter", mode: "lines", x: D.slews_all, y: q.spectrum_min, name: "minimum",
+      {type: "scatter", mode: "lines", x: D.slews, y: q.spectrum_min, name: "minimum",
        line: {color: "#1f77b4", width: 2, dash: "dash"}, fill: "tonexty",
        fillcolor: "rgba(31,119,180,0.12)",
        hovertemplate: "min %{y:." + q.digits + "f} " + q.unit + "<extra></extra>"}
     ];
+    spectrumTitle.textContent = q.label + ": minimum and maximum over the working field";
     const layout = {
-      title: {text: q.label + ": minimum and maximum over the working field"},
       xaxis: {title: {text: "slew angle \u03c62 (\u00b0)"}},
       yaxis: {title: {text: q.label + " (" + q.unit + ")"}},
-      hovermode: "x unified", margin: {l: 70, r: 20, t: 50, b: 60},
+      hovermode: "x unified", margin: {l: 70, r: 20, t: 40, b: 60},
       legend: {orientation: "h", y: -0.2}
     };
-    Plotly.react(spectrumDiv, traces, layout, {responsive: true, displaylogo: false});
+    Plotly.react(spectrumDiv, traces, layout, CONFIG);
     drawMarker();
   }
 
