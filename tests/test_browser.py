@@ -307,16 +307,18 @@ def test_explorer_keeps_every_slew_angle_and_says_which_are_the_same_pose(
     assert "1 of the slew angles are a whole turn from an earlier one" in page
 
 
-def test_explorer_cells_grow_to_keep_the_page_small(default_machine: Machine) -> None:
+def test_explorer_cells_grow_to_keep_the_page_small(monkeypatch: pytest.MonkeyPatch,
+                                                    default_machine: Machine) -> None:
+    import railspectrum.render.explorer as explorer
+
+    monkeypatch.setattr(explorer, "MAX_CELL_SLEWS", 361 * 60)
     slews = tuple(float(x) for x in range(0, 361, 1))
     result = run_sweep(default_machine, SweepSettings(slew_deg=slews, per_cylinder=17),
                        keep_positions=False)
     grid = explorer_cells(result)
     pose = result.engine.pose
     assert grid.cell_mm > cell_grid(pose.u["O6"], pose.v["O6"]).cell_mm
-    from railspectrum.render.explorer import MAX_CELL_SLEWS
-
-    assert 361 * int(grid.occupied().sum()) <= MAX_CELL_SLEWS
+    assert 361 * int(grid.occupied().sum()) <= explorer.MAX_CELL_SLEWS
 
 
 @pytest.mark.slow

@@ -263,3 +263,42 @@ def test_wheel_load_limit_is_drawn_on_the_wheel_spectra(default_machine: Machine
         assert list(line.get_ydata()) == [130.0, 130.0]
     _, fig = figs["fig3a"]
     assert not [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "limit"]
+
+
+@pytest.mark.slow
+def test_no_empty_cell_inside_the_envelope_at_the_default_sweep(
+        default_machine: Machine) -> None:
+    """Issue 10, point 7: at the default sweep (46 × 17³) the fields of Figs. 4, 5 and 7
+    have no "not reached" cell inside the envelope (one cell from the outline)."""
+    from matplotlib.path import Path as PolyPath
+
+    from railspectrum.field import working_field_outline
+    from railspectrum.render.figures import figure_specs
+    from railspectrum.sweep import block_columns
+
+    result = run_sweep(default_machine, SweepSettings(
+        slew_deg=tuple(float(s) for s in range(0, 91, 2)), per_cylinder=17),
+        keep_positions=False)
+    pose = result.engine.pose
+    grid = cell_grid(pose.u["O6"], pose.v["O6"])
+    xc = 0.5 * (grid.x_edges[1:] + grid.x_edges[:-1])
+    yc = 0.5 * (grid.y_edges[1:] + grid.y_edges[:-1])
+    gx, gy = np.meshgrid(xc, yc)
+    centres = np.column_stack([gx.ravel(), gy.ravel()])
+    outline = working_field_outline(default_machine)
+    vertices = np.concatenate(outline)
+    inside = np.zeros(centres.shape[0], dtype=bool)
+    for line in outline:
+        inside |= PolyPath(line).contains_points(centres)
+    far = np.min(np.hypot(centres[:, None, 0] - vertices[None, :, 0],
+                          centres[:, None, 1] - vertices[None, :, 1]), axis=1) > grid.cell_mm
+    interior = (inside & far).reshape(grid.shape)
+    assert interior.sum() > 20
+    fields = [s for s in figure_specs(result) if s.kind == "field"]
+    assert {s.name[:4] for s in fields} >= {"fig4", "fig5", "fig7"}
+    for spec in fields:
+        assert spec.slew_deg is not None
+        cols = block_columns(result.engine, result.engine.evaluate([float(spec.slew_deg)]))
+        field = grid.reduce_max(cols[spec.columns[0]][0])
+        empty = np.ma.getmaskarray(field) & interior
+        assert not empty.any(), (spec.name, grid.cell_mm, np.argwhere(empty))

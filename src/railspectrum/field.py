@@ -32,6 +32,7 @@ __all__ = [
     "field_mask",
     "nominal_strokes",
     "outline_of_points",
+    "sampling_gaps",
     "slew_mask",
     "stroke_grid",
     "tip_limits_violated",
@@ -332,6 +333,21 @@ class CellGrid:
         return self.reduce_any(np.ones(self.ix.size, dtype=bool))
 
 
+def sampling_gaps(occupied: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """True for the empty cells whose four neighbours (left, right, below, above) are all
+    reached: gaps of the sampling grid, not the edge of the working field.
+
+    Parameters
+    ----------
+    occupied
+        True for the cells some position reaches, shape (rows, columns).
+    """
+    o = np.pad(np.asarray(occupied, dtype=bool), 1)
+    gaps = ~o[1:-1, 1:-1] & o[:-2, 1:-1] & o[2:, 1:-1] & o[1:-1, :-2] & o[1:-1, 2:]
+    out: NDArray[np.bool_] = gaps
+    return out
+
+
 def cell_grid(x6_mm: NDArray[Any], y6_mm: NDArray[Any], cell_mm: float | None = None
               ) -> CellGrid:
     """Cells over the tip points (X6, Y6).
@@ -343,7 +359,10 @@ def cell_grid(x6_mm: NDArray[Any], y6_mm: NDArray[Any], cell_mm: float | None = 
     cell_mm
         Side of a cell, mm. Default: the smallest of a list of round sizes (25 mm … 2 m)
         that is at least 2.2 times the mean spacing of the tip points (√(area / P) with the
-        area of the occupied bounding box), so that few cells inside the field are empty.
+        area of the occupied bounding box) and leaves no sampling gap: no empty cell whose
+        four neighbours are all reached (:func:`sampling_gaps`). The stroke grid maps
+        unevenly onto (X6, Y6), so a size from the mean spacing alone leaves empty cells
+        inside the envelope where the grid is sparse, and they would read as out of reach.
     """
     x = np.asarray(x6_mm, dtype=float)
     y = np.asarray(y6_mm, dtype=float)
@@ -354,7 +373,11 @@ def cell_grid(x6_mm: NDArray[Any], y6_mm: NDArray[Any], cell_mm: float | None = 
     if cell_mm is None:
         area = max(float(np.ptp(x)), 1.0) * max(float(np.ptp(y)), 1.0)
         spacing = math.sqrt(area / x.size)
-        cell_mm = next((c for c in _NICE_CELLS_MM if c >= 2.2 * spacing), _NICE_CELLS_MM[-1])
+        sizes = [c for c in _NICE_CELLS_MM if c >= 2.2 * spacing] or [_NICE_CELLS_MM[-1]]
+        for size in sizes:
+            if not sampling_gaps(cell_grid(x, y, size).occupied()).any():
+                break
+        cell_mm = size
     x0 = math.floor(float(x.min()) / cell_mm) * cell_mm
     y0 = math.floor(float(y.min()) / cell_mm) * cell_mm
     ix = np.floor((x - x0) / cell_mm).astype(np.intp)
