@@ -569,3 +569,91 @@ def test_no_command_shows_the_help(run_cli: RunCli) -> None:
     assert code in (ExitStatus.OK, ExitStatus.BAD_INPUT)  # by click's version
     assert "Commands:" in out + err and "--traceback" in out + err
     assert "railspectrum: error" not in err
+
+
+# --------------------------------------------------------------------------------------
+# Slew limits (issue 10, point 1)
+
+
+def test_readme_slew_limit_example_sweeps_the_range(run_cli: RunCli, tmp_path: Path) -> None:
+    """README: ``run --no-figures --max-height 4500 --slew-min -30 --slew-max 30``."""
+    out = tmp_path / "out"
+    code, stdout, err = run_cli(["run", "--out", str(out), "--no-figures", "--positions",
+                                 "343", "--max-height", "4500", "--slew-min", "-30",
+                                 "--slew-max", "30"])
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    sl = summary["settings"]["slew_deg"]
+    assert sl == {"start": -30.0, "stop": 30.0, "step": 2.0, "count": 31,
+                  "left_out_by_slew_range": 0}
+    rows = list(csv.DictReader((out / "spectrum.csv").open(encoding="utf-8")))
+    assert [float(r["slew_deg"]) for r in rows] == [float(x) for x in range(-30, 31, 2)]
+    assert "31 slew angles (-30° to 30° by 2°)" in " ".join(stdout.split())
+
+
+def test_one_sided_slew_limit_bounds_that_side(run_cli: RunCli, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code, stdout, err = run_cli(["run", "--out", str(out), "--no-figures", "--positions",
+                                 "125", "--slew-min", "40"])
+    assert code == 0, err
+    sl = json.loads((out / "summary.json").read_text(encoding="utf-8"))["settings"]["slew_deg"]
+    assert sl == {"start": 40.0, "stop": 90.0, "step": 2.0, "count": 26,
+                  "left_out_by_slew_range": 0}
+    assert "26 slew angles (40° to 90° by 2°)" in " ".join(stdout.split())
+    # With --slew, the limit leaves out the angles below it.
+    code, stdout, err = run_cli(["run", "--out", str(out), "--no-figures", "--positions",
+                                 "125", "--slew", "0:90:10", "--slew-max", "45"])
+    assert code == 0, err
+    sl = json.loads((out / "summary.json").read_text(encoding="utf-8"))["settings"]["slew_deg"]
+    assert sl == {"start": 0.0, "stop": 40.0, "step": 10.0, "count": 5,
+                  "left_out_by_slew_range": 5}
+
+
+def test_uneven_evaluated_slews_are_listed(run_cli: RunCli, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    code, stdout, err = run_cli(["run", "--out", str(out), "--no-figures", "--positions",
+                                 "125", "--slew", "0:360:30", "--slew-min", "-30",
+                                 "--slew-max", "30"])
+    assert code == 0, err
+    sl = json.loads((out / "summary.json").read_text(encoding="utf-8"))["settings"]["slew_deg"]
+    assert sl == {"start": 0.0, "stop": 360.0, "step": None, "count": 4,
+                  "left_out_by_slew_range": 9, "angles": [0.0, 30.0, 330.0, 360.0]}
+    assert "4 slew angles (0°, 30°, 330°, 360°)" in " ".join(stdout.split())
+
+
+# --------------------------------------------------------------------------------------
+# run refuses what check fails, and says how --positions was rounded (issue 10, 3 and 4)
+
+
+def test_run_refuses_a_machine_that_fails_check(tmp_path: Path, run_cli: RunCli) -> None:
+    path = tmp_path / "m.toml"
+    path.write_text(DEFAULT_TEXT.replace("bore_mm = 100 ", "bore_mm = 40 ", 1)
+                    .replace("rod_mm = 70 ", "rod_mm = 30 ", 1), encoding="utf-8")
+    _, _, check_err = run_cli(["check", str(path)])
+    out = tmp_path / "out"
+    code, _, err = run_cli(["run", str(path), "--out", str(out), "--no-figures",
+                                 "--positions", "125"])
+    assert code == ExitStatus.FAILED == 1
+    assert err == check_err
+    assert err.startswith("railspectrum: check failed: C3 (boom cylinders) cannot hold the "
+                          "empty chain in")
+    assert not out.exists()
+
+
+def test_run_says_how_positions_were_rounded(tmp_path: Path, run_cli: RunCli) -> None:
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "a"), "--no-figures",
+                            "--slew", "0", "--positions", "30"])
+    assert code == 0
+    assert err == "--positions 30: 3 strokes per cylinder (27 positions)\n"
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "b"), "--no-figures",
+                            "--slew", "0", "--positions", "27"])
+    assert code == 0 and err == ""
+
+
+def test_run_refuses_grids_below_three_strokes(tmp_path: Path, run_cli: RunCli) -> None:
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "a"), "--no-figures",
+                            "--positions", "7"])
+    assert code == ExitStatus.BAD_INPUT == 2
+    assert err == ("railspectrum: error: --positions 7: 2 strokes per cylinder (8 positions); "
+                   "at least 3 per cylinder are needed (--positions 27 or more)\n")
+    assert not (tmp_path / "a").exists()

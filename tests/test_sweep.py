@@ -107,9 +107,11 @@ def test_slew_mask(default_machine: Machine) -> None:
     # Compared on the circle: 330° is −30°, 350° is −10°.
     assert slew_mask(side, angles).tolist() == [False, True, True, True, False, False, True,
                                                 True]
-    # One end only: open on the other side, up to a full turn.
-    assert slew_mask(S.variant(default_machine, **{"working_field.slew_min_deg": 45.0}),
-                     angles).all()
+    # One end only (issue 10, point 1): it bounds that side.
+    assert slew_mask(S.variant(default_machine, **{"working_field.slew_min_deg": 0.0}),
+                     angles).tolist() == [False, False, True, True, True, True, True, True]
+    assert slew_mask(S.variant(default_machine, **{"working_field.slew_max_deg": 30.0}),
+                     angles).tolist() == [True, True, True, True, False, False, False, False]
 
 
 @pytest.mark.parametrize(("text", "expected"), [

@@ -105,18 +105,18 @@ def slew_mask(machine: Machine, slew_deg: NDArray[np.float64]) -> NDArray[np.boo
     """True for the slew angles inside ``[working_field]`` ``slew_min_deg``…``slew_max_deg``.
 
     Angles are compared on the circle: with the range −30°…30°, 350° is inside. A range
-    with only one end set is open on the other side (up to a full turn).
+    with only one end set bounds that side only: ``slew_min_deg = 40`` leaves out the
+    angles below 40° (compared as numbers, not on the circle).
     """
     wf = machine.working_field
     lo, hi = wf.slew_min_deg, wf.slew_max_deg
     angles = np.asarray(slew_deg, dtype=float)
     if lo is None and hi is None:
         return np.ones(angles.shape, dtype=bool)
-    if lo is None:
-        assert hi is not None
-        lo = hi - 360.0
-    elif hi is None:
-        hi = lo + 360.0
+    if lo is None or hi is None:
+        one: NDArray[np.bool_] = (angles >= lo - 1e-9 if lo is not None
+                                  else angles <= hi + 1e-9)  # type: ignore[operator]
+        return one
     if hi - lo >= 360.0:
         return np.ones(angles.shape, dtype=bool)
     inside: NDArray[np.bool_] = np.mod(angles - lo + 1e-9, 360.0) <= (hi - lo) + 2e-9

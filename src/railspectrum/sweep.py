@@ -31,7 +31,7 @@ from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import Machine
-from railspectrum.ranges import RangeSpec, parse_range
+from railspectrum.ranges import RangeSpec, common_step, parse_range
 from railspectrum.support import SUPPORT_MODELS, WHEELS, SupportModel
 
 __all__ = [
@@ -51,6 +51,7 @@ __all__ = [
     "run_sweep",
     "slew_mask",
     "slew_range",
+    "slews_of_range",
     "stroke_grid",
     "working_positions",
 ]
@@ -505,6 +506,40 @@ def run_sweep(
     return SweepResult(machine, settings, engine, grid, spectrum, summary, positions)
 
 
+def _slew_settings(asked: tuple[float, ...], slews: FloatArray) -> dict[str, Any]:
+    """``settings.slew_deg`` of the summary: the angles evaluated (after the slew range).
+
+    ``start``, ``stop``, ``step`` (0 for one angle, ``None`` when the angles are not evenly
+    spaced, and then ``angles`` lists them), ``count``, ``left_out_by_slew_range``.
+    """
+    done = [float(x) for x in slews] or [float(x) for x in asked]
+    step = common_step(done) if len(done) > 1 else 0.0
+    out: dict[str, Any] = {"start": done[0], "stop": done[-1], "step": step,
+                           "count": int(slews.size),
+                           "left_out_by_slew_range": len(asked) - int(slews.size)}
+    if step is None:
+        out["angles"] = done
+    return out
+
+
+def slews_of_range(lo: float | None, hi: float | None, step: float = 2.0,
+                   default: tuple[float, float] = (0.0, 90.0)) -> tuple[float, ...]:
+    """The slew angles that cover a slew range at ``step``, degrees, both ends included.
+
+    A missing end is the ``default`` range's; the last step is shorter where ``step`` does
+    not divide the range.
+    """
+    start = default[0] if lo is None else float(lo)
+    stop = default[1] if hi is None else float(hi)
+    if stop < start:
+        return (start,) if hi is None else (stop,)
+    n = math.floor((stop - start) / step + 1e-9)
+    angles = [round(start + k * step, SLEW_DECIMALS) for k in range(n + 1)]
+    if stop - angles[-1] > 1e-9:
+        angles.append(round(stop, SLEW_DECIMALS))
+    return tuple(angles)
+
+
 def _summary(machine: Machine, settings: SweepSettings, engine: Engine, grid: int,
              reducer: _Reducer, slews: FloatArray) -> dict[str, Any]:
     asked = settings.slew_deg
@@ -550,10 +585,7 @@ def _summary(machine: Machine, settings: SweepSettings, engine: Engine, grid: in
         "machine": {"name": machine.name, "file": machine.source_label,
                     "sha256": machine.sha256},
         "settings": {
-            "slew_deg": {"start": float(asked[0]), "stop": float(asked[-1]),
-                         "step": float(asked[1] - asked[0]) if len(asked) > 1 else 0.0,
-                         "count": int(slews.size),
-                         "left_out_by_slew_range": len(asked) - int(slews.size)},
+            "slew_deg": _slew_settings(asked, slews),
             "strokes_per_cylinder": settings.per_cylinder,
             "grid_positions": grid,
             "positions_in_working_field": engine.size,

@@ -13,10 +13,12 @@ from railspectrum.cli.common import (
     OUT_OPT,
     SUPPORT_OPT,
     console,
+    err_console,
     load,
     overrides_options,
 )
 from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, SLEW_RANGE
+from railspectrum.errors import CheckFailed, InputError
 from railspectrum.ranges import common_step
 
 __all__ = ["run"]
@@ -53,11 +55,27 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from railspectrum.check import check_machine
     from railspectrum.run import write_run
-    from railspectrum.sweep import SweepSettings, per_cylinder
+    from railspectrum.sweep import SweepSettings, slews_of_range
 
     m = load(machine, options)
-    settings = SweepSettings(tuple(float(s) for s in slews), per_cylinder(positions),
+    # A slew range (--slew-min/--slew-max or the machine file) without --slew: sweep that
+    # range at the default step.
+    wf = m.working_field
+    if click.get_current_context().get_parameter_source("slews") is \
+            click.core.ParameterSource.DEFAULT and \
+            (wf.slew_min_deg is not None or wf.slew_max_deg is not None):
+        slews = slews_of_range(wf.slew_min_deg, wf.slew_max_deg)
+    given = click.get_current_context().get_parameter_source("positions") is not \
+        click.core.ParameterSource.DEFAULT
+    n = _strokes_per_cylinder(positions, quiet or not given)
+    # A machine whose cylinders cannot hold the empty chain fails `check`: refused with
+    # check's own reasons (exit 1). An empty working field stays the sweep's error (exit 2).
+    report = check_machine(m)
+    if not all(c.holds_empty_chain for c in report.cylinders):
+        raise CheckFailed(m.source_label, report.problems)
+    settings = SweepSettings(tuple(float(s) for s in slews), n,
                              support, payload)  # type: ignore[arg-type]
     configurations = len(slews) * settings.per_cylinder ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
@@ -76,14 +94,42 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
         result, written = write_run(m, settings, out_dir, progress=progress,
                                     figures=not no_figures, field_slew_deg=field_slew)
     if not quiet:
-        _print_summary(result.summary, settings.slew_deg, out_dir, written)
+        evaluated = tuple(float(x) for x in result.spectrum["slew_deg"].to_pylist())
+        _print_summary(result.summary, evaluated, out_dir, written)
+
+
+#: The fewest strokes per cylinder a sweep may have.
+MIN_STROKES_PER_CYLINDER = 3
+
+
+def _strokes_per_cylinder(positions: int, quiet: bool) -> int:
+    """Strokes per cylinder for ``--positions``; says so on stderr when it rounds (unless
+    ``quiet``: ``--quiet``, or the default 5000).
+
+    Raises
+    ------
+    railspectrum.errors.InputError
+        Below :data:`MIN_STROKES_PER_CYLINDER` strokes per cylinder (exit 2).
+    """
+    from railspectrum.sweep import per_cylinder
+
+    n = per_cylinder(positions)
+    if n < MIN_STROKES_PER_CYLINDER:
+        low = MIN_STROKES_PER_CYLINDER
+        raise InputError(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
+                         f"positions); at least {low} per cylinder are needed (--positions "
+                         f"{low ** 3} or more)")
+    if n ** 3 != positions and not quiet:
+        err_console.print(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
+                          f"positions)", soft_wrap=True)
+    return n
 
 
 def _slew_text(summary_slew: dict[str, Any], angles: tuple[float, ...]) -> str:
     """The slew angles of a run in words: ``0° to 90° by 2°``, ``38°`` or ``0°, 10°, 90°``."""
     if summary_slew["count"] == 1:
         return f"{summary_slew['start']:g}°"
-    if common_step(angles) is not None:
+    if summary_slew["step"] is not None and common_step(angles) is not None:
         return (f"{summary_slew['start']:g}° to {summary_slew['stop']:g}° by "
                 f"{summary_slew['step']:g}°")
     return ", ".join(f"{a:g}°" for a in angles)
