@@ -363,9 +363,6 @@ def test_run_sweep_wants_a_machine() -> None:
     assert str(info.value) == "run_sweep: settings must be a SweepSettings, got dict"
 
 
-@pytest.mark.xfail(raises=AttributeError, strict=False,
-                   reason="needs require_machine(machine, 'evaluate_point') in "
-                          "engine.evaluate_point (engine.py is another change's)")
 def test_evaluate_point_wants_a_machine() -> None:
     with pytest.raises(InputError) as info:
         evaluate_point(None, 0.0, [1200, 1500, 2000])  # type: ignore[arg-type]

@@ -53,7 +53,7 @@ from railspectrum.field import field_mask
 from railspectrum.gravity import gravity_vector
 from railspectrum.hydraulics import JointStatics, boom_plane_gravity, joint_statics
 from railspectrum.kinematics import ArmPose, arm_pose, lump_masses, to_absolute
-from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
+from railspectrum.machine import CYLINDER_NAMES, Duty, Machine, require_machine
 from railspectrum.stability import EdgeStability, edge_stability
 from railspectrum.support import (
     WHEELS,
@@ -669,6 +669,7 @@ def evaluate_point(
         their cylinders' ranges, the payload is not a finite number ≥ 0, or ``gravity``,
         ``support`` or ``duty`` is bad (:class:`Engine`). One line, naming the argument.
     """
+    machine = require_machine(machine, "evaluate_point")
     if not math.isfinite(slew_deg):
         raise InputError(f"slew_deg: must be a finite angle in degrees, got {slew_deg:g}")
     c = np.asarray(strokes_mm, dtype=float)
