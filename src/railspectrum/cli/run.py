@@ -79,7 +79,7 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
         slews = slews_of_range(wf.slew_min_deg, wf.slew_max_deg)
     given = click.get_current_context().get_parameter_source("positions") is not \
         click.core.ParameterSource.DEFAULT
-    n = _strokes_per_cylinder(positions, quiet or not given)
+    n = _strokes_per_cylinder(positions)
     # A machine whose cylinders cannot hold the empty chain fails `check`: refused with
     # check's own reasons (exit 1). An empty working field stays the sweep's error (exit 2).
     report = check_machine(m)
@@ -96,6 +96,7 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
                  f"{'' if no_figures else ', with the pictures'})",
                  "give fewer --positions or slew angles (--slew)"
                  + ("" if no_figures else ", or --no-figures"))
+    _say_rounding(positions, n, quiet or not given)
     configurations = len(slews) * n ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
     # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
@@ -121,9 +122,8 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
 MIN_STROKES_PER_CYLINDER = 3
 
 
-def _strokes_per_cylinder(positions: int, quiet: bool) -> int:
-    """Strokes per cylinder for ``--positions``; says so on stderr when it rounds (unless
-    ``quiet``: ``--quiet``, or the default 5000).
+def _strokes_per_cylinder(positions: int) -> int:
+    """Strokes per cylinder for ``--positions`` (:func:`_say_rounding` says how it rounds).
 
     Raises
     ------
@@ -138,10 +138,16 @@ def _strokes_per_cylinder(positions: int, quiet: bool) -> int:
         raise InputError(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
                          f"positions); at least {low} per cylinder are needed (--positions "
                          f"{low ** 3} or more)")
+    return n
+
+
+def _say_rounding(positions: int, n: int, quiet: bool) -> None:
+    """One line on stderr when ``--positions`` rounds to ``n`` strokes per cylinder (unless
+    ``quiet``: ``--quiet``, or the default 5000). Said once the sweep is accepted, so that a
+    refused one ends in its one line."""
     if n ** 3 != positions and not quiet:
         err_console.print(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
                           f"positions)", soft_wrap=True)
-    return n
 
 
 def _count(n: int) -> str:
