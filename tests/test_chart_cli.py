@@ -30,7 +30,7 @@ def test_a_chart_per_duty(machine_file: Path, tmp_path: Path, run_cli: RunCli) -
     assert code == 0, err
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "chart-rail-lift-and-carry-axle-free.png", "chart-rail-static-axle-locked.png",
-        "chart.csv", "chart.png"]
+        "chart.csv", "chart.png", "manifest.json"]
     # Each duty's chart with its name, axle state and factors, and the track.
     for line in ("duty 'paper': axle locked, k_s 1.333, k_h 1.149; cant 150 mm, gradient 0 ‰",
                  "duty 'rail static, axle locked': axle locked, k_s 1.333, k_1 1.111, "
@@ -61,7 +61,7 @@ def test_one_duty(machine_file: Path, tmp_path: Path, run_cli: RunCli) -> None:
                               "--duty", duty])
     assert code == 0, err
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "chart-rail-lift-and-carry-axle-free.png", "chart.csv"]
+        "chart-rail-lift-and-carry-axle-free.png", "chart.csv", "manifest.json"]
     assert {r["duty"] for r in _rows(tmp_path)} == {duty}
     assert "duty 'paper'" not in out and f"duty {duty!r}: axle free" in out
     with Image.open(tmp_path / "chart-rail-lift-and-carry-axle-free.png") as img:

@@ -198,7 +198,7 @@ BAD_DUTIES = {
          "for the keys)"]),
     "a [duties] table": (
         '[duties]\nname = "a"\n', "",
-        ["m.toml: duties: must be [[duties]] tables (double brackets), got {'name': 'a'}"]),
+        ["m.toml: duties: must be [[duties]] tables (double brackets), got a table"]),
 }
 
 

@@ -289,7 +289,8 @@ def test_the_current_folder_is_not_replaced(tmp_path: Path, runs: dict[str, Tree
 # railspectrum chart: its own folder
 
 
-CHART = ["chart", "--heights", "0", "--radii", "3000", "--all-round-step", "45"]
+CHART = ["chart", "--heights", "0", "--radii", "3000", "--all-round-step", "45",
+         "--duty", "paper"]  # the default duty's chart.png only
 
 
 def test_chart_writes_its_own_folder(tmp_path: Path, runs: dict[str, Tree],

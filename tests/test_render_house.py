@@ -196,7 +196,8 @@ def test_ctrl_c_during_the_figures_is_quiet(method: str, tmp_path: Path) -> None
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 120
-        while not list(out.glob(".railspectrum-*/figures/*.png")):
+        # The new folder is built beside OUT (issue 9): .out.railspectrum-new-X/tree/.
+        while not list(tmp_path.glob(".out.railspectrum-new-*/tree/figures/*.png")):
             assert proc.poll() is None, proc.communicate()
             assert time.monotonic() < deadline, "the figures did not start"
             time.sleep(0.01)
@@ -208,9 +209,11 @@ def test_ctrl_c_during_the_figures_is_quiet(method: str, tmp_path: Path) -> None
             proc.wait()
     assert proc.returncode == 130, stderr
     # (The command line starts its message with an empty line, whatever it interrupts.)
-    assert stderr.decode().strip() == "railspectrum: error: interrupted; nothing was written"
+    assert stderr.decode().strip() == \
+        "railspectrum: error: interrupted (SIGINT); nothing was written"
     assert stdout == b""
-    assert [p for p in out.rglob("*")] == []
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == []  # no staging, no lock left
     deadline = time.monotonic() + 10
     while _living_in_group(proc.pid):
         assert time.monotonic() < deadline, f"left running: {_living_in_group(proc.pid)}"

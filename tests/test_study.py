@@ -210,6 +210,8 @@ def test_variables_that_leave_the_geometry_alone_leave_the_poses_alone(base: Mac
         for name, index in var.path:
             node = getattr(node, name) if index is None else getattr(node, name)[index - 1]
         value = node
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue  # names and lists (a duty's name, a sector's angles): not numbers
         changed = (1 if value == -1 else -1) if key.endswith("assembly") else \
             (value + 1 if var.kind == "int" else (value or 100.0) * 1.01)
         _set(raw, var.path, changed)
@@ -267,7 +269,8 @@ def test_impossible_variants_are_recorded_and_the_rest_run(tmp_path: Path,
      ['variables."cylinders[4].bore_mm": cylinders has 3 entries: count them from 1 to 3',
       'variables."platform.com_mm": platform.com_mm is a list: name one of its entries, as '
       "platform.com_mm[1]",
-      "variables.duty: this machine defines no duties"]),
+      "variables.duty: 'dig' is not one of paper, rail static, axle locked, rail "
+      "lift-and-carry, axle free"]),
     ('[sweep]\npositions = 0\n[design]\nkind = "grid"\nsamples = 3\n[variables]\n'
      '"track.cant_mm" = [0, 0]\n"support" = ["rigid"]\n',
      ["sweep.positions: must be a whole number ≥ 1, got 0",
