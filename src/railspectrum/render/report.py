@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 from railspectrum.machine import Duty, Machine
+from railspectrum.render.assets import static_text
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -207,30 +208,6 @@ def table1_rows(machine: Machine) -> list[Table1Row]:
 # HTML pieces
 
 _E = html.escape
-
-_CSS = """
-body { font-family: Georgia, "Times New Roman", serif; color: #1a1a1a; max-width: 60em;
-       margin: 2em auto; padding: 0 1.2em; line-height: 1.45; }
-h1 { font-size: 1.6em; margin-bottom: 0.2em; }
-h2 { font-size: 1.25em; margin-top: 2em; border-bottom: 1px solid #ccc; padding-bottom: 0.2em; }
-h3 { font-size: 1.05em; margin-top: 1.4em; }
-table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
-th, td { border: 1px solid #cfcfcf; padding: 0.25em 0.55em; text-align: left;
-         vertical-align: top; }
-th { background: #f1f1f1; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
-tr.estimated td { background: #fff6e0; }
-span.badge { font-size: 0.78em; background: #e8a33d; color: white; border-radius: 3px;
-             padding: 0 0.35em; margin-left: 0.3em; font-family: sans-serif; }
-code, .mono { font-family: "DejaVu Sans Mono", Consolas, monospace; font-size: 0.88em;
-              word-break: break-all; }
-figure { margin: 1.6em 0; }
-figure img { max-width: 100%; height: auto; border: 1px solid #e3e3e3; }
-figcaption { font-size: 0.92em; color: #333; margin-top: 0.4em; }
-.meta { color: #555; }
-table.chart td { text-align: right; font-variant-numeric: tabular-nums; }
-"""
-
 
 def _b64_png(data: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
@@ -671,7 +648,8 @@ def report_html(result: SweepResult, figures: Sequence[Path],
     body = "\n".join(sections)
     return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-            f"<title>railspectrum report: {_E(name)}</title>\n<style>{_CSS}</style>\n"
+            f"<title>railspectrum report: {_E(name)}</title>\n"
+            f"<style>\n{static_text('report.css')}</style>\n"
             f"</head>\n<body>\n{body}\n</body>\n</html>\n")
 
 
