@@ -243,7 +243,7 @@ def _fold_edge_pair(
     a positive tipping moment (k_s not yet applied), ``least_restoring`` the least
     restoring moment, ``edge`` (if given) the index of the minimising edge.
     """
-    restoring, overturning, ratio = scratch
+    restoring, overturning, _ = scratch
     for k in (first, first + 1):
         if k == first:
             np.subtract(beta[k], lever, out=restoring)
@@ -251,12 +251,7 @@ def _fold_edge_pair(
         else:
             np.add(beta[k], lever, out=restoring)
             np.subtract(gamma[k], load_lever, out=overturning)
-        np.minimum(least_restoring, restoring, out=least_restoring)
-        np.divide(restoring, overturning, out=ratio)
-        np.copyto(ratio, np.inf, where=overturning <= 0)
-        if edge is not None:
-            edge[ratio < mts] = k
-        np.minimum(mts, ratio, out=mts)
+        _fold_ratio(mts, least_restoring, edge, k, scratch)
 
 
 def _fold_edge(
@@ -275,9 +270,26 @@ def _fold_edge(
     For polygons without opposite edges (the triangle of a free axle); ``lever`` =
     alpha_k·U and ``load_lever`` = alpha_k·u_t of this edge.
     """
-    restoring, overturning, ratio = scratch
+    restoring, overturning, _ = scratch
     np.subtract(beta[k], lever, out=restoring)
     np.add(gamma[k], load_lever, out=overturning)
+    _fold_ratio(mts, least_restoring, edge, k, scratch)
+
+
+def _fold_ratio(
+    mts: FloatArray,
+    least_restoring: FloatArray,
+    edge: NDArray[np.int8] | None,
+    k: int,
+    scratch: tuple[FloatArray, FloatArray, FloatArray],
+) -> None:
+    """Fold edge ``k``'s restoring and overturning moments (in ``scratch``) into ``mts``.
+
+    The ratio restoring / overturning where the load lies beyond the edge (overturning > 0),
+    +inf elsewhere (eq. 21 at k_s = 1); the least restoring moment is kept for the empty
+    machine's tipping (:func:`_finish_limit`).
+    """
+    restoring, overturning, ratio = scratch
     np.minimum(least_restoring, restoring, out=least_restoring)
     np.divide(restoring, overturning, out=ratio)
     np.copyto(ratio, np.inf, where=overturning <= 0)
