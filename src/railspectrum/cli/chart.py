@@ -16,7 +16,6 @@ import numpy as np
 from rich.table import Table
 
 from railspectrum.chart import (
-    ALL_ROUND,
     DEFAULT_RADII_START_MM,
     DEFAULT_RADII_STEP_MM,
     ChartSector,
@@ -175,10 +174,7 @@ def _print_chart(m: Machine, ch: LiftChart) -> None:
 
 def sector_title(sector: ChartSector) -> str:
     """A sector's title in the terminal: ``"over the side (φ2 = 0°)"``, ``"all round"``,
-    ``"over the front end (φ2 = 80° to 100°)"``."""
-    if sector.key == ALL_ROUND:
-        return ALL_ROUND
-    if sector.span_deg is None:
-        return f"{sector.name} (φ2 = {sector.key}°)"
-    a, b = sector.span_deg
-    return f"{sector.name} (φ2 = {a:g}° to {b:g}°)"
+    ``"over the front end (φ2 = 80° to 100°)"`` (the chart's own heading, with φ2)."""
+    from railspectrum.render.chart import sector_heading
+
+    return sector_heading(sector, "φ2 = ")

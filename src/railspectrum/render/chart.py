@@ -146,15 +146,16 @@ def _legend(chart: LiftChart, quantity: Quantity) -> str:
             f"Height of the load point above the rails, radius from the slew axis.")
 
 
-def sector_heading(sector: ChartSector) -> str:
+def sector_heading(sector: ChartSector, angle: str = "") -> str:
     """A sector's heading in the chart's tables: ``"over the side (0°)"``, ``"all round"``,
-    ``"over the front end (80° to 100°)"``."""
+    ``"over the front end (80° to 100°)"``; ``angle`` goes before the angles (the terminal
+    writes ``"φ2 = "``)."""
     if sector.key == ALL_ROUND:
         return ALL_ROUND
     if sector.span_deg is None:
-        return f"{sector.name} ({sector.key}°)"
+        return f"{sector.name} ({angle}{sector.key}°)"
     a, b = sector.span_deg
-    return f"{sector.name} ({a:g}° to {b:g}°)"
+    return f"{sector.name} ({angle}{a:g}° to {b:g}°)"
 
 
 def chart_title(chart: LiftChart) -> str:
