@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 from railspectrum.io.files import (
     CHART_FOLDER,
     RUN_FOLDER,
+    TOOLS_FOLDER,
     FolderKind,
     OutputBusy,
     OutputError,
@@ -26,6 +27,7 @@ if TYPE_CHECKING:
     from railspectrum.io.tables import (
         format_number,
         json_text,
+        rows_csv_text,
         spectrum_csv_text,
         write_parquet_stream,
     )
@@ -33,6 +35,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CHART_FOLDER",
     "RUN_FOLDER",
+    "TOOLS_FOLDER",
     "FolderKind",
     "OutputBusy",
     "OutputError",
@@ -42,11 +45,13 @@ __all__ = [
     "format_bytes",
     "format_number",
     "json_text",
+    "rows_csv_text",
     "spectrum_csv_text",
     "write_parquet_stream",
 ]
 
-_TABLES = ("format_number", "json_text", "spectrum_csv_text", "write_parquet_stream")
+_TABLES = ("format_number", "json_text", "rows_csv_text", "spectrum_csv_text",
+           "write_parquet_stream")
 
 
 def __getattr__(name: str) -> Any:

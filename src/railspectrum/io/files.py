@@ -56,6 +56,7 @@ except ImportError:  # pragma: no cover - not POSIX: no locking
 __all__ = [
     "CHART_FOLDER",
     "RUN_FOLDER",
+    "TOOLS_FOLDER",
     "FolderKind",
     "OutputBusy",
     "OutputError",
@@ -227,6 +228,9 @@ class FolderKind:
     legacy_keys
         Keys whose presence in the manifest file's JSON marks a folder of the previous
         version (empty: the previous version is recognised by its file names alone).
+    tag
+        The manifest document's ``"kind"`` where folders of several kinds share a manifest
+        file name (``manifest.json``: ``"chart"``, ``"tools"``); ``None``: any.
     """
 
     what: str
@@ -235,6 +239,7 @@ class FolderKind:
     legacy_files: frozenset[str]
     legacy_dirs: dict[str, re.Pattern[str]] = field(default_factory=dict)
     legacy_keys: tuple[str, ...] = ()
+    tag: str | None = None
 
 
 #: A folder of ``railspectrum run``: ``summary.json`` holds the manifest.
@@ -247,8 +252,12 @@ RUN_FOLDER = FolderKind(
 )
 #: A folder of ``railspectrum chart``: ``manifest.json`` holds the manifest.
 CHART_FOLDER = FolderKind("chart", "railspectrum chart", "manifest.json",
-                          frozenset({"chart.csv", "chart.png"}))
-_KINDS = (RUN_FOLDER, CHART_FOLDER)
+                          frozenset({"chart.csv", "chart.png"}), tag="chart")
+#: A folder of ``railspectrum tools``: ``manifest.json`` (``"kind": "tools"``) holds the
+#: manifest. It had no previous version.
+TOOLS_FOLDER = FolderKind("tools", "railspectrum tools", "manifest.json", frozenset(),
+                          tag="tools")
+_KINDS = (RUN_FOLDER, CHART_FOLDER, TOOLS_FOLDER)
 #: Staging folders of the previous version, inside its output folder.
 _OLD_STAGING = re.compile(r"^\.railspectrum-[A-Za-z0-9_]{8}$")
 #: The largest manifest file read, bytes.
@@ -291,7 +300,7 @@ def _kind_of(folder: Path) -> tuple[FolderKind, set[str] | None] | None:
         if doc is None:
             continue
         files = _manifest_files(doc)
-        if files is not None and (kind is not CHART_FOLDER or doc.get("kind") == "chart"):
+        if files is not None and (kind.tag is None or doc.get("kind") == kind.tag):
             return kind, files
         if kind.legacy_keys and isinstance(doc, dict) and \
                 all(k in doc for k in kind.legacy_keys):

@@ -9,13 +9,15 @@ import csv
 import io
 import json
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-__all__ = ["format_number", "json_text", "spectrum_csv_text", "write_parquet_stream"]
+__all__ = ["format_number", "json_text", "rows_csv_text", "spectrum_csv_text",
+           "write_parquet_stream"]
 
 
 def format_number(x: Any) -> str:
@@ -36,6 +38,21 @@ def spectrum_csv_text(table: pa.Table) -> str:
     writer.writerow(table.column_names)
     for row in table.to_pylist():
         writer.writerow([format_number(row[c]) for c in table.column_names])
+    return buf.getvalue()
+
+
+def rows_csv_text(columns: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> str:
+    """CSV text of ``rows`` (mappings column → value): a header line, then one line per row.
+
+    Text is written as it is (quoted where CSV needs it), numbers by :func:`format_number`,
+    ``None`` and NaN empty.
+    """
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([row[c] if isinstance(row[c], str) else format_number(row[c])
+                         for c in columns])
     return buf.getvalue()
 
 

@@ -1,0 +1,1 @@
+"""Built-in tool catalogues (TOML; ``railspectrum tools --example``)."""
