@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from railspectrum.io import (
     RUN_FOLDER,
@@ -33,7 +34,13 @@ from railspectrum.sweep import (
     run_sweep,
 )
 
-__all__ = ["write_run"]
+if TYPE_CHECKING:
+    from railspectrum.tools import Catalogue, ToolResult
+
+__all__ = ["TOOL_FILES_BYTES", "write_run"]
+
+#: The disk space of one tool's files in a run (its row, its figure's PNG and SVG), bytes.
+TOOL_FILES_BYTES = 2 << 20
 
 
 def write_run(
@@ -44,6 +51,7 @@ def write_run(
     *,
     figures: bool = True,
     field_slew_deg: float | None = None,
+    tools: Catalogue | None = None,
 ) -> tuple[SweepResult, list[Path]]:
     """Run a sweep and write its files into ``out_dir``; what ``railspectrum run`` does.
 
@@ -62,6 +70,12 @@ def write_run(
     ``result.summary`` with a ``"manifest"``: ``{"files": {NAME: SHA256, ...}}`` for every
     other file of the folder.
 
+    With ``tools`` (a tool catalogue, :mod:`railspectrum.tools`) the folder also gets
+    ``tools.csv`` (each tool evaluated with the sweep's settings, its rated payload in
+    place of ``settings.payload_kg``) and, with ``figures``, ``figures/tool-NN-SLUG.png``
+    and ``.svg`` (:mod:`railspectrum.render.tools`) and a Tools section in the report.
+    Without it, the folder's bytes are those of a run without tools.
+
     Returns
     -------
     (SweepResult, list of Path)
@@ -75,15 +89,23 @@ def write_run(
     railspectrum.io.OutputBusy
         If another railspectrum process is writing ``out_dir``.
     """
-    with StagedOutput(out_dir, kind=RUN_FOLDER,
-                      needed_bytes=run_output_bytes(settings, figures=figures)) as stage:
+    needed = run_output_bytes(settings, figures=figures) + (
+        0 if tools is None else TOOL_FILES_BYTES * len(tools.tools))
+    with StagedOutput(out_dir, kind=RUN_FOLDER, needed_bytes=needed) as stage:
         with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA) as write:
             result = run_sweep(machine, settings, keep_positions=False, on_table=write,
                                progress=progress)
         stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),
                                               encoding="utf-8")
+        tool_results = None
+        if tools is not None:
+            from railspectrum.render.tools import tools_csv_text
+            from railspectrum.tools import evaluate_tools
+
+            tool_results = evaluate_tools(machine, tools, settings)
+            stage.path("tools.csv").write_text(tools_csv_text(tool_results), encoding="utf-8")
         if figures:
-            _write_pictures(result, stage.stage, field_slew_deg)
+            _write_pictures(result, stage.stage, field_slew_deg, tool_results)
         stage.path("summary.json").write_text(
             json_text({**result.summary, "manifest": {"files": stage.manifest()}}),
             encoding="utf-8")
@@ -91,12 +113,15 @@ def write_run(
     return result, written
 
 
-def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None) -> None:
+def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None,
+                    tool_results: list[ToolResult] | None = None) -> None:
     """Figures, chart table, report and explorer of a sweep, into ``folder``.
 
     ``chart.csv`` holds the chart of every duty of the machine; the report shows them all
     and compares the duties: the sweep is repeated, without its positions, for each duty
-    other than its own. Both happen while the figures render.
+    other than its own. Both happen while the figures render. With ``tool_results`` the
+    tools' figures are drawn too (in this process, while the paper's figures render) and
+    the report gains its Tools section.
     """
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
@@ -122,6 +147,13 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
             level = run_sweep(flat, result.settings, keep_positions=False).summary
         write_explorer(result, folder)
         drawing = drawing_html(result)
+        tool_section = None
+        if tool_results is not None:
+            from railspectrum.render.report import tools_html
+            from railspectrum.render.tools import write_tool_figures
+
+            tool_files = write_tool_figures(tool_results, folder / "figures")
+            tool_section = tools_html([r.row() for r in tool_results], tool_files)
     fragment = charts_html([(chart.duty, chart_html(chart)) for chart in charts])
     write_report(result, folder, figures.files, chart_fragment=fragment,
-                 level_summary=level, drawing=drawing, duties=headlines)
+                 level_summary=level, drawing=drawing, duties=headlines, tools=tool_section)

@@ -35,6 +35,7 @@ This is a computing module: it imports the machine and the sweep, nothing of ``i
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import stat
@@ -79,6 +80,7 @@ __all__ = [
     "load_catalogue",
     "parse_catalogue",
     "tool_machine",
+    "validate_catalogue",
 ]
 
 #: The columns of ``tools.csv``, in order (README, "Outputs of railspectrum tools").
@@ -128,6 +130,8 @@ class Catalogue(BaseModel):
     tools: Annotated[list[CatalogueTool], Len(1, MAX_TOOLS)]
     source_label: str = Field(default="<memory>", exclude=True)
     """The file the catalogue was read from, for messages (not a key of the file)."""
+    sha256: str = Field(default="", exclude=True)
+    """The sha256 of the file's bytes (hex; not a key of the file)."""
 
 
 def _catalogue_problem(err: Any) -> tuple[str, str]:
@@ -176,7 +180,7 @@ def _value_problems(catalogue: Catalogue) -> list[tuple[str, str]]:
     return problems
 
 
-def validate_catalogue(raw: Any, source: str = "<memory>") -> Catalogue:
+def validate_catalogue(raw: Any, source: str = "<memory>", sha256: str = "") -> Catalogue:
     """Validate a catalogue given as the dictionary its TOML file gives.
 
     Raises
@@ -188,9 +192,10 @@ def validate_catalogue(raw: Any, source: str = "<memory>") -> Catalogue:
     if not isinstance(raw, dict):
         raise InputError(f"validate_catalogue: raw must be a dict (the tables of a catalogue "
                          f"file), got {type(raw).__name__}")
-    if "source_label" in raw:
-        raise MachineFileError(source, (("source_label", "unknown key (a catalogue's keys: "
-                                                         "tools)"),))
+    for hidden in ("source_label", "sha256"):
+        if hidden in raw:
+            raise MachineFileError(source, ((hidden, "unknown key (a catalogue's keys: "
+                                                     "tools)"),))
     try:
         catalogue = Catalogue.model_validate(raw)
     except ValidationError as exc:
@@ -198,7 +203,7 @@ def validate_catalogue(raw: Any, source: str = "<memory>") -> Catalogue:
     problems = _value_problems(catalogue)
     if problems:
         raise _problems(source, problems)
-    return catalogue.model_copy(update={"source_label": source})
+    return catalogue.model_copy(update={"source_label": source, "sha256": sha256})
 
 
 def parse_catalogue(data: bytes, source: str = "<memory>") -> Catalogue:
@@ -238,7 +243,7 @@ def parse_catalogue(data: bytes, source: str = "<memory>") -> Catalogue:
         raise MachineFileError(source, (("", "is nested too deeply (a catalogue is "
                                              "[[tools]] tables of numbers and a name)"),)) \
             from None
-    return validate_catalogue(raw, source)
+    return validate_catalogue(raw, source, hashlib.sha256(data).hexdigest())
 
 
 def _too_big(size: int | None) -> str:

@@ -20,7 +20,7 @@ from typing import Any, TypeVar
 import click
 from rich.console import Console
 
-from railspectrum.cli.params import BYTE_SIZE, NUMBER, OutPath
+from railspectrum.cli.params import BYTE_SIZE, NUMBER, SLEW_RANGE, OutPath
 from railspectrum.errors import InputError, MachineFileError
 from railspectrum.io.files import format_bytes
 from railspectrum.machine import CYLINDER_NAMES, Machine, load_machine, with_overrides
@@ -33,6 +33,9 @@ __all__ = [
     "MAX_MEMORY_OPT",
     "OUT_OPT",
     "OVERRIDES",
+    "POSITIONS_OPT",
+    "QUIET_OPT",
+    "SLEW_OPT",
     "SUPPORT_OPT",
     "check_duty",
     "check_memory",
@@ -228,3 +231,10 @@ DUTY_OPT = click.option(
     "--duty", default=None, metavar="NAME",
     help="The duty to rate for (a [[duties]] name of the machine file; `railspectrum check` "
          "lists them).  [default: the machine's first]")
+SLEW_OPT = click.option(
+    "--slew", "slews", type=SLEW_RANGE, default="0:90:2", show_default=True,
+    help="Slew angles, degrees: START:STOP:STEP (inclusive), A,B,C or one angle.")
+POSITIONS_OPT = click.option(
+    "--positions", default=5000, show_default=True, type=click.IntRange(min=1),
+    help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
+QUIET_OPT = click.option("--quiet", is_flag=True, help="Print nothing but errors.")

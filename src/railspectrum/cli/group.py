@@ -17,6 +17,7 @@ from railspectrum.cli import check as _check
 from railspectrum.cli import point as _point
 from railspectrum.cli import run as _run
 from railspectrum.cli import study as _study
+from railspectrum.cli import tools as _tools
 from railspectrum.cli.signals import Interrupted, interrupted_line
 from railspectrum.errors import CheckFailed, ExitStatus, InputError, MachineFileError
 from railspectrum.io.files import OutputBusy, OutputRefused
@@ -54,7 +55,7 @@ def cli() -> None:
 
 
 for _command in (_check.machines, _run.run, _point.point, _chart.chart, _point.draw,
-                 _check.check, _study.study):
+                 _check.check, _study.study, _tools.tools):
     cli.add_command(_command)
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 from rich.table import Table
@@ -13,6 +13,9 @@ from railspectrum.cli.common import (
     MACHINE_ARG,
     MAX_MEMORY_OPT,
     OUT_OPT,
+    POSITIONS_OPT,
+    QUIET_OPT,
+    SLEW_OPT,
     SUPPORT_OPT,
     check_duty,
     check_memory,
@@ -21,11 +24,16 @@ from railspectrum.cli.common import (
     load,
     overrides_options,
 )
-from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, SLEW_RANGE
+from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG
 from railspectrum.errors import CheckFailed, InputError
 from railspectrum.ranges import common_step
 
-__all__ = ["run"]
+if TYPE_CHECKING:
+    from railspectrum.machine import Machine
+    from railspectrum.sweep import SweepSettings
+    from railspectrum.tools import Catalogue
+
+__all__ = ["load_catalogue", "run", "sweep_settings"]
 
 #: Sweeps of more configurations than this show a progress bar (on a terminal).
 PROGRESS_CONFIGURATIONS = 1_000_000
@@ -34,10 +42,8 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @click.command()
 @MACHINE_ARG
 @OUT_OPT
-@click.option("--slew", "slews", type=SLEW_RANGE, default="0:90:2", show_default=True,
-              help="Slew angles, degrees: START:STOP:STEP (inclusive), A,B,C or one angle.")
-@click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
-              help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
+@SLEW_OPT
+@POSITIONS_OPT
 @SUPPORT_OPT
 @DUTY_OPT
 @click.option("--payload", type=PAYLOAD_KG, default=None,
@@ -49,11 +55,16 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @click.option("--field-slew", type=ANGLE_DEG, default=None,
               help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
                    "wheel load occurs).")
-@click.option("--quiet", is_flag=True, help="Print nothing but errors.")
+@click.option("--tools", "tools", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, metavar="CATALOGUE",
+              help="Also evaluate the tools of this catalogue (TOML, see `railspectrum tools "
+                   "--example`): tools.csv, a figure per tool and a Tools section in the "
+                   "report.")
+@QUIET_OPT
 @MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
         duty: str | None, payload: float | None, no_figures: bool, field_slew: float | None,
-        quiet: bool, max_memory: int | None, **options: Any) -> None:
+        tools: Path | None, quiet: bool, max_memory: int | None, **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
     Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
@@ -63,41 +74,16 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from railspectrum.check import check_machine
     from railspectrum.run import write_run
-    from railspectrum.sweep import SweepSettings, slews_of_range, sweep_memory_bytes
 
     m = load(machine, options)
     # The duty asked for first, so that the pictures (chart, drawing) rate for it too.
     m = m.with_default_duty(check_duty(duty, m))
-    # A slew range (--slew-min/--slew-max or the machine file) without --slew: sweep that
-    # range at the default step.
-    wf = m.working_field
-    if click.get_current_context().get_parameter_source("slews") is \
-            click.core.ParameterSource.DEFAULT and \
-            (wf.slew_min_deg is not None or wf.slew_max_deg is not None):
-        slews = slews_of_range(wf.slew_min_deg, wf.slew_max_deg)
-    given = click.get_current_context().get_parameter_source("positions") is not \
-        click.core.ParameterSource.DEFAULT
-    n = _strokes_per_cylinder(positions)
-    # A machine whose cylinders cannot hold the empty chain fails `check`: refused with
-    # check's own reasons (exit 1). An empty working field stays the sweep's error (exit 2).
-    report = check_machine(m)
-    if not all(c.holds_empty_chain for c in report.cylinders):
-        raise CheckFailed(m.source_label, report.problems)
-    settings = SweepSettings(tuple(float(s) for s in slews), n,
-                             support, payload, duty)  # type: ignore[arg-type]
-    level = bool(m.track.cant_mm or m.track.gradient_permille)
-    needed = sweep_memory_bytes(len(slews), n, figures=not no_figures,
-                                level_sweep=level and not no_figures)
-    check_memory(needed, max_memory,
-                 f"this sweep ({len(slews)} slew angle{'s' if len(slews) > 1 else ''} × "
-                 f"{_count(n**3)} grid positions, {_count(n)} strokes per cylinder"
-                 f"{'' if no_figures else ', with the pictures'})",
-                 "give fewer --positions or slew angles (--slew)"
-                 + ("" if no_figures else ", or --no-figures"))
-    _say_rounding(positions, n, quiet or not given)
-    configurations = len(slews) * n ** 3
+    catalogue = None if tools is None else load_catalogue(tools)
+    settings = sweep_settings(m, slews, positions, support, payload, duty,
+                              figures=not no_figures, quiet=quiet, max_memory=max_memory,
+                              level_sweep=True)
+    configurations = len(settings.slew_deg) * settings.per_cylinder ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
     # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
     # processes while the bar is open, and a fork must not copy a thread holding the
@@ -112,10 +98,67 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
             bar.refresh()
 
         result, written = write_run(m, settings, out_dir, progress=progress,
-                                    figures=not no_figures, field_slew_deg=field_slew)
+                                    figures=not no_figures, field_slew_deg=field_slew,
+                                    tools=catalogue)
     if not quiet:
         evaluated = tuple(float(x) for x in result.spectrum["slew_deg"].to_pylist())
         _print_summary(result.summary, evaluated, out_dir, written)
+
+
+def sweep_settings(m: Machine, slews: Any, positions: int, support: str,
+                   payload: float | None, duty: str | None, *, figures: bool, quiet: bool,
+                   max_memory: int | None, level_sweep: bool) -> SweepSettings:
+    """The sweep of ``run`` (and ``tools``) from the options, checked before any work.
+
+    A slew range (``--slew-min``/``--slew-max`` or the machine file) without ``--slew``:
+    that range at the default step. ``--positions`` to strokes per cylinder (at least
+    :data:`MIN_STROKES_PER_CYLINDER`). A machine whose cylinders cannot hold the empty
+    chain fails ``check`` and is refused with check's reasons (exit 1); an empty working
+    field stays the sweep's error (exit 2). Work estimated beyond the memory limit is
+    refused. The ``--positions`` rounding line is said last, once the sweep is accepted.
+    ``level_sweep``: the pictures of a run on cant or a gradient sweep level track too.
+
+    Raises
+    ------
+    railspectrum.errors.CheckFailed
+        For a machine that fails ``check`` that way.
+    railspectrum.errors.InputError
+        Too few strokes per cylinder, too much memory.
+    """
+    from railspectrum.check import check_machine
+    from railspectrum.sweep import SweepSettings, slews_of_range, sweep_memory_bytes
+
+    ctx = click.get_current_context()
+    wf = m.working_field
+    if ctx.get_parameter_source("slews") is click.core.ParameterSource.DEFAULT and \
+            (wf.slew_min_deg is not None or wf.slew_max_deg is not None):
+        slews = slews_of_range(wf.slew_min_deg, wf.slew_max_deg)
+    given = ctx.get_parameter_source("positions") is not click.core.ParameterSource.DEFAULT
+    n = _strokes_per_cylinder(positions)
+    report = check_machine(m)
+    if not all(c.holds_empty_chain for c in report.cylinders):
+        raise CheckFailed(m.source_label, report.problems)
+    settings = SweepSettings(tuple(float(s) for s in slews), n,
+                             support, payload, duty)  # type: ignore[arg-type]
+    level = bool(m.track.cant_mm or m.track.gradient_permille) and level_sweep
+    needed = sweep_memory_bytes(len(slews), n, figures=figures,
+                                level_sweep=level and figures)
+    check_memory(needed, max_memory,
+                 f"this sweep ({len(slews)} slew angle{'s' if len(slews) > 1 else ''} × "
+                 f"{_count(n**3)} grid positions, {_count(n)} strokes per cylinder"
+                 f"{', with the pictures' if figures else ''})",
+                 "give fewer --positions or slew angles (--slew)"
+                 + (", or --no-figures" if figures else ""))
+    _say_rounding(positions, n, quiet or not given)
+    return settings
+
+
+def load_catalogue(path: Path) -> Catalogue:
+    """The tool catalogue at ``path`` (:func:`railspectrum.tools.load_catalogue`), read
+    before any sweep so that a bad one ends at once."""
+    from railspectrum.tools import load_catalogue as read
+
+    return read(path)
 
 
 #: The fewest strokes per cylinder a sweep may have.

@@ -18,7 +18,9 @@ mailed, archived and opened offline:
 5. the lift-capacity chart of every duty (:func:`charts_html`), or any long-form table with
    columns ``slew``, ``height_mm``, ``radius_mm`` and ``payload_kg``, shown as one grid
    per slew angle (other tables as they are);
-6. the model's assumptions and the errata of the paper it corrects.
+6. with a tool catalogue (``run --tools``), the Tools section (:func:`tools_html`): the
+   tools sorted by their permitted share, and each tool's permitted zone;
+7. the model's assumptions and the errata of the paper it corrects.
 
 All text from the machine file, the summary and the chart is escaped.
 """
@@ -51,6 +53,7 @@ __all__ = [
     "duties_html",
     "report_html",
     "table1_rows",
+    "tools_html",
     "write_report",
 ]
 
@@ -442,6 +445,37 @@ def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str
             f'<table class="duties">{head}{"".join(body)}</table>')
 
 
+def tools_html(rows: Sequence[dict[str, Any]], figures: Sequence[Path] = ()) -> str:
+    """The report's Tools section: the rows of ``tools.csv`` (:mod:`railspectrum.tools`) as
+    a table sorted by ``permitted_share``, the largest first (equal shares in the
+    catalogue's order), then each tool's figure with its caption. All text is escaped."""
+    head = ("<tr><th>tool</th><th>mass</th><th>load offset</th><th>rated payload</th>"
+            "<th>permitted share</th><th>least share at one slew angle</th>"
+            "<th>largest payload everywhere</th><th>largest wheel load</th><th>verdict</th>"
+            "</tr>")
+    body = []
+    for row in sorted(rows, key=lambda r: -float(r["permitted_share"])):
+        cells = [str(row["tool"]), f"{_fixed(row['mass_kg'], 0)} kg",
+                 f"{_fixed(row['load_offset_mm'], 0)} mm",
+                 f"{_fixed(row['rated_payload_kg'], 0)} kg",
+                 f"{100.0 * float(row['permitted_share']):.1f} %",
+                 f"{100.0 * float(row['permitted_share_min_slew']):.1f} % at φ2 = "
+                 f"{_fmt(row['permitted_share_min_slew_deg'])}°",
+                 "—" if row["largest_payload_everywhere_kg"] is None else
+                 f"{_fixed(row['largest_payload_everywhere_kg'], 0)} kg",
+                 "—" if row["largest_wheel_load_kN"] is None else
+                 f"{_fixed(row['largest_wheel_load_kN'], 1)} kN", str(row["verdict"])]
+        body.append("<tr>" + "".join(f"<td>{_E(c)}</td>" for c in cells) + "</tr>")
+    shown = _figures(figures) if figures else ""
+    return ("<p>Each tool of the catalogue in place of the machine file's [tool] (its mass "
+            "and load offset), carrying its rated payload, over the same sweep: a position "
+            "permits it where tool mass + rated payload ≤ m_t (as <code>--payload</code>). "
+            "The permitted share counts every configuration once; the largest payload "
+            "everywhere is the least m_t less the tool's mass; the largest wheel load is "
+            "with the rated payload, where it is permitted (<code>tools.csv</code>).</p>"
+            f'<table class="duties">{head}{"".join(body)}</table>{shown}')
+
+
 def charts_html(fragments: Sequence[tuple[Duty, str]]) -> str:
     """The charts of the duties (:func:`railspectrum.render.chart.chart_html` each), one
     after the other under the duty's name, axle and factors."""
@@ -598,7 +632,8 @@ def report_html(result: SweepResult, figures: Sequence[Path],
                 chart_fragment: str | None = None, chart_png: Path | None = None,
                 level_summary: dict[str, Any] | None = None,
                 drawing: str | None = None,
-                duties: Sequence[DutyHeadline] | None = None) -> str:
+                duties: Sequence[DutyHeadline] | None = None,
+                tools: str | None = None) -> str:
     """The text of ``report.html`` (see :func:`write_report`)."""
     summary = result.summary
     mach = summary.get("machine", {})
@@ -644,6 +679,8 @@ def report_html(result: SweepResult, figures: Sequence[Path],
                             f'alt="lift-capacity chart"><figcaption>The chart as a table and '
                             f"as capacity curves against the radius (chart.png).</figcaption>"
                             f"</figure>")
+    if tools is not None:
+        sections += ["<h2>Tools</h2>", tools]
     sections += ["<h2>Assumptions and errata</h2>", _assumptions()]
     body = "\n".join(sections)
     return (f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
@@ -658,7 +695,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
                  chart_png: Path | None = None,
                  level_summary: dict[str, Any] | None = None,
                  drawing: str | None = None,
-                 duties: Sequence[DutyHeadline] | None = None) -> Path:
+                 duties: Sequence[DutyHeadline] | None = None,
+                 tools: str | None = None) -> Path:
     """Write ``out_dir/report.html``, one self-contained page documenting the sweep.
 
     Parameters
@@ -687,6 +725,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
     duties
         The headline of the sweep rated for each duty of the machine (:class:`DutyHeadline`),
         for the duties table, or None.
+    tools
+        The Tools section's HTML (:func:`tools_html`), or None for none.
 
     Returns
     -------
@@ -697,7 +737,7 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
 
     text = report_html(result, figures, chart, chart_fragment=chart_fragment,
                        chart_png=chart_png, level_summary=level_summary, drawing=drawing,
-                       duties=duties)
+                       duties=duties, tools=tools)
     target = Path(out_dir) / "report.html"
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
