@@ -97,3 +97,8 @@ def test_the_graph_is_read() -> None:
     assert "railspectrum.engine" in graph["railspectrum.sweep"]
     assert "railspectrum.render.figures" in graph["railspectrum.run"]  # inside a function
     assert "railspectrum.io.files" in graph["railspectrum.io"]
+    # The tools (issue 13): computing beside the sweep, drawn by render, run by run and cli.
+    assert _layer("railspectrum.tools") == "compute"
+    assert "railspectrum.sweep" in graph["railspectrum.tools"]
+    assert "railspectrum.tools" in graph["railspectrum.render.tools"]
+    assert "railspectrum.tools" in graph["railspectrum.run"]
