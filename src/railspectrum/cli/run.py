@@ -68,9 +68,10 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
     Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
-    --no-figures also figures/, chart.csv, report.html and explorer.html. The folder is
-    replaced as a whole when every file is complete; a folder that is not one of
-    railspectrum run is refused.
+    --no-figures also figures/, chart.csv, report.html and explorer.html; with --tools also
+    tools.csv (and the tools' figures and report section). The folder is replaced as a
+    whole when every file is complete; a folder that is not one of railspectrum run is
+    refused.
     """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
