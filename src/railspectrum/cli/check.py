@@ -40,7 +40,8 @@ def machines() -> None:
 @click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
               help="Grid positions checked: round(N^(1/3)) strokes per cylinder.")
 @click.option("--draw", "draw_path", type=OutPath(dir_okay=False, path_type=Path),
-              default=None, help="Also draw the machine at mid-stroke into this PNG.")
+              default=None, help="Also draw the machine at mid-stroke into this picture "
+                   "(.png, .svg or .pdf).")
 @overrides_options
 @MAX_MEMORY_OPT
 def check(machine: str | None, positions: int, draw_path: Path | None,
@@ -49,6 +50,10 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
     from railspectrum.check import check_machine
     from railspectrum.sweep import BASE_BYTES, per_cylinder
 
+    if draw_path is not None:
+        from railspectrum.render.drawing import drawing_format
+
+        drawing_format(draw_path, "--draw")  # an unknown suffix is refused before any work
     n = per_cylinder(positions)
     check_memory(BASE_BYTES + CHECK_POSITION_BYTES * n**3, max_memory,
                  f"checking {n**3 if n < 10**8 else 'so many'} grid positions "

@@ -133,7 +133,8 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
               help="Cylinder lengths C3,C4,C5 in mm (default: mid-stroke).")
 @click.option("--out", "out_path", default="machine.png", show_default=True,
               type=OutPath(dir_okay=False, path_type=Path),
-              help="PNG file to write (replaced in one step).")
+              help="Picture to write, PNG, SVG or PDF by its suffix (.png, .svg, .pdf; "
+                   "replaced in one step).")
 @SUPPORT_OPT
 @DUTY_OPT
 @overrides_options
@@ -141,8 +142,9 @@ def draw(machine: str | None, slew_deg: float, strokes: tuple[float, float, floa
          out_path: Path, support: str, duty: str | None, **options: Any) -> None:
     """Draw the machine: side view in the boom plane and plan of the wheels with their loads."""
     from railspectrum.field import nominal_strokes
-    from railspectrum.render.drawing import draw_machine
+    from railspectrum.render.drawing import draw_machine, drawing_format
 
+    drawing_format(out_path, "--out")  # an unknown suffix is refused before any work
     m = load(machine, options)
     m = m.with_default_duty(check_duty(duty, m))  # the drawing rates for the default duty
     lengths = nominal_strokes(m) if strokes is None else check_strokes(strokes, m)

@@ -1,7 +1,8 @@
 """A drawing of the machine: what a machine file says, to the eye.
 
-:func:`draw_machine` writes one PNG with two views of a configuration (slew angle φ2 and
-the three cylinder lengths):
+:func:`draw_machine` writes one picture (PNG, SVG or PDF, chosen from the file's suffix,
+:func:`drawing_format`) with two views of a configuration (slew angle φ2 and the three
+cylinder lengths):
 
 * the **side view in the boom plane** (distance u from the slew axis along the boom, and
   height v above the support plane, both mm): the undercarriage with its wheels projected
@@ -38,14 +39,24 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
 from railspectrum.engine import PointResult, evaluate_point
+from railspectrum.errors import InputError
 from railspectrum.field import working_field_outline
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
-from railspectrum.render.stamp import PNG_KEY, STAMP_GID, add_stamp, one_line, stamp_parts
+from railspectrum.render.stamp import (
+    PNG_KEY,
+    STAMP_GID,
+    SVG_KEY,
+    add_stamp,
+    one_line,
+    stamp_parts,
+)
 from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
 
 __all__ = [
+    "DRAWING_FORMATS",
     "draw_machine",
+    "drawing_format",
     "drawing_metadata",
     "drawing_stamp",
     "machine_figure",
@@ -60,10 +71,51 @@ DPI = 150
 PNG_METADATA: dict[str, str | None] = {"Software": "railspectrum (matplotlib Agg)"}
 
 
-def drawing_metadata(fig: Figure) -> dict[str, str | None]:
-    """The PNG metadata of a drawing: :data:`PNG_METADATA` and the stamp (``Comment``)."""
+#: The picture formats of a drawing, by the suffix of its file (lower case, without the dot).
+DRAWING_FORMATS = ("png", "svg", "pdf")
+
+
+def drawing_format(path: str | Path, what: str | None = None) -> str:
+    """The format of a drawing written to ``path``, from its suffix: ``png``, ``svg``, ``pdf``.
+
+    Parameters
+    ----------
+    path
+        The file to write.
+    what
+        How the path is named in the message (``"--out"``); default the path itself.
+
+    Raises
+    ------
+    InputError
+        For any other suffix, or none: ``--out x.jpg: '.jpg' is not a picture format of a
+        drawing; give .png, .svg or .pdf``.
+    """
+    target = Path(path)
+    fmt = target.suffix.lower().lstrip(".")
+    if fmt in DRAWING_FORMATS:
+        return fmt
+    label = f"{what} {target}" if what else str(target)
+    formats = f"{', '.join('.' + f for f in DRAWING_FORMATS[:-1])} or .{DRAWING_FORMATS[-1]}"
+    if not target.suffix:
+        raise InputError(f"{label}: no suffix to choose the picture format by; give {formats}")
+    raise InputError(f"{label}: {target.suffix!r} is not a picture format of a drawing; "
+                     f"give {formats}")
+
+
+def drawing_metadata(fig: Figure, fmt: str = "png") -> dict[str, str | None]:
+    """The metadata of a drawing in format ``fmt``, without dates or versions (the same
+    inputs give the same bytes): for PNG :data:`PNG_METADATA` and the stamp (``Comment``),
+    for SVG the stamp as ``dc:source``, for PDF as ``Subject``."""
     stamps = [t.get_text() for t in fig.texts if t.get_gid() == STAMP_GID]
-    return {**PNG_METADATA, **({PNG_KEY: one_line(stamps[0])} if stamps else {})}
+    stamp = one_line(stamps[0]) if stamps else None
+    if fmt == "svg":
+        return {"Date": None, "Creator": "railspectrum (matplotlib)",
+                **({SVG_KEY: stamp} if stamp else {})}
+    if fmt == "pdf":
+        return {"CreationDate": None, "ModDate": None, "Creator": "railspectrum (matplotlib)",
+                "Producer": "railspectrum (matplotlib)", **({"Subject": stamp} if stamp else {})}
+    return {**PNG_METADATA, **({PNG_KEY: stamp} if stamp else {})}
 
 _LINK_COLOURS = ("#f2c14e", "#f78154", "#4d9078")
 _INK = "#222222"
@@ -372,7 +424,7 @@ def draw_machine(
     payload_kg: float | None = None,
     duty: Duty | str | None = None,
 ) -> Path:
-    """Draw the machine at one configuration into a PNG file.
+    """Draw the machine at one configuration into a PNG, SVG or PDF file (by its suffix).
 
     Parameters
     ----------
@@ -384,7 +436,8 @@ def draw_machine(
         Cylinder lengths (c3, c4, c5), mm, each within its cylinder's range
         (:func:`railspectrum.field.nominal_strokes` gives mid-stroke).
     path
-        The PNG file to write (atomically; its folder is created).
+        The file to write (atomically; its folder is created); its suffix, ``.png``,
+        ``.svg`` or ``.pdf`` (any case), chooses the format (:func:`drawing_format`).
     support
         Support model of the wheel loads shown: ``"no-tension"`` or ``"linear"``.
     payload_kg
@@ -402,14 +455,19 @@ def draw_machine(
     Raises
     ------
     InputError
-        If a stroke lies outside its cylinder's range, the payload is not a finite number
-        ≥ 0 kg, or the machine has no such duty.
+        If the path's suffix is none of those formats, a stroke lies outside its
+        cylinder's range, the payload is not a finite number ≥ 0 kg, or the machine has no
+        such duty.
     """
+    import matplotlib
+
     from railspectrum.io import atomic_path
 
+    fmt = drawing_format(path)
     fig, _ = machine_figure(machine, slew_deg, strokes_mm, support, payload_kg=payload_kg,
                             duty=duty)
     target = Path(path)
-    with atomic_path(target) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, metadata=drawing_metadata(fig))
+    # A fixed SVG hash salt: the ids of the SVG's clip paths the same on every run.
+    with matplotlib.rc_context({"svg.hashsalt": "railspectrum"}), atomic_path(target) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=DPI, metadata=drawing_metadata(fig, fmt))
     return target
