@@ -727,6 +727,13 @@ def _summary(machine: Machine, settings: SweepSettings, engine: Engine, grid: in
             "forbidden_by_share": {
                 name: (float(reducer.forbidden_counts[k]) / forbidden if forbidden else 0.0)
                 for k, name in enumerate(LIMITS)},
+            # The payload's verdict over the whole space, and the largest payload that any
+            # position permits: the largest m_t less the tool, where it occurs and what
+            # limits it (negative where not even the tool alone is permitted anywhere).
+            "permitted_nowhere": reducer.permitted_count == 0,
+            "largest_permitted_payload_kg": {
+                "value": _num(reducer.largest_mt.value - machine.tool.mass_kg),
+                **reducer.largest_mt.where},
         }
     if track.max_wheel_load_kN is not None:
         results["wheel_load_limit"] = {

@@ -177,6 +177,29 @@ def _duty_text(duty: dict[str, Any]) -> str:
     return ", ".join(parts)
 
 
+def _payload_text(pay: dict[str, Any]) -> str:
+    """The payload's verdict in words (``results.payload`` of ``summary.json``): where it is
+    permitted, or that it is permitted nowhere and the largest payload permitted anywhere,
+    where and by which limit."""
+    given = f"{pay['payload_kg']:g} kg (+ tool = {pay['total_mass_kg']:g} kg)"
+    if pay["permitted_nowhere"]:
+        big = pay["largest_permitted_payload_kg"]
+        strokes = ", ".join(f"{c:.0f}" for c in big["strokes_mm"])
+        where = (f"limited by {big['limited_by']}, at φ2 = {big['slew_deg']:g}°, strokes "
+                 f"{strokes} mm, tip reach {big['tip_mm']['reach']:.0f} mm, height "
+                 f"{big['tip_mm']['height']:.0f} mm")
+        if big["value"] < 0:
+            return (f"{given} is permitted nowhere in the working space; not even the tool "
+                    f"alone is (the largest allowable total mass falls {-big['value']:.0f} kg "
+                    f"short of the tool's mass, {where})")
+        return (f"{given} is permitted nowhere in the working space; the largest payload "
+                f"permitted anywhere is {big['value']:.0f} kg ({where})")
+    worst = min(pay["permitted_share_by_slew"], key=lambda x: x["share"])
+    return (f"{given} permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
+            f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
+            f"wheel loads are for the payload, where permitted")
+
+
 def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: Path,
                    written: list[Path]) -> None:
     s, r = summary["settings"], summary["results"]
@@ -190,15 +213,18 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
     console.print(f"  duty {d['name']!r}: {_duty_text(d)}")
     t = Table(show_header=False, box=None, padding=(0, 2))
     w = r["largest_wheel_load_kN"]
-    if w["value"] is None and s["positions_in_working_field"] and "payload" in r:
-        t.add_row("largest wheel load", f"none: the payload {r['payload']['payload_kg']:g} kg "
-                  f"is permitted nowhere in the working space")
-    elif w["value"] is None:
+    pay = r.get("payload")
+    if not s["positions_in_working_field"]:
         t.add_row("largest wheel load", "none (no position in the working field)")
     else:
-        t.add_row("largest wheel load",
-                  f"{w['value']:.1f} kN on {w['support']} at φ2 = {w['slew_deg']:g}°, "
-                  f"tip reach {w['tip_mm']['reach']:.0f} mm, height {w['tip_mm']['height']:.0f} mm")
+        if w["value"] is None and pay is not None:
+            t.add_row("largest wheel load", f"none: the payload {pay['payload_kg']:g} kg "
+                      f"is permitted nowhere in the working space")
+        elif w["value"] is not None:
+            t.add_row("largest wheel load",
+                      f"{w['value']:.1f} kN on {w['support']} at φ2 = {w['slew_deg']:g}°, "
+                      f"tip reach {w['tip_mm']['reach']:.0f} mm, height "
+                      f"{w['tip_mm']['height']:.0f} mm")
         lo, hi = r["smallest_allowable_mass_kg"], r["largest_allowable_mass_kg"]
         t.add_row("allowable total mass",
                   f"{lo['value']:.0f} kg ({lo['limited_by']}, φ2 = {lo['slew_deg']:g}°) to "
@@ -207,18 +233,13 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
         share = ", ".join(f"{k} {v * 100:.1f} %" for k, v in r["limited_by_share"].items())
         t.add_row("governing limit", f"{share} of the working space")
         tr = s["track"]
-        if tr["cant_mm"] or tr["gradient_permille"]:
-            f = r["largest_track_force_kN"]
+        f = r["largest_track_force_kN"]
+        if (tr["cant_mm"] or tr["gradient_permille"]) and f["value"] is not None:
             t.add_row("track", f"cant {tr['cant_mm']:g} mm, gradient {tr['gradient_permille']:g} "
                       f"‰; largest force on the track in its plane {f['value']:.1f} kN "
                       f"(φ2 = {f['slew_deg']:g}°)")
-        if "payload" in r:
-            pay = r["payload"]
-            worst = min(pay["permitted_share_by_slew"], key=lambda x: x["share"])
-            t.add_row("payload", f"{pay['payload_kg']:g} kg (+ tool = {pay['total_mass_kg']:g} kg)"
-                      f" permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
-                      f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
-                      f"wheel loads are for the payload, where permitted")
+        if pay is not None:
+            t.add_row("payload", _payload_text(pay))
         if "wheel_load_limit" in r:
             lim = r["wheel_load_limit"]
             t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "

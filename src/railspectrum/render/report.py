@@ -305,9 +305,24 @@ def _results(summary: dict[str, Any]) -> str:
     if w.get("value") is not None:
         parts.append(f"<li><b>Largest wheel load:</b> {_E(_fixed(w['value'], 1))} kN on "
                      f"{_E(str(w.get('support')))} {_where(w)}.</li>")
+    elif (r.get("payload") or {}).get("permitted_nowhere"):
+        parts.append(f"<li><b>Largest wheel load:</b> none: the payload "
+                     f"{_E(_fmt(r['payload'].get('payload_kg')))} kg is permitted nowhere in "
+                     f"the working space.</li>")
     else:
         parts.append("<li><b>Largest wheel load:</b> none (no position in the working "
                      "field).</li>")
+    pay = r.get("payload") or {}
+    big = pay.get("largest_permitted_payload_kg") or {}
+    if pay.get("permitted_nowhere") and big.get("value") is not None:
+        parts.append(f"<li><b>Payload:</b> {_E(_fmt(pay.get('payload_kg')))} kg (+ tool = "
+                     f"{_E(_fmt(pay.get('total_mass_kg')))} kg) is <b>permitted nowhere</b> in "
+                     f"the working space; " + (
+                         f"the largest payload permitted anywhere is "
+                         f"{_E(_fixed(big['value'], 0))} kg" if big["value"] >= 0 else
+                         f"not even the tool alone is (the largest allowable total mass falls "
+                         f"{_E(_fixed(-big['value'], 0))} kg short of it)") + f", limited by "
+                     f"{_E(str(big.get('limited_by')))}, {_where(big)}.</li>")
     for key, what in (("smallest_allowable_mass_kg", "Smallest allowable total mass"),
                       ("largest_allowable_mass_kg", "Largest allowable total mass")):
         m = r.get(key) or {}
