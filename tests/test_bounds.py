@@ -167,8 +167,8 @@ def test_a_payload_permitted_nowhere_says_so(tmp_path: Path,
                                       "--positions", "125", "--no-figures", "--payload",
                                       "900000"])
     assert code == 0, err
-    assert "largest wheel load    none: the payload 900000 kg is permitted nowhere in the " \
-        "working space" in out
+    assert "largest wheel load none: the payload 900000 kg is permitted nowhere in the " \
+        "working space" in " ".join(out.split())
 
 
 # --------------------------------------------------------------------------------------

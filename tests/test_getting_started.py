@@ -5,6 +5,7 @@ outputs said before they are written."""
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -13,11 +14,22 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from conftest import RunCli
+from hypothesis import given
+from hypothesis import strategies as st
 
-from railspectrum.errors import ExitStatus
-from railspectrum.machine import Machine
+from railspectrum.errors import ExitStatus, InputError
+from railspectrum.io.files import format_bytes as io_format_bytes
+from railspectrum.machine import Machine, load_machine
+from railspectrum.memory import format_bytes, memory_limit
 from railspectrum.render.report import _results
-from railspectrum.sweep import SweepSettings, run_sweep
+from railspectrum.run import positions_file_bytes
+from railspectrum.sweep import (
+    SweepResult,
+    SweepSettings,
+    run_sweep,
+    sweep_memory_bytes,
+    working_positions,
+)
 
 # --------------------------------------------------------------------------------------
 # Item 5: draw --out chooses the format from the suffix
@@ -122,3 +134,124 @@ def test_the_largest_permitted_payload_is_the_threshold(default_machine: Machine
         assert s["permitted_nowhere"] is expect_nowhere
         assert (s["permitted_share"] == 0.0) is expect_nowhere
         assert s["largest_permitted_payload_kg"]["value"] == big
+
+
+# --------------------------------------------------------------------------------------
+# Item 11: big outputs said first, --no-positions, the kept table under the memory cap
+
+
+def test_no_positions_writes_everything_but_the_positions(
+        tmp_path: Path, small_run: Callable[..., str]) -> None:
+    full, lean = tmp_path / "full", tmp_path / "lean"
+    small_run(full)
+    stdout = _words(small_run(lean, "--no-positions"))
+    assert sorted(p.name for p in lean.iterdir()) == ["spectrum.csv", "summary.json"]
+    assert f"wrote {lean}/: spectrum.csv, summary.json" in stdout
+    assert (lean / "spectrum.csv").read_bytes() == (full / "spectrum.csv").read_bytes()
+    a = json.loads((full / "summary.json").read_text(encoding="utf-8"))
+    b = json.loads((lean / "summary.json").read_text(encoding="utf-8"))
+    assert "positions_file" not in a["settings"]  # a run with positions: unchanged
+    assert b["settings"].pop("positions_file") is False
+    assert sorted(b.pop("manifest")["files"]) == ["spectrum.csv"]
+    assert sorted(a.pop("manifest")["files"]) == ["positions.parquet", "spectrum.csv"]
+    assert a == b
+    # A run with positions into the folder brings them back (the folder is a run folder).
+    small_run(lean)
+    assert (lean / "positions.parquet").is_file()
+
+
+def test_the_report_names_no_missing_positions_file(small_result: SweepResult) -> None:
+    from railspectrum.render.report import report_html
+
+    with_file = report_html(small_result, [], with_drawing=False)
+    assert "<code>spectrum.csv</code> and <code>positions.parquet</code>.</p>" in with_file
+    summary = {**small_result.summary,
+               "settings": {**small_result.summary["settings"], "positions_file": False}}
+    without = report_html(replace(small_result, summary=summary), [], with_drawing=False)
+    assert "and <code>positions.parquet</code>.</p>" not in without
+    assert ("(this run did not write <code>positions.parquet</code>: "
+            "<code>--no-positions</code>)") in without
+
+
+def test_a_big_positions_file_is_announced(tmp_path: Path, run_cli: RunCli,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    import railspectrum.run
+
+    machine = load_machine()
+    settings = SweepSettings(slew_deg=(0.0, 30.0, 60.0, 90.0), per_cylinder=7)
+    configurations, size = positions_file_bytes(machine, settings)
+    pose, _ = working_positions(machine, 7)
+    assert configurations == 4 * pose.size and size == 120 * configurations
+    monkeypatch.setattr(railspectrum.run, "BIG_POSITIONS_FILE_BYTES", size - 1)
+    args = ["run", "--slew", "0:90:30", "--positions", "343", "--no-figures"]
+    code, _, err = run_cli([*args, "--out", str(tmp_path / "a")])
+    assert code == 0
+    assert err.splitlines() == [
+        f"positions.parquet will take about {size / 1e3:.0f} kB ({configurations:,} "
+        f"configurations × about 120 B); --no-positions skips it"]
+    for extra in (["--no-positions"], ["--quiet"]):  # nothing to announce, or asked not to
+        assert run_cli([*args, *extra, "--out", str(tmp_path / "b")])[2] == ""
+    monkeypatch.setattr(railspectrum.run, "BIG_POSITIONS_FILE_BYTES", size)
+    assert run_cli([*args, "--out", str(tmp_path / "c")])[2] == ""
+
+
+def test_the_readme_sweep_is_announced(capsys: pytest.CaptureFixture[str]) -> None:
+    """The README's 360° × 41³ sweep (1.1 GB measured) is announced at about 1.2 GB."""
+    from railspectrum.cli.run import _say_positions_size
+
+    _say_positions_size(load_machine(), SweepSettings(
+        slew_deg=tuple(float(a) for a in range(0, 361, 2)), per_cylinder=41))
+    assert capsys.readouterr().err == (
+        "positions.parquet will take about 1.2 GB (10,159,168 configurations × about 120 B); "
+        "--no-positions skips it\n")
+
+
+@pytest.mark.slow
+def test_the_positions_file_estimate_is_near_the_file(tmp_path: Path, run_cli: RunCli) -> None:
+    """The expected size against the file written (0.8–1.25 of it), a mid-size sweep."""
+    out = tmp_path / "o"
+    assert run_cli(["run", "--slew", "0:90:10", "--positions", "27000", "--no-figures",
+                    "--quiet", "--out", str(out)])[0] == 0
+    settings = SweepSettings(slew_deg=tuple(float(a) for a in range(0, 91, 10)),
+                             per_cylinder=30)
+    _, size = positions_file_bytes(load_machine(), settings)
+    assert 0.8 <= size / (out / "positions.parquet").stat().st_size <= 1.25
+
+
+def test_keeping_positions_above_the_memory_cap_is_refused(default_machine: Machine) -> None:
+    settings = SweepSettings(slew_deg=(0.0, 30.0), per_cylinder=7)
+    needed = sweep_memory_bytes(2, 7, keep_positions=True)
+    with pytest.raises(InputError) as exc:
+        run_sweep(default_machine, settings, max_memory_bytes=needed - 1)
+    assert str(exc.value) == (
+        f"run_sweep: keeping the positions of this sweep (2 slew angles × 343 grid "
+        f"positions, 240 B each) needs about {format_bytes(needed)} of memory, more than the "
+        f"limit of {format_bytes(needed - 1)} (max_memory_bytes): pass keep_positions=False "
+        f"(and on_table= to stream the table block by block), or fewer slew angles or "
+        f"strokes per cylinder")
+    # Streamed, or at the limit, the same sweep runs.
+    assert run_sweep(default_machine, settings, keep_positions=False,
+                     max_memory_bytes=needed - 1).positions is None
+    assert run_sweep(default_machine, settings, max_memory_bytes=needed).positions is not None
+    # The default limit is half of this computer's memory: the README's fine sweep, kept.
+    limit, text = memory_limit(None, "max_memory_bytes")
+    fine = SweepSettings(slew_deg=tuple(float(a) for a in range(0, 361)), per_cylinder=100)
+    if limit is not None and sweep_memory_bytes(361, 100, keep_positions=True) > limit:
+        with pytest.raises(InputError, match=r"more than " + re.escape(text)):
+            run_sweep(default_machine, fine)
+
+
+@pytest.mark.parametrize("value", [0, -1, 2.5, "4GiB", True])
+def test_max_memory_bytes_is_a_whole_number(value: object, default_machine: Machine) -> None:
+    with pytest.raises(InputError, match=re.escape(
+            f"run_sweep: max_memory_bytes must be a whole number of bytes ≥ 1 or None, got "
+            f"{value!r}")):
+        run_sweep(default_machine, SweepSettings(slew_deg=(0.0,), per_cylinder=3),
+                  max_memory_bytes=value)  # type: ignore[arg-type]
+
+
+@given(st.one_of(st.integers(min_value=0, max_value=10**400),
+                 st.floats(min_value=0, allow_nan=False, allow_infinity=False)))
+def test_the_two_byte_formats_agree(n: float) -> None:
+    """``railspectrum.memory.format_bytes`` is the twin of ``io``'s (see its docstring)."""
+    assert format_bytes(n) == io_format_bytes(n)

@@ -17,6 +17,8 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from railspectrum.io import (
     RUN_FOLDER,
     StagedOutput,
@@ -26,6 +28,7 @@ from railspectrum.io import (
 )
 from railspectrum.machine import Machine
 from railspectrum.sweep import (
+    PARQUET_CONFIGURATION_BYTES,
     POSITIONS_SCHEMA,
     SweepResult,
     SweepSettings,
@@ -33,7 +36,38 @@ from railspectrum.sweep import (
     run_sweep,
 )
 
-__all__ = ["write_run"]
+__all__ = ["BIG_POSITIONS_FILE_BYTES", "POSITIONS_FILE_CONFIGURATION_BYTES",
+           "positions_file_bytes", "write_run"]
+
+#: The expected size of ``positions.parquet`` per configuration (slew angle × position in
+#: the working field), bytes: 98–135 B measured (zstd; the default machine, 46 × 17³ to
+#: 10 × 50³, with and without a payload and cant).
+POSITIONS_FILE_CONFIGURATION_BYTES = 120
+#: A run whose ``positions.parquet`` is expected to be larger than this says so before it
+#: starts (``railspectrum run``), bytes.
+BIG_POSITIONS_FILE_BYTES = 200_000_000
+
+
+def positions_file_bytes(machine: Machine, settings: SweepSettings) -> tuple[int, int]:
+    """The configurations of a sweep and the expected size of its ``positions.parquet``.
+
+    The configurations are counted as the sweep will evaluate them: the slew angles inside
+    the working field's slew range times the positions of the stroke grid inside the
+    working field (:func:`railspectrum.sweep.working_positions`); the size is
+    :data:`POSITIONS_FILE_CONFIGURATION_BYTES` per configuration.
+
+    Returns
+    -------
+    (int, int)
+        Configurations, and bytes.
+    """
+    from railspectrum.field import slew_mask
+    from railspectrum.sweep import working_positions
+
+    pose, _ = working_positions(machine, settings.per_cylinder)
+    slews = int(slew_mask(machine, np.asarray(settings.slew_deg, dtype=float)).sum())
+    configurations = slews * pose.size
+    return configurations, POSITIONS_FILE_CONFIGURATION_BYTES * configurations
 
 
 def write_run(
@@ -44,6 +78,7 @@ def write_run(
     *,
     figures: bool = True,
     field_slew_deg: float | None = None,
+    positions: bool = True,
 ) -> tuple[SweepResult, list[Path]]:
     """Run a sweep and write its files into ``out_dir``; what ``railspectrum run`` does.
 
@@ -75,11 +110,20 @@ def write_run(
     railspectrum.io.OutputBusy
         If another railspectrum process is writing ``out_dir``.
     """
-    with StagedOutput(out_dir, kind=RUN_FOLDER,
-                      needed_bytes=run_output_bytes(settings, figures=figures)) as stage:
-        with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA) as write:
-            result = run_sweep(machine, settings, keep_positions=False, on_table=write,
-                               progress=progress)
+    needed = run_output_bytes(settings, figures=figures)
+    if not positions:
+        needed -= PARQUET_CONFIGURATION_BYTES * len(settings.slew_deg) * settings.per_cylinder ** 3
+    with StagedOutput(out_dir, kind=RUN_FOLDER, needed_bytes=needed) as stage:
+        if positions:
+            with write_parquet_stream(stage.path("positions.parquet"),
+                                      POSITIONS_SCHEMA) as write:
+                result = run_sweep(machine, settings, keep_positions=False, on_table=write,
+                                   progress=progress)
+        else:
+            result = run_sweep(machine, settings, keep_positions=False, progress=progress)
+            summary = result.summary
+            result = replace(result, summary={
+                **summary, "settings": {**summary["settings"], "positions_file": False}})
         stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),
                                               encoding="utf-8")
         if figures:

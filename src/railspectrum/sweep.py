@@ -589,6 +589,7 @@ def run_sweep(
     keep_positions: bool = True,
     on_table: Callable[[pa.Table], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    max_memory_bytes: int | None = None,
 ) -> SweepResult:
     """Sweep the machine over its working space.
 
@@ -601,11 +602,16 @@ def run_sweep(
         17 strokes per cylinder, no-tension supports).
     keep_positions
         Keep the per-configuration table in the result (``False`` for sweeps too large to
-        hold; stream them with ``on_table`` instead).
+        hold; stream them with ``on_table`` instead). A sweep whose kept table would take
+        the memory beyond the limit (:func:`sweep_memory_bytes` with ``keep_positions``) is
+        refused before any work.
     on_table
         Called with the per-configuration table of each block, in order.
     progress
         Called with (configurations done, configurations in all) after each block.
+    max_memory_bytes
+        The memory limit for ``keep_positions``, bytes (default: half of the memory of this
+        computer, :func:`railspectrum.memory.memory_limit`).
 
     Returns
     -------
@@ -616,7 +622,8 @@ def run_sweep(
     InputError
         If ``machine`` is not a :class:`~railspectrum.machine.Machine` or ``settings`` not a
         :class:`SweepSettings`, if no position lies in the working field, no slew angle in
-        its slew range, or the settings' duty is not one of the machine's.
+        its slew range, the settings' duty is not one of the machine's, or
+        ``keep_positions`` would need more memory than the limit.
     """
     require_machine(machine, "run_sweep")
     if settings is not None and not isinstance(settings, SweepSettings):
@@ -624,6 +631,7 @@ def run_sweep(
                          f"{type(settings).__name__}")
     settings = settings or SweepSettings()
     machine.duty(settings.duty)  # an unknown duty fails before any work
+    _check_kept_memory(settings, keep_positions, max_memory_bytes)
     pose, grid = working_positions(machine, settings.per_cylinder)
     if pose.size == 0:
         raise InputError(f"{machine.source_label}: none of the {grid} positions of the stroke "
@@ -660,6 +668,30 @@ def run_sweep(
     summary = _summary(machine, settings, engine, grid, reducer, slews)
     positions = pa.concat_tables(tables) if keep_positions and tables else None
     return SweepResult(machine, settings, engine, grid, spectrum, summary, positions)
+
+
+def _check_kept_memory(settings: SweepSettings, keep_positions: bool,
+                       max_memory_bytes: int | None) -> None:
+    """Refuse a sweep whose kept table (``keep_positions``) would not fit in the limit."""
+    from railspectrum.memory import format_bytes, memory_limit
+
+    if max_memory_bytes is not None and (isinstance(max_memory_bytes, bool) or not isinstance(
+            max_memory_bytes, int | np.integer) or max_memory_bytes < 1):
+        raise InputError(f"run_sweep: max_memory_bytes must be a whole number of bytes ≥ 1 "
+                         f"or None, got {_shown(max_memory_bytes)}")
+    if not keep_positions:
+        return
+    slews, n = len(settings.slew_deg), settings.per_cylinder
+    needed = sweep_memory_bytes(slews, n, keep_positions=True)
+    limit, text = memory_limit(max_memory_bytes, "max_memory_bytes")
+    if limit is not None and needed > limit:
+        raise InputError(
+            f"run_sweep: keeping the positions of this sweep ({slews} slew angle"
+            f"{'s' if slews > 1 else ''} × {n ** 3} grid positions, "
+            f"{format_bytes(KEPT_CONFIGURATION_BYTES)} each) needs about "
+            f"{format_bytes(needed)} of memory, more than {text}: pass keep_positions=False "
+            f"(and on_table= to stream the table block by block), or fewer slew angles or "
+            f"strokes per cylinder")
 
 
 def _slew_settings(asked: tuple[float, ...], slews: FloatArray) -> dict[str, Any]:

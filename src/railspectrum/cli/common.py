@@ -11,8 +11,6 @@ whose estimated memory exceeds the limit (:func:`memory_limit`: ``--max-memory``
 
 from __future__ import annotations
 
-import contextlib
-import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -24,6 +22,7 @@ from railspectrum.cli.params import BYTE_SIZE, NUMBER, OutPath
 from railspectrum.errors import InputError, MachineFileError
 from railspectrum.io.files import format_bytes
 from railspectrum.machine import CYLINDER_NAMES, Machine, load_machine, with_overrides
+from railspectrum.memory import DEFAULT_MEMORY_FRACTION, memory_limit, physical_memory_bytes
 from railspectrum.support import SUPPORT_MODELS
 
 __all__ = [
@@ -124,46 +123,6 @@ def check_strokes(strokes: tuple[float, float, float], machine: Machine
                              f"its range {cyl.length_min_mm:g}…{cyl.length_max_mm:g} mm "
                              f"({machine.source_label})")
     return strokes
-
-
-#: The share of the computer's memory a command may plan to use, unless --max-memory says.
-DEFAULT_MEMORY_FRACTION = 0.5
-
-
-def physical_memory_bytes() -> int | None:
-    """The memory of this computer, bytes (``os.sysconf``), or less if a container (cgroup)
-    limits this process to less; ``None`` where it cannot be known."""
-    total: int | None = None
-    with contextlib.suppress(ValueError, OSError, AttributeError):
-        total = int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
-    for limit_file in ("/sys/fs/cgroup/memory.max",
-                       "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
-        with contextlib.suppress(OSError, ValueError):
-            with open(limit_file, encoding="ascii") as f:
-                limit = int(f.read().strip())
-            if 0 < limit < (total or 2**62):
-                total = limit
-            break
-    return total if total and total > 0 else None
-
-
-def memory_limit(max_memory: int | None) -> tuple[int | None, str]:
-    """The memory limit, bytes (``None``: unknown, no limit), and how to say it.
-
-    Parameters
-    ----------
-    max_memory
-        ``--max-memory``, bytes, or ``None`` for the default:
-        :data:`DEFAULT_MEMORY_FRACTION` of :func:`physical_memory_bytes`.
-    """
-    if max_memory is not None:
-        return max_memory, f"the limit of {format_bytes(max_memory)} (--max-memory)"
-    total = physical_memory_bytes()
-    if total is None:
-        return None, "no limit"
-    limit = int(total * DEFAULT_MEMORY_FRACTION)
-    return limit, (f"the limit of {format_bytes(limit)} (half of the {format_bytes(total)} "
-                   f"this computer has; --max-memory changes it)")
 
 
 def check_memory(needed: int, max_memory: int | None, what: str, shrink: str) -> None:

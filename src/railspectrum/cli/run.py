@@ -46,18 +46,22 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @overrides_options
 @click.option("--no-figures", is_flag=True,
               help="Skip figures/, chart, report.html and explorer.html.")
+@click.option("--no-positions", is_flag=True,
+              help="Skip positions.parquet (one row per configuration: the largest file); "
+                   "spectra, summary and pictures are written as ever.")
 @click.option("--field-slew", type=ANGLE_DEG, default=None,
               help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
                    "wheel load occurs).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors.")
 @MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
-        duty: str | None, payload: float | None, no_figures: bool, field_slew: float | None,
-        quiet: bool, max_memory: int | None, **options: Any) -> None:
+        duty: str | None, payload: float | None, no_figures: bool, no_positions: bool,
+        field_slew: float | None, quiet: bool, max_memory: int | None, **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
-    Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
-    --no-figures also figures/, chart.csv, report.html and explorer.html. The folder is
+    Writes spectrum.csv, positions.parquet (unless --no-positions) and summary.json into
+    --out, and unless --no-figures also figures/, chart.csv, report.html and explorer.html.
+    A positions.parquet expected over 200 MB is announced with its size first. The folder is
     replaced as a whole when every file is complete; a folder that is not one of
     railspectrum run is refused.
     """
@@ -97,6 +101,8 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
                  "give fewer --positions or slew angles (--slew)"
                  + ("" if no_figures else ", or --no-figures"))
     _say_rounding(positions, n, quiet or not given)
+    if not (quiet or no_positions):
+        _say_positions_size(m, settings)
     configurations = len(slews) * n ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
     # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
@@ -112,7 +118,8 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
             bar.refresh()
 
         result, written = write_run(m, settings, out_dir, progress=progress,
-                                    figures=not no_figures, field_slew_deg=field_slew)
+                                    figures=not no_figures, field_slew_deg=field_slew,
+                                    positions=not no_positions)
     if not quiet:
         evaluated = tuple(float(x) for x in result.spectrum["slew_deg"].to_pylist())
         _print_summary(result.summary, evaluated, out_dir, written)
@@ -148,6 +155,32 @@ def _say_rounding(positions: int, n: int, quiet: bool) -> None:
     if n ** 3 != positions and not quiet:
         err_console.print(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
                           f"positions)", soft_wrap=True)
+
+
+def _say_positions_size(machine: Any, settings: Any) -> None:
+    """One line on stderr when ``positions.parquet`` is expected to exceed
+    :data:`railspectrum.run.BIG_POSITIONS_FILE_BYTES`
+    (:func:`railspectrum.run.positions_file_bytes`)."""
+    from railspectrum.run import (
+        BIG_POSITIONS_FILE_BYTES,
+        POSITIONS_FILE_CONFIGURATION_BYTES,
+        positions_file_bytes,
+    )
+
+    configurations, size = positions_file_bytes(machine, settings)
+    if size > BIG_POSITIONS_FILE_BYTES:
+        err_console.print(f"positions.parquet will take about {_size(size)} ({configurations:,} "
+                          f"configurations × about {POSITIONS_FILE_CONFIGURATION_BYTES} B); "
+                          f"--no-positions skips it", soft_wrap=True)
+
+
+def _size(n: int) -> str:
+    """A file size in decimal units, as a file manager shows it: ``240 MB``, ``1.2 GB``."""
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n >= scale:
+            value = n / scale
+            return f"{value:.1f} {unit}" if value < 10 else f"{value:.0f} {unit}"
+    return f"{n / 1e3:.0f} kB"
 
 
 def _count(n: int) -> str:

@@ -646,7 +646,10 @@ def report_html(result: SweepResult, figures: Sequence[Path],
           if duties is not None else []),
         "<h2>Figures</h2>",
         "<p>The figures of Section 3 of the paper (Figs. 3–7), drawn from the same numbers as "
-        "<code>spectrum.csv</code> and <code>positions.parquet</code>.</p>",
+        + ("<code>spectrum.csv</code> and <code>positions.parquet</code>.</p>"
+           if settings.get("positions_file", True) else
+           "<code>spectrum.csv</code> (this run did not write <code>positions.parquet</code>: "
+           "<code>--no-positions</code>).</p>"),
         _figures(figures),
     ]
     if chart_fragment is not None or chart is not None:
