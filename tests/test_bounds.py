@@ -209,7 +209,7 @@ def test_at_most_twenty_problems_are_listed(tmp_path: Path,
     lines = err.splitlines()
     assert len(lines) == 21
     assert lines[0] == (f"railspectrum: error: {path}: working_field.k0: unknown key (a typo? "
-                        f"see docs/interfaces.md for the keys)")
+                        f"railspectrum keys lists the keys)")
     assert lines[-1] == f"railspectrum: error: {path}: and 10 more problems"
 
 

@@ -166,7 +166,7 @@ BAD_DUTIES = {
         ["m.toml: track.oscillating_axle: must be 'none', 'front' or 'rear', got 'middle'"]),
     "unknown duty key": (
         '[[duties]]\nname = "a"\nstabilty_factor = 2\n', "",
-        ["m.toml: duties[1].stabilty_factor: unknown key (a typo? see docs/interfaces.md for "
+        ["m.toml: duties[1].stabilty_factor: unknown key (a typo? railspectrum keys lists "
          "the keys)"]),
     "empty sector": (
         '[[duties]]\nname = "a"\nsectors = [{ name = "s", slew_deg = [80, 80] }]\n', "",
@@ -194,8 +194,8 @@ BAD_DUTIES = {
     "unknown sector key": (
         '[[duties]]\nname = "a"\nsectors = [{ name = "s", slew_deg = [0, 10], '
         'span = 3 }]\n', "",
-        ["m.toml: duties[1].sectors[1].span: unknown key (a typo? see docs/interfaces.md "
-         "for the keys)"]),
+        ["m.toml: duties[1].sectors[1].span: unknown key (a typo? railspectrum keys "
+         "lists the keys)"]),
     "a [duties] table": (
         '[duties]\nname = "a"\n', "",
         ["m.toml: duties: must be [[duties]] tables (double brackets), got a table"]),

@@ -6,9 +6,13 @@ from __future__ import annotations
 
 import json
 import re
+import tomllib
+import typing
 from collections.abc import Callable
 from dataclasses import replace
+from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -16,10 +20,12 @@ import pytest
 from conftest import RunCli
 from hypothesis import given
 from hypothesis import strategies as st
+from pydantic import BaseModel
 
-from railspectrum.errors import ExitStatus, InputError
+import railspectrum
+from railspectrum.errors import ExitStatus, InputError, MachineFileError
 from railspectrum.io.files import format_bytes as io_format_bytes
-from railspectrum.machine import Machine, load_machine
+from railspectrum.machine import Machine, key_reference, load_machine
 from railspectrum.memory import format_bytes, memory_limit
 from railspectrum.render.report import _results
 from railspectrum.run import positions_file_bytes
@@ -255,3 +261,140 @@ def test_max_memory_bytes_is_a_whole_number(value: object, default_machine: Mach
 def test_the_two_byte_formats_agree(n: float) -> None:
     """``railspectrum.memory.format_bytes`` is the twin of ``io``'s (see its docstring)."""
     assert format_bytes(n) == io_format_bytes(n)
+
+
+# --------------------------------------------------------------------------------------
+# Item 10: a machine file to start from, and the reference of its keys
+
+BUILTIN = (resources.files("railspectrum.machines") / "default-22t.toml").read_bytes()
+
+
+def test_export_writes_the_builtin_file_with_its_comments(tmp_path: Path,
+                                                         run_cli: RunCli) -> None:
+    target = tmp_path / "my-machine.toml"
+    code, stdout, err = run_cli(["machines", "--export", "default-22t", str(target)])
+    assert code == 0, err
+    assert _words(stdout) == (f"wrote the built-in machine default-22t into {target}; edit it "
+                              f"(railspectrum keys lists every key), then: railspectrum check "
+                              f"{target}")
+    assert target.read_bytes() == BUILTIN
+    assert b"# [paper]" in BUILTIN and b"[estimate]" in BUILTIN  # the comments came along
+    mine, builtin = load_machine(target), load_machine("default-22t")
+    assert mine.sha256 == builtin.sha256
+    assert mine.model_dump() == builtin.model_dump()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my-machine.toml"]  # nothing staged
+
+
+def test_export_refuses_an_existing_file_unless_forced(tmp_path: Path,
+                                                      run_cli: RunCli) -> None:
+    target = tmp_path / "m.toml"
+    target.write_text("# mine\n", encoding="utf-8")
+    code, stdout, err = run_cli(["machines", "--export", "default-22t", str(target)])
+    assert code == ExitStatus.BAD_INPUT == 2 and stdout == ""
+    assert err.splitlines() == [
+        f"railspectrum: error: {target}: exists; give another FILE, or --force to replace it"]
+    assert target.read_text(encoding="utf-8") == "# mine\n"
+    code, _, err = run_cli(["machines", "--export", "default-22t", str(target), "--force"])
+    assert code == 0, err
+    assert target.read_bytes() == BUILTIN
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.toml"]
+
+
+@pytest.mark.parametrize(("args", "expected"), [
+    (["machines", "--export", "default-23t", "x.toml"],
+     "railspectrum: error: --export: 'default-23t' is not a built-in machine (built-in "
+     "machines: default-22t)"),
+    (["machines", "--force"], "railspectrum: error: --force: only with --export NAME FILE"),
+])
+def test_export_bad_input_is_one_line(args: list[str], expected: str, tmp_path: Path,
+                                      run_cli: RunCli,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run_cli(args)
+    assert code == 2 and err.splitlines() == [expected]
+    assert list(tmp_path.iterdir()) == []
+
+
+def _model_keys(model: type[BaseModel], prefix: str = "") -> list[tuple[str, Any]]:
+    """Every key of the model, independently of key_reference: (key, field)."""
+    out = []
+    for name, field in model.model_fields.items():
+        if field.exclude:
+            continue
+        key = f"{prefix}.{field.alias or name}" if prefix else field.alias or name
+        out.append((key, field))
+        for sub in _models_in(field.annotation):
+            many = "list" in str(field.annotation)
+            out.extend(_model_keys(sub, f"{key}[*]" if many else key))
+    return out
+
+
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for a in typing.get_args(annotation) for m in _models_in(a)]
+
+
+def test_keys_lists_every_key_of_the_model(run_cli: RunCli) -> None:
+    code, stdout, err = run_cli(["keys"])
+    assert code == 0, err
+    model = _model_keys(Machine)
+    assert len(model) > 60
+    listed = [line.split("  (")[0] for line in stdout.splitlines() if line and
+              not line.startswith(" ") and "  (" in line]
+    assert listed == [key for key, _ in model]  # every key, in the model's order, once
+    assert [d.key for d in key_reference()] == listed
+    for key, field in model:
+        assert field.description, f"{key} has no description in machine.py"
+    docs = {d.key: d for d in key_reference()}
+    # Units from the names, defaults and bounds from the model and PLAUSIBLE.
+    assert (docs["track.half_gauge_mm"].unit, docs["track.half_gauge_mm"].default,
+            docs["track.half_gauge_mm"].bounds) == ("mm", "required",
+                                                    "> 0; plausible 1 … 100,000 mm")
+    assert docs["track.cant_base_mm"].default == "1,500"
+    assert docs["track.gradient_permille"].unit == "‰"
+    assert docs["cylinders[*].supply_pressure_mpa"].unit == "MPa"
+    assert docs["cylinders[*].efficiency"].bounds == "> 0; ≤ 1"
+    assert docs["cylinders[*].count"].kind == "whole number"
+    assert docs["track.oscillating_axle"].kind == 'one of "none", "front", "rear"'
+    assert docs["track.oscillating_axle"].default == '"none"'
+    assert docs["undercarriage.com_mm"].kind == "list of 3 numbers"
+    assert docs["links"].bounds == "exactly 3 tables"
+    assert docs["duties"].default == "none" and docs["duties[*].sectors"].default == "[]"
+    assert docs["working_field.slew_min_deg"].bounds == "≥ -360; ≤ 360"
+    assert docs["safety.stability_factor"].bounds == "≥ 1; plausible 1 … 10"
+    assert "source_label" not in docs and "sha256" not in docs
+    assert "``" not in stdout and ":mod:" not in stdout  # plain text, not reStructuredText
+    assert (
+        "track.half_gauge_mm  (number; mm; required; > 0; plausible 1 … 100,000 mm)\n"
+        "    a1: half the distance between the two rail support lines, mm.\n") in stdout
+
+
+def test_every_key_of_the_builtin_file_is_in_the_reference() -> None:
+    """The keys the default machine file uses (lists as [*]) are all documented."""
+    raw = tomllib.loads(BUILTIN.decode("utf-8"))
+    used: set[str] = set()
+
+    def walk(node: Any, prefix: str) -> None:
+        if isinstance(node, dict):
+            for k, v in node.items():
+                key = f"{prefix}.{k}" if prefix else k
+                used.add(key)
+                walk(v, key)
+        elif isinstance(node, list) and node and isinstance(node[0], dict):
+            for item in node:
+                walk(item, f"{prefix}[*]")
+
+    walk(raw, "")
+    assert used <= {d.key for d in key_reference()}
+
+
+def test_messages_point_to_railspectrum_keys(tmp_path: Path) -> None:
+    path = tmp_path / "m.toml"
+    path.write_bytes(BUILTIN.replace(b"[tool]\n", b"[tool]\ncolour = 1\n"))
+    with pytest.raises(MachineFileError) as exc:
+        load_machine(path)
+    assert exc.value.problems == (
+        ("tool.colour", "unknown key (a typo? railspectrum keys lists the keys)"),)
+    source = (Path(railspectrum.__file__).parent / "machine.py").read_text(encoding="utf-8")
+    assert "see docs/interfaces.md" not in source

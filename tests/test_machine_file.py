@@ -66,10 +66,10 @@ def test_builtin_by_name_and_by_path_agree(tmp_path: Path) -> None:
         # unknown key: a typo must not fall back to a default
         ("mass_kg = 9000 ", "mas_kg = 9000 ",
          ["m.toml: undercarriage.mass_kg: required key is missing",
-          "m.toml: undercarriage.mas_kg: unknown key (a typo? see docs/interfaces.md for "
+          "m.toml: undercarriage.mas_kg: unknown key (a typo? railspectrum keys lists "
           "the keys)"]),
         ("[tool]\n", "[tool]\ncolour = \"red\"\n",
-         ["m.toml: tool.colour: unknown key (a typo? see docs/interfaces.md for the keys)"]),
+         ["m.toml: tool.colour: unknown key (a typo? railspectrum keys lists the keys)"]),
         # a negative mass
         ("mass_kg = 1500 ", "mass_kg = -1500 ",
          ["m.toml: links[2].mass_kg: must be ≥ 0, got -1500"]),

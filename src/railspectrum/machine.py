@@ -27,14 +27,17 @@ joint, y is up when the link is horizontal.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
 import re
 import stat
 import tomllib
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from types import UnionType
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 from annotated_types import Len
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
@@ -52,11 +55,13 @@ __all__ = [
     "Cylinder",
     "Duty",
     "DutyEntry",
+    "KeyDoc",
     "Link",
     "Machine",
     "MachineFileError",
     "Sector",
     "builtin_machines",
+    "key_reference",
     "load_machine",
     "parse_machine",
     "require_machine",
@@ -120,7 +125,9 @@ Vec3 = Annotated[list[Finite], Len(3, 3)]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # The attribute docstrings are the fields' descriptions: `railspectrum keys` prints them
+    # (key_reference), so the reference of the keys is the model's own text.
+    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
 
 
 class Track(_Section):
@@ -157,6 +164,7 @@ class Undercarriage(_Section):
     """L1: the support moving member; does not slew."""
 
     mass_kg: NonNegative
+    """m1: mass of the undercarriage, kg."""
     com_mm: Vec3
     """t1: centre of mass, absolute (x across, y up, z along the track), mm."""
     slew_joint_mm: Vec2
@@ -167,6 +175,7 @@ class Platform(_Section):
     """L2: the rotary platform (superstructure and counterweight)."""
 
     mass_kg: NonNegative
+    """m2: mass of the platform with its counterweight, kg."""
     com_mm: Vec2
     """t2: centre of mass in the platform frame (x along the boom plane, y up), mm."""
     boom_joint_mm: Vec2
@@ -174,20 +183,25 @@ class Platform(_Section):
 
 
 class Link(_Section):
-    """L3, L4 or L5: a link of the manipulator."""
+    """L3, L4 or L5: a link of the manipulator (three ``[[links]]`` tables, in chain order:
+    boom, upper boom, arm)."""
 
     name: str
+    """The link's name in the outputs (``"boom"``)."""
     length_mm: Positive
     """s_i: joint to next joint, along the link's x axis, mm."""
     mass_kg: NonNegative
+    """m_i: mass of the link, kg."""
     com_mm: Vec2
     """t_i: centre of mass in the link frame, mm."""
 
 
 class Cylinder(_Section):
-    """C3, C4 or C5: the hydraulic cylinder(s) driving the joint at the base of a link (eq. 3)."""
+    """C3, C4 or C5: the hydraulic cylinder(s) driving the joint at the base of a link (eq. 3;
+    three ``[[cylinders]]`` tables, in chain order)."""
 
     name: str
+    """The cylinder's name in the outputs (``"boom cylinder"``)."""
     count: Annotated[int, Field(strict=True, ge=1)]
     """n_ci: cylinders acting side by side."""
     bore_mm: Positive
@@ -242,6 +256,7 @@ class Tool(_Section):
     """L6: the tool hanging from the arm tip; its mass is part of m_t (eq. 15)."""
 
     name: str
+    """The tool's name in the outputs (``"hook"``)."""
     mass_kg: NonNegative
     """m6, kg."""
     load_offset_mm: NonNegative
@@ -300,6 +315,7 @@ class Sector(_Section):
     """
 
     name: str
+    """The sector's name (a column of the chart)."""
     slew_deg: Annotated[tuple[Finite, Finite], BeforeValidator(_angle_pair)]
     """(from, to), degrees: φ2 from ``from`` up to ``to``."""
 
@@ -317,12 +333,20 @@ class DutyEntry(_Section):
     """
 
     name: str
+    """The duty's name (``--duty NAME``); the first duty is the default."""
     axle: Literal["locked", "free"] = "locked"
+    """``"locked"``: four-wheel support; ``"free"``: the oscillating axle swings, three-point
+    support (needs ``track.oscillating_axle``)."""
     stability_factor: Factor | None = None
+    """k_s ≥ 1 on the tipping load (two wheels unloaded); default ``[safety]``'s."""
     wheel_lift_factor: Factor | None = None
+    """k_1 ≥ 1 on the load that fully unloads one wheel; left out: not part of the duty."""
     hydraulic_factor: Factor | None = None
+    """k_h ≥ 1 on the hydraulic capacity (eq. 22); default ``[safety]``'s."""
     min_wheel_load_kN: NonNegative | None = None
+    """The least load any wheel must keep, kN (no factor); left out: not part of the duty."""
     sectors: list[Sector] = Field(default_factory=list)
+    """Named slew sectors for this duty's charts (``[{ name = "…", slew_deg = [80, 100] }]``)."""
 
 
 class Duty(_Section):
@@ -359,18 +383,30 @@ class Machine(_Section):
     """
 
     name: str
+    """The machine's name, shown in every output."""
     source: str | None = None
+    """Where the values come from (a data sheet, a paper), shown in the report."""
     notes: str | None = None
+    """Notes on the machine, shown in the report."""
     track: Track
+    """The support rectangle of the rail wheels, and the track the machine stands on."""
     safety: Safety
+    """The safety factors of the default duty."""
     undercarriage: Undercarriage
+    """L1, the undercarriage."""
     platform: Platform
+    """L2, the rotary platform."""
     links: Annotated[list[Link], Len(3, 3)]
+    """L3, L4, L5: three ``[[links]]`` tables in chain order."""
     cylinders: Annotated[list[Cylinder], Len(3, 3)]
+    """C3, C4, C5: three ``[[cylinders]]`` tables in chain order."""
     tool: Tool
+    """L6, the tool at the arm tip."""
     working_field: WorkingField = WorkingField()
+    """Limits of the working field (optional)."""
     duty_entries: list[DutyEntry] | None = Field(default=None, alias="duties")
-    """The ``[[duties]]`` tables as written (key ``duties``); see :attr:`duties`."""
+    """The duties: ``[[duties]]`` tables, the first the default; without them one duty,
+    ``"paper"`` (``[safety]``'s factors, axle locked)."""
     estimated_keys: list[str] = Field(default_factory=list)
     """Keys (as ``section.key`` or ``links[2].com_mm``) whose values are estimates rather
     than data; the report marks them."""
@@ -380,7 +416,8 @@ class Machine(_Section):
     sha256: str = Field(default="", exclude=True)
 
     model_config = ConfigDict(extra="forbid", frozen=True, validate_by_alias=True,
-                              validate_by_name=False, serialize_by_alias=True)
+                              validate_by_name=False, serialize_by_alias=True,
+                              use_attribute_docstrings=True)
 
     @property
     def duties(self) -> tuple[Duty, ...]:
@@ -660,8 +697,8 @@ def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str 
                                                f"deep)"),))
     for hidden in ("source_label", "sha256"):
         if hidden in raw:
-            raise MachineFileError(source, ((hidden, "unknown key (a typo? see "
-                                             "docs/interfaces.md for the keys)"),))
+            raise MachineFileError(source, ((hidden, "unknown key (a typo? "
+                                             "railspectrum keys lists the keys)"),))
     try:
         machine = Machine.model_validate(raw)
     except ValidationError as exc:
@@ -748,7 +785,7 @@ def _describe(err: Any) -> tuple[str, str]:
     ctx = err.get("ctx", {})
     value = err.get("input")
     if kind == "extra_forbidden":
-        return _key(loc), "unknown key (a typo? see docs/interfaces.md for the keys)"
+        return _key(loc), "unknown key (a typo? railspectrum keys lists the keys)"
     if kind == "missing":
         return _key(loc), "required key is missing"
     if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
@@ -984,3 +1021,199 @@ def _duty_errors(machine: Machine) -> list[tuple[str, str]]:
                                  f"sector {sector.name!r}: [{lo:g}, {hi:g}] spans "
                                  f"{hi - lo:g}°, more than the full circle (at most 360°)"))
     return problems
+
+
+# --------------------------------------------------------------------------------------
+# The reference of the keys (`railspectrum keys`), made from the model itself
+
+#: Units by the ending of a key's name (the house rule: units are in the names).
+_UNIT_SUFFIXES = (("_mm", "mm"), ("_kg", "kg"), ("_mpa", "MPa"), ("_kN", "kN"),
+                  ("_deg", "deg"), ("_permille", "‰"))
+
+
+@dataclass(frozen=True)
+class KeyDoc:
+    """One key of a machine file, as :func:`key_reference` documents it.
+
+    Attributes
+    ----------
+    key
+        The key as messages name it, ``*`` for any list index (``cylinders[*].bore_mm``);
+        a table (``track``) or a list of tables (``links``) is a key too.
+    kind
+        What the value is: ``table``, ``list of tables``, ``number``, ``whole number``,
+        ``text``, ``one of "a", "b"``, ``list of 2 numbers``, ``list of texts``, …
+    unit
+        The unit (from the key's name), or ``""``.
+    default
+        ``"required"``, or what a file that leaves the key out gets (``"0"``, ``"none"``).
+    bounds
+        The constraints of the value in words (``> 0``, ``≥ 1``, ``exactly 3 tables``) and
+        its plausible range (:data:`PLAUSIBLE`), or ``""``.
+    description
+        What the key means (the field's description in the model, plain text).
+    """
+
+    key: str
+    kind: str
+    unit: str
+    default: str
+    bounds: str
+    description: str
+
+
+#: The relations between values that :func:`_relation_errors` checks, by the key it names.
+_RELATIONS = {
+    "track.cant_mm": "|cant_mm| < cant_base_mm",
+    "track.gradient_permille": f"|gradient_permille| ≤ {MAX_GRADIENT_PERMILLE:g}",
+    "working_field.max_reach_mm": "> min_reach_mm",
+    "working_field.max_height_mm": "> min_height_mm",
+    "working_field.slew_max_deg": "≥ slew_min_deg",
+    "cylinders[*].rod_mm": "< bore_mm",
+    "cylinders[*].length_min_mm": "< length_max_mm; both ends reachable by the pins",
+    "cylinders[*].base_pin_mm": f"at least {MIN_PIN_RADIUS_MM:g} mm from the joint",
+    "cylinders[*].rod_pin_mm": f"at least {MIN_PIN_RADIUS_MM:g} mm from the joint",
+    "undercarriage.mass_kg": "the masses must not add up to 0 kg",
+}
+
+
+def _num_text(x: float) -> str:
+    """A bound for the reference: whole numbers with thousands separators (``100,000``)."""
+    return f"{int(x):,}" if float(x).is_integer() else f"{x:g}"
+
+
+def _plain(text: str | None) -> str:
+    """A docstring as plain text: roles and literals unmarked, lines joined."""
+    text = re.sub(r":[a-z]+:`~?([^`]*)`", r"\1", text or "")
+    text = text.replace("``", "")
+    return " ".join(text.split())
+
+
+def _parts(annotation: Any) -> tuple[Any, list[Any]]:
+    """``(bare type, constraints)`` of an annotation, through Annotated, unions with None and
+    the FieldInfo of a nested ``Annotated[..., Field(...)]``."""
+    constraints: list[Any] = []
+    while True:
+        origin = get_origin(annotation)
+        if origin is Annotated:
+            base, *extra = get_args(annotation)
+            for item in extra:
+                constraints.extend(getattr(item, "metadata", [item]))
+            annotation = base
+        elif origin in (Union, UnionType):
+            args = [a for a in get_args(annotation) if a is not type(None)]
+            if len(args) != 1:
+                return annotation, constraints
+            annotation = args[0]
+        else:
+            return annotation, constraints
+
+
+def _kind(annotation: Any, constraints: list[Any]) -> str:
+    """What a value of this (bare) annotation is, in words."""
+    origin = get_origin(annotation)
+    if annotation is float:
+        return "number"
+    if annotation is int:
+        return "whole number"
+    if annotation is str:
+        return "text"
+    if origin is Literal:
+        return "one of " + ", ".join(json.dumps(a) for a in get_args(annotation))
+    if origin in (list, tuple):
+        args = [a for a in get_args(annotation) if a is not Ellipsis]
+        item, inner = _parts(args[0]) if args else (Any, [])
+        what = _kind(item, inner)
+        if origin is tuple and len(args) > 1:
+            return f"list of {len(args)} {what}s"
+        sizes = {(getattr(c, "min_length", None), getattr(c, "max_length", None))
+                 for c in constraints if hasattr(c, "min_length")}
+        for lo, hi in sizes:
+            if lo is not None and lo == hi:
+                return f"list of {lo} {what}s"
+        return f"list of {what}s"
+    return getattr(annotation, "__name__", str(annotation))
+
+
+def _bounds(constraints: list[Any]) -> list[str]:
+    """The value constraints (``> 0``, ``≤ 1``) in words."""
+    words = []
+    for c in constraints:
+        for attr, op in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤")):
+            value = getattr(c, attr, None)
+            if value is not None and type(c).__name__.lower() == attr:
+                words.append(f"{op} {_num_text(value)}")
+    return words
+
+
+def _plausible(key: str) -> str:
+    """The plausible range of a key (:data:`PLAUSIBLE`), in words, or ``""``."""
+    for keys, (lo, hi, unit) in PLAUSIBLE.items():
+        if key in keys or f"{key}[*]" in keys:
+            u = f" {unit}" if unit else ""
+            return f"plausible {_num_text(lo)} … {_num_text(hi)}{u}"
+    return ""
+
+
+def _default(field: Any) -> str:
+    if field.is_required():
+        return "required"
+    if field.default_factory is not None:
+        value = field.default_factory()
+        return "[]" if value == [] else "a table of defaults"
+    value = field.default
+    if value is None:
+        return "none"
+    if isinstance(value, BaseModel):
+        return "a table of defaults"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return _num_text(value)
+    return str(value)
+
+
+def key_reference() -> list[KeyDoc]:
+    """Every key a machine file may have, with its kind, unit, default, bounds and meaning.
+
+    Made from the model (:class:`Machine` and its sections: the fields' types, defaults,
+    constraints and descriptions, and :data:`PLAUSIBLE`), so that it cannot drift from what
+    :func:`validate_machine` accepts. In the order of the model's fields; a table's keys
+    follow it. ``railspectrum keys`` prints it.
+    """
+    out: list[KeyDoc] = []
+
+    def walk(model: type[BaseModel], prefix: str) -> None:
+        for name, field in model.model_fields.items():
+            if field.exclude:
+                continue  # set by the reader, not part of the file
+            key = f"{prefix}.{field.alias or name}" if prefix else field.alias or name
+            bare, constraints = _parts(field.annotation)
+            constraints = [*field.metadata, *constraints]
+            item = get_args(bare)[0] if get_origin(bare) is list and get_args(bare) else None
+            sub = item if isinstance(item, type) and issubclass(item, BaseModel) else None
+            if isinstance(bare, type) and issubclass(bare, BaseModel):
+                out.append(KeyDoc(key, "table", "", _default(field), "",
+                                  _plain(field.description or bare.__doc__)))
+                walk(bare, key)
+                continue
+            if sub is not None:
+                sizes = [c for c in constraints if hasattr(c, "min_length")]
+                count = (f"exactly {sizes[0].min_length} tables" if sizes and
+                         sizes[0].min_length == sizes[0].max_length else "")
+                out.append(KeyDoc(key, "list of tables", "", _default(field), count,
+                                  _plain(field.description or sub.__doc__)))
+                walk(sub, f"{key}[*]")
+                continue
+            unit = next((u for end, u in _UNIT_SUFFIXES if name.endswith(end)), "")
+            words = _bounds(constraints)
+            plausible = _plausible(key)
+            if plausible:
+                words.append(plausible)
+            if key in _RELATIONS:
+                words.append(_RELATIONS[key])
+            out.append(KeyDoc(key, _kind(bare, constraints), unit, _default(field),
+                              "; ".join(words), _plain(field.description)))
+
+    walk(Machine, "")
+    return out

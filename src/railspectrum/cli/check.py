@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -17,10 +20,10 @@ from railspectrum.cli.common import (
     overrides_options,
 )
 from railspectrum.cli.params import OutPath
-from railspectrum.errors import CheckFailed
+from railspectrum.errors import CheckFailed, InputError
 from railspectrum.machine import DEFAULT_MACHINE, builtin_machines
 
-__all__ = ["CHECK_POSITION_BYTES", "check", "machines"]
+__all__ = ["CHECK_POSITION_BYTES", "check", "keys", "machines"]
 
 #: Memory of ``check`` per grid position, bytes (measured): the empty chain's cylinder
 #: forces at every slew angle of the circle (180 × 3 per position) and the engine.
@@ -28,11 +31,94 @@ CHECK_POSITION_BYTES = 27_000
 
 
 @click.command()
-def machines() -> None:
-    """List the built-in machines."""
-    for name, title in builtin_machines().items():
-        mark = " (default)" if name == DEFAULT_MACHINE else ""
-        console.print(f"{name}{mark}  {title}")
+@click.option("--export", "export", nargs=2, type=(str, OutPath(dir_okay=False, path_type=Path)),
+              default=None, metavar="NAME FILE",
+              help="Write the built-in machine NAME, with its comments, into FILE: a machine "
+                   "file to start your own from.")
+@click.option("--force", is_flag=True, help="With --export: replace FILE if it exists.")
+def machines(export: tuple[str, Path] | None, force: bool) -> None:
+    """List the built-in machines, or write one into a file (--export NAME FILE)."""
+    if export is None:
+        if force:
+            raise InputError("--force: only with --export NAME FILE")
+        for name, title in builtin_machines().items():
+            mark = " (default)" if name == DEFAULT_MACHINE else ""
+            console.print(f"{name}{mark}  {title}")
+        return
+    name, target = export
+    _export_machine(name, target, force)
+    console.print(f"wrote the built-in machine {name} into {target}; edit it (railspectrum "
+                  f"keys lists every key), then: railspectrum check {target}", soft_wrap=True)
+
+
+def _export_machine(name: str, target: Path, force: bool) -> None:
+    """Write the bytes of the built-in machine ``name`` into ``target``, in one step.
+
+    The file is the built-in file byte for byte (its comments, the ``[estimate]`` marks, the
+    same sha256). It is written beside ``target`` and renamed into place; an existing
+    ``target`` is refused (checked just before the rename, by a hard link that fails if the
+    name exists), unless ``force``.
+
+    Raises
+    ------
+    InputError
+        If ``name`` is not a built-in machine, or ``target`` exists and not ``force``.
+    """
+    from importlib import resources
+
+    from railspectrum.io import atomic_path
+
+    builtins = builtin_machines()
+    if name not in builtins:
+        raise InputError(f"--export: {name!r} is not a built-in machine (built-in machines: "
+                         f"{', '.join(builtins)})")
+    data = resources.files("railspectrum.machines").joinpath(f"{name}.toml").read_bytes()
+    exists = f"{target}: exists; give another FILE, or --force to replace it"
+    if not force and os.path.lexists(target):
+        raise InputError(exists)
+    staged = target.with_name(f".{target.name}.railspectrum-export")
+    with atomic_path(staged) as tmp:
+        tmp.write_bytes(data)
+    try:
+        if force:
+            os.replace(staged, target)
+        else:
+            try:
+                os.link(staged, target)  # fails if target appeared meanwhile: never replaced
+            except FileExistsError:
+                raise InputError(exists) from None
+            except OSError:  # no hard links here: the check above is the last word
+                os.replace(staged, target)
+    except IsADirectoryError:
+        raise InputError(f"{target}: is a folder; give a file name") from None
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(staged)
+
+
+@click.command()
+def keys() -> None:
+    """Every key of a machine file: its kind, unit, default, bounds and meaning."""
+    from railspectrum.machine import key_reference
+
+    lines = [
+        "The keys of a machine file (TOML; `railspectrum machines --export NAME FILE` writes "
+        "one to start from).",
+        "Units are in the names: _mm mm, _kg kg, _mpa MPa, _kN kN, _deg degrees, "
+        "_permille ‰. [*] is any item of a list of tables ([[links]]: links[1], links[2], "
+        "links[3]).",
+        "Unknown keys are errors; a key left out takes its default.",
+    ]
+    width = 92
+    for doc in key_reference():
+        facts = [doc.kind, *([doc.unit] if doc.unit else []),
+                 doc.default if doc.default == "required" else f"default {doc.default}",
+                 *([doc.bounds] if doc.bounds else [])]
+        lines.append("")
+        lines.append(f"{doc.key}  ({'; '.join(facts)})")
+        lines.extend(textwrap.wrap(doc.description, width=width, initial_indent="    ",
+                                   subsequent_indent="    "))
+    click.echo("\n".join(lines))
 
 
 @click.command()

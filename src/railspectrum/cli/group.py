@@ -53,7 +53,7 @@ def cli() -> None:
     """
 
 
-for _command in (_check.machines, _run.run, _point.point, _chart.chart, _point.draw,
+for _command in (_check.machines, _check.keys, _run.run, _point.point, _chart.chart, _point.draw,
                  _check.check, _study.study):
     cli.add_command(_command)
 
