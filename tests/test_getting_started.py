@@ -398,3 +398,22 @@ def test_messages_point_to_railspectrum_keys(tmp_path: Path) -> None:
         ("tool.colour", "unknown key (a typo? railspectrum keys lists the keys)"),)
     source = (Path(railspectrum.__file__).parent / "machine.py").read_text(encoding="utf-8")
     assert "see docs/interfaces.md" not in source
+
+
+def test_a_tool_too_heavy_everywhere_is_said(default_machine: Machine) -> None:
+    from railspectrum.cli.run import _payload_text
+    from railspectrum.machine import with_overrides
+
+    heavy = with_overrides(default_machine, {"tool.mass_kg": 50000.0})
+    summary = run_sweep(heavy, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5,
+                                             payload_kg=0.0), keep_positions=False).summary
+    pay = summary["results"]["payload"]
+    big = pay["largest_permitted_payload_kg"]
+    assert pay["permitted_nowhere"] is True
+    assert big["value"] == summary["results"]["largest_allowable_mass_kg"]["value"] - 50000.0 < 0
+    text = _payload_text(pay)
+    assert text.startswith(f"0 kg (+ tool = 50000 kg) is permitted nowhere in the working "
+                           f"space; not even the tool alone is (the largest allowable total "
+                           f"mass falls {-big['value']:.0f} kg short of the tool's mass, "
+                           f"limited by {big['limited_by']}, at φ2 = {big['slew_deg']:g}°")
+    assert "not even the tool alone is" in _results(summary)
