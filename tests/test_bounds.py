@@ -167,8 +167,8 @@ def test_a_payload_permitted_nowhere_says_so(tmp_path: Path,
                                       "--positions", "125", "--no-figures", "--payload",
                                       "900000"])
     assert code == 0, err
-    assert "largest wheel load    none: the payload 900000 kg is permitted nowhere in the " \
-        "working space" in out
+    assert "largest wheel load none: the payload 900000 kg is permitted nowhere in the " \
+        "working space" in " ".join(out.split())
 
 
 # --------------------------------------------------------------------------------------
@@ -209,7 +209,7 @@ def test_at_most_twenty_problems_are_listed(tmp_path: Path,
     lines = err.splitlines()
     assert len(lines) == 21
     assert lines[0] == (f"railspectrum: error: {path}: working_field.k0: unknown key (a typo? "
-                        f"see docs/interfaces.md for the keys)")
+                        f"railspectrum keys lists the keys)")
     assert lines[-1] == f"railspectrum: error: {path}: and 10 more problems"
 
 

@@ -54,8 +54,8 @@ def cli() -> None:
     """
 
 
-for _command in (_check.machines, _run.run, _point.point, _chart.chart, _point.draw,
-                 _check.check, _study.study, _tools.tools):
+for _command in (_check.machines, _check.keys, _run.run, _point.point, _chart.chart,
+                 _point.draw, _check.check, _study.study, _tools.tools):
     cli.add_command(_command)
 
 

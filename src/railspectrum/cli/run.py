@@ -52,6 +52,9 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @overrides_options
 @click.option("--no-figures", is_flag=True,
               help="Skip figures/, chart, report.html and explorer.html.")
+@click.option("--no-positions", is_flag=True,
+              help="Skip positions.parquet (one row per configuration: the largest file); "
+                   "spectra, summary and pictures are written as ever.")
 @click.option("--field-slew", type=ANGLE_DEG, default=None,
               help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
                    "wheel load occurs).")
@@ -63,15 +66,17 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @QUIET_OPT
 @MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
-        duty: str | None, payload: float | None, no_figures: bool, field_slew: float | None,
-        tools: Path | None, quiet: bool, max_memory: int | None, **options: Any) -> None:
+        duty: str | None, payload: float | None, no_figures: bool, no_positions: bool,
+        field_slew: float | None, tools: Path | None, quiet: bool, max_memory: int | None,
+        **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
-    Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
-    --no-figures also figures/, chart.csv, report.html and explorer.html; with --tools also
-    tools.csv (and the tools' figures and report section). The folder is replaced as a
-    whole when every file is complete; a folder that is not one of railspectrum run is
-    refused.
+    Writes spectrum.csv, positions.parquet (unless --no-positions) and summary.json into
+    --out, and unless --no-figures also figures/, chart.csv, report.html and explorer.html;
+    with --tools also tools.csv (and the tools' figures and report section). A
+    positions.parquet expected over 200 MB is announced with its size first. The folder is
+    replaced as a whole when every file is complete; a folder that is not one of
+    railspectrum run is refused.
     """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -84,6 +89,8 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     settings = sweep_settings(m, slews, positions, support, payload, duty,
                               figures=not no_figures, quiet=quiet, max_memory=max_memory,
                               level_sweep=True)
+    if not (quiet or no_positions):
+        _say_positions_size(m, settings)
     configurations = len(settings.slew_deg) * settings.per_cylinder ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
     # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
@@ -100,7 +107,7 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
 
         result, written = write_run(m, settings, out_dir, progress=progress,
                                     figures=not no_figures, field_slew_deg=field_slew,
-                                    tools=catalogue)
+                                    tools=catalogue, positions=not no_positions)
     if not quiet:
         evaluated = tuple(float(x) for x in result.spectrum["slew_deg"].to_pylist())
         _print_summary(result.summary, evaluated, out_dir, written)
@@ -194,6 +201,32 @@ def _say_rounding(positions: int, n: int, quiet: bool) -> None:
                           f"positions)", soft_wrap=True)
 
 
+def _say_positions_size(machine: Any, settings: Any) -> None:
+    """One line on stderr when ``positions.parquet`` is expected to exceed
+    :data:`railspectrum.run.BIG_POSITIONS_FILE_BYTES`
+    (:func:`railspectrum.run.positions_file_bytes`)."""
+    from railspectrum.run import (
+        BIG_POSITIONS_FILE_BYTES,
+        POSITIONS_FILE_CONFIGURATION_BYTES,
+        positions_file_bytes,
+    )
+
+    configurations, size = positions_file_bytes(machine, settings)
+    if size > BIG_POSITIONS_FILE_BYTES:
+        err_console.print(f"positions.parquet will take about {_size(size)} ({configurations:,} "
+                          f"configurations × about {POSITIONS_FILE_CONFIGURATION_BYTES} B); "
+                          f"--no-positions skips it", soft_wrap=True)
+
+
+def _size(n: int) -> str:
+    """A file size in decimal units, as a file manager shows it: ``240 MB``, ``1.2 GB``."""
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if n >= scale:
+            value = n / scale
+            return f"{value:.1f} {unit}" if value < 10 else f"{value:.0f} {unit}"
+    return f"{n / 1e3:.0f} kB"
+
+
 def _count(n: int) -> str:
     """A count for a message: its digits, or how many digits it has when they are many."""
     digits = str(n)
@@ -221,6 +254,29 @@ def _duty_text(duty: dict[str, Any]) -> str:
     return ", ".join(parts)
 
 
+def _payload_text(pay: dict[str, Any]) -> str:
+    """The payload's verdict in words (``results.payload`` of ``summary.json``): where it is
+    permitted, or that it is permitted nowhere and the largest payload permitted anywhere,
+    where and by which limit."""
+    given = f"{pay['payload_kg']:g} kg (+ tool = {pay['total_mass_kg']:g} kg)"
+    if pay["permitted_nowhere"]:
+        big = pay["largest_permitted_payload_kg"]
+        strokes = ", ".join(f"{c:.0f}" for c in big["strokes_mm"])
+        where = (f"limited by {big['limited_by']}, at φ2 = {big['slew_deg']:g}°, strokes "
+                 f"{strokes} mm, tip reach {big['tip_mm']['reach']:.0f} mm, height "
+                 f"{big['tip_mm']['height']:.0f} mm")
+        if big["value"] < 0:
+            return (f"{given} is permitted nowhere in the working space; not even the tool "
+                    f"alone is (the largest allowable total mass falls {-big['value']:.0f} kg "
+                    f"short of the tool's mass, {where})")
+        return (f"{given} is permitted nowhere in the working space; the largest payload "
+                f"permitted anywhere is {big['value']:.0f} kg ({where})")
+    worst = min(pay["permitted_share_by_slew"], key=lambda x: x["share"])
+    return (f"{given} permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
+            f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
+            f"wheel loads are for the payload, where permitted")
+
+
 def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: Path,
                    written: list[Path]) -> None:
     s, r = summary["settings"], summary["results"]
@@ -234,15 +290,18 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
     console.print(f"  duty {d['name']!r}: {_duty_text(d)}")
     t = Table(show_header=False, box=None, padding=(0, 2))
     w = r["largest_wheel_load_kN"]
-    if w["value"] is None and s["positions_in_working_field"] and "payload" in r:
-        t.add_row("largest wheel load", f"none: the payload {r['payload']['payload_kg']:g} kg "
-                  f"is permitted nowhere in the working space")
-    elif w["value"] is None:
+    pay = r.get("payload")
+    if not s["positions_in_working_field"]:
         t.add_row("largest wheel load", "none (no position in the working field)")
     else:
-        t.add_row("largest wheel load",
-                  f"{w['value']:.1f} kN on {w['support']} at φ2 = {w['slew_deg']:g}°, "
-                  f"tip reach {w['tip_mm']['reach']:.0f} mm, height {w['tip_mm']['height']:.0f} mm")
+        if w["value"] is None and pay is not None:
+            t.add_row("largest wheel load", f"none: the payload {pay['payload_kg']:g} kg "
+                      f"is permitted nowhere in the working space")
+        elif w["value"] is not None:
+            t.add_row("largest wheel load",
+                      f"{w['value']:.1f} kN on {w['support']} at φ2 = {w['slew_deg']:g}°, "
+                      f"tip reach {w['tip_mm']['reach']:.0f} mm, height "
+                      f"{w['tip_mm']['height']:.0f} mm")
         lo, hi = r["smallest_allowable_mass_kg"], r["largest_allowable_mass_kg"]
         t.add_row("allowable total mass",
                   f"{lo['value']:.0f} kg ({lo['limited_by']}, φ2 = {lo['slew_deg']:g}°) to "
@@ -251,18 +310,13 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
         share = ", ".join(f"{k} {v * 100:.1f} %" for k, v in r["limited_by_share"].items())
         t.add_row("governing limit", f"{share} of the working space")
         tr = s["track"]
-        if tr["cant_mm"] or tr["gradient_permille"]:
-            f = r["largest_track_force_kN"]
+        f = r["largest_track_force_kN"]
+        if (tr["cant_mm"] or tr["gradient_permille"]) and f["value"] is not None:
             t.add_row("track", f"cant {tr['cant_mm']:g} mm, gradient {tr['gradient_permille']:g} "
                       f"‰; largest force on the track in its plane {f['value']:.1f} kN "
                       f"(φ2 = {f['slew_deg']:g}°)")
-        if "payload" in r:
-            pay = r["payload"]
-            worst = min(pay["permitted_share_by_slew"], key=lambda x: x["share"])
-            t.add_row("payload", f"{pay['payload_kg']:g} kg (+ tool = {pay['total_mass_kg']:g} kg)"
-                      f" permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
-                      f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
-                      f"wheel loads are for the payload, where permitted")
+        if pay is not None:
+            t.add_row("payload", _payload_text(pay))
         if "wheel_load_limit" in r:
             lim = r["wheel_load_limit"]
             t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "
