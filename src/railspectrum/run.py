@@ -17,10 +17,16 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
+from railspectrum.collectives import (
+    COLLECTIVES_COLUMNS,
+    EQUIVALENT_COLUMNS,
+    CollectiveSettings,
+)
 from railspectrum.io import (
     RUN_FOLDER,
     StagedOutput,
     json_text,
+    rows_csv_text,
     spectrum_csv_text,
     write_parquet_stream,
 )
@@ -44,6 +50,7 @@ def write_run(
     *,
     figures: bool = True,
     field_slew_deg: float | None = None,
+    collectives: CollectiveSettings | None = None,
 ) -> tuple[SweepResult, list[Path]]:
     """Run a sweep and write its files into ``out_dir``; what ``railspectrum run`` does.
 
@@ -55,6 +62,11 @@ def write_run(
     sweep is repeated for each other duty, without its positions) and ``explorer.html``; on
     canted track or a gradient the report compares the headline results with a second sweep
     on level track.
+
+    The load collectives of the track (:mod:`railspectrum.collectives`), counted as
+    ``collectives`` says (default: weighting ``positions``, 5 kN classes), are written as
+    ``collectives.csv`` and ``equivalent_loads.csv`` always, and with the pictures as
+    ``figures/fig8.png``/``.svg`` (:mod:`railspectrum.render.collectives`) in the report.
 
     The new folder is built beside ``out_dir`` and replaces it as a whole, only when every
     file is complete (:class:`railspectrum.io.StagedOutput`): at any moment ``out_dir``
@@ -79,9 +91,15 @@ def write_run(
                       needed_bytes=run_output_bytes(settings, figures=figures)) as stage:
         with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA) as write:
             result = run_sweep(machine, settings, keep_positions=False, on_table=write,
-                               progress=progress)
+                               progress=progress,
+                               collectives=collectives or CollectiveSettings())
         stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),
                                               encoding="utf-8")
+        assert result.collectives is not None
+        stage.path("collectives.csv").write_text(rows_csv_text(
+            COLLECTIVES_COLUMNS, result.collectives.table_rows()), encoding="utf-8")
+        stage.path("equivalent_loads.csv").write_text(rows_csv_text(
+            EQUIVALENT_COLUMNS, result.collectives.equivalent_rows()), encoding="utf-8")
         if figures:
             _write_pictures(result, stage.stage, field_slew_deg)
         stage.path("summary.json").write_text(
@@ -101,6 +119,7 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
     from railspectrum.render.chart import chart_csv_text, chart_html
+    from railspectrum.render.collectives import write_collectives_figure
     from railspectrum.render.explorer import write_explorer
     from railspectrum.render.figures import figures_in_background
     from railspectrum.render.report import DutyHeadline, charts_html, drawing_html, write_report
@@ -122,6 +141,7 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
             level = run_sweep(flat, result.settings, keep_positions=False).summary
         write_explorer(result, folder)
         drawing = drawing_html(result)
+        collectives = write_collectives_figure(result, folder)
     fragment = charts_html([(chart.duty, chart_html(chart)) for chart in charts])
-    write_report(result, folder, figures.files, chart_fragment=fragment,
+    write_report(result, folder, [*figures.files, *collectives], chart_fragment=fragment,
                  level_summary=level, drawing=drawing, duties=headlines)

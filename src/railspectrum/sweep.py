@@ -25,6 +25,7 @@ import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
 from railspectrum._version import __version__
+from railspectrum.collectives import CollectiveAccumulator, Collectives, CollectiveSettings
 from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point
 from railspectrum.errors import InputError
 from railspectrum.field import field_mask, slew_mask, stroke_grid
@@ -556,6 +557,9 @@ class SweepResult:
         The headline results (the ``summary.json`` document).
     positions
         Every (slew angle, position), ``POSITION_COLUMNS`` — or ``None`` when not kept.
+    collectives
+        The load collectives of the track (:mod:`railspectrum.collectives`), when asked
+        for (``run_sweep(collectives=...)``), else ``None``.
     """
 
     machine: Machine
@@ -565,6 +569,7 @@ class SweepResult:
     spectrum: pa.Table
     summary: dict[str, Any]
     positions: pa.Table | None
+    collectives: Collectives | None = None
 
     @property
     def load_kg(self) -> float | None:
@@ -589,6 +594,7 @@ def run_sweep(
     keep_positions: bool = True,
     on_table: Callable[[pa.Table], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    collectives: CollectiveSettings | None = None,
 ) -> SweepResult:
     """Sweep the machine over its working space.
 
@@ -606,6 +612,10 @@ def run_sweep(
         Called with the per-configuration table of each block, in order.
     progress
         Called with (configurations done, configurations in all) after each block.
+    collectives
+        Count the load collectives of the track this way (:mod:`railspectrum.collectives`):
+        ``result.collectives``, and ``collectives`` keys in the summary's ``settings`` and
+        ``results``. ``None`` (default): not counted, the summary without them.
 
     Returns
     -------
@@ -638,11 +648,15 @@ def run_sweep(
                          f"working field's slew range {wf.slew_min_deg}° to {wf.slew_max_deg}°")
     load = _load_kg(machine, settings)
     reducer = _Reducer(engine)
+    collect = None if collectives is None else CollectiveAccumulator(collectives, engine.pose,
+                                                                     slews)
     tables: list[pa.Table] = []
     total = slews.size * engine.size
     for block in iter_blocks(engine, slews, load):
         cols = block_columns(engine, block)
         reducer.add(block, cols)
+        if collect is not None:
+            collect.add(block.slew_deg, block.wheel_n, block.permitted)
         if keep_positions or on_table is not None:
             table = columns_table(cols)
             if keep_positions:
@@ -659,7 +673,11 @@ def run_sweep(
         spectrum = spectrum.set_column(k, name, spectrum[name].cast(pa.int64()))
     summary = _summary(machine, settings, engine, grid, reducer, slews)
     positions = pa.concat_tables(tables) if keep_positions and tables else None
-    return SweepResult(machine, settings, engine, grid, spectrum, summary, positions)
+    counted = None if collect is None else collect.result()
+    if counted is not None:
+        summary["settings"]["collectives"] = counted.summary_settings()
+        summary["results"]["collectives"] = counted.summary_results()
+    return SweepResult(machine, settings, engine, grid, spectrum, summary, positions, counted)
 
 
 def _slew_settings(asked: tuple[float, ...], slews: FloatArray) -> dict[str, Any]:

@@ -43,6 +43,7 @@ else:  # older click (pyproject allows 8.1): not subscriptable at run time
 __all__ = [
     "ANGLE_DEG",
     "BYTE_SIZE",
+    "CLASS_WIDTH_KN",
     "HEIGHTS_MM",
     "NUMBER",
     "PAYLOAD_KG",
@@ -256,6 +257,9 @@ ANGLE_DEG = FiniteFloat("a finite angle in degrees", metavar="DEGREES")
 #: ``--payload``: a mass, kg (at most :data:`railspectrum.machine.MAX_MASS_KG`).
 PAYLOAD_KG = FiniteFloat("a finite number ≥ 0 kg", minimum=0.0, maximum=MAX_MASS_KG,
                          metavar="KG", beyond=f"at most {MAX_MASS_KG:g} kg (1000 t)")
+#: ``--class-width``: the width of a load class of the collectives, kN.
+CLASS_WIDTH_KN = FiniteFloat("a number from 0.01 to 1000 kN", minimum=0.01, maximum=1000.0,
+                             metavar="KN")
 #: ``--max-memory``: bytes.
 BYTE_SIZE = ByteSize()
 #: The machine-file overrides (``--cant``, ``--max-height``, …).

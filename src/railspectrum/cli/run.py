@@ -21,7 +21,7 @@ from railspectrum.cli.common import (
     load,
     overrides_options,
 )
-from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, SLEW_RANGE
+from railspectrum.cli.params import ANGLE_DEG, CLASS_WIDTH_KN, PAYLOAD_KG, SLEW_RANGE
 from railspectrum.errors import CheckFailed, InputError
 from railspectrum.ranges import common_step
 
@@ -49,14 +49,27 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @click.option("--field-slew", type=ANGLE_DEG, default=None,
               help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
                    "wheel load occurs).")
+@click.option("--class-width", type=CLASS_WIDTH_KN, default=5.0, show_default=True,
+              help="Width of the load classes of collectives.csv, kN.")
+@click.option("--collectives-weighting", type=click.Choice(("positions", "area", "table")),
+              default="positions", show_default=True,
+              help="How collectives.csv and equivalent_loads.csv weight the configurations: "
+                   "each once, by reached area of the (X6, Y6) field, or by a duty-cycle "
+                   "table (--collectives-table).")
+@click.option("--collectives-table", type=str, default=None, metavar="CSV",
+              help="Weights by slew sector and tip-height band (columns slew_from_deg, "
+                   "slew_to_deg, height_from_mm, height_to_mm, weight); implies "
+                   "--collectives-weighting table.")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors.")
 @MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
         duty: str | None, payload: float | None, no_figures: bool, field_slew: float | None,
+        class_width: float, collectives_weighting: str, collectives_table: str | None,
         quiet: bool, max_memory: int | None, **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
-    Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
+    Writes spectrum.csv, positions.parquet, summary.json, collectives.csv and
+    equivalent_loads.csv into --out, and unless
     --no-figures also figures/, chart.csv, report.html and explorer.html. The folder is
     replaced as a whole when every file is complete; a folder that is not one of
     railspectrum run is refused.
@@ -85,6 +98,7 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     report = check_machine(m)
     if not all(c.holds_empty_chain for c in report.cylinders):
         raise CheckFailed(m.source_label, report.problems)
+    collectives = _collective_settings(class_width, collectives_weighting, collectives_table)
     settings = SweepSettings(tuple(float(s) for s in slews), n,
                              support, payload, duty)  # type: ignore[arg-type]
     level = bool(m.track.cant_mm or m.track.gradient_permille)
@@ -112,10 +126,34 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
             bar.refresh()
 
         result, written = write_run(m, settings, out_dir, progress=progress,
-                                    figures=not no_figures, field_slew_deg=field_slew)
+                                    figures=not no_figures, field_slew_deg=field_slew,
+                                    collectives=collectives)
     if not quiet:
         evaluated = tuple(float(x) for x in result.spectrum["slew_deg"].to_pylist())
         _print_summary(result.summary, evaluated, out_dir, written)
+
+
+def _collective_settings(width_kn: float, weighting: str, table: str | None) -> Any:
+    """The collectives' settings of the options (the weight table read now).
+
+    Raises
+    ------
+    railspectrum.errors.InputError
+        A table weighting without a table, a table with another weighting, a bad table.
+    """
+    from railspectrum.collectives import CollectiveSettings, load_weight_table
+
+    source = click.get_current_context().get_parameter_source("collectives_weighting")
+    given = source is not click.core.ParameterSource.DEFAULT
+    if table is None and weighting == "table":
+        raise InputError("--collectives-weighting table needs --collectives-table CSV (weights "
+                         "by slew sector and tip-height band)")
+    if table is not None and given and weighting != "table":
+        raise InputError(f"--collectives-table is read only with --collectives-weighting "
+                         f"table, not {weighting}")
+    if table is None:
+        return CollectiveSettings(weighting, width_kn)  # type: ignore[arg-type]
+    return CollectiveSettings("table", width_kn, load_weight_table(table))
 
 
 #: The fewest strokes per cylinder a sweep may have.

@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from railspectrum.io.tables import (
         format_number,
         json_text,
+        rows_csv_text,
         spectrum_csv_text,
         write_parquet_stream,
     )
@@ -42,11 +43,13 @@ __all__ = [
     "format_bytes",
     "format_number",
     "json_text",
+    "rows_csv_text",
     "spectrum_csv_text",
     "write_parquet_stream",
 ]
 
-_TABLES = ("format_number", "json_text", "spectrum_csv_text", "write_parquet_stream")
+_TABLES = ("format_number", "json_text", "rows_csv_text", "spectrum_csv_text",
+           "write_parquet_stream")
 
 
 def __getattr__(name: str) -> Any:

@@ -9,13 +9,15 @@ import csv
 import io
 import json
 import math
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-__all__ = ["format_number", "json_text", "spectrum_csv_text", "write_parquet_stream"]
+__all__ = ["format_number", "json_text", "rows_csv_text", "spectrum_csv_text",
+           "write_parquet_stream"]
 
 
 def format_number(x: Any) -> str:
@@ -36,6 +38,18 @@ def spectrum_csv_text(table: pa.Table) -> str:
     writer.writerow(table.column_names)
     for row in table.to_pylist():
         writer.writerow([format_number(row[c]) for c in table.column_names])
+    return buf.getvalue()
+
+
+def rows_csv_text(columns: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> str:
+    """A CSV table: the header ``columns``, then one line per row; texts as they are,
+    numbers as :func:`format_number` (NaN empty)."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        writer.writerow([v if isinstance(v, str) else format_number(v)
+                         for v in (row[c] for c in columns)])
     return buf.getvalue()
 
 

@@ -1,0 +1,711 @@
+"""Load collectives of the track: how the wheel, rail and axle loads are distributed.
+
+Beyond the paper (issue 13, docs/model.md "Load collectives of the track"). A structural or
+fatigue analysis of rails, sleepers and ballast needs the distribution of the loads over
+the working space, not only their extremes (``spectrum.csv``). For each **item**
+
+* the wheels ``O11`` … ``O14`` (compressive wheel loads, eqs. 26–29 or the no-tension model);
+* the rails: ``rail +x`` = O11 + O12 (the two wheels on x = +a1), ``rail -x`` = O13 + O14;
+* the axles: ``axle front`` = O11 + O13 (z = +b1), ``axle rear`` = O12 + O14 (z = −b1)
+
+the weighted share of the configurations of the sweep whose load lies in each **load
+class** [k·w, (k + 1)·w) of width w kN, k = ⌊F / w⌋ (the class index is an integer, so
+every class edge is an exact multiple of w), and the **exceedance share**: the share at or
+above each class's lower bound. From the same weights, the **damage-equivalent load** for
+Wöhler exponents m: F_eq(m) = (Σ w·F^m / Σ w)^(1/m).
+
+Weighting (:data:`WEIGHTINGS`) of the configurations (slew angle, position):
+
+* ``positions`` — every configuration counts once, as the paper's sweep samples them;
+* ``area`` — the reached area of the (X6, Y6) field counts uniformly at each slew angle:
+  the tip points are binned on the cells of the figures' fields
+  (:func:`railspectrum.field.cell_grid`, its default cell), each reached cell has weight 1
+  at each slew angle, divided equally over the configurations whose tip lies in it;
+* ``table`` — a duty cycle (:class:`WeightTable`): each row's weight (its share of the
+  working time) is divided equally over the configurations of the sweep whose slew angle
+  lies in its sector and whose tip height Y6 lies in its band.
+
+**What is counted.** The weights belong to the working space; a configuration is counted
+where its load is permitted (always at the allowable load m_t; with a payload, where tool
+plus payload ≤ m_t) and all four wheel loads are finite (NaN: no static solution, the
+empty machine tips). Shares and F_eq are over the counted weight (so they sum to 1 where
+anything is counted); :attr:`Collectives.counted_share` is the counted part of the weight.
+Negative wheel loads (tension, ``--support linear``) keep their negative classes in the
+histogram; in F_eq a load below 0 counts as 0 (a lifted wheel puts no load on the rail).
+
+:class:`CollectiveAccumulator` is fed the blocks of the streamed sweep
+(:func:`railspectrum.sweep.run_sweep`) and keeps only per-class sums: its memory does not
+grow with the sweep.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+import os
+import stat
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from railspectrum.errors import InputError
+from railspectrum.field import cell_grid
+from railspectrum.kinematics import ArmPose
+from railspectrum.support import WHEELS
+
+__all__ = [
+    "COLLECTIVES_COLUMNS",
+    "DEFAULT_CLASS_WIDTH_KN",
+    "EQUIVALENT_COLUMNS",
+    "EXPONENTS",
+    "ITEMS",
+    "ITEM_WHEELS",
+    "MAX_CLASS_WIDTH_KN",
+    "MAX_TABLE_ROWS",
+    "MIN_CLASS_WIDTH_KN",
+    "TABLE_COLUMNS",
+    "WEIGHTINGS",
+    "CollectiveAccumulator",
+    "CollectiveSettings",
+    "Collectives",
+    "ItemCollective",
+    "WeightTable",
+    "area_weights",
+    "equivalent_load",
+    "item_loads_kn",
+    "load_weight_table",
+    "parse_weight_table",
+]
+
+FloatArray = NDArray[np.float64]
+Weighting = Literal["positions", "area", "table"]
+
+#: The weightings of the configurations.
+WEIGHTINGS: tuple[Weighting, ...] = ("positions", "area", "table")
+#: The items counted, in the order of the tables.
+ITEMS = ("O11", "O12", "O13", "O14", "rail +x", "rail -x", "axle front", "axle rear")
+#: The wheels (indices into :data:`railspectrum.support.WHEELS`) whose loads make each item.
+ITEM_WHEELS: dict[str, tuple[int, ...]] = {
+    **{w: (k,) for k, w in enumerate(WHEELS)},
+    "rail +x": (WHEELS.index("O11"), WHEELS.index("O12")),     # x = +a1
+    "rail -x": (WHEELS.index("O13"), WHEELS.index("O14")),     # x = −a1
+    "axle front": (WHEELS.index("O11"), WHEELS.index("O13")),  # z = +b1
+    "axle rear": (WHEELS.index("O12"), WHEELS.index("O14")),   # z = −b1
+}
+#: Columns of ``collectives.csv`` and of ``equivalent_loads.csv``.
+COLLECTIVES_COLUMNS = ("item", "class_low_kN", "class_high_kN", "share", "exceedance_share")
+EQUIVALENT_COLUMNS = ("item", "exponent", "equivalent_load_kN")
+#: Wöhler exponents of ``equivalent_loads.csv``.
+EXPONENTS = (3, 4, 5)
+#: Default width of a load class, kN.
+DEFAULT_CLASS_WIDTH_KN = 5.0
+#: Plausible widths of a load class, kN.
+MIN_CLASS_WIDTH_KN = 0.01
+MAX_CLASS_WIDTH_KN = 1000.0
+#: Columns of a weight table (``--collectives-table``), in any order.
+TABLE_COLUMNS = ("slew_from_deg", "slew_to_deg", "height_from_mm", "height_to_mm", "weight")
+#: The most rows of a weight table, and the largest such file, bytes.
+MAX_TABLE_ROWS = 1000
+MAX_TABLE_BYTES = 64 << 10
+#: Slew angles are compared with a sector's ends to this tolerance, degrees (the sweep
+#: rounds its angles to 9 decimals).
+_SLEW_TOLERANCE_DEG = 1e-9
+#: Plausible ends of a sector, degrees, and of a band, mm.
+_MAX_ABS_SLEW_DEG = 720.0
+_MAX_ABS_HEIGHT_MM = 100_000.0
+
+
+# --------------------------------------------------------------------------------------
+# The weight table (a duty cycle)
+
+
+@dataclass(frozen=True)
+class WeightTable:
+    """User weights by slew sector and tip-height band (``table`` weighting).
+
+    Each row is a rectangle of slew angles φ2 (``slew_from_deg`` … ``slew_to_deg``, ends
+    included, compared as numbers: a sweep of −30°…30° needs sectors in those numbers) and
+    arm-tip heights Y6 above the support plane (``height_from_mm`` … ``height_to_mm``, ends
+    included) with a ``weight`` ≥ 0: its share of the working time (relative; the weights
+    need not sum to 1). Rows may share an edge but not overlap; a configuration on a
+    shared edge belongs to the earlier row. Configurations in no row have weight 0.
+
+    Attributes
+    ----------
+    slew_from_deg, slew_to_deg, height_from_mm, height_to_mm, weight
+        One value per row, in the file's order.
+    source
+        The file's name as given (for messages and ``summary.json``).
+    sha256
+        sha256 of the file's bytes ("" for a table not read from a file).
+    """
+
+    slew_from_deg: tuple[float, ...]
+    slew_to_deg: tuple[float, ...]
+    height_from_mm: tuple[float, ...]
+    height_to_mm: tuple[float, ...]
+    weight: tuple[float, ...]
+    source: str = "<memory>"
+    sha256: str = ""
+
+    @property
+    def rows(self) -> int:
+        """The number of rows."""
+        return len(self.weight)
+
+
+def load_weight_table(path: str | Path) -> WeightTable:
+    """Read a weight table from a CSV file (:func:`parse_weight_table`).
+
+    Only a regular file of at most 64 KiB is read.
+
+    Raises
+    ------
+    InputError
+        ``FILE: REASON`` for a file that cannot be read or whose content is not a table.
+    """
+    name = str(path)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise InputError(f"{name}: no such file (the weight table of "
+                         f"--collectives-weighting table)") from None
+    except OSError as exc:
+        raise InputError(f"{name}: cannot be read: {exc.strerror}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise InputError(f"{name}: is a directory, not a weight table")
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(f"{name}: is not a regular file (only regular files are read)")
+    if st.st_size > MAX_TABLE_BYTES:
+        raise InputError(f"{name}: is too large for a weight table: {st.st_size} bytes, at "
+                         f"most {MAX_TABLE_BYTES} (64 KiB)")
+    try:
+        data = Path(path).read_bytes()[: MAX_TABLE_BYTES + 1]
+    except OSError as exc:
+        raise InputError(f"{name}: cannot be read: {exc.strerror}") from None
+    if len(data) > MAX_TABLE_BYTES:
+        raise InputError(f"{name}: is too large for a weight table: more than "
+                         f"{MAX_TABLE_BYTES} bytes (64 KiB)")
+    return parse_weight_table(data, name)
+
+
+def parse_weight_table(data: bytes | str, source: str = "<memory>") -> WeightTable:
+    """A weight table from CSV text.
+
+    The first line that is not empty and not a comment (``#`` …) is the header: exactly
+    the names of :data:`TABLE_COLUMNS`, in any order. Every other such line is a row of
+    five numbers: slew sector, degrees (``slew_from_deg`` < ``slew_to_deg``, both within
+    ±720°); tip-height band, mm (``height_from_mm`` < ``height_to_mm``, within ±100 m);
+    ``weight`` ≥ 0. At most :data:`MAX_TABLE_ROWS` rows, at least one of positive weight,
+    no two overlapping (sharing an edge is allowed).
+
+    Raises
+    ------
+    InputError
+        One line, ``SOURCE: line N: COLUMN: REASON`` (or ``SOURCE: REASON``).
+    """
+    if isinstance(data, bytes):
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{source}: is not UTF-8 text (byte {exc.start})") from None
+        digest = hashlib.sha256(data).hexdigest()
+    else:
+        text, digest = data, hashlib.sha256(data.encode("utf-8")).hexdigest()
+    reader = csv.reader(io.StringIO(text))
+    header: list[str] | None = None
+    rows: list[tuple[int, list[float]]] = []
+    try:
+        for fields in reader:
+            line = reader.line_num
+            if not fields or all(not f.strip() for f in fields) or fields[0].lstrip(
+                    ).startswith("#"):
+                continue
+            names = [f.strip() for f in fields]
+            if header is None:
+                if sorted(names) != sorted(TABLE_COLUMNS):
+                    raise InputError(f"{source}: line {line}: the header must name the columns "
+                                     f"{', '.join(TABLE_COLUMNS)} (in any order), got "
+                                     f"{', '.join(names)}")
+                header = names
+                continue
+            if len(names) != len(header):
+                raise InputError(f"{source}: line {line}: expected {len(header)} values, got "
+                                 f"{len(names)}")
+            if len(rows) == MAX_TABLE_ROWS:
+                raise InputError(f"{source}: more than {MAX_TABLE_ROWS} rows")
+            values = dict(zip(header, names, strict=True))
+            rows.append((line, [_table_number(values[c], c, source, line)
+                                for c in TABLE_COLUMNS]))
+    except csv.Error as exc:
+        raise InputError(f"{source}: line {reader.line_num}: not CSV: {exc}") from None
+    if header is None:
+        raise InputError(f"{source}: no header (the columns {', '.join(TABLE_COLUMNS)})")
+    if not rows:
+        raise InputError(f"{source}: no rows after the header")
+    for line, (s0, s1, h0, h1, w) in rows:
+        if not s0 < s1:
+            raise InputError(f"{source}: line {line}: slew_to_deg ({s1:g}) must be greater "
+                             f"than slew_from_deg ({s0:g})")
+        if not h0 < h1:
+            raise InputError(f"{source}: line {line}: height_to_mm ({h1:g}) must be greater "
+                             f"than height_from_mm ({h0:g})")
+        if w < 0:
+            raise InputError(f"{source}: line {line}: weight must be ≥ 0, got {w:g}")
+    if not any(r[1][4] > 0 for r in rows):
+        raise InputError(f"{source}: every weight is 0; at least one must be positive")
+    a = np.array([r[1] for r in rows], dtype=float)
+    overlap = ((np.maximum(a[:, None, 0], a[None, :, 0]) < np.minimum(a[:, None, 1],
+                                                                      a[None, :, 1]))
+               & (np.maximum(a[:, None, 2], a[None, :, 2]) < np.minimum(a[:, None, 3],
+                                                                        a[None, :, 3])))
+    overlap &= np.triu(np.ones(overlap.shape, dtype=bool), 1)
+    if overlap.any():
+        i, j = (int(x) for x in np.argwhere(overlap)[0])
+        (li, ri), (lj, rj) = rows[i], rows[j]
+        raise InputError(f"{source}: lines {li} and {lj} overlap (slew {ri[0]:g}…{ri[1]:g}° "
+                         f"and {rj[0]:g}…{rj[1]:g}°, heights {ri[2]:g}…{ri[3]:g} mm and "
+                         f"{rj[2]:g}…{rj[3]:g} mm); rows may share an edge, not overlap")
+    cols = list(zip(*(r[1] for r in rows), strict=True))
+    return WeightTable(*(tuple(c) for c in cols), source=source, sha256=digest)
+
+
+def _table_number(text: str, column: str, source: str, line: int) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"{source}: line {line}: {column}: not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{source}: line {line}: {column}: must be finite, got {text}")
+    bound = (_MAX_ABS_SLEW_DEG if column.startswith("slew") else _MAX_ABS_HEIGHT_MM
+             if column.startswith("height") else math.inf)
+    if abs(value) > bound:
+        unit = "°" if column.startswith("slew") else " mm"
+        raise InputError(f"{source}: line {line}: {column}: {value:g}{unit} is outside the "
+                         f"plausible range ±{bound:g}{unit}")
+    return value
+
+
+# --------------------------------------------------------------------------------------
+# Settings
+
+
+@dataclass(frozen=True)
+class CollectiveSettings:
+    """How the load collectives are counted.
+
+    Attributes
+    ----------
+    weighting
+        One of :data:`WEIGHTINGS`.
+    class_width_kN
+        Width of a load class, kN (from :data:`MIN_CLASS_WIDTH_KN` to
+        :data:`MAX_CLASS_WIDTH_KN`).
+    table
+        The weight table, for ``weighting="table"`` (and only then).
+    exponents
+        Wöhler exponents of the equivalent loads (whole numbers ≥ 1).
+
+    Raises
+    ------
+    InputError
+        Naming the argument, for anything else.
+    """
+
+    weighting: Weighting = "positions"
+    class_width_kN: float = DEFAULT_CLASS_WIDTH_KN
+    table: WeightTable | None = None
+    exponents: tuple[int, ...] = EXPONENTS
+
+    def __post_init__(self) -> None:
+        if self.weighting not in WEIGHTINGS:
+            raise InputError(f"CollectiveSettings: weighting must be one of "
+                             f"{', '.join(WEIGHTINGS)}, got {self.weighting!r}")
+        width = self.class_width_kN
+        if isinstance(width, bool) or not isinstance(width, int | float | np.integer |
+                                                     np.floating) or not (
+                MIN_CLASS_WIDTH_KN <= float(width) <= MAX_CLASS_WIDTH_KN):
+            raise InputError(f"CollectiveSettings: class_width_kN must be a number from "
+                             f"{MIN_CLASS_WIDTH_KN:g} to {MAX_CLASS_WIDTH_KN:g} kN, got "
+                             f"{width!r}")
+        object.__setattr__(self, "class_width_kN", float(width))
+        if (self.weighting == "table") != (self.table is not None):
+            raise InputError("CollectiveSettings: a weight table is given with, and only "
+                             "with, weighting='table'")
+        if self.table is not None and not isinstance(self.table, WeightTable):
+            raise InputError("CollectiveSettings: table must be a WeightTable "
+                             "(railspectrum.collectives.load_weight_table)")
+        exps = tuple(self.exponents)
+        if not exps or any(isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1
+                           for m in exps):
+            raise InputError(f"CollectiveSettings: exponents must be whole numbers ≥ 1, got "
+                             f"{self.exponents!r}")
+        object.__setattr__(self, "exponents", tuple(int(m) for m in exps))
+
+    def summary(self) -> dict[str, Any]:
+        """``settings.collectives`` of ``summary.json`` (without the cell size)."""
+        table = None if self.table is None else {
+            "file": self.table.source, "sha256": self.table.sha256, "rows": self.table.rows}
+        return {"weighting": self.weighting, "class_width_kN": self.class_width_kN,
+                "wohler_exponents": list(self.exponents), "table": table}
+
+
+# --------------------------------------------------------------------------------------
+# Loads and weights
+
+
+def item_loads_kn(wheel_n: ArrayLike, item: str) -> FloatArray:
+    """The load of an item (:data:`ITEMS`), kN, from the wheel loads O11…O14 in N.
+
+    Parameters
+    ----------
+    wheel_n
+        Compressive wheel loads, N, first axis the four wheels of
+        :data:`railspectrum.support.WHEELS`.
+    item
+        A wheel, a rail (the sum of its two wheels) or an axle (likewise).
+    """
+    wheels = np.asarray(wheel_n, dtype=float)
+    ks = ITEM_WHEELS[item]
+    if len(ks) == 1:
+        out: FloatArray = wheels[ks[0]] / 1e3  # as the F1i_kN columns
+        return out
+    total: FloatArray = (wheels[ks[0]] + wheels[ks[1]]) / 1e3
+    return total
+
+
+def area_weights(x6_mm: ArrayLike, y6_mm: ArrayLike, cell_mm: float | None = None
+                 ) -> tuple[FloatArray, float]:
+    """Per-position weights of the ``area`` weighting, and the cell size, mm.
+
+    The tip points are binned on :func:`railspectrum.field.cell_grid` (default cell: the
+    figures' fields); each position's weight is 1 / (the number of positions in its cell),
+    so that every reached cell weighs 1.
+    """
+    grid = cell_grid(np.asarray(x6_mm, dtype=float), np.asarray(y6_mm, dtype=float), cell_mm)
+    flat = grid.iy * grid.shape[1] + grid.ix
+    counts = np.bincount(flat, minlength=grid.shape[0] * grid.shape[1])
+    weights: FloatArray = 1.0 / counts[flat]
+    return weights, grid.cell_mm
+
+
+def equivalent_load(loads_kn: ArrayLike, weights: ArrayLike, exponent: float) -> float:
+    """The damage-equivalent load F_eq(m) = (Σ w·F^m / Σ w)^(1/m), kN.
+
+    Loads below 0 count as 0. NaN where the weights sum to 0.
+    """
+    f = np.maximum(np.asarray(loads_kn, dtype=float), 0.0)
+    w = np.asarray(weights, dtype=float)
+    total = float(np.sum(w))
+    if not total > 0:
+        return math.nan
+    return float((np.sum(w * f**exponent) / total) ** (1.0 / exponent))
+
+
+class _TableWeights:
+    """Weights of the ``table`` weighting per configuration (see :class:`WeightTable`).
+
+    Each row's weight is divided over the configurations of the whole sweep (its slew
+    angles × the working field's positions) that it holds; a configuration belongs to the
+    first row holding it.
+    """
+
+    def __init__(self, table: WeightTable, slews_deg: FloatArray, height_mm: FloatArray
+                 ) -> None:
+        self.table = table
+        self.order = np.argsort(height_mm, kind="stable")
+        sorted_h = height_mm[self.order]
+        self.start = np.searchsorted(sorted_h, np.asarray(table.height_from_mm), "left")
+        self.stop = np.searchsorted(sorted_h, np.asarray(table.height_to_mm), "right")
+        self.size = height_mm.size
+        counts = np.zeros(table.rows, dtype=np.int64)
+        for slew in slews_deg:
+            rows = self._rows(float(slew))
+            if rows:
+                counts += np.bincount(self._row_of(rows) + 1, minlength=table.rows + 1)[1:]
+        self.counts = counts
+        w = np.asarray(table.weight, dtype=float)
+        self.per_configuration = np.where(counts > 0, w / np.maximum(counts, 1), 0.0)
+
+    def _rows(self, slew: float) -> tuple[int, ...]:
+        t = self.table
+        return tuple(r for r in range(t.rows)
+                     if t.slew_from_deg[r] - _SLEW_TOLERANCE_DEG <= slew
+                     <= t.slew_to_deg[r] + _SLEW_TOLERANCE_DEG)
+
+    def _row_of(self, rows: tuple[int, ...]) -> NDArray[np.intp]:
+        """The row of each position (−1: none), for a slew angle in the sectors ``rows``."""
+        in_order = np.full(self.size, -1, dtype=np.intp)
+        for r in reversed(rows):  # the earlier row wins on a shared edge
+            in_order[self.start[r]:self.stop[r]] = r
+        out = np.empty(self.size, dtype=np.intp)
+        out[self.order] = in_order
+        return out
+
+    def weights(self, slews_deg: FloatArray) -> FloatArray:
+        """Weights of the configurations (slew angles × positions), shape ``(S, P)``."""
+        out = np.zeros((slews_deg.size, self.size))
+        per = np.concatenate([self.per_configuration, [0.0]])  # index −1: no row
+        for i, slew in enumerate(slews_deg):
+            rows = self._rows(float(slew))
+            if rows:
+                out[i] = per[self._row_of(rows)]
+        return out
+
+
+# --------------------------------------------------------------------------------------
+# Results
+
+
+@dataclass(frozen=True)
+class ItemCollective:
+    """The load collective of one item.
+
+    Attributes
+    ----------
+    item
+        One of :data:`ITEMS`.
+    class_low_kN, class_high_kN
+        Each class's bounds, kN: k·w and (k + 1)·w, every class from the lowest to the
+        highest occupied one (empty classes between them included, with share 0).
+    share
+        Weighted share of the counted configurations in each class (sums to 1).
+    exceedance_share
+        Share at or above each class's lower bound (1 for the lowest class, non-increasing).
+    equivalent_load_kN
+        F_eq(m) for each Wöhler exponent m, kN (NaN where nothing is counted).
+    smallest_kN, largest_kN
+        The least and greatest counted load, kN (NaN where nothing is counted).
+    """
+
+    item: str
+    class_low_kN: FloatArray
+    class_high_kN: FloatArray
+    share: FloatArray
+    exceedance_share: FloatArray
+    equivalent_load_kN: dict[int, float]
+    smallest_kN: float
+    largest_kN: float
+
+
+@dataclass(frozen=True)
+class Collectives:
+    """The load collectives of a sweep (:class:`CollectiveAccumulator`).
+
+    Attributes
+    ----------
+    settings
+        How they were counted.
+    items
+        One per :data:`ITEMS`, in that order.
+    configurations
+        Configurations of the sweep.
+    counted_configurations
+        Configurations counted: the load permitted, every wheel load finite and the weight
+        positive (a configuration outside every row of a weight table has weight 0).
+    counted_share
+        The counted configurations' part of the weight of all configurations.
+    cell_mm
+        Side of the cells of the ``area`` weighting, mm (``None`` for the others).
+    table_rows_without_configurations
+        For ``table``: the rows (counted from 1) that hold no configuration of the sweep
+        (their weight is lost); empty otherwise.
+    """
+
+    settings: CollectiveSettings
+    items: tuple[ItemCollective, ...]
+    configurations: int
+    counted_configurations: int
+    counted_share: float
+    cell_mm: float | None = None
+    table_rows_without_configurations: tuple[int, ...] = ()
+
+    def item(self, name: str) -> ItemCollective:
+        """The collective of one item, by name."""
+        return self.items[ITEMS.index(name)]
+
+    def table_rows(self) -> list[dict[str, Any]]:
+        """The rows of ``collectives.csv``: ``item``, ``class_low_kN``, ``class_high_kN``,
+        ``share``, ``exceedance_share``, items in :data:`ITEMS` order, classes rising."""
+        return [{"item": c.item, "class_low_kN": float(lo), "class_high_kN": float(hi),
+                 "share": float(s), "exceedance_share": float(e)}
+                for c in self.items
+                for lo, hi, s, e in zip(c.class_low_kN, c.class_high_kN, c.share,
+                                        c.exceedance_share, strict=True)]
+
+    def equivalent_rows(self) -> list[dict[str, Any]]:
+        """The rows of ``equivalent_loads.csv``: ``item``, ``exponent``,
+        ``equivalent_load_kN`` (NaN, written empty, where nothing is counted)."""
+        return [{"item": c.item, "exponent": m, "equivalent_load_kN": c.equivalent_load_kN[m]}
+                for c in self.items for m in self.settings.exponents]
+
+    def summary_settings(self) -> dict[str, Any]:
+        """``settings.collectives`` of ``summary.json``."""
+        return {**self.settings.summary(), "area_cell_mm": self.cell_mm}
+
+    def summary_results(self) -> dict[str, Any]:
+        """``results.collectives`` of ``summary.json``."""
+        return {
+            "counted_configurations": self.counted_configurations,
+            "counted_share": self.counted_share,
+            "table_rows_without_configurations": list(self.table_rows_without_configurations),
+            "equivalent_load_kN": {c.item: {f"m{m}": _num(c.equivalent_load_kN[m])
+                                            for m in self.settings.exponents}
+                                   for c in self.items},
+            "largest_kN": {c.item: _num(c.largest_kN) for c in self.items},
+        }
+
+
+def _num(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+# --------------------------------------------------------------------------------------
+# The accumulator
+
+
+@dataclass
+class _ItemSums:
+    """Per-class weight sums of one item, kept densely from class index ``low``."""
+
+    low: int = 0
+    weights: FloatArray = field(default_factory=lambda: np.zeros(0))
+    powers: FloatArray = field(default_factory=lambda: np.zeros(0))
+    smallest: float = math.inf
+    largest: float = -math.inf
+
+    def add(self, classes: NDArray[np.int64], loads: FloatArray, w: FloatArray,
+            exponents: tuple[int, ...]) -> None:
+        if classes.size == 0:
+            return
+        lo, hi = int(classes.min()), int(classes.max())
+        if self.weights.size == 0:
+            self.low, self.weights = lo, np.zeros(hi - lo + 1)
+        elif lo < self.low or hi >= self.low + self.weights.size:
+            new_low = min(lo, self.low)
+            grown = np.zeros(max(hi, self.low + self.weights.size - 1) - new_low + 1)
+            grown[self.low - new_low:self.low - new_low + self.weights.size] = self.weights
+            self.low, self.weights = new_low, grown
+        counts = np.bincount(classes - lo, weights=w, minlength=hi - lo + 1)
+        self.weights[lo - self.low:hi - self.low + 1] += counts
+        f = np.maximum(loads, 0.0)
+        sums = np.array([np.sum(w * f**m) for m in exponents])
+        self.powers = sums if self.powers.size == 0 else self.powers + sums
+        self.smallest = min(self.smallest, float(loads.min()))
+        self.largest = max(self.largest, float(loads.max()))
+
+
+class CollectiveAccumulator:
+    """Load collectives of a sweep, fed block by block (:meth:`add`).
+
+    Parameters
+    ----------
+    settings
+        Weighting and class width.
+    pose
+        The arm poses of the working field (the sweep's positions; ``engine.pose``).
+    slews_deg
+        Every slew angle of the sweep, degrees (the ``table`` weighting divides each row's
+        weight over all of the sweep's configurations in it).
+
+    Raises
+    ------
+    InputError
+        For ``table``, if no configuration of the sweep lies in a row of positive weight.
+    """
+
+    def __init__(self, settings: CollectiveSettings, pose: ArmPose,
+                 slews_deg: ArrayLike) -> None:
+        self.settings = settings
+        slews = np.asarray(slews_deg, dtype=float)
+        self._position_weights: FloatArray | None = None
+        self._table: _TableWeights | None = None
+        self.cell_mm: float | None = None
+        self._empty_rows: tuple[int, ...] = ()
+        if settings.weighting == "area":
+            self._position_weights, self.cell_mm = area_weights(pose.u["O6"], pose.v["O6"])
+        elif settings.weighting == "table":
+            assert settings.table is not None
+            table = settings.table
+            self._table = _TableWeights(table, slews, np.asarray(pose.v["O6"], dtype=float))
+            if not (self._table.per_configuration > 0).any():
+                heights = np.asarray(pose.v["O6"], dtype=float)
+                span = (f"tip heights {heights.min():.0f} to {heights.max():.0f} mm"
+                        if heights.size else "no positions")
+                raise InputError(f"{table.source}: no configuration of the sweep lies in a row "
+                                 f"of positive weight (slew angles {slews.min():g} to "
+                                 f"{slews.max():g}°, {span})")
+            self._empty_rows = tuple(int(r) + 1 for r in np.flatnonzero(self._table.counts == 0))
+        self._sums = {item: _ItemSums() for item in ITEMS}
+        self.configurations = 0
+        self.counted = 0
+        self._weight_all = 0.0
+        self._weight_counted = 0.0
+
+    def weights(self, slews_deg: ArrayLike, positions: int) -> FloatArray:
+        """The weight of each configuration of a block, shape ``(S, P)``."""
+        slews = np.atleast_1d(np.asarray(slews_deg, dtype=float))
+        if self._table is not None:
+            return self._table.weights(slews)
+        if self._position_weights is not None:
+            return np.broadcast_to(self._position_weights, (slews.size, positions))
+        return np.ones((slews.size, positions))
+
+    def add(self, slews_deg: ArrayLike, wheel_n: ArrayLike, permitted: ArrayLike) -> None:
+        """Count a block of the sweep.
+
+        Parameters
+        ----------
+        slews_deg
+            The block's slew angles, degrees, shape ``(S,)``.
+        wheel_n
+            Compressive wheel loads O11…O14, N, shape ``(4, S, P)`` (``Block.wheel_n``).
+        permitted
+            Where the load is permitted, shape ``(S, P)`` (``Block.permitted``).
+        """
+        wheels = np.asarray(wheel_n, dtype=float)
+        s, p = wheels.shape[1:]
+        w = self.weights(slews_deg, p)
+        counted = (np.asarray(permitted, dtype=bool) & np.isfinite(wheels).all(axis=0)
+                   & (w > 0))
+        self.configurations += s * p
+        self.counted += int(counted.sum())
+        self._weight_all += float(np.sum(w))
+        wc = w[counted]
+        self._weight_counted += float(np.sum(wc))
+        width = self.settings.class_width_kN
+        for item in ITEMS:
+            loads = item_loads_kn(wheels, item)[counted]
+            classes = np.floor(loads / width).astype(np.int64)
+            self._sums[item].add(classes, loads, wc, self.settings.exponents)
+
+    def result(self) -> Collectives:
+        """The collectives of everything added so far."""
+        width = self.settings.class_width_kN
+        items = []
+        for item in ITEMS:
+            sums = self._sums[item]
+            k = sums.low + np.arange(sums.weights.size)
+            # From the top down: the exceedance of the lowest class is the total itself.
+            above = np.cumsum(sums.weights[::-1])[::-1]
+            total = float(above[0]) if above.size else 0.0
+            if total > 0:
+                share, exceed = sums.weights / total, above / total
+            else:
+                k, share, exceed = k[:0], sums.weights[:0], above[:0]
+            eq = {m: (float((sums.powers[i] / total) ** (1.0 / m)) if total > 0 else math.nan)
+                  for i, m in enumerate(self.settings.exponents)}
+            items.append(ItemCollective(
+                item, k * width, (k + 1) * width, share, exceed, eq,
+                sums.smallest if total > 0 else math.nan,
+                sums.largest if total > 0 else math.nan))
+        return Collectives(
+            self.settings, tuple(items), self.configurations, self.counted,
+            self._weight_counted / self._weight_all if self._weight_all > 0 else 0.0,
+            self.cell_mm, self._empty_rows)
+
