@@ -44,11 +44,12 @@ DEFAULT_TEXT = (resources.files("railspectrum.machines") / "default-22t.toml").r
     encoding="utf-8")
 
 
-def test_run_writes_the_three_files(tmp_path: Path, small_run: SmallRun) -> None:
+def test_run_writes_the_five_files(tmp_path: Path, small_run: SmallRun) -> None:
     out = tmp_path / "out"
     stdout = small_run(out)
-    assert sorted(p.name for p in out.iterdir()) == ["positions.parquet", "spectrum.csv",
-                                                     "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "collectives.csv", "equivalent_loads.csv", "positions.parquet", "spectrum.csv",
+        "summary.json"]
     assert "largest wheel load" in stdout and "kN on O1" in stdout
     with (out / "spectrum.csv").open(encoding="utf-8") as f:
         rows = list(csv.reader(f))

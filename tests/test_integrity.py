@@ -95,7 +95,8 @@ def test_a_run_replaces_the_folder_and_lists_its_files(tmp_path: Path, runs: dic
     assert beside(out) == []
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
     listed = summary["manifest"]["files"]
-    assert sorted(listed) == ["positions.parquet", "spectrum.csv"]
+    assert sorted(listed) == ["collectives.csv", "equivalent_loads.csv", "positions.parquet",
+                              "spectrum.csv"]
     assert all(file_sha256(out / name) == sha for name, sha in listed.items())
 
 
@@ -116,7 +117,8 @@ def test_no_file_of_an_older_run_survives(tmp_path: Path, runs: dict[str, Tree],
     put(out, old)
     code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY, "--cant", "150"])
     assert code == 0, err
-    assert sorted(tree(out)) == ["positions.parquet", "spectrum.csv", "summary.json"]
+    assert sorted(tree(out)) == ["collectives.csv", "equivalent_loads.csv",
+                                 "positions.parquet", "spectrum.csv", "summary.json"]
 
 
 def test_a_folder_that_is_not_a_run_folder_is_refused(tmp_path: Path,
@@ -234,7 +236,8 @@ def test_missing_parents_are_made_and_removed_again_on_failure(
     assert list(tmp_path.iterdir()) == []  # neither the folder nor its parents
     code, _, err = run_cli(capsys, ["run", "--out", str(out), *TINY])
     assert code == 0, err
-    assert sorted(tree(out)) == ["positions.parquet", "spectrum.csv", "summary.json"]
+    assert sorted(tree(out)) == ["collectives.csv", "equivalent_loads.csv",
+                                 "positions.parquet", "spectrum.csv", "summary.json"]
 
 
 def test_a_link_to_a_folder_writes_the_folder(tmp_path: Path, runs: dict[str, Tree],

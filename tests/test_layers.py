@@ -95,5 +95,7 @@ def test_the_graph_is_read() -> None:
     """The checks above see the imports (a parser that saw none would pass them)."""
     graph = _graph()
     assert "railspectrum.engine" in graph["railspectrum.sweep"]
+    assert "railspectrum.collectives" in graph["railspectrum.sweep"]
+    assert _layer("railspectrum.collectives") == "compute"
     assert "railspectrum.render.figures" in graph["railspectrum.run"]  # inside a function
     assert "railspectrum.io.files" in graph["railspectrum.io"]

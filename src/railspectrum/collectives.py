@@ -271,8 +271,9 @@ def parse_weight_table(data: bytes | str, source: str = "<memory>") -> WeightTab
         raise InputError(f"{source}: lines {li} and {lj} overlap (slew {ri[0]:g}…{ri[1]:g}° "
                          f"and {rj[0]:g}…{rj[1]:g}°, heights {ri[2]:g}…{ri[3]:g} mm and "
                          f"{rj[2]:g}…{rj[3]:g} mm); rows may share an edge, not overlap")
-    cols = list(zip(*(r[1] for r in rows), strict=True))
-    return WeightTable(*(tuple(c) for c in cols), source=source, sha256=digest)
+    cols = [tuple(float(r[1][k]) for r in rows) for k in range(len(TABLE_COLUMNS))]
+    return WeightTable(cols[0], cols[1], cols[2], cols[3], cols[4], source=source,
+                       sha256=digest)
 
 
 def _table_number(text: str, column: str, source: str, line: int) -> float:
@@ -701,7 +702,8 @@ class CollectiveAccumulator:
             eq = {m: (float((sums.powers[i] / total) ** (1.0 / m)) if total > 0 else math.nan)
                   for i, m in enumerate(self.settings.exponents)}
             items.append(ItemCollective(
-                item, k * width, (k + 1) * width, share, exceed, eq,
+                item, np.asarray(k * width, dtype=np.float64),
+                np.asarray((k + 1) * width, dtype=np.float64), share, exceed, eq,
                 sums.smallest if total > 0 else math.nan,
                 sums.largest if total > 0 else math.nan))
         return Collectives(

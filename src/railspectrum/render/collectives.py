@@ -23,8 +23,8 @@ from railspectrum.render.figures import (
     STAMP_FONTSIZE,
     FigureSpec,
     figure_stamp,
-    render_figure,
     rc_params,
+    render_figure,
 )
 from railspectrum.render.stamp import add_stamp
 from railspectrum.sweep import SweepResult
