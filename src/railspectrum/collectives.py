@@ -558,7 +558,6 @@ class Collectives:
             "equivalent_load_kN": {c.item: {f"m{m}": _num(c.equivalent_load_kN[m])
                                             for m in self.settings.exponents}
                                    for c in self.items},
-            "largest_kN": {c.item: _num(c.largest_kN) for c in self.items},
         }
 
 
