@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from conftest import SMALL, RunCli
 
+import railspectrum.collectives as collectives_module
 import railspectrum.sweep as sweep_module
 from railspectrum.collectives import (
     COLLECTIVES_COLUMNS,
@@ -262,10 +263,13 @@ def test_rail_and_axle_are_the_sums_of_their_wheels(results: dict[str, SweepResu
     np.testing.assert_allclose(rails, weight, rtol=1e-9)
 
 
+@pytest.mark.parametrize(("block", "chunk"), [(300, 1 << 16), (300, 100), (2000, 1000)])
 def test_streamed_blocks_give_the_whole_sweeps_collectives(
         default_machine: Machine, results: dict[str, SweepResult],
-        monkeypatch: pytest.MonkeyPatch, table: WeightTable) -> None:
-    monkeypatch.setattr(sweep_module, "BLOCK_CONFIGURATIONS", 300)  # one slew angle a block
+        monkeypatch: pytest.MonkeyPatch, table: WeightTable, block: int, chunk: int) -> None:
+    # One slew angle a block, or several; chunks of parts of a slew angle or of two.
+    monkeypatch.setattr(sweep_module, "BLOCK_CONFIGURATIONS", block)
+    monkeypatch.setattr(collectives_module, "_CHUNK", chunk)
     for kind, settings in (("positions", CollectiveSettings()),
                            ("table", CollectiveSettings("table", table=table))):
         whole = results[kind].collectives

@@ -112,6 +112,8 @@ TABLE_COLUMNS = ("slew_from_deg", "slew_to_deg", "height_from_mm", "height_to_mm
 #: The most rows of a weight table, and the largest such file, bytes.
 MAX_TABLE_ROWS = 1000
 MAX_TABLE_BYTES = 64 << 10
+#: Configurations counted at once by :meth:`CollectiveAccumulator.add`.
+_CHUNK = 1 << 16
 #: Slew angles are compared with a sector's ends to this tolerance, degrees (the sweep
 #: rounds its angles to 9 decimals).
 _SLEW_TOLERANCE_DEG = 1e-9
@@ -448,14 +450,15 @@ class _TableWeights:
         out[self.order] = in_order
         return out
 
-    def weights(self, slews_deg: FloatArray) -> FloatArray:
-        """Weights of the configurations (slew angles × positions), shape ``(S, P)``."""
-        out = np.zeros((slews_deg.size, self.size))
+    def weights(self, slews_deg: FloatArray, positions: slice) -> FloatArray:
+        """Weights of the configurations (slew angles × the positions ``positions``),
+        shape ``(S, n)``."""
+        out = np.zeros((slews_deg.size, len(range(self.size)[positions])))
         per = np.concatenate([self.per_configuration, [0.0]])  # index −1: no row
         for i, slew in enumerate(slews_deg):
             rows = self._rows(float(slew))
             if rows:
-                out[i] = per[self._row_of(rows)]
+                out[i] = per[self._row_of(rows)[positions]]
         return out
 
 
@@ -650,11 +653,15 @@ class CollectiveAccumulator:
     def weights(self, slews_deg: ArrayLike, positions: int) -> FloatArray:
         """The weight of each configuration of a block, shape ``(S, P)``."""
         slews = np.atleast_1d(np.asarray(slews_deg, dtype=float))
+        return self._weights(slews, slice(0, positions))
+
+    def _weights(self, slews: FloatArray, positions: slice) -> FloatArray:
+        n = positions.stop - positions.start
         if self._table is not None:
-            return self._table.weights(slews)
+            return self._table.weights(slews, positions)
         if self._position_weights is not None:
-            return np.broadcast_to(self._position_weights, (slews.size, positions))
-        return np.ones((slews.size, positions))
+            return np.broadcast_to(self._position_weights[positions], (slews.size, n))
+        return np.ones((slews.size, n))
 
     def add(self, slews_deg: ArrayLike, wheel_n: ArrayLike, permitted: ArrayLike) -> None:
         """Count a block of the sweep.
@@ -669,11 +676,23 @@ class CollectiveAccumulator:
             Where the load is permitted, shape ``(S, P)`` (``Block.permitted``).
         """
         wheels = np.asarray(wheel_n, dtype=float)
+        allowed = np.asarray(permitted, dtype=bool)
+        slews = np.atleast_1d(np.asarray(slews_deg, dtype=float))
         s, p = wheels.shape[1:]
-        w = self.weights(slews_deg, p)
-        counted = (np.asarray(permitted, dtype=bool) & np.isfinite(wheels).all(axis=0)
-                   & (w > 0))
-        self.configurations += s * p
+        # In chunks of about _CHUNK configurations (whole slew angles, or parts of one), so
+        # that the temporaries stay small beside the block.
+        per = max(1, _CHUNK // max(p, 1))
+        for i in range(0, s, per):
+            rows = slice(i, min(s, i + per))
+            for j in range(0, p, _CHUNK):
+                cols = slice(j, min(p, j + _CHUNK))
+                self._add(slews[rows], wheels[:, rows, cols], allowed[rows, cols], cols)
+
+    def _add(self, slews: FloatArray, wheels: FloatArray, permitted: NDArray[np.bool_],
+             positions: slice) -> None:
+        w = self._weights(slews, positions)
+        counted = permitted & np.isfinite(wheels).all(axis=0) & (w > 0)
+        self.configurations += counted.size
         self.counted += int(counted.sum())
         self._weight_all += float(np.sum(w))
         wc = w[counted]

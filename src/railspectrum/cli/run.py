@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
 from rich.table import Table
@@ -24,6 +24,9 @@ from railspectrum.cli.common import (
 from railspectrum.cli.params import ANGLE_DEG, CLASS_WIDTH_KN, PAYLOAD_KG, SLEW_RANGE
 from railspectrum.errors import CheckFailed, InputError
 from railspectrum.ranges import common_step
+
+if TYPE_CHECKING:
+    from railspectrum.collectives import CollectiveSettings
 
 __all__ = ["run"]
 
@@ -133,7 +136,8 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
         _print_summary(result.summary, evaluated, out_dir, written)
 
 
-def _collective_settings(width_kn: float, weighting: str, table: str | None) -> Any:
+def _collective_settings(width_kn: float, weighting: str, table: str | None
+                         ) -> CollectiveSettings:
     """The collectives' settings of the options (the weight table read now).
 
     Raises
@@ -257,6 +261,14 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
                       f" permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
                       f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
                       f"wheel loads are for the payload, where permitted")
+        if "collectives" in r and "collectives" in s:
+            c, cs = r["collectives"], s["collectives"]
+            eq = c["equivalent_load_kN"]
+            rails = ", ".join(f"{item} {eq[item]['m3']:.1f} kN" for item in ("rail +x", "rail -x")
+                              if eq.get(item, {}).get("m3") is not None)
+            t.add_row("load collectives", f"{cs['class_width_kN']:g} kN classes, weighting "
+                      f"{cs['weighting']}; {c['counted_share'] * 100:.1f} % of the working "
+                      f"space counted" + (f"; F_eq(m = 3) {rails}" if rails else ""))
         if "wheel_load_limit" in r:
             lim = r["wheel_load_limit"]
             t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "
