@@ -20,10 +20,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from railspectrum.collectives import (
+    COLLECTIVES_COLUMNS,
+    EQUIVALENT_COLUMNS,
+    CollectiveSettings,
+)
 from railspectrum.io import (
     RUN_FOLDER,
     StagedOutput,
     json_text,
+    rows_csv_text,
     spectrum_csv_text,
     write_parquet_stream,
 )
@@ -87,6 +93,7 @@ def write_run(
     field_slew_deg: float | None = None,
     tools: Catalogue | None = None,
     positions: bool = True,
+    collectives: CollectiveSettings | None = None,
 ) -> tuple[SweepResult, list[Path]]:
     """Run a sweep and write its files into ``out_dir``; what ``railspectrum run`` does.
 
@@ -98,6 +105,11 @@ def write_run(
     sweep is repeated for each other duty, without its positions) and ``explorer.html``; on
     canted track or a gradient the report compares the headline results with a second sweep
     on level track.
+
+    The load collectives of the track (:mod:`railspectrum.collectives`), counted as
+    ``collectives`` says (default: weighting ``positions``, 5 kN classes), are written as
+    ``collectives.csv`` and ``equivalent_loads.csv`` always, and with the pictures as
+    ``figures/fig8.png``/``.svg`` (:mod:`railspectrum.render.collectives`) in the report.
 
     The new folder is built beside ``out_dir`` and replaces it as a whole, only when every
     file is complete (:class:`railspectrum.io.StagedOutput`): at any moment ``out_dir``
@@ -128,19 +140,26 @@ def write_run(
         0 if tools is None else TOOL_FILES_BYTES * len(tools.tools))
     if not positions:
         needed -= PARQUET_CONFIGURATION_BYTES * len(settings.slew_deg) * settings.per_cylinder ** 3
+    counting = collectives or CollectiveSettings()
     with StagedOutput(out_dir, kind=RUN_FOLDER, needed_bytes=needed) as stage:
         if positions:
             with write_parquet_stream(stage.path("positions.parquet"),
                                       POSITIONS_SCHEMA) as write:
                 result = run_sweep(machine, settings, keep_positions=False, on_table=write,
-                                   progress=progress)
+                                   progress=progress, collectives=counting)
         else:
-            result = run_sweep(machine, settings, keep_positions=False, progress=progress)
+            result = run_sweep(machine, settings, keep_positions=False, progress=progress,
+                               collectives=counting)
             summary = result.summary
             result = replace(result, summary={
                 **summary, "settings": {**summary["settings"], "positions_file": False}})
         stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),
                                               encoding="utf-8")
+        assert result.collectives is not None
+        stage.path("collectives.csv").write_text(rows_csv_text(
+            COLLECTIVES_COLUMNS, result.collectives.table_rows()), encoding="utf-8")
+        stage.path("equivalent_loads.csv").write_text(rows_csv_text(
+            EQUIVALENT_COLUMNS, result.collectives.equivalent_rows()), encoding="utf-8")
         tool_results = None
         if tools is not None:
             from railspectrum.render.tools import tools_csv_text
@@ -170,6 +189,7 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
     from railspectrum.render.chart import chart_csv_text, chart_html
+    from railspectrum.render.collectives import write_collectives_figure
     from railspectrum.render.explorer import write_explorer
     from railspectrum.render.figures import figures_in_background
     from railspectrum.render.report import DutyHeadline, charts_html, drawing_html, write_report
@@ -198,6 +218,7 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
 
             tool_files = write_tool_figures(tool_results, folder / "figures")
             tool_section = tools_html([r.row() for r in tool_results], tool_files)
+        collectives = write_collectives_figure(result, folder)
     fragment = charts_html([(chart.duty, chart_html(chart)) for chart in charts])
-    write_report(result, folder, figures.files, chart_fragment=fragment,
+    write_report(result, folder, [*figures.files, *collectives], chart_fragment=fragment,
                  level_summary=level, drawing=drawing, duties=headlines, tools=tool_section)

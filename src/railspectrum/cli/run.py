@@ -24,11 +24,12 @@ from railspectrum.cli.common import (
     load,
     overrides_options,
 )
-from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG
+from railspectrum.cli.params import ANGLE_DEG, CLASS_WIDTH_KN, PAYLOAD_KG
 from railspectrum.errors import CheckFailed, InputError
 from railspectrum.ranges import common_step
 
 if TYPE_CHECKING:
+    from railspectrum.collectives import CollectiveSettings
     from railspectrum.machine import Machine
     from railspectrum.sweep import SweepSettings
     from railspectrum.tools import Catalogue
@@ -63,18 +64,31 @@ PROGRESS_CONFIGURATIONS = 1_000_000
               help="Also evaluate the tools of this catalogue (TOML, see `railspectrum tools "
                    "--example`): tools.csv, a figure per tool and a Tools section in the "
                    "report.")
+@click.option("--class-width", type=CLASS_WIDTH_KN, default=5.0, show_default=True,
+              help="Width of the load classes of collectives.csv, kN.")
+@click.option("--collectives-weighting", type=click.Choice(("positions", "area", "table")),
+              default="positions", show_default=True,
+              help="How collectives.csv and equivalent_loads.csv weight the configurations: "
+                   "each once, by reached area of the (X6, Y6) field, or by a duty-cycle "
+                   "table (--collectives-table).")
+@click.option("--collectives-table", type=str, default=None, metavar="CSV",
+              help="Weights by slew sector and tip-height band (columns slew_from_deg, "
+                   "slew_to_deg, height_from_mm, height_to_mm, weight); implies "
+                   "--collectives-weighting table.")
 @QUIET_OPT
 @MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
         duty: str | None, payload: float | None, no_figures: bool, no_positions: bool,
-        field_slew: float | None, tools: Path | None, quiet: bool, max_memory: int | None,
-        **options: Any) -> None:
+        field_slew: float | None, tools: Path | None, class_width: float,
+        collectives_weighting: str, collectives_table: str | None, quiet: bool,
+        max_memory: int | None, **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
-    Writes spectrum.csv, positions.parquet (unless --no-positions) and summary.json into
-    --out, and unless --no-figures also figures/, chart.csv, report.html and explorer.html;
-    with --tools also tools.csv (and the tools' figures and report section). A
-    positions.parquet expected over 200 MB is announced with its size first. The folder is
+    Writes spectrum.csv, positions.parquet (unless --no-positions), summary.json,
+    collectives.csv and equivalent_loads.csv into --out, and unless --no-figures also
+    figures/, chart.csv, report.html and explorer.html; with --tools also tools.csv (and the
+    tools' figures and report section). A positions.parquet expected over 200 MB is
+    announced with its size first. The folder is
     replaced as a whole when every file is complete; a folder that is not one of
     railspectrum run is refused.
     """
@@ -86,6 +100,7 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     # The duty asked for first, so that the pictures (chart, drawing) rate for it too.
     m = m.with_default_duty(check_duty(duty, m))
     catalogue = None if tools is None else load_catalogue(tools)
+    collectives = _collective_settings(class_width, collectives_weighting, collectives_table)
     settings = sweep_settings(m, slews, positions, support, payload, duty,
                               figures=not no_figures, quiet=quiet, max_memory=max_memory,
                               level_sweep=True)
@@ -107,7 +122,8 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
 
         result, written = write_run(m, settings, out_dir, progress=progress,
                                     figures=not no_figures, field_slew_deg=field_slew,
-                                    tools=catalogue, positions=not no_positions)
+                                    tools=catalogue, positions=not no_positions,
+                                    collectives=collectives)
     if not quiet:
         evaluated = tuple(float(x) for x in result.spectrum["slew_deg"].to_pylist())
         _print_summary(result.summary, evaluated, out_dir, written)
@@ -167,6 +183,30 @@ def load_catalogue(path: Path) -> Catalogue:
     from railspectrum.tools import load_catalogue as read
 
     return read(path)
+
+
+def _collective_settings(width_kn: float, weighting: str, table: str | None
+                         ) -> CollectiveSettings:
+    """The collectives' settings of the options (the weight table read now).
+
+    Raises
+    ------
+    railspectrum.errors.InputError
+        A table weighting without a table, a table with another weighting, a bad table.
+    """
+    from railspectrum.collectives import CollectiveSettings, load_weight_table
+
+    source = click.get_current_context().get_parameter_source("collectives_weighting")
+    given = source is not click.core.ParameterSource.DEFAULT
+    if table is None and weighting == "table":
+        raise InputError("--collectives-weighting table needs --collectives-table CSV (weights "
+                         "by slew sector and tip-height band)")
+    if table is not None and given and weighting != "table":
+        raise InputError(f"--collectives-table is read only with --collectives-weighting "
+                         f"table, not {weighting}")
+    if table is None:
+        return CollectiveSettings(weighting, width_kn)  # type: ignore[arg-type]
+    return CollectiveSettings("table", width_kn, load_weight_table(table))
 
 
 #: The fewest strokes per cylinder a sweep may have.
@@ -317,6 +357,14 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
                       f"(φ2 = {f['slew_deg']:g}°)")
         if pay is not None:
             t.add_row("payload", _payload_text(pay))
+        if "collectives" in r and "collectives" in s:
+            c, cs = r["collectives"], s["collectives"]
+            eq = c["equivalent_load_kN"]
+            rails = ", ".join(f"{item} {eq[item]['m3']:.1f} kN" for item in ("rail +x", "rail -x")
+                              if eq.get(item, {}).get("m3") is not None)
+            t.add_row("load collectives", f"{cs['class_width_kN']:g} kN classes, weighting "
+                      f"{cs['weighting']}; {c['counted_share'] * 100:.1f} % of the working "
+                      f"space counted" + (f"; F_eq(m = 3) {rails}" if rails else ""))
         if "wheel_load_limit" in r:
             lim = r["wheel_load_limit"]
             t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "
