@@ -151,15 +151,19 @@ def test_no_positions_writes_everything_but_the_positions(
     full, lean = tmp_path / "full", tmp_path / "lean"
     small_run(full)
     stdout = _words(small_run(lean, "--no-positions"))
-    assert sorted(p.name for p in lean.iterdir()) == ["spectrum.csv", "summary.json"]
-    assert f"wrote {lean}/: spectrum.csv, summary.json" in stdout
+    assert sorted(p.name for p in lean.iterdir()) == [
+        "collectives.csv", "equivalent_loads.csv", "spectrum.csv", "summary.json"]
+    assert (f"wrote {lean}/: collectives.csv, equivalent_loads.csv, spectrum.csv, "
+            f"summary.json") in stdout
     assert (lean / "spectrum.csv").read_bytes() == (full / "spectrum.csv").read_bytes()
     a = json.loads((full / "summary.json").read_text(encoding="utf-8"))
     b = json.loads((lean / "summary.json").read_text(encoding="utf-8"))
     assert "positions_file" not in a["settings"]  # a run with positions: unchanged
     assert b["settings"].pop("positions_file") is False
-    assert sorted(b.pop("manifest")["files"]) == ["spectrum.csv"]
-    assert sorted(a.pop("manifest")["files"]) == ["positions.parquet", "spectrum.csv"]
+    assert sorted(b.pop("manifest")["files"]) == [
+        "collectives.csv", "equivalent_loads.csv", "spectrum.csv"]
+    assert sorted(a.pop("manifest")["files"]) == [
+        "collectives.csv", "equivalent_loads.csv", "positions.parquet", "spectrum.csv"]
     assert a == b
     # A run with positions into the folder brings them back (the folder is a run folder).
     small_run(lean)
