@@ -16,15 +16,23 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import pyarrow as pa
 import pytest
 from duty_machines import duty_machine
 from PIL import Image
 
 from railspectrum import load_machine
+from railspectrum.chart import lift_chart
 from railspectrum.machine import validate_machine
+from railspectrum.render.chart import chart_html
 from railspectrum.render.figures import FIGURE_NAMES, figure_specs, write_figures
-from railspectrum.render.report import DutyHeadline, report_html, table1_rows, write_report
+from railspectrum.render.report import (
+    DutyHeadline,
+    charts_html,
+    report_html,
+    table1_rows,
+    write_report,
+)
+from railspectrum.render.words import factor_words
 from railspectrum.run import write_run
 from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
 
@@ -170,42 +178,36 @@ def test_report_escapes_all_text(tmp_path: Path) -> None:
     machine = _hostile_machine()
     result = run_sweep(machine, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
                        keep_positions=False)
-    chart = pa.table({"slew": ["<u>0</u>"], "height_mm": [0.0], "radius_mm": [3000.0],
-                      "mass_kg": [1200.0], "payload_kg": [1000.0],
-                      "limit": ["<script>x</script>"]})
+    chart = lift_chart(machine, [0.0], [4500.0], all_round_step_deg=45.0)
     text = report_html(result, [], chart, with_drawing=False)
     assert "<script" not in text
     assert "<img" not in text
-    assert "<i>boom" not in text and "<u>0" not in text
+    assert "<i>boom" not in text and "<b>Co" not in text
     assert "&lt;script&gt;alert(&#x27;x&#x27;)&lt;/script&gt; &amp; &lt;b&gt;Co&lt;/b&gt;" in text
     assert "&lt;evil&gt;.toml" in text
 
 
-def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
-    result = run_sweep(load_machine(), SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
+def test_the_chart_section_is_the_charts_own_html() -> None:
+    """One renderer of a chart's HTML: the report shows chart_html's fragment of each duty's
+    chart, under the duty's name, axle and factors (charts_html)."""
+    machine = load_machine()  # the built-in machine: three duties, the paper's first
+    result = run_sweep(machine, SweepSettings(slew_deg=(0.0, 90.0), per_cylinder=5),
                        keep_positions=False)
-    chart = pa.table({
-        "slew": [0.0, 0.0, 0.0, 90.0],
-        "height_mm": [0.0, 0.0, 1500.0, 0.0],
-        "radius_mm": [3000.0, 4500.0, 3000.0, 3000.0],
-        "mass_kg": [3200.0, 2100.0, 2900.0, 5200.0],
-        "payload_kg": [3000.0, 1900.0, 2700.0, 5000.0],
-        "limit": ["stability", "stability", "C3", "C5"],
-    })
-    text = report_html(result, [], chart, with_drawing=False)
-    assert "Lift-capacity chart" in text
-    assert "Slew 0°" in text and "Slew 90°" in text
-    page = _parse(text)
-    grid = [cells for _, cells in page.rows if cells and cells[0] in ("1500", "0")]
-    # Slew 0°: heights 1500 and 0 (top down), radii 3000 and 4500; slew 90°: one cell.
-    assert grid[0] == ["1500", "2700", ""]
-    assert grid[1] == ["0", "3000", "1900"]
-    assert grid[2] == ["0", "5000"]
-    assert 'title="limited by C3"' in text
-    # A table of another shape is shown as it is.
-    other = pa.table({"a": [1, 2], "b": ["x", "y"]})
-    text = report_html(result, [], other, with_drawing=False)
-    assert [cells for _, cells in _parse(text).rows][-2:] == [["1", "x"], ["2", "y"]]
+    charts = [lift_chart(machine, [0.0, 1500.0], [3000.0, 4500.0], all_round_step_deg=45.0,
+                         duty=duty) for duty in machine.duties[:2]]
+    one = report_html(result, [], charts[0], with_drawing=False)
+    assert f"<h2>Lift-capacity chart</h2>\n{charts_html(charts[0])}\n" in one
+    assert charts_html(charts[0]) == (
+        f"<h3>Duty paper</h3><p>Axle locked; {factor_words(charts[0].duty)}.</p>"
+        f"{chart_html(charts[0])}")
+    assert factor_words(charts[0].duty) == "k_s 1.333, k_h 1.149"
+    both = report_html(result, [], charts, with_drawing=False, duties=[
+        DutyHeadline(c.duty, result.summary) for c in charts])
+    assert f"<h2>Lift-capacity charts</h2>\n{charts_html(charts)}\n" in both
+    assert charts_html(charts) == charts_html(charts[0]) + charts_html(charts[1])
+    assert "<h3>Duty rail static, axle locked</h3><p>Axle locked; k_s 1.333, k_1 1.111, " \
+        "k_h 1.149.</p><table class=\"lift-chart\">" in both
+    assert "<h2>Lift-capacity chart" not in report_html(result, [], with_drawing=False)
 
 
 def test_report_is_deterministic(run_dir: Any, tmp_path: Path) -> None:

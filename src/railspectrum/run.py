@@ -100,10 +100,10 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
     """
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
-    from railspectrum.render.chart import chart_csv_text, chart_html
+    from railspectrum.render.chart import chart_csv_text
     from railspectrum.render.explorer import write_explorer
     from railspectrum.render.figures import figures_in_background
-    from railspectrum.render.report import DutyHeadline, charts_html, drawing_html, write_report
+    from railspectrum.render.report import DutyHeadline, drawing_html, write_report
 
     machine = result.machine
     own = result.engine.duty
@@ -122,6 +122,5 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
             level = run_sweep(flat, result.settings, keep_positions=False).summary
         write_explorer(result, folder)
         drawing = drawing_html(result)
-    fragment = charts_html([(chart.duty, chart_html(chart)) for chart in charts])
-    write_report(result, folder, figures.files, chart_fragment=fragment,
-                 level_summary=level, drawing=drawing, duties=headlines)
+    write_report(result, folder, figures.files, charts, level_summary=level, drawing=drawing,
+                 duties=headlines)

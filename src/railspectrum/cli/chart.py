@@ -30,16 +30,17 @@ from railspectrum.cli.common import (
     check_duty,
     check_memory,
     console,
+    duty_words,
     load,
     out_option,
     overrides_options,
 )
 from railspectrum.cli.params import HEIGHTS_MM, RADII_MM, FiniteFloat, RangeType
 from railspectrum.errors import InputError
-from railspectrum.machine import Duty, Machine
+from railspectrum.machine import Machine
 from railspectrum.ranges import RangeSpec, range_text
 
-__all__ = ["chart", "duty_names", "duty_words", "sector_title"]
+__all__ = ["chart", "duty_names", "sector_title"]
 
 #: The step of the all-round column, degrees.
 ALL_ROUND_STEP = FiniteFloat("an angle from 0.1° to 90°", minimum=0.1, maximum=90.0,
@@ -51,17 +52,6 @@ SECTOR = RangeType(lambda text, option: parse_sector(text, option))
 def duty_names(machine: Machine) -> list[str]:
     """The names of the machine's duties, the default first."""
     return [d.name for d in machine.duties]
-
-
-def duty_words(duty: Duty) -> str:
-    """A duty's axle and factors in words: ``"axle locked, k_s 1.333, k_h 1.149"``."""
-    parts = [f"axle {duty.axle}", f"k_s {duty.stability_factor:.4g}"]
-    if duty.wheel_lift_factor is not None:
-        parts.append(f"k_1 {duty.wheel_lift_factor:.4g}")
-    parts.append(f"k_h {duty.hydraulic_factor:.4g}")
-    if duty.min_wheel_load_kN is not None:
-        parts.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
-    return ", ".join(parts)
 
 
 #: The folder of ``railspectrum chart`` unless ``--out`` names another.

@@ -6,13 +6,14 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     MACHINE_ARG,
     MAX_MEMORY_OPT,
     check_memory,
     console,
+    duty_words,
+    facts_table,
     load,
     overrides_options,
 )
@@ -63,7 +64,7 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
         console.print(f"drew the machine at φ2 = 0°, mid-stroke: {draw_path}")
     rep = check_machine(m, n)
     console.print(f"[bold]{m.name}[/]  ({m.source_label}, sha256 {m.sha256[:12]})")
-    t = Table(show_header=False, box=None, padding=(0, 2))
+    t = facts_table()
     t.add_row("mass", f"{rep.mass_kg:.0f} kg without tool, {rep.mass_with_tool_kg:.0f} kg with "
               f"{m.tool.name}")
     for c in rep.cylinders:
@@ -101,18 +102,11 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
               f"inside the support rectangle (closest: edge {rep.margin_edge}, "
               f"φ2 = {rep.margin_slew_deg:g}°)")
     for d in rep.duties:
-        duty = d.duty
-        factors = [f"k_s {duty.stability_factor:.4g}"]
-        if duty.wheel_lift_factor is not None:
-            factors.append(f"k_1 {duty.wheel_lift_factor:.4g}")
-        factors.append(f"k_h {duty.hydraulic_factor:.4g}")
-        if duty.min_wheel_load_kN is not None:
-            factors.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
         verdict = (f"rated {d.rated_min_kg:.0f} to {d.rated_max_kg:.0f} kg"
                    + (f" (0 in {d.zero_share * 100:.1f} % of the configurations)"
                       if d.zero_share else "")) if d.can_work else \
             "[red]cannot work: rated 0 kg everywhere[/]"
-        t.add_row(f"duty {duty.name!r}", f"axle {duty.axle}, {', '.join(factors)}; {verdict}")
+        t.add_row(f"duty {d.duty.name!r}", f"{duty_words(d.duty)}; {verdict}")
     console.print(t)
     if rep.problems:  # printed by main() as "railspectrum: check failed: …" lines, exit 1
         raise CheckFailed(m.source_label, rep.problems)

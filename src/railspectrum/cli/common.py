@@ -13,17 +13,19 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
 import click
 from rich.console import Console
+from rich.table import Table
 
 from railspectrum.cli.params import BYTE_SIZE, NUMBER, OutPath
 from railspectrum.errors import InputError, MachineFileError
 from railspectrum.io.files import format_bytes
-from railspectrum.machine import CYLINDER_NAMES, Machine, load_machine, with_overrides
+from railspectrum.machine import CYLINDER_NAMES, Duty, Machine, load_machine, with_overrides
+from railspectrum.render.words import factor_words
 from railspectrum.support import SUPPORT_MODELS
 
 __all__ = [
@@ -38,7 +40,9 @@ __all__ = [
     "check_memory",
     "check_strokes",
     "console",
+    "duty_words",
     "err_console",
+    "facts_table",
     "load",
     "memory_limit",
     "out_option",
@@ -57,6 +61,20 @@ def _console(stderr: bool = False) -> Console:
 #: Standard output and standard error.
 console = _console()
 err_console = _console(stderr=True)
+
+def facts_table() -> Table:
+    """The two-column table (what, then its value; no header, no box) in which ``check``,
+    ``point`` and ``run`` print what they found: rows added with ``add_row(what, value)``,
+    printed with ``console.print``."""
+    return Table(show_header=False, box=None, padding=(0, 2))
+
+
+def duty_words(duty: Duty | Mapping[str, Any]) -> str:
+    """A duty's axle and factors in words: ``"axle locked, k_s 1.333, k_h 1.149"``
+    (:func:`railspectrum.render.chart.factor_words`); ``duty`` as for that function."""
+    axle = duty["axle"] if isinstance(duty, Mapping) else duty.axle
+    return f"axle {axle}, {factor_words(duty)}"
+
 
 #: Command-line options that override a key of the machine file: option → (key, help).
 OVERRIDES: dict[str, tuple[str, str]] = {

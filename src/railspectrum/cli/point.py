@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     DUTY_OPT,
@@ -16,6 +15,8 @@ from railspectrum.cli.common import (
     check_duty,
     check_strokes,
     console,
+    duty_words,
+    facts_table,
     load,
     overrides_options,
 )
@@ -69,15 +70,9 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
         sys.stdout.write(json_text(res.to_json_dict()))
         return
     console.print(f"[bold]{m.name}[/]  ({m.source_label})")
-    t = Table(show_header=False, box=None, padding=(0, 2))
+    t = facts_table()
     d = res.duty
-    factors = [f"k_s {d.stability_factor:.4g}"]
-    if d.wheel_lift_factor is not None:
-        factors.append(f"k_1 {d.wheel_lift_factor:.4g}")
-    factors.append(f"k_h {d.hydraulic_factor:.4g}")
-    if d.min_wheel_load_kN is not None:
-        factors.append(f"least wheel load {d.min_wheel_load_kN:g} kN")
-    t.add_row("duty", f"{d.name!r}: axle {d.axle}, {', '.join(factors)}")
+    t.add_row("duty", f"{d.name!r}: {duty_words(d)}")
     t.add_row("slew angle φ2", f"{res.slew_deg:g}°")
     t.add_row("strokes C3, C4, C5", ", ".join(f"{c:g} mm" for c in res.strokes_mm))
     t.add_row("joint angles θ3, θ4, θ5", ", ".join(f"{a:.2f}°" for a in res.joint_angles_deg))

@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     DUTY_OPT,
@@ -17,7 +16,9 @@ from railspectrum.cli.common import (
     check_duty,
     check_memory,
     console,
+    duty_words,
     err_console,
+    facts_table,
     load,
     overrides_options,
 )
@@ -166,17 +167,6 @@ def _slew_text(summary_slew: dict[str, Any], angles: tuple[float, ...]) -> str:
     return ", ".join(f"{a:g}°" for a in angles)
 
 
-def _duty_text(duty: dict[str, Any]) -> str:
-    """A duty's axle and factors in words (``settings.duty`` of ``summary.json``)."""
-    parts = [f"axle {duty['axle']}", f"k_s {duty['stability_factor']:.4g}"]
-    if duty["wheel_lift_factor"] is not None:
-        parts.append(f"k_1 {duty['wheel_lift_factor']:.4g}")
-    parts.append(f"k_h {duty['hydraulic_factor']:.4g}")
-    if duty["min_wheel_load_kN"] is not None:
-        parts.append(f"least wheel load {duty['min_wheel_load_kN']:g} kN")
-    return ", ".join(parts)
-
-
 def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: Path,
                    written: list[Path]) -> None:
     s, r = summary["settings"], summary["results"]
@@ -187,8 +177,8 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
                   f"{s['grid_positions']}: {s['strokes_per_cylinder']} strokes per cylinder); "
                   f"support model {s['support_model']}")
     d = s["duty"]
-    console.print(f"  duty {d['name']!r}: {_duty_text(d)}")
-    t = Table(show_header=False, box=None, padding=(0, 2))
+    console.print(f"  duty {d['name']!r}: {duty_words(d)}")
+    t = facts_table()
     w = r["largest_wheel_load_kN"]
     if w["value"] is None and s["positions_in_working_field"] and "payload" in r:
         t.add_row("largest wheel load", f"none: the payload {r['payload']['payload_kg']:g} kg "

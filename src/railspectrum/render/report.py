@@ -15,9 +15,8 @@ mailed, archived and opened offline:
    the governing shares and the largest wheel load);
 4. every figure (:mod:`railspectrum.render.figures`) with its caption: what it shows and where
    it differs from the paper's;
-5. the lift-capacity chart of every duty (:func:`charts_html`), or any long-form table with
-   columns ``slew``, ``height_mm``, ``radius_mm`` and ``payload_kg``, shown as one grid
-   per slew angle (other tables as they are);
+5. the lift-capacity chart of every duty (:func:`charts_html`: each rendered by
+   :func:`railspectrum.render.chart.chart_html`, the one renderer of a chart's HTML);
 6. the model's assumptions and the errata of the paper it corrects.
 
 All text from the machine file, the summary and the chart is escaped.
@@ -29,18 +28,18 @@ import base64
 import html
 import io
 import math
-import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
+from railspectrum.chart import LiftChart
 from railspectrum.machine import Duty, Machine
 from railspectrum.render.assets import static_text
+from railspectrum.render.chart import chart_html
+from railspectrum.render.words import factor_words
 
 if TYPE_CHECKING:
-    import pyarrow as pa
-
     from railspectrum.sweep import SweepResult
 
 __all__ = [
@@ -397,16 +396,6 @@ class DutyHeadline:
     summary: dict[str, Any]
 
 
-def _factor_words(duty: Duty) -> str:
-    parts = [f"k_s {duty.stability_factor:.4g}"]
-    if duty.wheel_lift_factor is not None:
-        parts.append(f"k_1 {duty.wheel_lift_factor:.4g}")
-    parts.append(f"k_h {duty.hydraulic_factor:.4g}")
-    if duty.min_wheel_load_kN is not None:
-        parts.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
-    return ", ".join(parts)
-
-
 def _mass_cell(m: dict[str, Any]) -> str:
     if m.get("value") is None:
         return "—"
@@ -432,7 +421,7 @@ def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str
         wheel = "—" if w.get("value") is None else \
             f"{_fixed(w['value'], 1)} kN on {w.get('support')}, φ2 = {_fmt(w.get('slew_deg'))}°"
         name = d.name + (" (this report)" if d.name == current else "")
-        cells = [name, d.axle, _factor_words(d),
+        cells = [name, d.axle, factor_words(d),
                  _mass_cell(r.get("smallest_allowable_mass_kg") or {}),
                  _mass_cell(r.get("largest_allowable_mass_kg") or {}), shares, wheel]
         body.append("<tr>" + "".join(f"<td>{_E(c)}</td>" for c in cells) + "</tr>")
@@ -442,60 +431,16 @@ def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str
             f'<table class="duties">{head}{"".join(body)}</table>')
 
 
-def charts_html(fragments: Sequence[tuple[Duty, str]]) -> str:
+def charts_html(charts: LiftChart | Sequence[LiftChart]) -> str:
     """The charts of the duties (:func:`railspectrum.render.chart.chart_html` each), one
     after the other under the duty's name, axle and factors."""
+    items = [charts] if isinstance(charts, LiftChart) else list(charts)
     parts = []
-    for duty, fragment in fragments:
+    for chart in items:
+        duty = chart.duty
         parts.append(f"<h3>Duty {_E(duty.name)}</h3><p>Axle {_E(duty.axle)}; "
-                     f"{_E(_factor_words(duty))}.</p>{fragment}")
+                     f"{_E(factor_words(duty))}.</p>{chart_html(chart)}")
     return "".join(parts)
-
-
-def _chart(chart: pa.Table) -> str:
-    names = list(chart.column_names)
-    rows = chart.to_pylist()
-    head = (f"<p>{len(rows)} rows, columns {_E(', '.join(names))}. Payload = allowable "
-            f"total mass minus the tool.</p>")
-    if {"slew", "height_mm", "radius_mm", "payload_kg"} <= set(names):
-        by_slew: dict[Any, list[dict[str, Any]]] = {}
-        for row in rows:
-            by_slew.setdefault(row["slew"], []).append(row)
-        parts = [head]
-        for slew, items in by_slew.items():
-            radii = sorted({float(r["radius_mm"]) for r in items if r["radius_mm"] is not None})
-            heights = sorted({float(r["height_mm"]) for r in items
-                              if r["height_mm"] is not None}, reverse=True)
-            cell = {(float(r["height_mm"]), float(r["radius_mm"])): r for r in items
-                    if r["height_mm"] is not None and r["radius_mm"] is not None}
-            header = "".join(f"<th>{_E(_fmt(x))}</th>" for x in radii)
-            body = []
-            for h in heights:
-                tds = []
-                for x in radii:
-                    r = cell.get((h, x))
-                    if r is None or r.get("payload_kg") is None:
-                        tds.append("<td></td>")
-                        continue
-                    why = ""
-                    if r.get("limit") is not None:
-                        why = f"limited by {r['limit']}"
-                        if r.get("governing_slew_deg") is not None:
-                            why += f" at φ2 = {_fmt(r['governing_slew_deg'])}°"
-                    tip = f' title="{_E(why)}"' if why else ""
-                    tds.append(f"<td{tip}>{_E(_fmt(round(float(r['payload_kg']))))}</td>")
-                body.append(f"<tr><th>{_E(_fmt(h))}</th>{''.join(tds)}</tr>")
-            text = str(slew) if isinstance(slew, str) else _fmt(slew)
-            label = f"{text}°" if re.fullmatch(r"[+-]?\d+(\.\d+)?", text) else text
-            parts.append(f"<h3>Slew {_E(str(label))}</h3><p>Payload (kg) by height (rows, mm) "
-                         f"and radius (columns, mm); hover a value for its governing "
-                         f"limit.</p><table class=\"chart\"><tr><th>height \\ radius</th>"
-                         f"{header}</tr>{''.join(body)}</table>")
-        return "".join(parts)
-    header = "".join(f"<th>{_E(n)}</th>" for n in names)
-    table_body = "".join("<tr>" + "".join(f"<td>{_E(_fmt(r[n]))}</td>" for n in names)
-                         + "</tr>" for r in rows)
-    return head + f"<table class=\"chart\"><tr>{header}</tr>{table_body}</table>"
 
 
 _ASSUMPTIONS = [
@@ -594,8 +539,8 @@ def _comparison(summary: dict[str, Any], level: dict[str, Any]) -> str:
 
 
 def report_html(result: SweepResult, figures: Sequence[Path],
-                chart: pa.Table | None = None, with_drawing: bool = True, *,
-                chart_fragment: str | None = None, chart_png: Path | None = None,
+                chart: LiftChart | Sequence[LiftChart] | None = None,
+                with_drawing: bool = True, *, chart_png: Path | None = None,
                 level_summary: dict[str, Any] | None = None,
                 drawing: str | None = None,
                 duties: Sequence[DutyHeadline] | None = None) -> str:
@@ -634,11 +579,10 @@ def report_html(result: SweepResult, figures: Sequence[Path],
         "<code>spectrum.csv</code> and <code>positions.parquet</code>.</p>",
         _figures(figures),
     ]
-    if chart_fragment is not None or chart is not None:
+    if chart is not None:
         sections.append("<h2>Lift-capacity charts</h2>" if duties is not None and
                         len(duties) > 1 else "<h2>Lift-capacity chart</h2>")
-        sections.append(chart_fragment if chart_fragment is not None else
-                        _chart(chart))
+        sections.append(charts_html(chart))
         if chart_png is not None and chart_png.exists():
             sections.append(f'<figure id="chart"><img src="{_b64_png(chart_png.read_bytes())}" '
                             f'alt="lift-capacity chart"><figcaption>The chart as a table and '
@@ -654,7 +598,7 @@ def report_html(result: SweepResult, figures: Sequence[Path],
 
 
 def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
-                 chart: pa.Table | None = None, *, chart_fragment: str | None = None,
+                 chart: LiftChart | Sequence[LiftChart] | None = None, *,
                  chart_png: Path | None = None,
                  level_summary: dict[str, Any] | None = None,
                  drawing: str | None = None,
@@ -671,12 +615,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
         The figure files (:func:`railspectrum.render.figures.write_figures`); the PNGs are
         embedded, with the captions they carry.
     chart
-        A lift-capacity table (long form: ``slew``, ``height_mm``, ``radius_mm``,
-        ``mass_kg``, ``payload_kg``, ``limit``), or None.
-    chart_fragment
-        The chart as an HTML fragment (:func:`railspectrum.render.chart.chart_html`, escaped,
-        with the asterisks of hydraulic limits; the charts of every duty one after the
-        other, :func:`charts_html`); used instead of ``chart``.
+        The lift-capacity chart (:func:`railspectrum.chart.lift_chart`), or one per duty
+        (the machine's default duty first), shown by :func:`charts_html`; or None.
     chart_png
         ``chart.png`` to embed below the chart.
     level_summary
@@ -695,9 +635,8 @@ def write_report(result: SweepResult, out_dir: Path, figures: list[Path],
     """
     from railspectrum.io import atomic_path
 
-    text = report_html(result, figures, chart, chart_fragment=chart_fragment,
-                       chart_png=chart_png, level_summary=level_summary, drawing=drawing,
-                       duties=duties)
+    text = report_html(result, figures, chart, chart_png=chart_png,
+                       level_summary=level_summary, drawing=drawing, duties=duties)
     target = Path(out_dir) / "report.html"
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
