@@ -379,6 +379,58 @@ def test_default_slew_is_the_papers() -> None:
     assert tuple(float(s) for s in slews) == tuple(float(x) for x in range(0, 91, 2))
 
 
+def test_defaults_are_the_computing_modules() -> None:
+    """Each default is defined once, in the module that computes with it: the options' and
+    the functions' defaults are those constants (and the constants say the paper's sweep)."""
+    import inspect
+
+    from railspectrum import chart as chart_mod
+    from railspectrum import check as check_mod
+    from railspectrum import sweep as sweep_mod
+    from railspectrum.support import DEFAULT_SUPPORT_MODEL
+    from railspectrum.sweep import (
+        DEFAULT_PER_CYLINDER,
+        DEFAULT_POSITIONS,
+        DEFAULT_SLEW_DEG,
+        DEFAULT_SLEW_RANGE,
+        DEFAULT_SLEW_STEP_DEG,
+        SweepSettings,
+        per_cylinder,
+        slews_of_range,
+    )
+
+    assert (DEFAULT_POSITIONS, DEFAULT_PER_CYLINDER) == (5000, 17)
+    assert per_cylinder(DEFAULT_POSITIONS) == DEFAULT_PER_CYLINDER
+    assert DEFAULT_SLEW_RANGE == "0:90:2"
+    assert DEFAULT_SLEW_DEG == tuple(float(x) for x in range(0, 91, 2))
+    assert slews_of_range(None, None) == DEFAULT_SLEW_DEG
+    settings = SweepSettings()
+    assert settings.slew_deg == DEFAULT_SLEW_DEG and settings.per_cylinder == 17
+    assert settings.support == DEFAULT_SUPPORT_MODEL == "no-tension"
+    check = inspect.signature(check_mod.check_machine).parameters
+    assert check["per_cylinder"].default == DEFAULT_PER_CYLINDER
+    assert check["slew_step_deg"].default == DEFAULT_SLEW_STEP_DEG == 2.0
+    for name in ("run", "check"):
+        assert _params(name, [])["positions"] == DEFAULT_POSITIONS
+    for name in ("run", "point", "draw"):
+        opts = {o.name: o for o in cli.commands[name].params}
+        assert opts["support"].default == DEFAULT_SUPPORT_MODEL
+    run_opts = {o.name: o for o in cli.commands["run"].params}
+    assert run_opts["slews"].default == DEFAULT_SLEW_RANGE
+    chart_opts = {o.name: o for o in cli.commands["chart"].params}
+    assert chart_opts["all_round_step"].default == chart_mod.DEFAULT_ALL_ROUND_STEP_DEG == 2.0
+    for fn in (chart_mod.lift_chart, chart_mod.lift_capacity):
+        params = inspect.signature(fn).parameters
+        assert params["all_round_step_deg"].default == chart_mod.DEFAULT_ALL_ROUND_STEP_DEG
+        assert params["samples"].default == chart_mod.DEFAULT_SAMPLES == 256
+        assert params["refine_samples"].default == chart_mod.DEFAULT_REFINE_SAMPLES == 25
+    assert inspect.signature(chart_mod.curve_chart).parameters["step_mm"].default == \
+        chart_mod.DEFAULT_CURVE_STEP_MM == 250.0
+    assert default_heights_mm().tolist() == [-3000.0, -1500.0, 0.0, 1500.0, 3000.0, 4500.0,
+                                             6000.0]
+    assert sweep_mod.DEFAULT_SLEW_STOP_DEG == 90.0
+
+
 def test_chart_grammar() -> None:
     params = _params("chart", ["--radii", "3e3,4500", "--heights", "-3000:6000:1500"])
     assert params["heights_mm"].tolist() == [-3000.0, -1500.0, 0.0, 1500.0, 3000.0, 4500.0,

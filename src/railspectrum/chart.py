@@ -150,8 +150,15 @@ __all__ = [
     "ALL_ROUND",
     "CHART_COLUMNS",
     "CHART_SUPPORT",
+    "DEFAULT_ALL_ROUND_STEP_DEG",
+    "DEFAULT_CURVE_STEP_MM",
+    "DEFAULT_HEIGHTS_START_MM",
+    "DEFAULT_HEIGHTS_STEP_MM",
+    "DEFAULT_HEIGHTS_STOP_MM",
     "DEFAULT_RADII_START_MM",
     "DEFAULT_RADII_STEP_MM",
+    "DEFAULT_REFINE_SAMPLES",
+    "DEFAULT_SAMPLES",
     "DEFAULT_SECTOR_NAMES",
     "MAX_CHART_CELLS",
     "MAX_RANGE_VALUES",
@@ -212,6 +219,19 @@ FEASIBILITY_TOL_MM = 1e-6
 #: name of :data:`railspectrum.engine.LIMITS` (stability: no asterisk, as the engine's
 #: ties), and ``binding`` names them all.
 TIE_RTOL = 1e-4
+
+#: Step of the slew angles of the all-round column and of the other sectors, degrees
+#: (``--all-round-step``'s default).
+DEFAULT_ALL_ROUND_STEP_DEG = 2.0
+#: Values of the C3 stroke sampled per elbow branch to find a cell's feasible intervals
+#: of the redundancy (a count).
+DEFAULT_SAMPLES = 256
+#: Points sampled on each feasible interval before the golden-section refinement (a count).
+DEFAULT_REFINE_SAMPLES = 25
+#: Step of the radii of the capacity curves (:func:`curve_chart`, those of chart.png), mm.
+DEFAULT_CURVE_STEP_MM = 250.0
+#: Stroke values per cylinder of the grid :func:`greatest_reach_mm` starts from.
+_REACH_GRID = 25
 
 _INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
 _GOLDEN_STEPS = 40
@@ -294,7 +314,7 @@ def all_round_count(all_round_step_deg: float) -> int:
     return math.floor(360.0 / all_round_step_deg + 1e-9) + 3
 
 
-def chart_memory_bytes(cells: int, all_round_step_deg: float = 2.0) -> int:
+def chart_memory_bytes(cells: int, all_round_step_deg: float = DEFAULT_ALL_ROUND_STEP_DEG) -> int:
     """An upper estimate of the peak memory of :func:`lift_chart`, bytes (exact integers).
 
     Every cell is computed at once: the search for the feasible configurations and the
@@ -681,7 +701,8 @@ def _check_step(all_round_step_deg: float) -> None:
                          f"got {all_round_step_deg:g}°")
 
 
-def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[ChartSector, ...]:
+def chart_modes(machine: Machine, all_round_step_deg: float = DEFAULT_ALL_ROUND_STEP_DEG
+                ) -> tuple[ChartSector, ...]:
     """The three default sectors of the chart for ``machine`` (module docstring).
 
     Over the side (φ2 = 0°), over the end (90°) and all round; :func:`chart_sectors` adds
@@ -738,7 +759,7 @@ def chart_modes(machine: Machine, all_round_step_deg: float = 2.0) -> tuple[Char
 
 
 def sector_angles(machine: Machine, spec: SectorSpec,
-                  all_round_step_deg: float = 2.0) -> FloatArray:
+                  all_round_step_deg: float = DEFAULT_ALL_ROUND_STEP_DEG) -> FloatArray:
     """The slew angles of a sector, degrees.
 
     FROM to TO by ``all_round_step_deg``, TO included, and every multiple of 90° inside
@@ -755,7 +776,7 @@ def sector_angles(machine: Machine, spec: SectorSpec,
     return out
 
 
-def chart_sectors(machine: Machine, all_round_step_deg: float = 2.0,
+def chart_sectors(machine: Machine, all_round_step_deg: float = DEFAULT_ALL_ROUND_STEP_DEG,
                   extra: Sequence[SectorSpec] = ()) -> tuple[ChartSector, ...]:
     """The chart's sectors: the three defaults (:func:`chart_modes`), then ``extra``.
 
@@ -959,14 +980,14 @@ def greatest_reach_mm(machine: Machine) -> float:
         out: FloatArray = np.where(field_mask(machine, pose), pose.u["load"], -np.inf)
         return out
 
-    grid = stroke_grid(machine, 25)
+    grid = stroke_grid(machine, _REACH_GRID)
     r = reach(grid)
     if not np.isfinite(r).any():
         raise InputError(f"{machine.source_label}: no stroke combination puts the arm tip "
                          f"inside the working field")
     best = grid[:, int(np.argmax(r))]
     best_r = float(np.max(r))
-    step = (hi - lo) / 24.0
+    step = (hi - lo) / float(_REACH_GRID - 1)
     moves = np.stack(np.meshgrid(*[np.array([-1.0, 0.0, 1.0])] * 3, indexing="ij")).reshape(3, -1)
     for _ in range(200):
         cand = np.clip(best[:, None] + moves * step[:, None], lo[:, None], hi[:, None])
@@ -981,9 +1002,19 @@ def greatest_reach_mm(machine: Machine) -> float:
     return best_r
 
 
+#: Load-point heights of the default chart: from this start to this stop (included) by
+#: this step, mm above the support plane (−3 m to 6 m by 1.5 m).
+DEFAULT_HEIGHTS_START_MM = -3000.0
+DEFAULT_HEIGHTS_STOP_MM = 6000.0
+DEFAULT_HEIGHTS_STEP_MM = 1500.0
+
+
 def default_heights_mm() -> FloatArray:
-    """Load-point heights of the default chart: −3000 mm to 6000 mm by 1500 mm."""
-    return np.arange(-3000.0, 6000.0 + 1.0, 1500.0)
+    """Load-point heights of the default chart (:data:`DEFAULT_HEIGHTS_START_MM` to
+    :data:`DEFAULT_HEIGHTS_STOP_MM` by :data:`DEFAULT_HEIGHTS_STEP_MM`: −3000 mm to
+    6000 mm by 1500 mm)."""
+    return np.arange(DEFAULT_HEIGHTS_START_MM, DEFAULT_HEIGHTS_STOP_MM + 1.0,
+                     DEFAULT_HEIGHTS_STEP_MM)
 
 
 #: First radius of the default chart, mm.
@@ -1058,11 +1089,11 @@ def lift_chart(
     radii_mm: ArrayLike | None = None,
     *,
     gravity: ArrayLike | None = None,
-    all_round_step_deg: float = 2.0,
+    all_round_step_deg: float = DEFAULT_ALL_ROUND_STEP_DEG,
     sectors: Sequence[SectorSpec] = (),
     duty: Duty | str | None = None,
-    samples: int = 256,
-    refine_samples: int = 25,
+    samples: int = DEFAULT_SAMPLES,
+    refine_samples: int = DEFAULT_REFINE_SAMPLES,
 ) -> LiftChart:
     """Compute the rated lift-capacity chart (module docstring).
 
@@ -1159,11 +1190,11 @@ def lift_capacity(
     height_mm: ArrayLike,
     *,
     gravity: ArrayLike | None = None,
-    all_round_step_deg: float = 2.0,
+    all_round_step_deg: float = DEFAULT_ALL_ROUND_STEP_DEG,
     sectors: Sequence[SectorSpec] = (),
     duty: Duty | str | None = None,
-    samples: int = 256,
-    refine_samples: int = 25,
+    samples: int = DEFAULT_SAMPLES,
+    refine_samples: int = DEFAULT_REFINE_SAMPLES,
 ) -> LiftCapacity:
     """The largest allowable load at given load points, over the arm's redundancy.
 
@@ -1352,7 +1383,7 @@ def _long_table(heights: FloatArray, radii: FloatArray, modes: Sequence[ChartSec
     })
 
 
-def curve_chart(chart: LiftChart, step_mm: float = 250.0) -> LiftChart:
+def curve_chart(chart: LiftChart, step_mm: float = DEFAULT_CURVE_STEP_MM) -> LiftChart:
     """The same chart at radii every ``step_mm`` (for smooth capacity curves).
 
     Radii run from the smallest multiple of ``step_mm`` at or above the working field's

@@ -31,6 +31,7 @@ from railspectrum.field import field_mask, slew_mask, stroke_grid
 from railspectrum.kinematics import arm_pose, joint_angle
 from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
 from railspectrum.stability import EDGES
+from railspectrum.sweep import DEFAULT_PER_CYLINDER, DEFAULT_SLEW_STEP_DEG
 
 __all__ = ["CheckReport", "CylinderCheck", "DutyCheck", "check_machine"]
 
@@ -95,9 +96,14 @@ class CheckReport:
         return not self.problems
 
 
-def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float = 2.0
-                  ) -> CheckReport:
-    """Check a machine over an n³ stroke grid and slew angles 0°…360° by ``slew_step_deg``."""
+def check_machine(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER,
+                  slew_step_deg: float = DEFAULT_SLEW_STEP_DEG) -> CheckReport:
+    """Check a machine over an n³ stroke grid and slew angles 0°…360° by ``slew_step_deg``.
+
+    The defaults are the default sweep's (:data:`railspectrum.sweep.DEFAULT_PER_CYLINDER`
+    strokes per cylinder; its slew step, :data:`railspectrum.sweep.DEFAULT_SLEW_STEP_DEG`
+    degrees, here over the whole circle).
+    """
     strokes = stroke_grid(machine, per_cylinder)
     pose = arm_pose(machine, strokes)
     engine = Engine(machine, pose)

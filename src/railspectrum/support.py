@@ -65,6 +65,7 @@ from numpy.typing import ArrayLike, NDArray
 from railspectrum.errors import InputError
 
 __all__ = [
+    "DEFAULT_SUPPORT_MODEL",
     "SUPPORT_MODELS",
     "WHEELS",
     "WHEEL_SIGNS",
@@ -88,6 +89,9 @@ SupportModel = Literal["no-tension", "linear"]
 #: (O11, O13 at z = +b1) or the rear one (O12, O14 at z = −b1).
 FreeAxle = Literal["none", "front", "rear"]
 SUPPORT_MODELS: tuple[SupportModel, ...] = ("no-tension", "linear")
+#: The support model unless one is asked for (``--support``, a study's ``[sweep] support``):
+#: a lifted wheel carries nothing (module docstring).
+DEFAULT_SUPPORT_MODEL: SupportModel = "no-tension"
 
 #: Relative distance (of a1, b1) beyond an edge still taken as on it.
 EDGE_TOLERANCE = 1e-9
@@ -298,7 +302,7 @@ def wheel_loads(
     ez_mm: ArrayLike,
     a1_mm: float,
     b1_mm: float,
-    model: SupportModel = "no-tension",
+    model: SupportModel = DEFAULT_SUPPORT_MODEL,
     out: FloatArray | None = None,
 ) -> FloatArray:
     """Compressive loads of O11, O12, O13, O14 (eqs. 26–29; no-tension beyond the paper).

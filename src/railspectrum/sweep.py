@@ -32,9 +32,16 @@ from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import MAX_MASS_KG, Machine, require_machine
 from railspectrum.ranges import RangeSpec, common_step, parse_range
-from railspectrum.support import SUPPORT_MODELS, WHEELS, SupportModel
+from railspectrum.support import DEFAULT_SUPPORT_MODEL, SUPPORT_MODELS, WHEELS, SupportModel
 
 __all__ = [
+    "DEFAULT_PER_CYLINDER",
+    "DEFAULT_POSITIONS",
+    "DEFAULT_SLEW_DEG",
+    "DEFAULT_SLEW_RANGE",
+    "DEFAULT_SLEW_START_DEG",
+    "DEFAULT_SLEW_STEP_DEG",
+    "DEFAULT_SLEW_STOP_DEG",
     "MAX_SLEW_ANGLES",
     "POSITIONS_SCHEMA",
     "POSITION_COLUMNS",
@@ -92,6 +99,23 @@ SLEW_DECIMALS = 9
 #: The most slew angles a range may have.
 MAX_SLEW_ANGLES = 100_000
 
+#: The default sweep's slew angles φ2: from this start to this stop (both included) by this
+#: step, degrees — 0° (boom across the track) to 90° (along it) by 2°, the range of the
+#: paper's Figs. 3–6.
+DEFAULT_SLEW_START_DEG = 0.0
+DEFAULT_SLEW_STOP_DEG = 90.0
+DEFAULT_SLEW_STEP_DEG = 2.0
+#: The default slew angles as a range (``"0:90:2"``): ``--slew`` and a study's ``[sweep]
+#: slew`` when not given.
+DEFAULT_SLEW_RANGE = (f"{DEFAULT_SLEW_START_DEG:g}:{DEFAULT_SLEW_STOP_DEG:g}:"
+                      f"{DEFAULT_SLEW_STEP_DEG:g}")
+#: Arm positions per slew angle asked for by default (``--positions``, a study's ``[sweep]
+#: positions``): the paper's "5,000 positions", a count, not strokes.
+DEFAULT_POSITIONS = 5000
+#: Stroke values per cylinder n of the default sweep (:attr:`SweepSettings.per_cylinder`,
+#: :func:`railspectrum.check.check_machine`): round(5000^(1/3)) = 17, n³ = 4,913 positions.
+DEFAULT_PER_CYLINDER = 17
+
 
 def slew_range(text: str, *, what: str | None = "slew range") -> RangeSpec:
     """Read a range of slew angles (:mod:`railspectrum.ranges`), degrees.
@@ -105,8 +129,8 @@ def slew_range(text: str, *, what: str | None = "slew range") -> RangeSpec:
     InputError
         With a one-line reason, for anything else.
     """
-    return parse_range(text, what=what, unit="degrees", example="0:90:2", decimals=SLEW_DECIMALS,
-                       max_count=MAX_SLEW_ANGLES)
+    return parse_range(text, what=what, unit="degrees", example=DEFAULT_SLEW_RANGE,
+                       decimals=SLEW_DECIMALS, max_count=MAX_SLEW_ANGLES)
 
 
 def parse_slew(text: str, *, what: str | None = "slew range") -> FloatArray:
@@ -166,6 +190,10 @@ def per_cylinder(positions: int) -> int:
     return (m + 1) // 2
 
 
+#: The default sweep's slew angles, degrees (:data:`DEFAULT_SLEW_RANGE`: 0, 2, …, 90).
+DEFAULT_SLEW_DEG: tuple[float, ...] = tuple(float(x) for x in parse_slew(DEFAULT_SLEW_RANGE))
+
+
 def working_positions(machine: Machine, n: int) -> tuple[ArmPose, int]:
     """Arm poses of the stroke grid inside the working field, and the grid's size."""
     strokes = stroke_grid(machine, n)
@@ -196,9 +224,9 @@ class SweepSettings:
         :data:`railspectrum.machine.MAX_MASS_KG` kg.
     """
 
-    slew_deg: tuple[float, ...] = tuple(float(x) for x in range(0, 91, 2))
-    per_cylinder: int = 17
-    support: SupportModel = "no-tension"
+    slew_deg: tuple[float, ...] = DEFAULT_SLEW_DEG
+    per_cylinder: int = DEFAULT_PER_CYLINDER
+    support: SupportModel = DEFAULT_SUPPORT_MODEL
     payload_kg: float | None = None
     """``None``: the paper's mode, loads at the allowable mass. A number: loads with the tool
     plus this payload, kg, and where it is permitted."""
@@ -678,8 +706,9 @@ def _slew_settings(asked: tuple[float, ...], slews: FloatArray) -> dict[str, Any
     return out
 
 
-def slews_of_range(lo: float | None, hi: float | None, step: float = 2.0,
-                   default: tuple[float, float] = (0.0, 90.0)) -> tuple[float, ...]:
+def slews_of_range(lo: float | None, hi: float | None, step: float = DEFAULT_SLEW_STEP_DEG,
+                   default: tuple[float, float] = (DEFAULT_SLEW_START_DEG, DEFAULT_SLEW_STOP_DEG)
+                   ) -> tuple[float, ...]:
     """The slew angles that cover a slew range at ``step``, degrees, both ends included.
 
     A missing end is the ``default`` range's; the last step is shorter where ``step`` does

@@ -16,6 +16,8 @@ import numpy as np
 from rich.table import Table
 
 from railspectrum.chart import (
+    DEFAULT_ALL_ROUND_STEP_DEG,
+    DEFAULT_CURVE_STEP_MM,
     DEFAULT_RADII_START_MM,
     DEFAULT_RADII_STEP_MM,
     ChartSector,
@@ -56,8 +58,6 @@ def duty_names(machine: Machine) -> list[str]:
 
 #: The folder of ``railspectrum chart`` unless ``--out`` names another.
 DEFAULT_CHART_FOLDER = "railspectrum-chart"
-#: The step of the radii of the capacity curves of chart.png, mm.
-CURVE_STEP_MM = 250.0
 
 
 @click.command()
@@ -70,7 +70,8 @@ CURVE_STEP_MM = 250.0
               help="Load-point radii from the slew axis, mm ('max' as STOP: the greatest "
                    f"reach).  [default: {DEFAULT_RADII_START_MM:g}:max:"
                    f"{DEFAULT_RADII_STEP_MM:g}]")
-@click.option("--all-round-step", default=2.0, show_default=True, type=ALL_ROUND_STEP,
+@click.option("--all-round-step", default=DEFAULT_ALL_ROUND_STEP_DEG, show_default=True,
+              type=ALL_ROUND_STEP,
               help="Slew step of the all-round column and the other sectors, degrees.")
 @click.option("--sector", "sectors", type=SECTOR, multiple=True, metavar="NAME:FROM:TO",
               help="A slew sector to add to the chart, degrees (repeatable), e.g. "
@@ -112,7 +113,7 @@ def chart(machine: str | None, out_dir: Path, heights_mm: Any, radii: RangeSpec 
     n_heights = default_heights_mm().size if heights_mm is None else len(heights_mm)
     n_radii = default_radii_mm(m).size if radii is None else radii.count(
         reach if radii.needs_max else None)
-    n_curves = math.floor(reach / CURVE_STEP_MM) + 1  # the radii of curve_chart, at most
+    n_curves = math.floor(reach / DEFAULT_CURVE_STEP_MM) + 1  # the radii of curve_chart, at most
     n_cells = n_heights * max(n_radii, n_curves) * len(chosen)
     check_memory(chart_memory_bytes(n_cells, all_round_step), max_memory,
                  f"this chart ({n_heights} heights × {n_radii} radii, and {n_curves} radii "
@@ -123,7 +124,7 @@ def chart(machine: str | None, out_dir: Path, heights_mm: Any, radii: RangeSpec 
     charts = [lift_chart(m, heights_mm, radii_mm, all_round_step_deg=all_round_step,
                          sectors=sectors, duty=name) for name in chosen]
     with StagedOutput(out_dir, kind=CHART_FOLDER, needed_bytes=4 << 20) as stage:
-        write_chart(charts, stage.stage, curves=[curve_chart(c, CURVE_STEP_MM) for c in charts],
+        write_chart(charts, stage.stage, curves=[curve_chart(c) for c in charts],
                     duties=names)
         stage.path("manifest.json").write_text(json_text({
             "program": f"railspectrum {__version__}", "kind": "chart",

@@ -20,6 +20,7 @@ from railspectrum.cli.common import (
 from railspectrum.cli.params import OutPath
 from railspectrum.errors import CheckFailed
 from railspectrum.machine import DEFAULT_MACHINE, builtin_machines
+from railspectrum.sweep import DEFAULT_POSITIONS
 
 __all__ = ["CHECK_POSITION_BYTES", "check", "machines"]
 
@@ -38,7 +39,8 @@ def machines() -> None:
 
 @click.command()
 @MACHINE_ARG
-@click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
+@click.option("--positions", default=DEFAULT_POSITIONS, show_default=True,
+              type=click.IntRange(min=1),
               help="Grid positions checked: round(N^(1/3)) strokes per cylinder.")
 @click.option("--draw", "draw_path", type=OutPath(dir_okay=False, path_type=Path),
               default=None, help="Also draw the machine at mid-stroke into this PNG.")

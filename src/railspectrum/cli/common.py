@@ -26,7 +26,7 @@ from railspectrum.errors import InputError, MachineFileError
 from railspectrum.io.files import format_bytes
 from railspectrum.machine import CYLINDER_NAMES, Duty, Machine, load_machine, with_overrides
 from railspectrum.render.words import factor_words
-from railspectrum.support import SUPPORT_MODELS
+from railspectrum.support import DEFAULT_SUPPORT_MODEL, SUPPORT_MODELS
 
 __all__ = [
     "DEFAULT_MEMORY_FRACTION",
@@ -239,7 +239,8 @@ MAX_MEMORY_OPT = click.option(
     help="Refuse work estimated to need more memory than this (4GiB, 500MB, 2G). "
          "[default: half of this computer's memory]")
 SUPPORT_OPT = click.option(
-    "--support", type=click.Choice(SUPPORT_MODELS), default="no-tension", show_default=True,
+    "--support", type=click.Choice(SUPPORT_MODELS), default=DEFAULT_SUPPORT_MODEL,
+    show_default=True,
     help="Wheel-load model: no-tension (a lifted wheel carries nothing) or linear "
          "(eqs. 26-29 as printed, negative = lift-off).")
 DUTY_OPT = click.option(

@@ -25,6 +25,7 @@ from railspectrum.cli.common import (
 from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, SLEW_RANGE
 from railspectrum.errors import CheckFailed, InputError
 from railspectrum.ranges import common_step
+from railspectrum.sweep import DEFAULT_POSITIONS, DEFAULT_SLEW_RANGE
 
 __all__ = ["run"]
 
@@ -35,9 +36,10 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @click.command()
 @MACHINE_ARG
 @OUT_OPT
-@click.option("--slew", "slews", type=SLEW_RANGE, default="0:90:2", show_default=True,
+@click.option("--slew", "slews", type=SLEW_RANGE, default=DEFAULT_SLEW_RANGE, show_default=True,
               help="Slew angles, degrees: START:STOP:STEP (inclusive), A,B,C or one angle.")
-@click.option("--positions", default=5000, show_default=True, type=click.IntRange(min=1),
+@click.option("--positions", default=DEFAULT_POSITIONS, show_default=True,
+              type=click.IntRange(min=1),
               help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
 @SUPPORT_OPT
 @DUTY_OPT
@@ -144,8 +146,8 @@ def _strokes_per_cylinder(positions: int) -> int:
 
 def _say_rounding(positions: int, n: int, quiet: bool) -> None:
     """One line on stderr when ``--positions`` rounds to ``n`` strokes per cylinder (unless
-    ``quiet``: ``--quiet``, or the default 5000). Said once the sweep is accepted, so that a
-    refused one ends in its one line."""
+    ``quiet``: ``--quiet``, or the default :data:`~railspectrum.sweep.DEFAULT_POSITIONS`).
+    Said once the sweep is accepted, so that a refused one ends in its one line."""
     if n ** 3 != positions and not quiet:
         err_console.print(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
                           f"positions)", soft_wrap=True)

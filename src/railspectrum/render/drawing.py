@@ -42,7 +42,7 @@ from railspectrum.field import working_field_outline
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
 from railspectrum.render.stamp import PNG_KEY, STAMP_GID, add_stamp, one_line, stamp_parts
-from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
+from railspectrum.support import DEFAULT_SUPPORT_MODEL, WHEEL_SIGNS, WHEELS, SupportModel
 
 __all__ = [
     "draw_machine",
@@ -316,7 +316,7 @@ def machine_figure(
     machine: Machine,
     slew_deg: float,
     strokes_mm: ArrayLike,
-    support: SupportModel = "no-tension",
+    support: SupportModel = DEFAULT_SUPPORT_MODEL,
     *,
     payload_kg: float | None = None,
     duty: Duty | str | None = None,
@@ -367,7 +367,7 @@ def draw_machine(
     slew_deg: float,
     strokes_mm: ArrayLike,
     path: str | Path,
-    support: SupportModel = "no-tension",
+    support: SupportModel = DEFAULT_SUPPORT_MODEL,
     *,
     payload_kg: float | None = None,
     duty: Duty | str | None = None,

@@ -39,8 +39,14 @@ from railspectrum.errors import MachineFileError
 from railspectrum.machine import Machine, load_machine
 from railspectrum.study.design import MAX_VARIANTS, Range, grid_design, lhs_design, read_table
 from railspectrum.study.variables import KeyProblem, Variable, quote_key, resolve_variable
-from railspectrum.support import SUPPORT_MODELS
-from railspectrum.sweep import SweepSettings, parse_slew, per_cylinder
+from railspectrum.support import DEFAULT_SUPPORT_MODEL, SUPPORT_MODELS
+from railspectrum.sweep import (
+    DEFAULT_POSITIONS,
+    DEFAULT_SLEW_RANGE,
+    SweepSettings,
+    parse_slew,
+    per_cylinder,
+)
 
 __all__ = ["DESIGN_KINDS", "Study", "load_study"]
 
@@ -156,7 +162,7 @@ def _sweep(raw: dict[str, Any], problems: list[tuple[str, str]]
            ) -> tuple[SweepSettings | None, str, int]:
     sweep = _table(raw, "sweep", problems)
     problems += _unknown(sweep, _SWEEP_KEYS, "sweep.", "[sweep]")
-    slew_value = sweep.get("slew", "0:90:2")
+    slew_value = sweep.get("slew", DEFAULT_SLEW_RANGE)
     slew_text = str(slew_value) if _is_number(slew_value) else slew_value
     slews = None
     if not isinstance(slew_text, str):
@@ -167,11 +173,11 @@ def _sweep(raw: dict[str, Any], problems: list[tuple[str, str]]
             slews = parse_slew(slew_text)
         except ValueError as exc:
             problems.append(("sweep.slew", str(exc)))
-    positions = sweep.get("positions", 5000)
+    positions = sweep.get("positions", DEFAULT_POSITIONS)
     if not _is_int(positions) or positions < 1:
         problems.append(("sweep.positions", f"must be a whole number ≥ 1, got {positions!r}"))
         positions = 0
-    support = sweep.get("support", "no-tension")
+    support = sweep.get("support", DEFAULT_SUPPORT_MODEL)
     if support not in SUPPORT_MODELS:
         problems.append(("sweep.support", f"must be one of {', '.join(SUPPORT_MODELS)}, "
                          f"got {support!r}"))
