@@ -204,7 +204,13 @@ def test_machines_lists_builtins(run_cli: RunCli) -> None:
         (["run", "--slew", "0:1e9:1"], "railspectrum: error: --slew '0:1e9:1' has 1000000001 "
          "values; at most 100000"),
         (["run", "--slew", "0:90:1e-320"], "railspectrum: error: --slew '0:90:1e-320' has too "
-         "many values; at most 100000"),
+         "many values (more than 100000)"),
+        (["run", "--slew", "0:1e300:1e-300"], "railspectrum: error: --slew '0:1e300:1e-300' has "
+         "too many values (more than 100000)"),
+        (["chart", "--heights", "0:1e300:1"], "railspectrum: error: --heights '0:1e300:1' has "
+         "too many values (more than 10000)"),
+        (["chart", "--radii", "0:max:1e-300"], "railspectrum: error: --radii '0:max:1e-300' has "
+         "too many values (more than 10000)"),
         (["run", "--slew", "1e400"], "railspectrum: error: --slew '1e400': 1e400 is not a "
          "finite number"),
         (["run", "--slew", "0:nan:1"], "railspectrum: error: --slew '0:nan:1': nan is not a "

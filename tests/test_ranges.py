@@ -68,6 +68,14 @@ def test_any_text_is_a_range_or_one_input_error(text: str) -> None:
     ("0:90", "--a '0:90' must be START:STOP:STEP (inclusive), A,B,C or one value, in mm "
      "(for example 3000:6000:1500 or 3000,4500,6000)"),
     ("0:1e4:1", "--a '0:1e4:1' has 10001 values; at most 10000"),
+    # Absurd counts: the cap, not ~300 digits (issue 9).
+    ("0:1e300:1e-300", "--a '0:1e300:1e-300' has too many values (more than 10000)"),
+    ("0:1e300:1", "--a '0:1e300:1' has too many values (more than 10000)"),
+    ("-1e308:1e308:1e-308", "--a '-1e308:1e308:1e-308' has too many values (more than 10000)"),
+    ("0:9007199254740992:1", "--a '0:9007199254740992:1' has too many values (more than "
+     "10000)"),
+    ("0:9007199254740000:1", "--a '0:9007199254740000:1' has 9007199254740001 values; at most "
+     "10000"),
     ("inf", "--a 'inf': inf is not a finite number"),
     ("1,-nan", "--a '1,-nan': -nan is not a finite number"),
     ("3,2", "--a '3,2': the values must increase, each given once"),

@@ -16,7 +16,9 @@ A range is one of
 
 Numbers are written in any form Python's :func:`float` reads for a finite number (``1e3``,
 ``-.5``, ``+2``, ``1_000``, spaces around them); ``inf``, ``nan`` and numbers too large for
-a float (``1e400``) are refused. Every range has at most the caller's number of values.
+a float (``1e400``) are refused. Every range has at most the caller's number of values
+(more are refused with the count, or for an absurd range with ``too many values (more than
+N)``).
 Every refusal is an :class:`~railspectrum.errors.InputError` with one line that names what
 the range is (``--slew``, ``slew range``), the text and the reason.
 
@@ -42,6 +44,11 @@ FloatArray = NDArray[np.float64]
 
 #: Tolerance of the count, in steps: a stop this close below a grid value still reaches it.
 COUNT_TOLERANCE = 1e-9
+#: A count of values beyond the limit is said in digits below this (``has 1000000001
+#: values; at most 100000``); from here on (2⁵³: where a float count stops being exact, up
+#: to the ~300 digits of ``0:1e300:1``, or infinite) as ``has too many values (more than
+#: N)``, N the limit.
+MAX_SHOWN_COUNT = 2.0**53
 
 
 def _subject(what: str | None, text: str) -> str:
@@ -177,8 +184,10 @@ def _count(subject: str, start: float, stop: float, step: float, max_count: int)
     # count = ⌊steps⌋ + 1 > max_count exactly when steps ≥ max_count; also refuses an
     # infinite quotient (a step of 1e-320).
     if not steps < max_count:
-        more = f"{math.floor(steps) + 1} values" if math.isfinite(steps) else "too many values"
-        raise InputError(f"{subject} has {more}; at most {max_count}")
+        if steps < MAX_SHOWN_COUNT:
+            raise InputError(f"{subject} has {math.floor(steps) + 1} values; at most "
+                             f"{max_count}")
+        raise InputError(f"{subject} has too many values (more than {max_count})")
     return math.floor(steps) + 1
 
 
