@@ -736,3 +736,141 @@ def test_signal_handlers_are_given_back(capsys: pytest.CaptureFixture[str]) -> N
     before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     assert cli.main(["machines"]) == 0
     assert {s: signal.getsignal(s) for s in before} == before
+
+
+# --------------------------------------------------------------------------------------
+# An interrupt in the program's first moments, before main() installs its handling
+
+
+#: Installed as ``sitecustomize`` in the child (after the interpreter's own start-up): a
+#: finder that, from the first import lookup after ``railspectrum._startup`` (the package's
+#: first line) on, sends the signal at the KILL_AT-th lookup; with KILL_AT = 0 it writes the
+#: names looked up (to LOOKUPS) instead.
+_KILLER = '''
+import os, signal, sys
+
+class _Killer:
+    def __init__(self):
+        self.at = int(os.environ["KILL_AT"])
+        self.signum = int(os.environ["KILL_SIGNAL"])
+        self.names = None  # counting starts after railspectrum._startup
+
+    def find_spec(self, name, path=None, target=None):
+        if self.names is None:
+            if name == "railspectrum._startup":
+                self.names = []
+            return None
+        self.names.append(name)
+        if len(self.names) == self.at:
+            os.kill(os.getpid(), self.signum)
+        return None
+
+_killer = _Killer()
+sys.meta_path.insert(0, _killer)
+if _killer.at == 0:
+    import atexit
+
+    def _write():
+        with open(os.environ["LOOKUPS"], "w") as f:
+            f.write("\\n".join(_killer.names or []))
+
+    atexit.register(_write)
+'''
+
+#: The console script that pip and setuptools write for ``railspectrum.cli:main``.
+_CONSOLE_SCRIPT = '''import re
+import sys
+from railspectrum.cli import main
+if __name__ == "__main__":
+    sys.argv[0] = re.sub(r"(-script\\.pyw|\\.exe)?$", "", sys.argv[0])
+    sys.exit(main())
+'''
+
+
+def _entry(kind: str, tmp_path: Path) -> list[str]:
+    if kind == "python -m railspectrum":
+        return [sys.executable, "-m", "railspectrum"]
+    script = tmp_path / "bin" / "railspectrum"
+    script.parent.mkdir(exist_ok=True)
+    script.write_text(_CONSOLE_SCRIPT, encoding="utf-8")
+    return [sys.executable, str(script)]
+
+
+def _run_killed(cmd: list[str], hook: Path, at: int, signum: int,
+                lookups: Path | None = None) -> subprocess.CompletedProcess[str]:
+    env = {**ENV, "PYTHONPATH": str(hook) + os.pathsep + ENV["PYTHONPATH"],
+           "KILL_AT": str(at), "KILL_SIGNAL": str(int(signum)),
+           "LOOKUPS": str(lookups or hook / "lookups.txt")}
+    return subprocess.run([*cmd, "machines"], env=env, capture_output=True, text=True,
+                          check=False, timeout=120)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("entry", ["python -m railspectrum", "console script railspectrum"])
+def test_an_interrupt_in_the_first_moments_is_one_line(entry: str, tmp_path: Path) -> None:
+    """SIGINT (and SIGTERM) at each of the first imports from railspectrum's first line on,
+    and at moments spread over the imports before the command ends: never a traceback,
+    the one line, 128 + the signal (issue 9). The moments before main() installs its
+    handlers are guarded by railspectrum._startup, the others by cli.signals."""
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(_KILLER, encoding="utf-8")
+    cmd = _entry(entry, tmp_path)
+    counted = _run_killed(cmd, hook, 0, signal.SIGINT)
+    assert counted.returncode == 0, counted.stderr
+    names = (hook / "lookups.txt").read_text(encoding="utf-8").split("\n")
+    assert names[0] in ("railspectrum._version", "typing")  # the package's next import
+    assert "railspectrum.cli.signals" in names and "click" in names
+    installed = names.index("click")  # main() has installed cli.signals' handlers by then
+    moments = sorted({*range(1, 9), *range(9, installed + 2, 3),
+                      *(round(len(names) * f) for f in (0.1, 0.2, 0.3, 0.5))})
+    for at in moments:
+        for signum in (signal.SIGINT, signal.SIGTERM) if at <= installed + 1 else \
+                (signal.SIGINT,):
+            proc = _run_killed(cmd, hook, at, signum)
+            name = signal.Signals(signum).name
+            where = f"{entry}, {name} at lookup {at} ({names[at - 1]})"
+            assert "Traceback" not in proc.stderr, where
+            assert proc.stderr.splitlines() == [f"railspectrum: error: interrupted ({name}); "
+                                                f"nothing was written"], where
+            assert proc.returncode == 128 + signum, where
+
+
+def test_a_library_keeps_its_signals() -> None:
+    """railspectrum imported by another program (not run as railspectrum) leaves its signal
+    handlers alone: the start-up guard is the program's only."""
+    code = ("import signal, railspectrum, railspectrum.cli\n"
+            "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler,\n"
+            "      signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)")
+    proc = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True,
+                          text=True, check=True)
+    assert proc.stdout.split() == ["True", "True"]
+
+
+@pytest.mark.parametrize(("argv", "orig_argv", "main_file", "expected"), [
+    (["-m", "run"], ["python", "-m", "railspectrum", "run"], None, True),
+    (["-m", "run", "-m", "x"], ["python", "-X", "dev", "-m", "railspectrum", "run", "-m", "x"],
+     None, True),
+    (["-m"], ["python", "-mrailspectrum"], None, True),
+    (["-m", "x"], ["python", "-m", "other", "x"], None, False),
+    (["-m", "railspectrum"], ["python", "-m", "other", "railspectrum"], None, False),
+    (["/usr/bin/railspectrum", "run"], ["python", "/usr/bin/railspectrum", "run"],
+     "/usr/bin/railspectrum", True),
+    (["/usr/bin/pytest", "-q"], ["python", "/usr/bin/pytest", "-q"], "/usr/bin/pytest", False),
+    (["-c"], ["python", "-c", "import railspectrum"], None, False),
+    (["/x/railspectrum"], ["python", "/x/railspectrum"], "/x/other.py", False),
+])
+def test_the_program_is_recognised(argv: list[str], orig_argv: list[str],
+                                   main_file: str | None, expected: bool,
+                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    import types
+
+    from railspectrum import _startup
+
+    main = types.ModuleType("__main__")
+    if main_file is not None:
+        main.__file__ = main_file
+    monkeypatch.setattr(sys, "argv", argv)
+    monkeypatch.setattr(sys, "orig_argv", orig_argv)
+    monkeypatch.setitem(sys.modules, "__main__", main)
+    assert _startup.started_as_program() is expected

@@ -35,12 +35,17 @@ They are loaded when first used (PEP 562): ``import railspectrum`` (and the comm
 start) imports neither numpy nor pyarrow.
 """
 
-from __future__ import annotations
+# First, before anything else is imported: when this process is the railspectrum program
+# (python -m railspectrum, the console script), an interrupt from now until the command
+# line installs its own handling ends it with one line, not a traceback (_startup).
+from railspectrum import _startup
 
-from typing import TYPE_CHECKING, Any
+_startup.guard()
 
-from railspectrum._version import __version__
-from railspectrum.errors import CheckFailed, InputError, MachineFileError
+from typing import TYPE_CHECKING, Any  # noqa: E402
+
+from railspectrum._version import __version__  # noqa: E402
+from railspectrum.errors import CheckFailed, InputError, MachineFileError  # noqa: E402
 
 if TYPE_CHECKING:
     from railspectrum.machine import Machine, builtin_machines, load_machine

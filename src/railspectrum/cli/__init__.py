@@ -3,6 +3,8 @@
 This module holds :func:`main`, and imports only the standard library: :func:`main`
 installs the signal handling (:mod:`~railspectrum.cli.signals`) before anything heavy is
 imported, so that an interrupt at any moment — during the imports too — ends in one line.
+Until then, from the package's first line, :mod:`railspectrum._startup` guards the program
+(the console script and ``python -m railspectrum``) the same way.
 The command group and how each failure ends are in :mod:`~railspectrum.cli.group` (``cli``
 and ``failure`` are also reachable here, loaded when first used); the commands are in
 :mod:`~railspectrum.cli.run`, :mod:`~railspectrum.cli.point` (``point``, ``draw``),
@@ -31,7 +33,6 @@ from __future__ import annotations
 
 import os
 import sys
-import traceback
 from typing import TYPE_CHECKING, Any
 
 from railspectrum.cli import signals
@@ -118,6 +119,8 @@ def _run(argv: list[str] | None) -> int:
     except (Exception, KeyboardInterrupt, signals.Interrupted) as exc:
         shown = session.traceback if session is not None else shown
         if shown:
+            import traceback
+
             traceback.print_exception(exc, file=sys.stderr)
         if isinstance(exc, signals.Interrupted | KeyboardInterrupt) or \
                 _is_abort(exc):

@@ -15,8 +15,11 @@ ignored in …" with a traceback. Such an :class:`Interrupted` is not reported (
 :data:`sys.unraisablehook` catches it) but raised again a moment later (SIGALRM, 1 ms),
 until it is raised where the command can unwind.
 
-This module imports only the standard library (and :mod:`railspectrum.errors`, which does
-too), so that it can be installed before anything heavy is imported.
+Before :func:`install`, from railspectrum's first line, the program is guarded by
+:mod:`railspectrum._startup` (an interrupt then ends it at once with the same line: nothing
+has been written yet). This module imports only the standard library (and
+:mod:`railspectrum.errors` and :mod:`railspectrum._startup`, which do too), so that it can
+be installed before anything heavy is imported.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from collections.abc import Callable
 from types import FrameType
 from typing import Any
 
+from railspectrum import _startup
 from railspectrum.errors import ExitStatus
 
 __all__ = ["HANDLED", "Interrupted", "disarm", "finish", "install", "interrupted_line",
@@ -67,9 +71,10 @@ def interrupted_line(exc: BaseException) -> tuple[int, str]:
     name = exc.name if isinstance(exc, Interrupted) else "SIGINT"
     files = sys.modules.get("railspectrum.io.files")
     done = files.committed_outputs() if files is not None else ()
-    what = (f"after writing {', '.join(str(p) for p in done)} in full" if done
-            else "nothing was written")
-    return ExitStatus.interrupted(signum), f"railspectrum: error: interrupted ({name}); {what}"
+    if done:
+        return ExitStatus.interrupted(signum), _startup.interrupted_line(
+            name, f"after writing {', '.join(str(p) for p in done)} in full")
+    return ExitStatus.interrupted(signum), _startup.interrupted_line(name)
 
 
 _main_pid: int | None = None
