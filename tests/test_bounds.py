@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -156,9 +155,9 @@ def test_huge_numbers_in_options(args: list[str], line: str,
 def test_a_range_of_too_many_values_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run_cli(capsys, ["chart", "--radii", "0:max:1e-300"])
     assert code == 2
-    (line,) = err.splitlines()
-    assert re.fullmatch(r"railspectrum: error: --radii '0:max:1e-300' has [0-9]+ values; at "
-                        r"most 10000", line), line
+    # The cap, not the ~300 digits of the count (issue 9).
+    assert err.splitlines() == ["railspectrum: error: --radii '0:max:1e-300' has too many "
+                                "values (more than 10000)"]
 
 
 def test_a_payload_permitted_nowhere_says_so(tmp_path: Path,
