@@ -188,11 +188,11 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
     """
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
-    from railspectrum.render.chart import chart_csv_text, chart_html
+    from railspectrum.render.chart import chart_csv_text
     from railspectrum.render.collectives import write_collectives_figure
     from railspectrum.render.explorer import write_explorer
     from railspectrum.render.figures import figures_in_background
-    from railspectrum.render.report import DutyHeadline, charts_html, drawing_html, write_report
+    from railspectrum.render.report import DutyHeadline, drawing_html, write_report
 
     machine = result.machine
     own = result.engine.duty
@@ -219,6 +219,5 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
             tool_files = write_tool_figures(tool_results, folder / "figures")
             tool_section = tools_html([r.row() for r in tool_results], tool_files)
         collectives = write_collectives_figure(result, folder)
-    fragment = charts_html([(chart.duty, chart_html(chart)) for chart in charts])
-    write_report(result, folder, [*figures.files, *collectives], chart_fragment=fragment,
-                 level_summary=level, drawing=drawing, duties=headlines, tools=tool_section)
+    write_report(result, folder, [*figures.files, *collectives], charts, level_summary=level,
+                 drawing=drawing, duties=headlines, tools=tool_section)

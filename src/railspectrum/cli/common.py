@@ -11,19 +11,22 @@ whose estimated memory exceeds the limit (:func:`memory_limit`: ``--max-memory``
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
 import click
 from rich.console import Console
+from rich.table import Table
 
 from railspectrum.cli.params import BYTE_SIZE, NUMBER, SLEW_RANGE, OutPath
 from railspectrum.errors import InputError, MachineFileError
 from railspectrum.io.files import format_bytes
-from railspectrum.machine import CYLINDER_NAMES, Machine, load_machine, with_overrides
+from railspectrum.machine import CYLINDER_NAMES, Duty, Machine, load_machine, with_overrides
 from railspectrum.memory import DEFAULT_MEMORY_FRACTION, memory_limit, physical_memory_bytes
-from railspectrum.support import SUPPORT_MODELS
+from railspectrum.render.words import factor_words
+from railspectrum.support import DEFAULT_SUPPORT_MODEL, SUPPORT_MODELS
+from railspectrum.sweep import DEFAULT_POSITIONS, DEFAULT_SLEW_RANGE
 
 __all__ = [
     "DEFAULT_MEMORY_FRACTION",
@@ -40,7 +43,9 @@ __all__ = [
     "check_memory",
     "check_strokes",
     "console",
+    "duty_words",
     "err_console",
+    "facts_table",
     "load",
     "memory_limit",
     "out_option",
@@ -59,6 +64,20 @@ def _console(stderr: bool = False) -> Console:
 #: Standard output and standard error.
 console = _console()
 err_console = _console(stderr=True)
+
+def facts_table() -> Table:
+    """The two-column table (what, then its value; no header, no box) in which ``check``,
+    ``point`` and ``run`` print what they found: rows added with ``add_row(what, value)``,
+    printed with ``console.print``."""
+    return Table(show_header=False, box=None, padding=(0, 2))
+
+
+def duty_words(duty: Duty | Mapping[str, Any]) -> str:
+    """A duty's axle and factors in words: ``"axle locked, k_s 1.333, k_h 1.149"``
+    (:func:`railspectrum.render.chart.factor_words`); ``duty`` as for that function."""
+    axle = duty["axle"] if isinstance(duty, Mapping) else duty.axle
+    return f"axle {axle}, {factor_words(duty)}"
+
 
 #: Command-line options that override a key of the machine file: option → (key, help).
 OVERRIDES: dict[str, tuple[str, str]] = {
@@ -183,7 +202,8 @@ MAX_MEMORY_OPT = click.option(
     help="Refuse work estimated to need more memory than this (4GiB, 500MB, 2G). "
          "[default: half of this computer's memory]")
 SUPPORT_OPT = click.option(
-    "--support", type=click.Choice(SUPPORT_MODELS), default="no-tension", show_default=True,
+    "--support", type=click.Choice(SUPPORT_MODELS), default=DEFAULT_SUPPORT_MODEL,
+    show_default=True,
     help="Wheel-load model: no-tension (a lifted wheel carries nothing) or linear "
          "(eqs. 26-29 as printed, negative = lift-off).")
 DUTY_OPT = click.option(
@@ -191,9 +211,9 @@ DUTY_OPT = click.option(
     help="The duty to rate for (a [[duties]] name of the machine file; `railspectrum check` "
          "lists them).  [default: the machine's first]")
 SLEW_OPT = click.option(
-    "--slew", "slews", type=SLEW_RANGE, default="0:90:2", show_default=True,
+    "--slew", "slews", type=SLEW_RANGE, default=DEFAULT_SLEW_RANGE, show_default=True,
     help="Slew angles, degrees: START:STOP:STEP (inclusive), A,B,C or one angle.")
 POSITIONS_OPT = click.option(
-    "--positions", default=5000, show_default=True, type=click.IntRange(min=1),
+    "--positions", default=DEFAULT_POSITIONS, show_default=True, type=click.IntRange(min=1),
     help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
 QUIET_OPT = click.option("--quiet", is_flag=True, help="Print nothing but errors.")

@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     DUTY_OPT,
@@ -20,7 +19,9 @@ from railspectrum.cli.common import (
     check_duty,
     check_memory,
     console,
+    duty_words,
     err_console,
+    facts_table,
     load,
     overrides_options,
 )
@@ -234,8 +235,8 @@ def _strokes_per_cylinder(positions: int) -> int:
 
 def _say_rounding(positions: int, n: int, quiet: bool) -> None:
     """One line on stderr when ``--positions`` rounds to ``n`` strokes per cylinder (unless
-    ``quiet``: ``--quiet``, or the default 5000). Said once the sweep is accepted, so that a
-    refused one ends in its one line."""
+    ``quiet``: ``--quiet``, or the default :data:`~railspectrum.sweep.DEFAULT_POSITIONS`).
+    Said once the sweep is accepted, so that a refused one ends in its one line."""
     if n ** 3 != positions and not quiet:
         err_console.print(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
                           f"positions)", soft_wrap=True)
@@ -283,17 +284,6 @@ def _slew_text(summary_slew: dict[str, Any], angles: tuple[float, ...]) -> str:
     return ", ".join(f"{a:g}°" for a in angles)
 
 
-def _duty_text(duty: dict[str, Any]) -> str:
-    """A duty's axle and factors in words (``settings.duty`` of ``summary.json``)."""
-    parts = [f"axle {duty['axle']}", f"k_s {duty['stability_factor']:.4g}"]
-    if duty["wheel_lift_factor"] is not None:
-        parts.append(f"k_1 {duty['wheel_lift_factor']:.4g}")
-    parts.append(f"k_h {duty['hydraulic_factor']:.4g}")
-    if duty["min_wheel_load_kN"] is not None:
-        parts.append(f"least wheel load {duty['min_wheel_load_kN']:g} kN")
-    return ", ".join(parts)
-
-
 def _payload_text(pay: dict[str, Any]) -> str:
     """The payload's verdict in words (``results.payload`` of ``summary.json``): where it is
     permitted, or that it is permitted nowhere and the largest payload permitted anywhere,
@@ -327,8 +317,8 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
                   f"{s['grid_positions']}: {s['strokes_per_cylinder']} strokes per cylinder); "
                   f"support model {s['support_model']}")
     d = s["duty"]
-    console.print(f"  duty {d['name']!r}: {_duty_text(d)}")
-    t = Table(show_header=False, box=None, padding=(0, 2))
+    console.print(f"  duty {d['name']!r}: {duty_words(d)}")
+    t = facts_table()
     w = r["largest_wheel_load_kN"]
     pay = r.get("payload")
     if not s["positions_in_working_field"]:

@@ -51,7 +51,7 @@ from railspectrum.render.stamp import (
     one_line,
     stamp_parts,
 )
-from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
+from railspectrum.support import DEFAULT_SUPPORT_MODEL, WHEEL_SIGNS, WHEELS, SupportModel
 
 __all__ = [
     "DRAWING_FORMATS",
@@ -368,7 +368,7 @@ def machine_figure(
     machine: Machine,
     slew_deg: float,
     strokes_mm: ArrayLike,
-    support: SupportModel = "no-tension",
+    support: SupportModel = DEFAULT_SUPPORT_MODEL,
     *,
     payload_kg: float | None = None,
     duty: Duty | str | None = None,
@@ -419,7 +419,7 @@ def draw_machine(
     slew_deg: float,
     strokes_mm: ArrayLike,
     path: str | Path,
-    support: SupportModel = "no-tension",
+    support: SupportModel = DEFAULT_SUPPORT_MODEL,
     *,
     payload_kg: float | None = None,
     duty: Duty | str | None = None,
