@@ -157,10 +157,11 @@ def test_engine_is_the_public_functions_random_machines(machine: Machine, seed: 
 
 
 @pytest.mark.parametrize("threads", [1, 2, 3])
+@pytest.mark.parametrize("chunk", [7, 85])
 def test_engine_results_do_not_depend_on_chunks_or_threads(monkeypatch: pytest.MonkeyPatch,
-                                                           threads: int) -> None:
-    """The engine evaluates in chunks of positions, by THREADS threads; the bytes are those
-    of one whole pass in one thread."""
+                                                           threads: int, chunk: int) -> None:
+    """The engine evaluates in chunks (parts of a row of positions, or whole rows of slew
+    angles), by THREADS threads; the bytes are those of one whole pass in one thread."""
     import railspectrum.engine as engine_module
 
     machine = _on_track(S.NAMED_MACHINES["compact-offaxis"](), 60.0, -8.0)
@@ -168,17 +169,24 @@ def test_engine_results_do_not_depend_on_chunks_or_threads(monkeypatch: pytest.M
     monkeypatch.setattr(engine_module, "THREADS", 1)
     whole = engine.evaluate(slews)
     monkeypatch.setattr(engine_module, "THREADS", threads)
-    monkeypatch.setattr(engine_module, "CHUNK_CONFIGURATIONS", 7 * slews.size)
-    calls: list[slice] = []
+    monkeypatch.setattr(engine_module, "CHUNK_CONFIGURATIONS", chunk)
+    calls: list[tuple[slice, slice]] = []
     kernel = Engine._kernel
 
-    def counted(self: Engine, out: Block, sl: slice, *args: object) -> None:
-        calls.append(sl)
-        kernel(self, out, sl, *args)  # type: ignore[arg-type]
+    def counted(self: Engine, out: Block, rows: slice, sl: slice, *args: object) -> None:
+        calls.append((rows, sl))
+        kernel(self, out, rows, sl, *args)  # type: ignore[arg-type]
 
     monkeypatch.setattr(Engine, "_kernel", counted)
     chunked = engine.evaluate(slews)
-    assert len(calls) == 6  # 40 positions by 7 (the last chunk has 5)
+    if chunk == 7:  # 40 positions in 6 parts of 6 or 7, for each slew angle
+        assert len(calls) == 6 * slews.size
+    else:  # two rows of 40 positions at a time
+        assert len(calls) == -(-slews.size // 2)
+    covered = np.zeros((slews.size, engine.size), dtype=int)
+    for rows, sl in calls:
+        covered[rows, sl] += 1
+    assert (covered == 1).all()  # every configuration once
     for field in ("mts_kg", "mt_kg", "limited_by", "moment_nmm", "wheel_n"):
         assert getattr(chunked, field).tobytes() == getattr(whole, field).tobytes(), field
 

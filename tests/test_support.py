@@ -19,9 +19,11 @@ from railspectrum.support import (
     SUPPORT_MODELS,
     WHEEL_SIGNS,
     WHEELS,
+    moment_wheel_loads,
     reduced_force,
     reduced_moment,
     resultant_point,
+    resultant_xz,
     wheel_loads,
 )
 
@@ -198,3 +200,26 @@ def test_tilted_gravity_keeps_the_normal_component() -> None:
                               reduced_moment(np.zeros(3), g))
     assert float(w) == pytest.approx(MASS_KG * math.sqrt(0.99) * G, rel=1e-15)
     assert float(reduced_force(MASS_KG, g)[0]) == pytest.approx(-0.1 * W, rel=1e-15)
+
+
+@pytest.mark.parametrize("model", ["no-tension", "linear"])
+@pytest.mark.parametrize("contiguous", [True, False])
+def test_moment_wheel_loads_is_wheel_loads_at_the_resultant(model: str, contiguous: bool) -> None:
+    """The engine's fused form gives the bytes of wheel_loads(W, *resultant_xz(W, M_o)),
+    inside the diamond, with a wheel lifted, on the edges and beyond them (NaN)."""
+    rng = np.random.default_rng(11)
+    n = 4000
+    w = rng.uniform(1e5, 4e5, n)
+    xi = rng.uniform(-1.3, 1.3, n)
+    zeta = rng.uniform(-1.3, 1.3, n)
+    xi[:8] = [1.0, -1.0, 0.0, -0.0, 1.0 + 1e-12, 0.5, -0.5, 2.0]
+    zeta[:8] = [0.0, -0.0, 1.0, -1.0, 0.0, 0.5, -0.5, 0.0]
+    moment = np.stack([zeta * B1 * w, np.zeros(n), -xi * A1 * w])
+    expected = wheel_loads(w, *resultant_xz(w, moment), A1, B1, model)
+    if contiguous:
+        got = moment_wheel_loads(w, moment, A1, B1, model)
+    else:  # strided views, as a caller's out= may be
+        got = np.full((4, 2 * n), 7.0)[:, ::2]
+        moment_wheel_loads(w[None, :], moment[:, None, :], A1, B1, model,
+                           out=got[:, None, :])
+    assert np.asarray(got).tobytes() == expected.tobytes()

@@ -25,7 +25,8 @@ angles × positions, calling the model's functions with preallocated ``out=`` ar
    M_o = H × g (:func:`railspectrum.support.reduced_moment`) and W = −F_o·j
    (:func:`railspectrum.support.normal_load`, eq. 14);
 4. the resultant point and the wheel loads (eqs. 26–29):
-   :func:`railspectrum.support.resultant_xz`, :func:`railspectrum.support.wheel_loads`
+   :func:`railspectrum.support.moment_wheel_loads` (:func:`railspectrum.support.wheel_loads` at
+   :func:`railspectrum.support.resultant_xz`)
    (axle locked) or :func:`railspectrum.support.three_point_loads` (axle free).
 
 The duty (:class:`railspectrum.machine.Duty`, docs/model.md "Duties: wheel lift, the
@@ -60,6 +61,7 @@ from railspectrum.support import (
     FreeAxle,
     SupportModel,
     check_support_model,
+    moment_wheel_loads,
     normal_load,
     reduced_force,
     reduced_moment,
@@ -68,7 +70,6 @@ from railspectrum.support import (
     three_point_loads,
     wheel_load_coefficients,
     wheel_load_mass,
-    wheel_loads,
 )
 
 __all__ = ["LIMITS", "Block", "Engine", "PointResult", "evaluate_point", "machine_gravity"]
@@ -77,6 +78,23 @@ FloatArray = NDArray[np.float64]
 
 #: Configurations evaluated at once inside :meth:`Engine.evaluate` (sized for the cache).
 CHUNK_CONFIGURATIONS = 32_768
+
+
+def _chunks(n_s: int, n_p: int) -> list[tuple[slice, slice]]:
+    """(slew rows, positions) of the chunks of an ``(n_s, n_p)`` block.
+
+    Each chunk is contiguous in the block's arrays: whole rows where a row has at most
+    :data:`CHUNK_CONFIGURATIONS` positions, else equal parts of one row.
+    """
+    if n_s == 0 or n_p == 0:
+        return []
+    if n_p <= CHUNK_CONFIGURATIONS:
+        step = CHUNK_CONFIGURATIONS // n_p
+        return [(slice(s0, min(s0 + step, n_s)), slice(None)) for s0 in range(0, n_s, step)]
+    parts = -(-n_p // CHUNK_CONFIGURATIONS)
+    bounds = [n_p * k // parts for k in range(parts + 1)]
+    return [(slice(s0, s0 + 1), slice(bounds[k], bounds[k + 1]))
+            for s0 in range(n_s) for k in range(parts)]
 
 
 def _usable_cores() -> int:
@@ -258,6 +276,7 @@ class Engine:
         self.G0 = m1 * t1 + np.array([self.slewing_mass * self.axis_x, 0.0, 0.0])
         self.ut = pose.u["load"]
         self.vt = pose.v["load"]
+        self._hy0 = self.G0[1] + self.V  # the slew- and load-independent part of H_y
 
         # The duty (issue 8): the support polygon, and which limits beyond eq. (25) it has.
         duty = self.duty
@@ -273,6 +292,7 @@ class Engine:
             self.mass, self.G0, self.U, self.V, self.axis_x, self.ut, self.vt,
             self.a1, self.b1, g, self.k_s if self.free_axle == "none" else 1.0,
             self.free_axle)
+        _ = self.stability.never_tips  # formed once here, not in the threads
 
         self.statics: JointStatics = joint_statics(machine, pose, self.duty.hydraulic_factor)
         # In-plane gravity: g_u = g·(cos φ2, 0, sin φ2), g_v = g·j. Level track: g_u = 0,
@@ -320,10 +340,11 @@ class Engine:
 
         Notes
         -----
-        The work is done in chunks of positions small enough for the processor's cache
-        (about :data:`CHUNK_CONFIGURATIONS` configurations at a time), in place, by
-        :data:`THREADS` threads; every chunk is computed the same way whichever thread
-        runs it.
+        The work is done in chunks small enough for the processor's cache (about
+        :data:`CHUNK_CONFIGURATIONS` configurations at a time: whole rows of slew angles,
+        or part of one row where a row is larger), each a contiguous piece of every
+        result array, in place, by :data:`THREADS` threads; every configuration is
+        computed the same way whichever chunk and thread it falls in.
         """
         if load_kg is not None and not (math.isfinite(load_kg) and load_kg >= 0):
             raise InputError(f"load_kg: must be a finite number ≥ 0 kg, got {load_kg:g}")
@@ -353,14 +374,14 @@ class Engine:
             wheel_lift_kg=None if self._k1 is None else np.empty((n_s, n_p)),
             min_wheel_load_kg=None if self._least_n is None else np.empty((n_s, n_p)),
         )
-        step = max(1, CHUNK_CONFIGURATIONS // max(n_s, 1))
         cos = np.cos(rad)[:, None]
         sin = np.sin(rad)[:, None]
-        chunks = [slice(p0, min(p0 + step, n_p)) for p0 in range(0, n_p, step)]
+        chunks = _chunks(n_s, n_p)
 
-        def run(sl: slice) -> None:
+        def run(chunk: tuple[slice, slice]) -> None:
+            rows, sl = chunk
             with np.errstate(divide="ignore", invalid="ignore"):  # per thread
-                self._kernel(out, sl, cos, sin, hyd_min, hyd_code)
+                self._kernel(out, rows, sl, cos[rows], sin[rows], hyd_min, hyd_code)
 
         if THREADS > 1 and len(chunks) > 1:
             # Threads that live only for this call: nothing is left running when the
@@ -400,22 +421,27 @@ class Engine:
         return np.stack(self._first_moment(load, np.cos(rad)[:, None], np.sin(rad)[:, None],
                                            slice(None)))
 
-    def _first_moment(self, load: FloatArray, cos: FloatArray, sin: FloatArray, sl: slice
-                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _first_moment(self, load: FloatArray, cos: FloatArray, sin: FloatArray, sl: slice,
+                      with_y: bool = True) -> tuple[FloatArray, FloatArray, FloatArray]:
         """H = G0 + (U·cos φ2, V, U·sin φ2) + m·(x_axis + u_t·cos φ2, v_t, u_t·sin φ2).
 
         The first moment of machine and load split by slew (kinematics.to_absolute of
-        every mass); ``load`` (kg) and the result have shape ``(S, p)``.
+        every mass); ``load`` (kg) and the result have shape ``(S, p)``. ``with_y=False``
+        leaves H_y unformed (a zero placeholder): M_o needs it only off level track
+        (:func:`railspectrum.support.reduced_moment` skips the products with g_x = g_z = 0).
         """
-        U, ut, vt = self.U[sl], self.ut[sl], self.vt[sl]
+        U, ut = self.U[sl], self.ut[sl]
         hx = np.multiply(U, cos)
         hx += self.G0[0]
         tmp = np.multiply(ut, cos)
         tmp += self.axis_x
         tmp *= load
         hx += tmp
-        hy = np.multiply(load, vt)
-        hy += self.G0[1] + self.V[sl]
+        if with_y:
+            hy = np.multiply(load, self.vt[sl])
+            hy += self._hy0[sl]
+        else:
+            hy = np.zeros(())
         hz = np.multiply(U, sin)
         hz += self.G0[2]
         np.multiply(ut, sin, out=tmp)
@@ -423,17 +449,18 @@ class Engine:
         hz += tmp
         return hx, hy, hz
 
-    def _kernel(self, out: Block, sl: slice, cos: FloatArray, sin: FloatArray,
+    def _kernel(self, out: Block, rows: slice, sl: slice, cos: FloatArray, sin: FloatArray,
                 hyd_min: FloatArray, hyd_code: NDArray[np.int8]) -> None:
-        """Evaluate positions ``sl`` at every slew angle of ``out``, writing into ``out``.
+        """Evaluate the chunk ``rows`` (slew angles) × ``sl`` (positions), into ``out``.
 
-        The paper's duty (axle locked, no wheel-lift factor, no minimum wheel load) runs
-        exactly today's steps; a duty's further limits are formed only when it has them.
+        ``cos``, ``sin``: of the chunk's slew angles, shape ``(s, 1)``. The paper's duty
+        (axle locked, no wheel-lift factor, no minimum wheel load) runs exactly the
+        paper's steps; a duty's further limits are formed only when it has them.
         """
         # 1. Stability limit m_ts (eqs. 20, 21): rectangle with k_s, or the free axle's
         #    triangle at k = 1 over k_s; with a free axle one wheel lifting is tipping, so
         #    its wheel-lift limit is the same tipping load over k_1.
-        mts = out.mts_kg[:, sl]
+        mts = out.mts_kg[rows, sl]
         if self.free_axle == "none":
             self.stability.limit_into(mts, cos, sin, sl)
         else:
@@ -441,7 +468,7 @@ class Engine:
             self.stability.limit_into(tip, cos, sin, sl)
             np.divide(tip, self.k_s, out=mts)
             if out.wheel_lift_kg is not None and self._k1 is not None:
-                np.divide(tip, self._k1, out=out.wheel_lift_kg[:, sl])
+                np.divide(tip, self._k1, out=out.wheel_lift_kg[rows, sl])
 
         # 1b. Locked axle: one wheel fully unloaded (m_1 / k_1); any axle state: the
         #     minimum wheel load (no factor). Both from f_k(m) = A_k + m·B_k.
@@ -451,48 +478,50 @@ class Engine:
             a, b = self._wheel_load_lines(cos, sin, sl)
             if out.wheel_lift_kg is not None and self.free_axle == "none" and \
                     self._k1 is not None:
-                wl = out.wheel_lift_kg[:, sl]
+                wl = out.wheel_lift_kg[rows, sl]
                 wheel_load_mass(a, b, 0.0, out=wl)
                 wl /= self._k1
             if out.min_wheel_load_kg is not None and self._least_n is not None:
-                wheel_load_mass(a, b, self._least_n, out=out.min_wheel_load_kg[:, sl])
+                wheel_load_mass(a, b, self._least_n, out=out.min_wheel_load_kg[rows, sl])
 
         # 2. The rated mass: the least limit (eq. 25 for the paper's duty); ties go to the
         #    earlier name of LIMITS.
-        hmin = hyd_min[:, sl]
-        mt = out.mt_kg[:, sl]
+        hmin = hyd_min[rows, sl]
+        mt = out.mt_kg[rows, sl]
+        code = out.limited_by[rows, sl]
         if out.wheel_lift_kg is None and out.min_wheel_load_kg is None:
             np.minimum(mts, hmin, out=mt)
-            out.limited_by[:, sl] = np.where(mts <= hmin, np.int8(0), hyd_code[:, sl])
+            stable = np.less_equal(mts, hmin)
+            np.copyto(code, hyd_code[rows, sl])
+            np.copyto(code, 0, where=stable)
         else:
-            code = np.zeros(mt.shape, dtype=np.int8)
+            code.fill(0)
             np.copyto(mt, mts)
             for k, limit in ((1, out.wheel_lift_kg), (2, out.min_wheel_load_kg)):
                 if limit is not None:
-                    lower = limit[:, sl] < mt
-                    np.copyto(mt, limit[:, sl], where=lower)
+                    lower = limit[rows, sl] < mt
+                    np.copyto(mt, limit[rows, sl], where=lower)
                     code[lower] = k
             lower = hmin < mt
             np.copyto(mt, hmin, where=lower)
-            np.copyto(code, hyd_code[:, sl], where=lower)
-            out.limited_by[:, sl] = code
+            np.copyto(code, hyd_code[rows, sl], where=lower)
 
         # 3. Eqs. (14), (15) with m_t (or the given load) at the load point.
-        mt = out.load_kg[:, sl]
-        h = self._first_moment(mt, cos, sin, sl)
-        moment = reduced_moment(h, self.gravity, out=out.moment_nmm[:, :, sl])
-        total = np.add(mt, self.mass)
+        load = out.load_kg[rows, sl]
+        h = self._first_moment(load, cos, sin, sl, with_y=not self._level)
+        moment = reduced_moment(h, self.gravity, out=out.moment_nmm[:, rows, sl])
+        total = np.add(load, self.mass)
         normal = normal_load(total, self.gravity, out=total)
 
         # 4. Wheel loads from W and the resultant point (e_x, e_z) = (−M_oz, M_ox)/W: four
         #    wheels (the support model) with the axle locked, three points with it free.
-        ex, ez = resultant_xz(normal, moment)
         if self.free_axle == "none":
-            wheel_loads(normal, ex, ez, self.a1, self.b1, self.support,
-                        out=out.wheel_n[:, :, sl])
+            moment_wheel_loads(normal, moment, self.a1, self.b1, self.support,
+                               out=out.wheel_n[:, rows, sl])
         else:
+            ex, ez = resultant_xz(normal, moment)
             three_point_loads(normal, ex, ez, self.a1, self.b1, self.free_axle,
-                              out=out.wheel_n[:, :, sl])
+                              out=out.wheel_n[:, rows, sl])
 
     def _wheel_load_lines(self, cos: FloatArray, sin: FloatArray, sl: slice
                           ) -> tuple[FloatArray, FloatArray]:

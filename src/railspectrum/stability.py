@@ -62,6 +62,7 @@ printed: the ray at φ2 meets the edge x = a1 at (a1, a1·tan φ2) while a1·tan
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -225,83 +226,119 @@ def _coefficients(
     return beta, gamma
 
 
+#: Work arrays of the edge folds: restoring, overturning, ratio (float) and "beyond the
+#: edge" (bool), each of the result's shape.
+Scratch = tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]
+
+
+def _scratch(shape: tuple[int, ...]) -> Scratch:
+    return np.empty(shape), np.empty(shape), np.empty(shape), np.empty(shape, dtype=bool)
+
+
 def _fold_edge_pair(
     mts: FloatArray,
-    least_restoring: FloatArray,
+    least_restoring: FloatArray | None,
     edge: NDArray[np.int8] | None,
     first: int,
     beta: FloatArray,
     gamma: FloatArray,
     lever: FloatArray,
     load_lever: FloatArray,
-    scratch: tuple[FloatArray, FloatArray, FloatArray],
+    scratch: Scratch,
+    beyond_either: tuple[bool, bool] = (True, True),
 ) -> None:
     """Fold edges ``first`` and ``first + 1`` (opposite) into ``mts`` (eqs. 20, 21).
 
     ``lever`` = alpha_first·U and ``load_lever`` = alpha_first·u_t; the opposite edge has
     −alpha (its w is −w). ``mts`` accumulates min(restoring/tipping) over the edges with
-    a positive tipping moment (k_s not yet applied), ``least_restoring`` the least
-    restoring moment, ``edge`` (if given) the index of the minimising edge.
+    a positive tipping moment (k_s not yet applied), ``least_restoring`` (if given) the
+    least restoring moment, ``edge`` (if given) the index of the minimising edge.
+    ``beyond_either[i]`` False: the load is known to lie inside edge ``first + i`` at every
+    configuration here, so that edge's ratio is not formed (it would be skipped).
     """
-    restoring, overturning, _ = scratch
-    for k in (first, first + 1):
+    restoring, overturning, _, _ = scratch
+    for k, beyond in zip((first, first + 1), beyond_either, strict=True):
+        if not beyond and least_restoring is None:
+            continue
         if k == first:
             np.subtract(beta[k], lever, out=restoring)
-            np.add(gamma[k], load_lever, out=overturning)
+            if beyond:
+                np.add(gamma[k], load_lever, out=overturning)
         else:
             np.add(beta[k], lever, out=restoring)
-            np.subtract(gamma[k], load_lever, out=overturning)
-        _fold_ratio(mts, least_restoring, edge, k, scratch)
+            if beyond:
+                np.subtract(gamma[k], load_lever, out=overturning)
+        _fold_ratio(mts, least_restoring, edge, k, scratch, beyond)
 
 
 def _fold_edge(
     mts: FloatArray,
-    least_restoring: FloatArray,
+    least_restoring: FloatArray | None,
     edge: NDArray[np.int8] | None,
     k: int,
     beta: FloatArray,
     gamma: FloatArray,
     lever: FloatArray,
     load_lever: FloatArray,
-    scratch: tuple[FloatArray, FloatArray, FloatArray],
+    scratch: Scratch,
+    beyond: bool = True,
 ) -> None:
     """Fold one edge ``k`` into ``mts`` (eqs. 20, 21), as :func:`_fold_edge_pair` does.
 
     For polygons without opposite edges (the triangle of a free axle); ``lever`` =
     alpha_k·U and ``load_lever`` = alpha_k·u_t of this edge.
     """
-    restoring, overturning, _ = scratch
+    if not beyond and least_restoring is None:
+        return
+    restoring, overturning, _, _ = scratch
     np.subtract(beta[k], lever, out=restoring)
-    np.add(gamma[k], load_lever, out=overturning)
-    _fold_ratio(mts, least_restoring, edge, k, scratch)
+    if beyond:
+        np.add(gamma[k], load_lever, out=overturning)
+    _fold_ratio(mts, least_restoring, edge, k, scratch, beyond)
 
 
 def _fold_ratio(
     mts: FloatArray,
-    least_restoring: FloatArray,
+    least_restoring: FloatArray | None,
     edge: NDArray[np.int8] | None,
     k: int,
-    scratch: tuple[FloatArray, FloatArray, FloatArray],
+    scratch: Scratch,
+    beyond_any: bool = True,
 ) -> None:
     """Fold edge ``k``'s restoring and overturning moments (in ``scratch``) into ``mts``.
 
     The ratio restoring / overturning where the load lies beyond the edge (overturning > 0),
-    +inf elsewhere (eq. 21 at k_s = 1); the least restoring moment is kept for the empty
-    machine's tipping (:func:`_finish_limit`).
+    no limit elsewhere (eq. 21 at k_s = 1); the least restoring moment is kept (when
+    ``least_restoring`` is given) for the empty machine's tipping (:func:`_finish_limit`).
+    The minimum skips the edges the load lies inside of (``where=``), which is the minimum
+    with +inf there, bit for bit; an undefined (NaN) tipping moment counts as beyond.
+    ``beyond_any`` False: the load lies inside the edge everywhere, only the restoring
+    moment is folded.
     """
-    restoring, overturning, ratio = scratch
-    np.minimum(least_restoring, restoring, out=least_restoring)
+    restoring, overturning, ratio, beyond = scratch
+    if least_restoring is not None:
+        np.minimum(least_restoring, restoring, out=least_restoring)
+    if not beyond_any:
+        return
     np.divide(restoring, overturning, out=ratio)
-    np.copyto(ratio, np.inf, where=overturning <= 0)
+    np.less_equal(overturning, 0, out=beyond)
+    np.logical_not(beyond, out=beyond)
     if edge is not None:
-        edge[ratio < mts] = k
-    np.minimum(mts, ratio, out=mts)
+        edge[beyond & (ratio < mts)] = k
+    np.minimum(mts, ratio, out=mts, where=beyond)
 
 
-def _finish_limit(mts: FloatArray, least_restoring: FloatArray, stability_factor: float) -> None:
-    """Apply k_s (eq. 20) and the empty machine's tipping (m_ts = 0) in place."""
-    mts /= stability_factor
-    mts[least_restoring < 0] = 0.0  # the empty machine tips
+def _finish_limit(mts: FloatArray, least_restoring: FloatArray | None,
+                  stability_factor: float) -> None:
+    """Apply k_s (eq. 20) and the empty machine's tipping (m_ts = 0) in place.
+
+    ``least_restoring`` ``None``: the empty machine is known not to tip here. Dividing by
+    k_s = 1 is skipped (it changes no bit).
+    """
+    if stability_factor != 1.0:
+        mts /= stability_factor
+    if least_restoring is not None:
+        mts[least_restoring < 0] = 0.0  # the empty machine tips
 
 
 @dataclass(frozen=True)
@@ -378,8 +415,9 @@ class EdgeStability:
         beta = self.beta[:, positions]
         gamma = self.gamma[:, positions]
         shape = out.shape
-        scratch = (np.empty(shape), np.empty(shape), np.empty(shape))
-        least_restoring = np.full(shape, np.inf)
+        scratch = _scratch(shape)
+        # The least restoring moment only where the empty machine might tip here.
+        least_restoring = None if self.never_tips[positions].all() else np.full(shape, np.inf)
         out.fill(np.inf)
         lever = np.empty(shape)
         load_lever = np.empty(shape)
@@ -387,18 +425,68 @@ class EdgeStability:
             if self.paired:
                 for first in _PAIRS:
                     alpha = w[first, 0] * cos + w[first, 2] * sin
+                    beyond = (self._may_lie_beyond(first, alpha),
+                              self._may_lie_beyond(first + 1, -alpha))
+                    if not any(beyond) and least_restoring is None:
+                        continue
                     np.multiply(alpha, U, out=lever)
-                    np.multiply(alpha, ut, out=load_lever)
+                    if any(beyond):
+                        np.multiply(alpha, ut, out=load_lever)
                     _fold_edge_pair(out, least_restoring, None, first, beta, gamma, lever,
-                                    load_lever, scratch)
+                                    load_lever, scratch, beyond)
             else:
                 for k in range(w.shape[0]):
                     alpha = w[k, 0] * cos + w[k, 2] * sin
+                    beyond_k = self._may_lie_beyond(k, alpha)
+                    if not beyond_k and least_restoring is None:
+                        continue
                     np.multiply(alpha, U, out=lever)
-                    np.multiply(alpha, ut, out=load_lever)
+                    if beyond_k:
+                        np.multiply(alpha, ut, out=load_lever)
                     _fold_edge(out, least_restoring, None, k, beta, gamma, lever, load_lever,
-                               scratch)
+                               scratch, beyond_k)
         _finish_limit(out, least_restoring, self.stability_factor)
+
+    def _may_lie_beyond(self, k: int, alpha: FloatArray) -> bool:
+        """False if the load lies inside edge ``k`` at every position and these alpha_k.
+
+        The tipping moment per kg is gamma_k + alpha_k·u_t; with gamma_k ≤ max gamma_k and
+        alpha_k·u_t at most its largest value over the corners of [min alpha, max alpha] ×
+        [min u_t, max u_t], a bound below zero by a relative 1e-9 (far beyond the rounding
+        of the two operations that form it) means every computed tipping moment is < 0.
+        True where in doubt (NaN included).
+        """
+        gamma_max, ut_min, ut_max = self._tipping_bounds
+        a_lo, a_hi = float(alpha.min()), float(alpha.max())
+        corner = max(a_lo * ut_min, a_lo * ut_max, a_hi * ut_min, a_hi * ut_max)
+        scale = abs(float(gamma_max[k])) + max(abs(a_lo), abs(a_hi)) * max(abs(ut_min),
+                                                                             abs(ut_max))
+        return not float(gamma_max[k]) + corner < -1e-9 * scale
+
+    @functools.cached_property
+    def _tipping_bounds(self) -> tuple[FloatArray, float, float]:
+        """(max over positions of gamma_k per edge, min u_t, max u_t) for
+        :meth:`_may_lie_beyond`; NaN where undefined, and no positions: no bound."""
+        if self.size == 0:
+            return np.full(self.w.shape[0], np.nan), math.nan, math.nan
+        with np.errstate(invalid="ignore"):
+            gamma_max = np.max(self.gamma, axis=1)
+        return gamma_max, float(np.min(self.load_reach_mm)), float(np.max(self.load_reach_mm))
+
+    @functools.cached_property
+    def never_tips(self) -> NDArray[np.bool_]:
+        """True at the positions where the empty machine tips over no edge at any φ2, (P,).
+
+        restoring_k(φ2) = beta_k − alpha_k(φ2)·U with |alpha_k| ≤ |w_kx| + |w_kz| (|cos|,
+        |sin| ≤ 1): where beta_k exceeds (|w_kx| + |w_kz|)·|U| by a relative 1e-9 (far
+        beyond the rounding of the few operations that form restoring_k), the computed
+        restoring moment is ≥ 0 at every slew angle, so :meth:`limit_into` need not track
+        its least value there. False where in doubt (NaN included).
+        """
+        reach = np.abs(self.w[:, 0]) + np.abs(self.w[:, 2])
+        bound = reach[:, None] * np.abs(self.reach_moment_kgmm) * (1.0 + 1e-9)
+        safe: NDArray[np.bool_] = np.all(self.beta > bound, axis=0)
+        return safe
 
     def limit(self, slew_rad: ArrayLike) -> FloatArray:
         """m_ts at every position for each slew angle φ2 (radians), kg, shape ``(S, P)``."""
@@ -516,7 +604,7 @@ def stability_limit(
     mts = np.full(shape, np.inf)
     least_restoring = np.full(shape, np.inf)
     edge = np.full(shape, -1, dtype=np.int8)
-    scratch = (np.empty(shape), np.empty(shape), np.empty(shape))
+    scratch = _scratch(shape)
     lever = np.empty(shape)
     load_lever = np.empty(shape)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -71,6 +71,7 @@ __all__ = [
     "FreeAxle",
     "SupportModel",
     "check_support_model",
+    "moment_wheel_loads",
     "normal_load",
     "reduced_force",
     "reduced_moment",
@@ -333,31 +334,97 @@ def wheel_loads(
     w = np.asarray(normal_n, dtype=float)
     xi = np.asarray(ex_mm, dtype=float) / a1_mm
     zeta = np.asarray(ez_mm, dtype=float) / b1_mm
+    return _corner_loads(w, xi, zeta, model, out)
+
+
+def moment_wheel_loads(
+    normal_n: ArrayLike,
+    moment_nmm: Components,
+    a1_mm: float,
+    b1_mm: float,
+    model: SupportModel = "no-tension",
+    out: FloatArray | None = None,
+) -> FloatArray:
+    """:func:`wheel_loads` at the resultant point of W and M_o (:func:`resultant_xz`).
+
+    ``wheel_loads(W, *resultant_xz(W, M_o), a1, b1, model)`` bit for bit, in fewer passes
+    over the arrays: ξ = e_x/a1 = (−M_oz/W)/a1 is formed as (M_oz/W)/(−a1) (negating a
+    divisor negates the rounded quotient exactly), ζ = e_z/b1 = (M_ox/W)/b1.
+
+    Parameters
+    ----------
+    normal_n
+        W = −F_o·j, N (:func:`normal_load`).
+    moment_nmm
+        M_o, N·mm (eq. 15): shape ``(3, ...)`` or three arrays.
+    a1_mm, b1_mm, model, out
+        As :func:`wheel_loads`.
+
+    Returns
+    -------
+    numpy.ndarray
+        N, shape ``(4, ...)``, as :func:`wheel_loads`.
+    """
+    check_support_model(model)
+    mx, _, mz = _components(moment_nmm)
+    w = np.asarray(normal_n, dtype=float)
+    xi = np.divide(mz, w)
+    xi /= -a1_mm
+    zeta = np.divide(mx, w)
+    zeta /= b1_mm
+    return _corner_loads(w, xi, zeta, model, out)
+
+
+def _corner_loads(w: FloatArray, xi: FloatArray, zeta: FloatArray, model: SupportModel,
+                  out: FloatArray | None) -> FloatArray:
+    """The loads of the four corners at ξ = e_x/a1, ζ = e_z/b1 (:func:`wheel_loads`)."""
     out = _linear_loads(w, xi, zeta, out)
     if model == "linear":
         return out
     # No tension: where the linear load of a corner is negative (|ξ| + |ζ| > 1), that
     # wheel lifts and the other three carry the machine.
-    lifts = np.abs(xi) + np.abs(zeta) > 1.0
-    if lifts.any():
-        xs, zs = xi[lifts], zeta[lifts]
-        half = 0.5 * np.broadcast_to(w, lifts.shape)[lifts]
-        ax, az = np.abs(xs), np.abs(zs)
-        # On an edge (k_s = 1 at the stability limit) rounding may put the resultant a
-        # hair outside: within EDGE_TOLERANCE it is on the edge, beyond it the machine tips.
-        outside = (ax > 1.0 + EDGE_TOLERANCE) | (az > 1.0 + EDGE_TOLERANCE)
-        ax, az = np.minimum(ax, 1.0), np.minimum(az, 1.0)
-        near = half * (ax + az)
-        same_rail = half * (1.0 - az)
-        same_end = half * (1.0 - ax)
-        xpos, zpos = xs >= 0, zs >= 0
-        for k, (sx, sz) in enumerate(WHEEL_SIGNS):
-            on_x = xpos if sx > 0 else ~xpos
-            on_z = zpos if sz > 0 else ~zpos
-            three = np.where(on_x, np.where(on_z, near, same_rail),
-                             np.where(on_z, same_end, 0.0))
-            three[outside] = np.nan
-            out[k, ...][lifts] = three
+    shape = np.broadcast_shapes(w.shape, xi.shape, zeta.shape)
+    # The lifted configurations by flat index where every array is whole (the engine's
+    # chunks), else by the mask; the same elements either way.
+    flat = all(isinstance(a, np.ndarray) and a.shape == shape and a.flags.c_contiguous
+               for a in (xi, zeta, w)) and all(out[k, ...].flags.c_contiguous for k in range(4))
+    if flat:
+        sum_all = np.abs(xi)
+        sum_all += np.abs(zeta)
+        lifts = np.greater(sum_all, 1.0)
+    else:
+        lifts = np.abs(xi) + np.abs(zeta) > 1.0
+    if flat:
+        where: NDArray[np.intp] | NDArray[np.bool_] = np.flatnonzero(lifts)
+        if where.size == 0:
+            return out
+        xs, zs = xi.reshape(-1)[where], zeta.reshape(-1)[where]
+        half = 0.5 * w.reshape(-1)[where]
+    else:
+        if not lifts.any():
+            return out
+        where = lifts
+        xs, zs = np.broadcast_to(xi, shape)[lifts], np.broadcast_to(zeta, shape)[lifts]
+        half = 0.5 * np.broadcast_to(w, shape)[lifts]
+    ax, az = np.abs(xs), np.abs(zs)
+    # On an edge (k_s = 1 at the stability limit) rounding may put the resultant a
+    # hair outside: within EDGE_TOLERANCE it is on the edge, beyond it the machine tips.
+    outside = (ax > 1.0 + EDGE_TOLERANCE) | (az > 1.0 + EDGE_TOLERANCE)
+    ax, az = np.minimum(ax, 1.0), np.minimum(az, 1.0)
+    near = half * (ax + az)
+    same_rail = half * (1.0 - az)
+    same_end = half * (1.0 - ax)
+    xpos, zpos = xs >= 0, zs >= 0
+    for k, (sx, sz) in enumerate(WHEEL_SIGNS):
+        on_x = xpos if sx > 0 else ~xpos
+        on_z = zpos if sz > 0 else ~zpos
+        three = np.where(on_x, np.where(on_z, near, same_rail),
+                         np.where(on_z, same_end, 0.0))
+        three[outside] = np.nan
+        if flat:
+            out[k, ...].reshape(-1)[where] = three
+        else:
+            out[k, ...][where] = three
     return out
 
 
