@@ -464,14 +464,23 @@ class _Reducer:
             "tip_mm": {"reach": float(pose.u["O6"][pos]), "height": float(pose.v["O6"][pos])},
         }
 
-    def add(self, block: Block, cols: dict[str, NDArray[Any]]) -> None:
+    def add(self, block: Block, cols: dict[str, NDArray[Any]] | None = None) -> None:
         """Fold a block into the spectrum rows and the headline results.
 
         The allowable mass (m_t, G_t) is reduced over every position; the quantities that
         depend on the load (F_o, M_o, wheel loads, track force) over the positions that
         permit it — all of them at the allowable load itself, in payload mode those where
         the payload is at most m_t.
+
+        ``cols``: the block's :func:`block_columns`, if already formed. At the allowable
+        load on level track with every m_t finite, the block's own arrays are reduced
+        directly (:meth:`_add_at_allowable`, the same numbers); otherwise the columns are
+        (formed here if not given).
         """
+        if self._add_at_allowable(block):
+            return
+        if cols is None:
+            cols = block_columns(self.engine, block)
         s, p = block.mt_kg.shape
         self.configurations += s * p
         permitted = block.permitted
@@ -536,6 +545,106 @@ class _Reducer:
         if forbidden.any():
             self.forbidden_counts += np.bincount(block.limited_by[forbidden],
                                                  minlength=len(LIMITS))[: len(LIMITS)]
+
+
+    def _add_at_allowable(self, block: Block) -> bool:
+        """:meth:`add` reduced from the block's arrays; False (nothing done) where it does
+        not apply.
+
+        It applies at the allowable load (``load_kg`` is m_t) on level track, for a block
+        whose m_t is finite everywhere: then every configuration is permitted (m_t ≤
+        m_t), so no masking is needed; F_o, G_t, the moments' and wheel loads' kN are
+        monotone functions (non-decreasing, each rounding included) of what is reduced,
+        so their extremes are those functions of the extremes of m_t, Σ M_o,i², M_ox,
+        M_oz and the wheel loads; the in-plane track force is zero (g_x = g_z = 0, M_oy =
+        0). Every number equals that of the columns' reduction, bit for bit.
+        """
+        engine = self.engine
+        s, p = block.mt_kg.shape
+        g = engine.gravity
+        if block.load_kg is not block.mt_kg or p == 0 or not (g[0] == 0.0 and g[2] == 0.0):
+            return False
+        mt = block.mt_kg
+        mt_min, mt_max = np.min(mt, axis=1), np.max(mt, axis=1)
+        if not (np.isfinite(mt_min).all() and np.isfinite(mt_max).all()):
+            return False
+        self.configurations += s * p
+        self.permitted_count += s * p
+        self.limit_counts += np.bincount(block.limited_by.ravel(),
+                                         minlength=len(LIMITS))[: len(LIMITS)]
+        limit = engine.machine.track.max_wheel_load_kN
+        wheel = block.wheel_n
+        if limit is None:
+            with np.errstate(invalid="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # the nanmean of nulls:
+                within_share = np.nanmean(np.full((s, 1), np.nan), axis=1)  # its NaN bits
+        else:
+            with np.errstate(invalid="ignore"):
+                within = (np.max(wheel, axis=0) / 1e3 <= limit).astype(float)
+            self.within_count += int(np.nansum(within))
+            within_share = np.mean(within, axis=1)
+        # F_o and G_t of m_t: the block's own formulas at the extremes (reduced_force).
+        extremes = np.stack([mt_min, mt_max])
+        force = engine.gravity.reshape(3, 1, 1) * (engine.mass + extremes)
+        fo = np.sqrt(force[0] ** 2 + force[1] ** 2 + force[2] ** 2) / 1e3
+        gt = extremes * STANDARD_GRAVITY / 1e3
+        moment = block.moment_nmm
+        # M_oy = 0 on level track: Σ M_o,i² is M_ox² + M_oz² bit for bit.
+        square = np.square(moment[0])
+        square += np.square(moment[2])
+        mo = np.sqrt(np.stack([np.min(square, axis=1), np.max(square, axis=1)])) / 1e6
+        mox = np.stack([np.min(moment[0], axis=1), np.max(moment[0], axis=1)]) / 1e6
+        moz = np.stack([np.min(moment[2], axis=1), np.max(moment[2], axis=1)]) / 1e6
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN slice stays NaN
+            wheel_lo = np.nanmin(wheel, axis=2)  # (4, S)
+            wheel_hi = np.nanmax(wheel, axis=2)
+        wheels = np.stack([wheel_lo, wheel_hi]) / 1e3
+        extreme = {"mt_kg": extremes, "Gt_kN": gt, "Fo_kN": fo, "Mo_kNm": mo,
+                   "Mox_kNm": mox, "Moz_kNm": moz}
+        for k, name in enumerate(WHEELS):
+            extreme[f"F{name[1:]}_kN"] = wheels[:, k]
+        for i, slew in enumerate(block.slew_deg):
+            row: dict[str, float] = {"slew_deg": float(slew), "positions": float(p)}
+            for q in _SPECTRUM_QUANTITIES:
+                head, unit = q.split("_")
+                row[f"{head}_min_{unit}"] = float(extreme[q][0, i])
+                row[f"{head}_max_{unit}"] = float(extreme[q][1, i])
+            row["permitted_positions"] = float(p)
+            row["permitted_share"] = p / p
+            row["Ft_max_kN"] = 0.0  # hypot(+0, +0): F_o,x = F_o,z = +0 of a finite mass
+            row["within_wheel_limit_share"] = float(within_share[i])
+            self.rows.append(row)
+        if np.isfinite(wheel_hi).any():
+            # The first largest of wheel_n / 1e3 in (wheel, slew, position) order: among
+            # the loads within a relative 1e-12 of the largest (those whose kN can round to
+            # the same), the first whose kN is the largest kN.
+            top = float(np.nanmax(wheel_hi))
+            value = top / 1e3
+            near = np.flatnonzero(wheel_hi.ravel() >= top * (1.0 - 1e-12))
+            for flat_row in near:  # in (wheel, slew) order
+                k, i = divmod(int(flat_row), s)
+                hits = np.flatnonzero(wheel[k, i] / 1e3 == value)
+                if hits.size:
+                    j = int(hits[0])
+                    break
+            if not value <= self.largest_wheel.value:
+                self.largest_wheel = _Extreme(value, {"support": WHEELS[k],
+                                                      **self._where(block.slew_deg[i], j)})
+        if not 0.0 <= self.largest_track.value:  # every track force is +0: the first
+            self.largest_track = _Extreme(0.0, {"across_kN": 0.0, "along_kN": 0.0,
+                                                **self._where(block.slew_deg[0], 0)})
+        i, j = (int(x) for x in np.unravel_index(np.argmin(mt), mt.shape))
+        if not float(mt[i, j]) >= self.smallest_mt.value:
+            self.smallest_mt = _Extreme(float(mt[i, j]), {
+                "limited_by": LIMITS[int(block.limited_by[i, j])],
+                **self._where(block.slew_deg[i], j)})
+        i, j = (int(x) for x in np.unravel_index(np.argmax(mt), mt.shape))
+        if not float(mt[i, j]) <= self.largest_mt.value:
+            self.largest_mt = _Extreme(float(mt[i, j]), {
+                "limited_by": LIMITS[int(block.limited_by[i, j])],
+                **self._where(block.slew_deg[i], j)})
+        return True
 
 
 @dataclass(frozen=True)
@@ -641,9 +750,12 @@ def run_sweep(
     tables: list[pa.Table] = []
     total = slews.size * engine.size
     for block in iter_blocks(engine, slews, load):
-        cols = block_columns(engine, block)
+        # The block's arrays (S slew angles × P positions): block.wheel_n, block.mt_kg,
+        # block.permitted, ... — reduced here; the columns only for a table.
+        tabled = keep_positions or on_table is not None
+        cols = block_columns(engine, block) if tabled else None
         reducer.add(block, cols)
-        if keep_positions or on_table is not None:
+        if cols is not None:
             table = columns_table(cols)
             if keep_positions:
                 tables.append(table)
