@@ -9,9 +9,11 @@ end to end against the hand values of test_stability, test_hydraulics and test_s
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import handpose as HP
 import numpy as np
+import pyarrow as pa
 import pytest
 import strategies as S
 from conftest import SMALL
@@ -279,3 +281,49 @@ def test_small_sweep_spectrum_is_the_reduction_of_the_positions(
     assert small_result.grid_positions == 7**3 == 343
     assert small_result.spectrum["slew_deg"].to_pylist() == list(SMALL.slew_deg)
     _check_spectrum(small_result)
+
+
+def test_positions_parquet_reads_back_as_with_the_default_encodings(
+        tmp_path: Path, default_machine: Machine) -> None:
+    """The file's encodings (dictionary for the pose columns and limited_by,
+    BYTE_STREAM_SPLIT for the result floats) change its bytes, not what is read back: the
+    same table, schema and metadata as pyarrow's default encodings give, payload mode and
+    a wheel-load limit (nulls in every nullable column) included."""
+    import pyarrow.parquet as pq
+
+    from railspectrum.io import write_parquet_stream
+    from railspectrum.sweep import POSITION_POSE_COLUMNS, POSITIONS_SCHEMA
+
+    settings = SweepSettings(slew_deg=(0.0, 30.0, 60.0), per_cylinder=6, payload_kg=1500.0)
+    tables: list[pa.Table] = []
+    run_sweep(default_machine, settings, keep_positions=False, on_table=tables.append)
+    run_sweep(default_machine, SweepSettings(slew_deg=(10.0,), per_cylinder=5),
+              keep_positions=False, on_table=tables.append)
+    plain = pq.ParquetWriter(tmp_path / "default.parquet", POSITIONS_SCHEMA,
+                             compression="zstd")
+    for table in tables:
+        plain.write_table(table)
+    plain.close()
+    with write_parquet_stream(tmp_path / "encoded.parquet", POSITIONS_SCHEMA,
+                              POSITION_POSE_COLUMNS) as write:
+        for table in tables:
+            write(table)
+    before = pq.read_table(tmp_path / "default.parquet")
+    after = pq.read_table(tmp_path / "encoded.parquet")
+    assert after.schema.equals(before.schema, check_metadata=True)
+    assert after.num_rows == before.num_rows == sum(t.num_rows for t in tables)
+    for name in POSITIONS_SCHEMA.names:  # NaN (a tipping machine's wheel loads) included
+        a, b = after[name].combine_chunks(), before[name].combine_chunks()
+        assert a.is_null().equals(b.is_null()), name
+        if pa.types.is_floating(a.type):
+            bits_a = a.fill_null(0.0).to_numpy().view(np.uint64)
+            assert np.array_equal(bits_a, b.fill_null(0.0).to_numpy().view(np.uint64)), name
+        else:
+            assert a.equals(b), name
+    assert any(np.isnan(after[c].to_numpy()).any() for c in ("F11_kN", "F14_kN"))
+    meta = pq.ParquetFile(tmp_path / "encoded.parquet").metadata
+    encodings = {meta.row_group(0).column(k).path_in_schema: meta.row_group(0).column(k).encodings
+                 for k in range(meta.num_columns)}
+    assert all("RLE_DICTIONARY" in encodings[c] for c in (*POSITION_POSE_COLUMNS, "limited_by"))
+    assert "BYTE_STREAM_SPLIT" in encodings["mt_kg"] and "RLE_DICTIONARY" not in \
+        encodings["mt_kg"]

@@ -26,6 +26,7 @@ from railspectrum.io import (
 )
 from railspectrum.machine import Machine
 from railspectrum.sweep import (
+    POSITION_POSE_COLUMNS,
     POSITIONS_SCHEMA,
     SweepResult,
     SweepSettings,
@@ -77,7 +78,8 @@ def write_run(
     """
     with StagedOutput(out_dir, kind=RUN_FOLDER,
                       needed_bytes=run_output_bytes(settings, figures=figures)) as stage:
-        with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA) as write:
+        with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA,
+                                  POSITION_POSE_COLUMNS) as write:
             result = run_sweep(machine, settings, keep_positions=False, on_table=write,
                                progress=progress)
         stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),

@@ -38,6 +38,7 @@ __all__ = [
     "MAX_SLEW_ANGLES",
     "POSITIONS_SCHEMA",
     "POSITION_COLUMNS",
+    "POSITION_POSE_COLUMNS",
     "SLEW_DECIMALS",
     "SPECTRUM_COLUMNS",
     "PointResult",
@@ -75,6 +76,11 @@ POSITION_COLUMNS = (
     # The duty's limits beyond the paper's (issue 8): null where not part of the duty.
     "wheel_lift_kg", "min_wheel_load_kg",
 )
+
+#: The pose columns of ``positions.parquet`` (the same values at every slew angle, or one
+#: per slew angle): dictionary-encoded in the file (:func:`railspectrum.io.
+#: write_parquet_stream`), as ``limited_by`` is.
+POSITION_POSE_COLUMNS = POSITION_COLUMNS[:9]
 
 _SPECTRUM_QUANTITIES = ("mt_kg", "Gt_kN", "Fo_kN", "Mo_kNm", "Mox_kNm", "Moz_kNm",
                         "F11_kN", "F12_kN", "F13_kN", "F14_kN")

@@ -9,6 +9,7 @@ import csv
 import io
 import json
 import math
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -55,18 +56,35 @@ def json_text(obj: Any) -> str:
 
 
 class write_parquet_stream:
-    """Write Arrow tables, one row group each, into one Parquet file.
+    """Write Arrow tables, one row group each, into one Parquet file (zstd).
 
     ``with write_parquet_stream(path, schema) as write: write(table)``.
+
+    Encodings, per column: dictionary for ``dictionary_columns`` and for dictionary-typed
+    fields (values that repeat: the pose of each position at every slew angle, the name
+    of the governing limit); BYTE_STREAM_SPLIT for the other floating-point columns (the
+    results: bytes of like significance together, which zstd packs well); plain for the
+    rest. The values read back are the same whatever the encoding.
     """
 
-    def __init__(self, path: Path, schema: pa.Schema) -> None:
+    def __init__(self, path: Path, schema: pa.Schema,
+                 dictionary_columns: Collection[str] = ()) -> None:
         self.path = path
         self.schema = schema
+        unknown = set(dictionary_columns) - set(schema.names)
+        if unknown:
+            raise ValueError(f"dictionary_columns not in the schema: {sorted(unknown)}")
+        self.dictionary = [f.name for f in schema
+                           if f.name in dictionary_columns or pa.types.is_dictionary(f.type)]
+        self.byte_stream_split = {f.name: "BYTE_STREAM_SPLIT" for f in schema
+                                  if pa.types.is_floating(f.type)
+                                  and f.name not in self.dictionary}
         self._writer: pq.ParquetWriter | None = None
 
     def __enter__(self) -> Any:
-        self._writer = pq.ParquetWriter(self.path, self.schema, compression="zstd")
+        self._writer = pq.ParquetWriter(self.path, self.schema, compression="zstd",
+                                        use_dictionary=self.dictionary,
+                                        column_encoding=self.byte_stream_split or None)
         return self.write
 
     def write(self, table: pa.Table) -> None:
