@@ -36,6 +36,7 @@ from railspectrum.io import (
 from railspectrum.machine import Machine
 from railspectrum.sweep import (
     PARQUET_CONFIGURATION_BYTES,
+    POSITION_POSE_COLUMNS,
     POSITIONS_SCHEMA,
     SweepResult,
     SweepSettings,
@@ -143,8 +144,8 @@ def write_run(
     counting = collectives or CollectiveSettings()
     with StagedOutput(out_dir, kind=RUN_FOLDER, needed_bytes=needed) as stage:
         if positions:
-            with write_parquet_stream(stage.path("positions.parquet"),
-                                      POSITIONS_SCHEMA) as write:
+            with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA,
+                                      POSITION_POSE_COLUMNS) as write:
                 result = run_sweep(machine, settings, keep_positions=False, on_table=write,
                                    progress=progress, collectives=counting)
         else:
