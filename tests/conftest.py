@@ -97,7 +97,7 @@ def picture_run(default_machine: Machine,
     out = tmp_path_factory.mktemp("picture-run")
     result, _ = write_run(default_machine, SMALL, out, figures=False)
     # The explorer is written while the figures render in their worker processes.
-    with figures_in_background(result, out) as job:
+    with figures_in_background(result, out, svg=True) as job:
         write_explorer(result, out)
     write_report(result, out, job.files)
     before = _digests(out)

@@ -92,12 +92,46 @@ def test_same_inputs_same_bytes(tmp_path: Path, run_cli: RunCli) -> None:
         assert code == 0, err
     files = sorted(p.relative_to(tmp_path / "a") for p in (tmp_path / "a").rglob("*"))
     assert {"spectrum.csv", "positions.parquet", "summary.json", "report.html",
-            "explorer.html", "chart.csv", "figures/fig7b.svg"} <= {
+            "explorer.html", "chart.csv", "figures/fig7b.png"} <= {
         f.as_posix() for f in files}
     assert files == sorted(p.relative_to(tmp_path / "b") for p in (tmp_path / "b").rglob("*"))
     for f in files:
         if (tmp_path / "a" / f).is_file():
             assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+
+
+def test_svg_is_opt_in(tmp_path: Path, run_cli: RunCli) -> None:
+    """PNG only by default, and a report that links no SVG; ``--svg`` adds an SVG of each
+    figure, linked from the report, and leaves every PNG's bytes as they were."""
+    from railspectrum.render.figures import FIGURE_NAMES
+
+    small = ["--slew", "0:90:45", "--positions", "125"]
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "png"), *small])
+    assert code == 0, err
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "svg"), "--svg", *small])
+    assert code == 0, err
+    pngs = {f"{n}.png" for n in FIGURE_NAMES}
+    assert {p.name for p in (tmp_path / "png" / "figures").iterdir()} == pngs
+    assert {p.name for p in (tmp_path / "svg" / "figures").iterdir()} == \
+        pngs | {f"{n}.svg" for n in FIGURE_NAMES}
+    for name in pngs:
+        assert (tmp_path / "png" / "figures" / name).read_bytes() == \
+            (tmp_path / "svg" / "figures" / name).read_bytes(), name
+    report = (tmp_path / "png" / "report.html").read_text(encoding="utf-8")
+    assert "(figures/fig7b.png)" in report and ".svg" not in report
+    report = (tmp_path / "svg" / "report.html").read_text(encoding="utf-8")
+    assert "(figures/fig7b.png, figures/fig7b.svg)" in report
+    manifest = json.loads((tmp_path / "svg" / "summary.json").read_text(
+        encoding="utf-8"))["manifest"]["files"]
+    assert "figures/fig7b.svg" in manifest
+
+
+def test_svg_needs_the_figures(tmp_path: Path, run_cli: RunCli) -> None:
+    code, _, err = run_cli(["run", "--out", str(tmp_path / "o"), "--svg", "--no-figures"])
+    assert code == ExitStatus.BAD_INPUT == 2
+    assert err == ("railspectrum: error: --svg: the figures are not written with "
+                   "--no-figures; give one of the two\n")
+    assert not (tmp_path / "o").exists()
 
 
 def test_positions_option_and_working_field(tmp_path: Path, run_cli: RunCli) -> None:
@@ -643,6 +677,19 @@ def test_run_refuses_a_machine_that_fails_check(tmp_path: Path, run_cli: RunCli)
     assert err.startswith("railspectrum: check failed: C3 (boom cylinders) cannot hold the "
                           "empty chain in")
     assert not out.exists()
+
+
+def test_holds_empty_chain_is_the_checks_answer(tmp_path: Path) -> None:
+    """``run``'s quick test before it sweeps agrees with the whole check."""
+    from railspectrum.check import check_machine, holds_empty_chain
+
+    path = tmp_path / "m.toml"
+    path.write_text(DEFAULT_TEXT.replace("bore_mm = 100 ", "bore_mm = 40 ", 1)
+                    .replace("rod_mm = 70 ", "rod_mm = 30 ", 1), encoding="utf-8")
+    for m in (load_machine(), load_machine(path)):
+        expected = all(c.holds_empty_chain for c in check_machine(m).cylinders)
+        assert holds_empty_chain(m) is expected
+    assert not holds_empty_chain(load_machine(path))
 
 
 def test_run_says_how_positions_were_rounded(tmp_path: Path, run_cli: RunCli) -> None:

@@ -217,7 +217,7 @@ def test_write_figures_png_and_svg_deterministic(small_result: SweepResult,
     are byte for byte those of the shared run (written from ``write_run``'s result while
     the explorer was being written)."""
     first = picture_run.figures
-    second = write_figures(small_result, tmp_path)
+    second = write_figures(small_result, tmp_path, svg=True)
     names = [f"{n}.{ext}" for n in FIGURE_NAMES for ext in ("png", "svg")]
     assert [p.name for p in first] == names
     assert [p.name for p in second] == names

@@ -136,7 +136,7 @@ def test_every_start_method_gives_the_same_bytes(small_result: SweepResult,
         methods.append("fork")
     written: dict[str, dict[str, bytes]] = {}
     for method in methods:
-        with figures_in_background(small_result, tmp_path / method,
+        with figures_in_background(small_result, tmp_path / method, svg=True,
                                    start_method=method) as job:
             pass
         assert [p.name for p in job.files] == [f"{n}.{x}" for n in FIGURE_NAMES

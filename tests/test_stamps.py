@@ -126,7 +126,8 @@ def test_figure_stamp_is_clear_of_the_rest(result: SweepResult, name: str) -> No
 
 
 def test_figure_files_carry_the_stamp(result: SweepResult, tmp_path: Path) -> None:
-    files = write_figures(result, tmp_path)
+    files = write_figures(result, tmp_path, svg=True)
+    assert {p.suffix for p in files} == {".png", ".svg"}
     stamp = one_line(build_figures(result)["fig3a"][0].stamp)
     for path in files:
         if path.suffix == ".png":

@@ -32,7 +32,7 @@ from railspectrum.kinematics import arm_pose, joint_angle
 from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
 from railspectrum.stability import EDGES
 
-__all__ = ["CheckReport", "CylinderCheck", "DutyCheck", "check_machine"]
+__all__ = ["CheckReport", "CylinderCheck", "DutyCheck", "check_machine", "holds_empty_chain"]
 
 
 @dataclass(frozen=True)
@@ -95,14 +95,10 @@ class CheckReport:
         return not self.problems
 
 
-def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float = 2.0
-                  ) -> CheckReport:
-    """Check a machine over an n³ stroke grid and slew angles 0°…360° by ``slew_step_deg``."""
-    strokes = stroke_grid(machine, per_cylinder)
-    pose = arm_pose(machine, strokes)
-    engine = Engine(machine, pose)
-    # Empty chain: the force each cylinder needs with m = 0 must lie within its range, at
-    # every slew angle (on cant the in-plane gravity depends on it).
+def _not_held(engine: Engine, slew_step_deg: float) -> NDArray[np.bool_]:
+    """Where each cylinder cannot hold the empty chain, ``(3, P)``: the force it needs with
+    m = 0 (eq. 22) lies outside its range (eq. 24) at some slew angle 0°…360° by
+    ``slew_step_deg`` (on cant the in-plane gravity depends on it)."""
     g = engine.gravity
     check_slews = np.radians(np.arange(0.0, 360.0, slew_step_deg))[:, None, None]
     g_u = g[0] * np.cos(check_slews) + g[2] * np.sin(check_slews)
@@ -110,6 +106,34 @@ def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float
     push, pull = engine.statics.push, engine.statics.pull
     held: NDArray[np.bool_] = (f0 <= push) & (f0 >= -pull)
     not_held: NDArray[np.bool_] = np.any(~held, axis=0)
+    return not_held
+
+
+def holds_empty_chain(machine: Machine, per_cylinder: int = 17, slew_step_deg: float = 2.0
+                      ) -> bool:
+    """Whether every cylinder holds the empty chain over the stroke grid: the part of
+    :func:`check_machine` that ``railspectrum run`` needs before it sweeps, without the
+    duties' rated masses (the costly part of the check).
+
+    Returns
+    -------
+    bool
+        ``all(c.holds_empty_chain for c in check_machine(machine, per_cylinder,
+        slew_step_deg).cylinders)``.
+    """
+    engine = Engine(machine, arm_pose(machine, stroke_grid(machine, per_cylinder)))
+    return not bool(_not_held(engine, slew_step_deg).any())
+
+
+def check_machine(machine: Machine, per_cylinder: int = 17, slew_step_deg: float = 2.0
+                  ) -> CheckReport:
+    """Check a machine over an n³ stroke grid and slew angles 0°…360° by ``slew_step_deg``."""
+    strokes = stroke_grid(machine, per_cylinder)
+    pose = arm_pose(machine, strokes)
+    engine = Engine(machine, pose)
+    # Empty chain: the force each cylinder needs with m = 0 must lie within its range, at
+    # every slew angle.
+    not_held = _not_held(engine, slew_step_deg)
     cylinders = []
     problems: list[str] = []
     for k, cyl in enumerate(machine.cylinders):

@@ -44,6 +44,7 @@ def write_run(
     *,
     figures: bool = True,
     field_slew_deg: float | None = None,
+    svg: bool = False,
 ) -> tuple[SweepResult, list[Path]]:
     """Run a sweep and write its files into ``out_dir``; what ``railspectrum run`` does.
 
@@ -54,7 +55,7 @@ def write_run(
     are made by ``railspectrum chart``), ``report.html`` (with the duties compared: the
     sweep is repeated for each other duty, without its positions) and ``explorer.html``; on
     canted track or a gradient the report compares the headline results with a second sweep
-    on level track.
+    on level track. The figures are PNG; with ``svg`` each is also written as SVG.
 
     The new folder is built beside ``out_dir`` and replaces it as a whole, only when every
     file is complete (:class:`railspectrum.io.StagedOutput`): at any moment ``out_dir``
@@ -83,7 +84,7 @@ def write_run(
         stage.path("spectrum.csv").write_text(spectrum_csv_text(result.spectrum),
                                               encoding="utf-8")
         if figures:
-            _write_pictures(result, stage.stage, field_slew_deg)
+            _write_pictures(result, stage.stage, field_slew_deg, svg)
         stage.path("summary.json").write_text(
             json_text({**result.summary, "manifest": {"files": stage.manifest()}}),
             encoding="utf-8")
@@ -91,7 +92,8 @@ def write_run(
     return result, written
 
 
-def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None) -> None:
+def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None,
+                    svg: bool) -> None:
     """Figures, chart table, report and explorer of a sweep, into ``folder``.
 
     ``chart.csv`` holds the chart of every duty of the machine; the report shows them all
@@ -107,7 +109,7 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
 
     machine = result.machine
     own = result.engine.duty
-    with figures_in_background(result, folder, field_slew_deg) as figures:
+    with figures_in_background(result, folder, field_slew_deg, svg=svg) as figures:
         # While the figures render: the charts, the duties' headlines, the level-track
         # comparison, the explorer and the drawing of the machine.
         charts = [lift_chart(machine, duty=duty) for duty in machine.duties]

@@ -13,7 +13,6 @@ from typing import Any
 
 import click
 import numpy as np
-from rich.table import Table
 
 from railspectrum.chart import (
     DEFAULT_RADII_START_MM,
@@ -152,6 +151,8 @@ def chart(machine: str | None, out_dir: Path, heights_mm: Any, radii: RangeSpec 
 
 
 def _print_chart(m: Machine, ch: LiftChart) -> None:
+    from rich.table import Table
+
     tr = m.track
     console.print(f"\n[bold]duty {ch.duty.name!r}[/]: {duty_words(ch.duty)}; cant "
                   f"{tr.cant_mm:g} mm, gradient {tr.gradient_permille:g} ‰")

@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     MACHINE_ARG,
@@ -63,6 +62,8 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
         console.print(f"drew the machine at φ2 = 0°, mid-stroke: {draw_path}")
     rep = check_machine(m, n)
     console.print(f"[bold]{m.name}[/]  ({m.source_label}, sha256 {m.sha256[:12]})")
+    from rich.table import Table
+
     t = Table(show_header=False, box=None, padding=(0, 2))
     t.add_row("mass", f"{rep.mass_kg:.0f} kg without tool, {rep.mass_with_tool_kg:.0f} kg with "
               f"{m.tool.name}")

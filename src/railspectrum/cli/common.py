@@ -15,16 +15,18 @@ import contextlib
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import click
-from rich.console import Console
 
 from railspectrum.cli.params import BYTE_SIZE, NUMBER, OutPath
 from railspectrum.errors import InputError, MachineFileError
 from railspectrum.io.files import format_bytes
 from railspectrum.machine import CYLINDER_NAMES, Machine, load_machine, with_overrides
 from railspectrum.support import SUPPORT_MODELS
+
+if TYPE_CHECKING:
+    from rich.console import Console
 
 __all__ = [
     "DEFAULT_MEMORY_FRACTION",
@@ -44,19 +46,46 @@ __all__ = [
     "out_option",
     "overrides_options",
     "physical_memory_bytes",
+    "rich_console",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
 def _console(stderr: bool = False) -> Console:
+    from rich.console import Console
+
     c = Console(stderr=stderr, highlight=False)
     return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120)
 
 
-#: Standard output and standard error.
-console = _console()
-err_console = _console(stderr=True)
+class _LazyConsole:
+    """A rich console made on first use: importing rich costs a run that prints nothing
+    (``--quiet``) tens of milliseconds. Any attribute is the console's."""
+
+    def __init__(self, stderr: bool) -> None:
+        self._stderr = stderr
+        self._console: Console | None = None
+
+    def real(self) -> Console:
+        """The console itself (made now if not yet)."""
+        if self._console is None:
+            self._console = _console(self._stderr)
+        return self._console
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.real(), name)
+
+
+def rich_console(c: Console) -> Console:
+    """The rich console behind :data:`console` or :data:`err_console` (for rich objects that
+    take one, such as a progress bar), or ``c`` itself if it is one."""
+    return c.real() if isinstance(c, _LazyConsole) else c
+
+
+#: Standard output and standard error (made on first use).
+console = cast("Console", _LazyConsole(stderr=False))
+err_console = cast("Console", _LazyConsole(stderr=True))
 
 #: Command-line options that override a key of the machine file: option → (key, help).
 OVERRIDES: dict[str, tuple[str, str]] = {

@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     DUTY_OPT,
@@ -69,6 +68,8 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
         sys.stdout.write(json_text(res.to_json_dict()))
         return
     console.print(f"[bold]{m.name}[/]  ({m.source_label})")
+    from rich.table import Table
+
     t = Table(show_header=False, box=None, padding=(0, 2))
     d = res.duty
     factors = [f"k_s {d.stability_factor:.4g}"]

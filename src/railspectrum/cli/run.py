@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     DUTY_OPT,
@@ -20,6 +20,7 @@ from railspectrum.cli.common import (
     err_console,
     load,
     overrides_options,
+    rich_console,
 )
 from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, SLEW_RANGE
 from railspectrum.errors import CheckFailed, InputError
@@ -46,27 +47,30 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @overrides_options
 @click.option("--no-figures", is_flag=True,
               help="Skip figures/, chart, report.html and explorer.html.")
+@click.option("--svg", is_flag=True,
+              help="Also write each figure as SVG (figures/NAME.svg) besides its PNG.")
 @click.option("--field-slew", type=ANGLE_DEG, default=None,
               help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
                    "wheel load occurs).")
 @click.option("--quiet", is_flag=True, help="Print nothing but errors.")
 @MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
-        duty: str | None, payload: float | None, no_figures: bool, field_slew: float | None,
-        quiet: bool, max_memory: int | None, **options: Any) -> None:
+        duty: str | None, payload: float | None, no_figures: bool, svg: bool,
+        field_slew: float | None, quiet: bool, max_memory: int | None, **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
     Writes spectrum.csv, positions.parquet and summary.json into --out, and unless
-    --no-figures also figures/, chart.csv, report.html and explorer.html. The folder is
-    replaced as a whole when every file is complete; a folder that is not one of
-    railspectrum run is refused.
+    --no-figures also figures/ (PNG; --svg adds SVG), chart.csv, report.html and
+    explorer.html. The folder is replaced as a whole when every file is complete; a folder
+    that is not one of railspectrum run is refused.
     """
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-    from railspectrum.check import check_machine
+    from railspectrum.check import check_machine, holds_empty_chain
     from railspectrum.run import write_run
     from railspectrum.sweep import SweepSettings, slews_of_range, sweep_memory_bytes
 
+    if svg and no_figures:
+        raise InputError("--svg: the figures are not written with --no-figures; give one "
+                         "of the two")
     m = load(machine, options)
     # The duty asked for first, so that the pictures (chart, drawing) rate for it too.
     m = m.with_default_duty(check_duty(duty, m))
@@ -82,9 +86,10 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     n = _strokes_per_cylinder(positions)
     # A machine whose cylinders cannot hold the empty chain fails `check`: refused with
     # check's own reasons (exit 1). An empty working field stays the sweep's error (exit 2).
-    report = check_machine(m)
-    if not all(c.holds_empty_chain for c in report.cylinders):
-        raise CheckFailed(m.source_label, report.problems)
+    # (The empty chain alone first: the whole check, with every duty's rated masses, costs
+    # more than the sweep and is needed only for the reasons.)
+    if not holds_empty_chain(m):
+        raise CheckFailed(m.source_label, check_machine(m).problems)
     settings = SweepSettings(tuple(float(s) for s in slews), n,
                              support, payload, duty)  # type: ignore[arg-type]
     level = bool(m.track.cant_mm or m.track.gradient_permille)
@@ -99,20 +104,29 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     _say_rounding(positions, n, quiet or not given)
     configurations = len(slews) * n ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
-    # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
-    # processes while the bar is open, and a fork must not copy a thread holding the
-    # console's lock. The bar is redrawn from the sweep's progress callback instead.
-    with Progress(TextColumn("sweeping"), BarColumn(), TextColumn("{task.percentage:>3.0f} %"),
-                  TimeRemainingColumn(), console=console, transient=True, auto_refresh=False,
-                  disable=not show) as bar:
-        task = bar.add_task("sweep", total=1)
+    def write(progress: Callable[[int, int], None] | None) -> tuple[Any, list[Path]]:
+        return write_run(m, settings, out_dir, progress=progress, figures=not no_figures,
+                         field_slew_deg=field_slew, svg=svg)
 
-        def progress(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=max(total, 1))
-            bar.refresh()
+    if not show:
+        result, written = write(None)
+    else:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-        result, written = write_run(m, settings, out_dir, progress=progress,
-                                    figures=not no_figures, field_slew_deg=field_slew)
+        # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
+        # processes while the bar is open, and a fork must not copy a thread holding the
+        # console's lock. The bar is redrawn from the sweep's progress callback instead.
+        with Progress(TextColumn("sweeping"), BarColumn(),
+                      TextColumn("{task.percentage:>3.0f} %"), TimeRemainingColumn(),
+                      console=rich_console(console), transient=True,
+                      auto_refresh=False) as bar:
+            task = bar.add_task("sweep", total=1)
+
+            def progress(done: int, total: int) -> None:
+                bar.update(task, completed=done, total=max(total, 1))
+                bar.refresh()
+
+            result, written = write(progress)
     if not quiet:
         evaluated = tuple(float(x) for x in result.spectrum["slew_deg"].to_pylist())
         _print_summary(result.summary, evaluated, out_dir, written)
@@ -188,6 +202,8 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
                   f"support model {s['support_model']}")
     d = s["duty"]
     console.print(f"  duty {d['name']!r}: {_duty_text(d)}")
+    from rich.table import Table
+
     t = Table(show_header=False, box=None, padding=(0, 2))
     w = r["largest_wheel_load_kN"]
     if w["value"] is None and s["positions_in_working_field"] and "payload" in r:

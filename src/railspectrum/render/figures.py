@@ -1,8 +1,8 @@
 """The paper's figures, drawn from a sweep: spectra against φ2 and fields over (X6, Y6).
 
-:func:`write_figures` writes ``figures/NAME.png`` and ``figures/NAME.svg`` for each figure
-of Section 3 of the paper (Figs. 3–7), from the same arrays as ``spectrum.csv`` and
-``positions.parquet``:
+:func:`write_figures` writes ``figures/NAME.png`` (and with ``svg`` ``figures/NAME.svg``,
+``railspectrum run --svg``) for each figure of Section 3 of the paper (Figs. 3–7), from
+the same arrays as ``spectrum.csv`` and ``positions.parquet``:
 
 =========  ==========================================================================
 fig3a      allowable load weight G_t = g·m_t and reduced force |F_o|, min and max, vs φ2
@@ -42,6 +42,7 @@ import math
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -68,8 +69,10 @@ from railspectrum.sweep import SweepResult
 __all__ = [
     "FIGURE_NAMES",
     "MAX_WORKERS",
+    "WORKER_NICENESS",
     "FigureJob",
     "FigureSpec",
+    "Format",
     "StartMethod",
     "build_figures",
     "figure_specs",
@@ -460,7 +463,9 @@ def _field_figure(spec: FigureSpec, cols: dict[str, NDArray[Any]], row: int, gri
     if outline:
         # Cells are square, the working field is not: cover what lies outside its envelope.
         # (A mask, not a clip path: a clipped mesh costs a clip per cell in SVG.)
-        ax.add_patch(_outside(outline, x_lo, x_hi, y_lo, y_hi))
+        # add_artist, not add_patch: the limits are set below, and add_patch would walk
+        # every Bézier segment of the envelope for the data limits (a third of the build).
+        ax.add_artist(_outside(outline, x_lo, x_hi, y_lo, y_hi))
     bar = fig.colorbar(mesh, ax=ax, shrink=0.85, pad=0.02)
     bar.set_label(f"{symbol} ({unit}), cell maximum")
     if "permitted" in cols:
@@ -512,6 +517,65 @@ def _field_columns(result: SweepResult, slews: list[float]) -> dict[float, dict[
     return {s: {"cols": cols, "row": i} for i, s in enumerate(unique)}
 
 
+@dataclass(frozen=True)
+class _Plan:
+    """What every figure of a sweep needs, computed once: the specs, the field columns at
+    their slew angles, the cells, the envelope and the shared colour and wheel-load
+    limits. Each figure is then built from it alone (:func:`_build`), in this process or
+    in a forked worker."""
+
+    result: SweepResult
+    specs: tuple[FigureSpec, ...]
+    at: dict[float, dict[str, Any]]
+    grid: CellGrid
+    outline: list[FloatArray]
+    clims: dict[str, tuple[float, float]]
+    wheel_ylim: tuple[float, float] | None
+
+    def spec(self, name: str) -> FigureSpec:
+        return next(s for s in self.specs if s.name == name)
+
+
+def _plan(result: SweepResult, field_slew_deg: float | None) -> _Plan:
+    specs = figure_specs(result, field_slew_deg)
+    field_specs = [s for s in specs if s.kind == "field"]
+    at = _field_columns(result, [float(s.slew_deg) for s in field_specs
+                                 if s.slew_deg is not None])
+    pose = result.engine.pose
+    grid = cell_grid(pose.u["O6"], pose.v["O6"])
+    outline = working_field_outline(result.machine)
+    # Shared colour limits for the pairs the paper compares (4a/4b, 5a/5b).
+    clims: dict[str, tuple[float, float]] = {}
+    for column in ("Fo_kN", "Mo_kNm"):
+        vals = [np.asarray(at[float(s.slew_deg)]["cols"][column]  # type: ignore[arg-type]
+                           [at[float(s.slew_deg)]["row"]])  # type: ignore[arg-type]
+                for s in field_specs if s.columns[0] == column]
+        if vals and np.concatenate(vals).size and np.isfinite(np.concatenate(vals)).any():
+            joined = np.concatenate(vals)
+            clims[column] = (float(np.nanmin(joined)), float(np.nanmax(joined)))
+    wheel_cols = [c for s in specs if s.name.startswith("fig6") for c in s.columns]
+    wvals = np.concatenate([_col(result, c) for c in wheel_cols])
+    wvals = wvals[np.isfinite(wvals)]
+    wheel_ylim = None
+    if wvals.size:
+        lo, hi = min(0.0, float(wvals.min())), float(wvals.max())
+        pad = 0.05 * max(hi - lo, 1.0)
+        wheel_ylim = (lo - (pad if lo < 0 else 0.0), hi + pad)
+    return _Plan(result, tuple(specs), at, grid, outline, clims, wheel_ylim)
+
+
+def _build(plan: _Plan, spec: FigureSpec) -> Figure:
+    """One figure of ``plan``, stamped (under :func:`_style`)."""
+    if spec.kind == "spectrum":
+        fig = _spectrum_figure(plan.result, spec, plan.wheel_ylim)
+    else:
+        entry = plan.at[float(spec.slew_deg)]  # type: ignore[arg-type]
+        fig = _field_figure(spec, entry["cols"], entry["row"], plan.grid, plan.outline,
+                            plan.clims.get(spec.columns[0]))
+    add_stamp(fig, spec.stamp, fontsize=STAMP_FONTSIZE)
+    return fig
+
+
 def build_figures(result: SweepResult, field_slew_deg: float | None = None
                   ) -> dict[str, tuple[FigureSpec, Figure]]:
     """Every figure of :data:`FIGURE_NAMES`, built but not saved.
@@ -530,42 +594,9 @@ def build_figures(result: SweepResult, field_slew_deg: float | None = None
         Name → (its :class:`FigureSpec`, the matplotlib figure). Lines carry a ``gid``
         naming the spectrum column they plot; a field's mesh has ``gid`` ``"field"``.
     """
-    specs = figure_specs(result, field_slew_deg)
-    out: dict[str, tuple[FigureSpec, Figure]] = {}
+    plan = _plan(result, field_slew_deg)
     with _style():
-        field_specs = [s for s in specs if s.kind == "field"]
-        at = _field_columns(result, [float(s.slew_deg) for s in field_specs
-                                     if s.slew_deg is not None])
-        pose = result.engine.pose
-        grid = cell_grid(pose.u["O6"], pose.v["O6"])
-        outline = working_field_outline(result.machine)
-        # Shared colour limits for the pairs the paper compares (4a/4b, 5a/5b).
-        clims: dict[str, tuple[float, float]] = {}
-        for column in ("Fo_kN", "Mo_kNm"):
-            vals = [np.asarray(at[float(s.slew_deg)]["cols"][column]  # type: ignore[arg-type]
-                               [at[float(s.slew_deg)]["row"]])  # type: ignore[arg-type]
-                    for s in field_specs if s.columns[0] == column]
-            if vals and np.concatenate(vals).size and np.isfinite(np.concatenate(vals)).any():
-                joined = np.concatenate(vals)
-                clims[column] = (float(np.nanmin(joined)), float(np.nanmax(joined)))
-        wheel_cols = [c for s in specs if s.name.startswith("fig6") for c in s.columns]
-        wvals = np.concatenate([_col(result, c) for c in wheel_cols])
-        wvals = wvals[np.isfinite(wvals)]
-        wheel_ylim = None
-        if wvals.size:
-            lo, hi = min(0.0, float(wvals.min())), float(wvals.max())
-            pad = 0.05 * max(hi - lo, 1.0)
-            wheel_ylim = (lo - (pad if lo < 0 else 0.0), hi + pad)
-        for spec in specs:
-            if spec.kind == "spectrum":
-                fig = _spectrum_figure(result, spec, wheel_ylim)
-            else:
-                entry = at[float(spec.slew_deg)]  # type: ignore[arg-type]
-                fig = _field_figure(spec, entry["cols"], entry["row"], grid, outline,
-                                    clims.get(spec.columns[0]))
-            add_stamp(fig, spec.stamp, fontsize=STAMP_FONTSIZE)
-            out[spec.name] = (spec, fig)
-    return out
+        return {spec.name: (spec, _build(plan, spec)) for spec in plan.specs}
 
 
 def _save(fig: Figure, spec: FigureSpec, path: Path, fmt: str) -> None:
@@ -584,9 +615,9 @@ def _save(fig: Figure, spec: FigureSpec, path: Path, fmt: str) -> None:
                                   SVG_KEY: one_line(spec.stamp)})
 
 
-def write_figures(result: SweepResult, out_dir: Path, field_slew_deg: float | None = None
-                  ) -> list[Path]:
-    """Write every figure as ``out_dir/figures/NAME.png`` and ``NAME.svg``.
+def write_figures(result: SweepResult, out_dir: Path, field_slew_deg: float | None = None,
+                  *, svg: bool = False) -> list[Path]:
+    """Write every figure as ``out_dir/figures/NAME.png`` (and ``NAME.svg`` with ``svg``).
 
     Parameters
     ----------
@@ -597,23 +628,33 @@ def write_figures(result: SweepResult, out_dir: Path, field_slew_deg: float | No
     field_slew_deg
         Slew angle of Figs. 7a and 7b, degrees (default: where the largest wheel load
         occurs, ``summary["results"]["largest_wheel_load_kN"]["slew_deg"]``).
+    svg
+        Also write each figure as SVG (``railspectrum run --svg``), from the same layout.
 
     Returns
     -------
     list of pathlib.Path
-        The files written, PNG then SVG for each figure in :data:`FIGURE_NAMES` order.
+        The files written, for each figure in :data:`FIGURE_NAMES` order its PNG (then its
+        SVG).
     """
-    with figures_in_background(result, out_dir, field_slew_deg) as job:
+    with figures_in_background(result, out_dir, field_slew_deg, svg=svg) as job:
         pass
     return job.files
 
 
-def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any]
-                  ) -> list[Path]:
-    """Lay out one figure once, then save it as ``folder/NAME.png`` and ``NAME.svg``.
+#: The formats of the figures: PNG always, SVG on request.
+Format = Literal["png", "svg"]
+
+
+def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any],
+                  formats: tuple[Format, ...] = ("png",)) -> list[Path]:
+    """Lay out one figure once and save it as ``folder/NAME.png`` (and ``NAME.svg``).
 
     The function the figure workers run (:func:`figures_in_background`); everything it
-    needs comes in its arguments.
+    needs comes in its arguments. The layout (constrained, :mod:`railspectrum.render.stamp`)
+    is computed in the first file's one drawing pass, at :data:`DPI`, and then fixed: a
+    second format is drawn from the same positions, and the PNG's bytes do not depend on
+    whether an SVG follows.
 
     Parameters
     ----------
@@ -627,23 +668,40 @@ def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any
         The matplotlib settings of the caller (``matplotlib.rcParams`` without
         ``backend``); :func:`rc_params` is applied over them. A worker that did not fork
         from the caller draws as the caller would.
+    formats
+        The files to write, in this order (default PNG only).
 
     Returns
     -------
     list of pathlib.Path
-        The PNG and the SVG written.
+        The files written, in the order of ``formats``.
     """
     with matplotlib.rc_context(cast(Any, rc)):
         with _style():
             fig.set_dpi(DPI)
-            fig.draw_without_rendering()
-        fig.set_layout_engine("none")
         paths = []
-        for fmt in ("png", "svg"):
+        for fmt in formats:
             path = folder / f"{spec.name}.{fmt}"
             _save(fig, spec, path, fmt)
+            fig.set_layout_engine("none")  # laid out by the first save: keep it
             paths.append(path)
     return paths
+
+
+def _render_planned(token: int, name: str, folder: Path, rc: dict[str, Any],
+                    formats: tuple[Format, ...]) -> list[Path]:
+    """Build figure ``name`` of the plan a forked worker inherited, and render it."""
+    plan = _PLANS[token]
+    spec = plan.spec(name)
+    with matplotlib.rc_context(cast(Any, rc)), _style():
+        fig = _build(plan, spec)
+    return render_figure(spec, fig, folder, rc, formats)
+
+
+#: Plans of the figures being rendered by forked workers (:func:`figures_in_background`),
+#: by token: a forked worker inherits them and builds its figures itself, so that neither
+#: the building nor the pickling of figures costs the calling process.
+_PLANS: dict[int, _Plan] = {}
 
 
 class FigureJob:
@@ -659,6 +717,14 @@ StartMethod = Literal["fork", "spawn", "forkserver", "serial"]
 
 #: At most this many figure workers (fewer on fewer cores).
 MAX_WORKERS = 2
+
+#: How much nicer (``os.nice``) a figure worker is than the process that started it: the
+#: calling process's own work (charts, report, explorer) comes first; the workers take
+#: what it leaves of the cores, and both cores once it waits for them.
+WORKER_NICENESS = 5
+
+#: ``PR_SET_PDEATHSIG`` of Linux ``prctl(2)``.
+_PR_SET_PDEATHSIG = 1
 
 
 def figure_workers() -> int:
@@ -693,16 +759,48 @@ def _caller_rc() -> dict[str, Any]:
     return rc
 
 
-def _quiet_worker() -> None:
-    """Initialiser of a figure worker: SIGINT is the parent's to handle.
+def _die_with_parent(parent_pid: int) -> None:
+    """Have the kernel kill this process (SIGKILL) when its parent dies (Linux only).
+
+    ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: a worker whose parent was killed outright
+    (SIGKILL, the OOM killer) ends at once and silently, instead of drawing on and then
+    printing a ``BrokenPipeError`` traceback on a pipe nobody reads. If the parent died
+    before this ran, the worker leaves at once. Elsewhere nothing is done.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        failed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) != 0
+    except (OSError, AttributeError):
+        return
+    if not failed and os.getppid() != parent_pid:
+        os._exit(0)
+
+
+def _quiet_worker(parent_pid: int | None = None) -> None:
+    """Initialiser of a figure worker: SIGINT is the parent's to handle, the parent's work
+    comes first, and the worker dies with its parent.
 
     On Ctrl-C the terminal signals the whole process group; the parent stops the pool and
     lets the workers finish their figure and leave, so a worker ignores the signal (rather
-    than dying with a traceback on a pipe the parent still reads).
+    than dying with a traceback on a pipe the parent still reads). The worker lowers its
+    priority by :data:`WORKER_NICENESS`. With ``parent_pid`` (a pool started from the
+    parent's main thread: the death signal follows the thread that started the worker) it
+    is killed when the parent dies (:func:`_die_with_parent`).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if parent_pid is not None:
+        _die_with_parent(parent_pid)
+    if hasattr(os, "nice"):
+        try:
+            os.nice(WORKER_NICENESS)
+        except OSError:
+            pass
 
 
 @contextmanager
@@ -726,23 +824,27 @@ def _sigint_held() -> Iterator[None]:
 
 @contextmanager
 def figures_in_background(result: SweepResult, out_dir: Path,
-                          field_slew_deg: float | None = None, *,
+                          field_slew_deg: float | None = None, *, svg: bool = False,
                           start_method: StartMethod | None = None) -> Iterator[FigureJob]:
     """Build the figures, render them in the background, and wait for them on exit.
 
-    The figures are built here (fast); rendering them (the slow part, each figure
+    What every figure needs is computed here (:func:`_plan`: the field columns, the cells,
+    the shared limits); building and rendering each figure (the slow part, each figure
     independent) happens in :func:`figure_workers` worker processes
-    (:class:`concurrent.futures.ProcessPoolExecutor` running :func:`render_figure`) while
-    the caller's block runs, or after the block in this process where forking is not safe
-    (:func:`figure_start_method`). The bytes are the same as rendering them in turn, whichever
-    way the workers start. On leaving the block the figures are waited for; if the block
-    (or the wait) raises, figures not yet started are cancelled, the ones being drawn are
-    finished, and the workers leave quietly before the exception goes on (a worker
-    ignores SIGINT: the parent handles it).
+    (:class:`concurrent.futures.ProcessPoolExecutor`) while the caller's block runs, or
+    after the block in this process where forking is not safe
+    (:func:`figure_start_method`). A forked worker builds its figures from the plan it
+    inherited; a spawned one is sent the built figure (:func:`render_figure`). The workers
+    run at a lower priority than the caller (:data:`WORKER_NICENESS`) and die with it. The
+    bytes are the same as rendering them in turn, whichever way the workers start. On
+    leaving the block the figures are waited for; if the block (or the wait) raises,
+    figures not yet started are cancelled, the ones being drawn are finished, and the
+    workers leave quietly before the exception goes on (a worker ignores SIGINT: the
+    parent handles it).
 
     Parameters
     ----------
-    result, out_dir, field_slew_deg
+    result, out_dir, field_slew_deg, svg
         As :func:`write_figures`.
     start_method
         How to start the workers (:data:`StartMethod`); default
@@ -753,27 +855,40 @@ def figures_in_background(result: SweepResult, out_dir: Path,
     Yields
     ------
     FigureJob
-        ``job.files`` holds the files after the block, PNG then SVG for each figure in
-        :data:`FIGURE_NAMES` order.
+        ``job.files`` holds the files after the block, for each figure in
+        :data:`FIGURE_NAMES` order its PNG (then its SVG).
     """
     folder = Path(out_dir) / "figures"
-    figures = build_figures(result, field_slew_deg)
+    formats: tuple[Format, ...] = ("png", "svg") if svg else ("png",)
+    plan = _plan(result, field_slew_deg)
     rc = _caller_rc()
     job = FigureJob()
     method = figure_start_method() if start_method is None else start_method
     if method == "serial":
         yield job
-        job.files = [path for spec, fig in figures.values()
-                     for path in render_figure(spec, fig, folder, rc)]
+        with _style():
+            built = [(spec, _build(plan, spec)) for spec in plan.specs]
+        job.files = [path for spec, fig in built
+                     for path in render_figure(spec, fig, folder, rc, formats)]
         return
+    main = threading.current_thread() is threading.main_thread()
     pool = ProcessPoolExecutor(max_workers=figure_workers(),
                                mp_context=multiprocessing.get_context(method),
-                               initializer=_quiet_worker)
+                               initializer=_quiet_worker,
+                               initargs=(os.getpid() if main else None,))
+    token = id(plan)
     try:
         with _sigint_held():
-            pending = [pool.submit(render_figure, spec, fig, folder, rc)
-                       for spec, fig in figures.values()]
+            if method == "fork":
+                _PLANS[token] = plan
+                pending = [pool.submit(_render_planned, token, spec.name, folder, rc,
+                                       formats) for spec in plan.specs]
+            else:
+                with _style():
+                    pending = [pool.submit(render_figure, spec, _build(plan, spec), folder,
+                                           rc, formats) for spec in plan.specs]
         yield job
         job.files = [path for done in pending for path in done.result()]
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        _PLANS.pop(token, None)
