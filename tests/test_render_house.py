@@ -218,3 +218,52 @@ def test_ctrl_c_during_the_figures_is_quiet(method: str, tmp_path: Path) -> None
     while _living_in_group(proc.pid):
         assert time.monotonic() < deadline, f"left running: {_living_in_group(proc.pid)}"
         time.sleep(0.05)
+
+
+def _children(pid: int) -> list[int]:
+    """Living processes whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for stat_file in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            text = stat_file.read_text()
+        except OSError:
+            continue
+        fields = text[text.rindex(")") + 2:].split()
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.append(int(stat_file.parent.name))
+    return found
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_workers_die_quietly_with_a_killed_parent(tmp_path: Path) -> None:
+    """SIGKILL to the command (no handler can run) while the figures render: its figure
+    workers die with it at once (``PR_SET_PDEATHSIG``), and none prints anything, such as
+    a ``BrokenPipeError`` on the pipe to the dead parent (issue 9)."""
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(Path(railspectrum.__file__).parents[1])}
+    proc = subprocess.Popen([sys.executable, "-m", "railspectrum", "run", "--quiet", "--out",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=env, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(tmp_path.glob(".out.railspectrum-new-*/tree/figures/*.png")):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "the figures did not start"
+            time.sleep(0.01)
+        workers = _children(proc.pid)
+        assert len(workers) == figure_workers()
+        os.kill(proc.pid, signal.SIGKILL)
+        # The workers hold the pipes too: end of file once every one of them has gone.
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if _living_in_group(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert stderr == b""
+    assert stdout == b""
+    deadline = time.monotonic() + 10
+    while _living_in_group(proc.pid):
+        assert time.monotonic() < deadline, f"left running: {_living_in_group(proc.pid)}"
+        time.sleep(0.05)
