@@ -15,7 +15,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 from railspectrum.io import (
     RUN_FOLDER,
@@ -98,7 +100,8 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
 
     ``chart.csv`` holds the chart of every duty of the machine; the report shows them all
     and compares the duties: the sweep is repeated, without its positions, for each duty
-    other than its own. Both happen while the figures render.
+    other than its own, while the figure workers render the figures, compute the charts
+    and draw the machine.
     """
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
@@ -109,11 +112,15 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
 
     machine = result.machine
     own = result.engine.duty
-    with figures_in_background(result, folder, field_slew_deg, svg=svg) as figures:
-        # While the figures render: the charts, the duties' headlines, the level-track
-        # comparison, the explorer and the drawing of the machine.
-        charts = [lift_chart(machine, duty=duty) for duty in machine.duties]
-        (folder / "chart.csv").write_text(chart_csv_text(charts), encoding="utf-8")
+    # The charts and the drawing are made by the figure workers, beside the figures (the
+    # charts first: they take longest); this process meanwhile sweeps the other duties and
+    # level track and writes the explorer.
+    tasks: dict[str, Callable[[], Any]] = {
+        f"chart {k}": partial(lift_chart, machine, duty=duty)
+        for k, duty in enumerate(machine.duties)}
+    tasks["drawing"] = partial(drawing_html, result)
+    with figures_in_background(result, folder, field_slew_deg, svg=svg,
+                               tasks=tasks) as figures:
         headlines = [DutyHeadline(duty, result.summary if duty.name == own.name else run_sweep(
             machine, replace(result.settings, duty=duty.name), keep_positions=False).summary)
             for duty in machine.duties]
@@ -123,7 +130,8 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
                                             "track.gradient_permille": 0.0})
             level = run_sweep(flat, result.settings, keep_positions=False).summary
         write_explorer(result, folder)
-        drawing = drawing_html(result)
+    charts = [figures.results[f"chart {k}"] for k in range(len(machine.duties))]
+    (folder / "chart.csv").write_text(chart_csv_text(charts), encoding="utf-8")
     fragment = charts_html([(chart.duty, chart_html(chart)) for chart in charts])
     write_report(result, folder, figures.files, chart_fragment=fragment,
-                 level_summary=level, drawing=drawing, duties=headlines)
+                 level_summary=level, drawing=figures.results["drawing"], duties=headlines)

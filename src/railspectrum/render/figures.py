@@ -44,7 +44,7 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -652,8 +652,8 @@ def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any
 
     The function the figure workers run (:func:`figures_in_background`); everything it
     needs comes in its arguments. The layout (constrained, :mod:`railspectrum.render.stamp`)
-    is computed in the first file's one drawing pass, at :data:`DPI`, and then fixed: a
-    second format is drawn from the same positions, and the PNG's bytes do not depend on
+    is computed once, at :data:`DPI`, without drawing the figure, and then fixed: each file
+    is one drawing pass from the same positions, and the PNG's bytes do not depend on
     whether an SVG follows.
 
     Parameters
@@ -679,11 +679,16 @@ def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any
     with matplotlib.rc_context(cast(Any, rc)):
         with _style():
             fig.set_dpi(DPI)
+            # The layout alone, at the PNG's resolution, then fixed: savefig with a layout
+            # engine would draw the whole figure once more, without output, to lay it out.
+            engine = fig.get_layout_engine()
+            if engine is not None:
+                engine.execute(fig)
+            fig.set_layout_engine("none")
         paths = []
         for fmt in formats:
             path = folder / f"{spec.name}.{fmt}"
             _save(fig, spec, path, fmt)
-            fig.set_layout_engine("none")  # laid out by the first save: keep it
             paths.append(path)
     return paths
 
@@ -705,10 +710,22 @@ _PLANS: dict[int, _Plan] = {}
 
 
 class FigureJob:
-    """Figures being rendered by :func:`figures_in_background`; ``files`` once it is done."""
+    """Figures being rendered by :func:`figures_in_background`; ``files`` once it is done,
+    and ``results`` the value of each of its ``tasks`` by name."""
 
     def __init__(self) -> None:
         self.files: list[Path] = []
+        self.results: dict[str, Any] = {}
+
+
+def _run_task(token: int, name: str) -> Any:
+    """Run task ``name`` of the plan a forked worker inherited."""
+    return _TASKS[token][name]()
+
+
+#: Tasks run by forked workers beside the figures (:func:`figures_in_background`), by the
+#: token of their plan: inherited, like the plans, not pickled.
+_TASKS: dict[int, Mapping[str, Callable[[], Any]]] = {}
 
 
 #: How :func:`figures_in_background` renders: in worker processes started this way, or
@@ -825,6 +842,7 @@ def _sigint_held() -> Iterator[None]:
 @contextmanager
 def figures_in_background(result: SweepResult, out_dir: Path,
                           field_slew_deg: float | None = None, *, svg: bool = False,
+                          tasks: Mapping[str, Callable[[], Any]] | None = None,
                           start_method: StartMethod | None = None) -> Iterator[FigureJob]:
     """Build the figures, render them in the background, and wait for them on exit.
 
@@ -846,6 +864,12 @@ def figures_in_background(result: SweepResult, out_dir: Path,
     ----------
     result, out_dir, field_slew_deg, svg
         As :func:`write_figures`.
+    tasks
+        Other work for the workers, name → a function of no arguments (started before the
+        figures, in this order: the longest first); its value goes to ``job.results``.
+        A forked worker inherits the function; a spawned one is sent it (it must pickle);
+        serially it runs after the block, before the figures. The functions must not
+        depend on which process runs them.
     start_method
         How to start the workers (:data:`StartMethod`); default
         :func:`figure_start_method`: forked if no other thread runs, else serial.
@@ -864,8 +888,10 @@ def figures_in_background(result: SweepResult, out_dir: Path,
     rc = _caller_rc()
     job = FigureJob()
     method = figure_start_method() if start_method is None else start_method
+    todo = dict(tasks or {})
     if method == "serial":
         yield job
+        job.results = {name: fun() for name, fun in todo.items()}
         with _style():
             built = [(spec, _build(plan, spec)) for spec in plan.specs]
         job.files = [path for spec, fig in built
@@ -881,14 +907,19 @@ def figures_in_background(result: SweepResult, out_dir: Path,
         with _sigint_held():
             if method == "fork":
                 _PLANS[token] = plan
+                _TASKS[token] = todo
+                started = {name: pool.submit(_run_task, token, name) for name in todo}
                 pending = [pool.submit(_render_planned, token, spec.name, folder, rc,
                                        formats) for spec in plan.specs]
             else:
+                started = {name: pool.submit(fun) for name, fun in todo.items()}
                 with _style():
                     pending = [pool.submit(render_figure, spec, _build(plan, spec), folder,
                                            rc, formats) for spec in plan.specs]
         yield job
+        job.results = {name: done.result() for name, done in started.items()}
         job.files = [path for done in pending for path in done.result()]
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         _PLANS.pop(token, None)
+        _TASKS.pop(token, None)
