@@ -8,17 +8,19 @@ Times ``railspectrum run`` as a fresh process, best and median of ``--repeat`` r
 * ``run --no-figures`` (target ≤ 0.5 s);
 * the fine sweep ``run --no-figures --slew 0:90:1 --positions 68921`` (target ≤ 3 s);
 
-and prints each figure against its target. With ``--baseline REV`` the same runs are timed
-for the package as it was at git revision ``REV`` (checked out into a temporary work tree
-and put first on ``PYTHONPATH``), alternating with the current tree, so that both are
-measured under the same load. Wall time: run it on a quiet machine, and read the load
-average it prints.
+and prints each figure against its target, with the median CPU time of the process and
+its figure workers (user + system: a loaded machine inflates it less than the wall time).
+With ``--baseline REV`` the same runs are timed for the package as it was at git revision
+``REV`` (checked out into a temporary work tree and put first on ``PYTHONPATH``),
+alternating with the current tree, so that both are measured under the same load. Wall
+time: run it on a quiet machine, and read the load average it prints.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -36,13 +38,19 @@ RUNS = {
 }
 
 
-def _time_once(src: Path, args: list[str]) -> float:
+def _time_once(src: Path, args: list[str]) -> tuple[float, float]:
+    """(wall, CPU) seconds of one run as a fresh process; CPU is the process's and its
+    workers' (user + system), which a loaded machine inflates less than the wall time."""
     env = dict(os.environ, PYTHONPATH=str(src))
     with tempfile.TemporaryDirectory() as out:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "railspectrum", "run", "--quiet", "--out",
                         str(Path(out) / "o"), *args], env=env, check=True)
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        return wall, cpu
 
 
 def _baseline_tree(rev: str, into: Path) -> Path:
@@ -65,15 +73,18 @@ def main() -> None:
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
               f"{args.repeat} runs each, alternating")
         for name, (extra, target) in RUNS.items():
-            times: dict[str, list[float]] = {k: [] for k in trees}
+            times: dict[str, list[tuple[float, float]]] = {k: [] for k in trees}
             for _ in range(args.repeat):
                 for label, src in trees.items():
                     times[label].append(_time_once(src, extra))
             for label, ts in times.items():
-                best, median = min(ts), statistics.median(ts)
+                walls = [w for w, _ in ts]
+                best, median = min(walls), statistics.median(walls)
+                cpu = statistics.median(c for _, c in ts)
                 verdict = "meets" if best <= target else "misses"
                 print(f"{name:<28} {label:<14} best {best:6.2f} s  median {median:6.2f} s  "
-                      f"(target ≤ {target:g} s: {verdict})")
+                      f"CPU {cpu:6.2f} s  (target ≤ {target:g} s wall: {verdict})",
+                      flush=True)
         print(f"load average {os.getloadavg()[0]:.2f} at the end")
     finally:
         if args.baseline:
