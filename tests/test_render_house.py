@@ -10,6 +10,7 @@ import subprocess
 import sys
 import threading
 import time
+from functools import partial
 from html.parser import HTMLParser
 from importlib.resources import files
 from pathlib import Path
@@ -137,8 +138,12 @@ def test_every_start_method_gives_the_same_bytes(small_result: SweepResult,
     written: dict[str, dict[str, bytes]] = {}
     for method in methods:
         with figures_in_background(small_result, tmp_path / method, svg=True,
+                                   tasks={"sum": partial(sum, (1, 2)), "pid": os.getpid},
                                    start_method=method) as job:
             pass
+        assert job.results["sum"] == 3
+        # Serially in this process; else in a worker.
+        assert (job.results["pid"] == os.getpid()) is (method == "serial")
         assert [p.name for p in job.files] == [f"{n}.{x}" for n in FIGURE_NAMES
                                                for x in ("png", "svg")]
         written[method] = {p.name: p.read_bytes() for p in job.files}

@@ -69,7 +69,6 @@ from railspectrum.sweep import SweepResult
 __all__ = [
     "FIGURE_NAMES",
     "MAX_WORKERS",
-    "WORKER_NICENESS",
     "FigureJob",
     "FigureSpec",
     "Format",
@@ -735,11 +734,6 @@ StartMethod = Literal["fork", "spawn", "forkserver", "serial"]
 #: At most this many figure workers (fewer on fewer cores).
 MAX_WORKERS = 2
 
-#: How much nicer (``os.nice``) a figure worker is than the process that started it: the
-#: calling process's own work (charts, report, explorer) comes first; the workers take
-#: what it leaves of the cores, and both cores once it waits for them.
-WORKER_NICENESS = 5
-
 #: ``PR_SET_PDEATHSIG`` of Linux ``prctl(2)``.
 _PR_SET_PDEATHSIG = 1
 
@@ -798,26 +792,20 @@ def _die_with_parent(parent_pid: int) -> None:
 
 
 def _quiet_worker(parent_pid: int | None = None) -> None:
-    """Initialiser of a figure worker: SIGINT is the parent's to handle, the parent's work
-    comes first, and the worker dies with its parent.
+    """Initialiser of a figure worker: SIGINT is the parent's to handle, and the worker
+    dies with its parent.
 
     On Ctrl-C the terminal signals the whole process group; the parent stops the pool and
     lets the workers finish their figure and leave, so a worker ignores the signal (rather
-    than dying with a traceback on a pipe the parent still reads). The worker lowers its
-    priority by :data:`WORKER_NICENESS`. With ``parent_pid`` (a pool started from the
-    parent's main thread: the death signal follows the thread that started the worker) it
-    is killed when the parent dies (:func:`_die_with_parent`).
+    than dying with a traceback on a pipe the parent still reads). With ``parent_pid`` (a
+    pool started from the parent's main thread: the death signal follows the thread that
+    started the worker) it is killed when the parent dies (:func:`_die_with_parent`).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     if parent_pid is not None:
         _die_with_parent(parent_pid)
-    if hasattr(os, "nice"):
-        try:
-            os.nice(WORKER_NICENESS)
-        except OSError:
-            pass
 
 
 @contextmanager
@@ -853,12 +841,11 @@ def figures_in_background(result: SweepResult, out_dir: Path,
     after the block in this process where forking is not safe
     (:func:`figure_start_method`). A forked worker builds its figures from the plan it
     inherited; a spawned one is sent the built figure (:func:`render_figure`). The workers
-    run at a lower priority than the caller (:data:`WORKER_NICENESS`) and die with it. The
-    bytes are the same as rendering them in turn, whichever way the workers start. On
-    leaving the block the figures are waited for; if the block (or the wait) raises,
-    figures not yet started are cancelled, the ones being drawn are finished, and the
-    workers leave quietly before the exception goes on (a worker ignores SIGINT: the
-    parent handles it).
+    die with the caller (:func:`_die_with_parent`). The bytes are the same as rendering
+    them in turn, whichever way the workers start. On leaving the block the figures are
+    waited for; if the block (or the wait) raises, figures not yet started are cancelled,
+    the ones being drawn are finished, and the workers leave quietly before the exception
+    goes on (a worker ignores SIGINT: the parent handles it).
 
     Parameters
     ----------
