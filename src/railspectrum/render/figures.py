@@ -79,6 +79,7 @@ __all__ = [
     "figure_start_method",
     "figure_workers",
     "figures_in_background",
+    "lay_out_once",
     "rc_params",
     "render_figure",
     "write_figures",
@@ -645,6 +646,20 @@ def write_figures(result: SweepResult, out_dir: Path, field_slew_deg: float | No
 Format = Literal["png", "svg"]
 
 
+def lay_out_once(fig: Figure, dpi: float) -> None:
+    """Lay ``fig`` out at ``dpi`` (its layout engine, without drawing it) and fix the layout.
+
+    ``savefig`` of a figure with a layout engine draws the whole figure once without output
+    to lay it out, then again for the file; laid out here, each file is one drawing pass,
+    with the same bytes, from the same positions for every format. Save at ``dpi``.
+    """
+    fig.set_dpi(dpi)
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+    fig.set_layout_engine("none")
+
+
 def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any],
                   formats: tuple[Format, ...] = ("png",)) -> list[Path]:
     """Lay out one figure once and save it as ``folder/NAME.png`` (and ``NAME.svg``).
@@ -677,13 +692,7 @@ def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any
     """
     with matplotlib.rc_context(cast(Any, rc)):
         with _style():
-            fig.set_dpi(DPI)
-            # The layout alone, at the PNG's resolution, then fixed: savefig with a layout
-            # engine would draw the whole figure once more, without output, to lay it out.
-            engine = fig.get_layout_engine()
-            if engine is not None:
-                engine.execute(fig)
-            fig.set_layout_engine("none")
+            lay_out_once(fig, DPI)
         paths = []
         for fmt in formats:
             path = folder / f"{spec.name}.{fmt}"
