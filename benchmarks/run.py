@@ -30,11 +30,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: key → (what is timed, the options of ``railspectrum run``, the target wall time, s).
 RUNS = {
-    "default run, every picture": ([], 2.5),
-    "run --no-figures": (["--no-figures"], 0.5),
-    "fine sweep, --no-figures": (["--no-figures", "--slew", "0:90:1", "--positions", "68921"],
-                                 3.0),
+    "default": ("default run, every picture", [], 2.5),
+    "no-figures": ("run --no-figures", ["--no-figures"], 0.5),
+    "fine": ("fine sweep, --no-figures",
+             ["--no-figures", "--slew", "0:90:1", "--positions", "68921"], 3.0),
 }
 
 
@@ -63,6 +64,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--baseline", default=None, help="git revision to compare with")
+    parser.add_argument("--only", action="append", choices=list(RUNS), default=None,
+                        help="time only this run (repeatable; default all three)")
     args = parser.parse_args()
     trees = {"now": ROOT / "src"}
     tmp = Path(tempfile.mkdtemp(prefix="railspectrum-bench-"))
@@ -72,7 +75,9 @@ def main() -> None:
                      **trees}
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
               f"{args.repeat} runs each, alternating")
-        for name, (extra, target) in RUNS.items():
+        for key, (name, extra, target) in RUNS.items():
+            if args.only and key not in args.only:
+                continue
             times: dict[str, list[tuple[float, float]]] = {k: [] for k in trees}
             for _ in range(args.repeat):
                 for label, src in trees.items():
