@@ -15,8 +15,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -95,6 +96,7 @@ def write_run(
     tools: Catalogue | None = None,
     positions: bool = True,
     collectives: CollectiveSettings | None = None,
+    svg: bool = False,
 ) -> tuple[SweepResult, list[Path]]:
     """Run a sweep and write its files into ``out_dir``; what ``railspectrum run`` does.
 
@@ -105,7 +107,7 @@ def write_run(
     are made by ``railspectrum chart``), ``report.html`` (with the duties compared: the
     sweep is repeated for each other duty, without its positions) and ``explorer.html``; on
     canted track or a gradient the report compares the headline results with a second sweep
-    on level track.
+    on level track. The figures are PNG; with ``svg`` each is also written as SVG.
 
     The load collectives of the track (:mod:`railspectrum.collectives`), counted as
     ``collectives`` says (default: weighting ``positions``, 5 kN classes), are written as
@@ -169,7 +171,7 @@ def write_run(
             tool_results = evaluate_tools(machine, tools, settings)
             stage.path("tools.csv").write_text(tools_csv_text(tool_results), encoding="utf-8")
         if figures:
-            _write_pictures(result, stage.stage, field_slew_deg, tool_results)
+            _write_pictures(result, stage.stage, field_slew_deg, svg, tool_results)
         stage.path("summary.json").write_text(
             json_text({**result.summary, "manifest": {"files": stage.manifest()}}),
             encoding="utf-8")
@@ -178,14 +180,14 @@ def write_run(
 
 
 def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None,
-                    tool_results: list[ToolResult] | None = None) -> None:
+                    svg: bool, tool_results: list[ToolResult] | None = None) -> None:
     """Figures, chart table, report and explorer of a sweep, into ``folder``.
 
     ``chart.csv`` holds the chart of every duty of the machine; the report shows them all
     and compares the duties: the sweep is repeated, without its positions, for each duty
-    other than its own. Both happen while the figures render. With ``tool_results`` the
-    tools' figures are drawn too (in this process, while the paper's figures render) and
-    the report gains its Tools section.
+    other than its own, while the figure workers render the figures, compute the charts
+    and draw the machine. With ``tool_results`` the tools' figures are drawn too (in this
+    process, while the paper's figures render) and the report gains its Tools section.
     """
     from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
@@ -197,11 +199,15 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
 
     machine = result.machine
     own = result.engine.duty
-    with figures_in_background(result, folder, field_slew_deg) as figures:
-        # While the figures render: the charts, the duties' headlines, the level-track
-        # comparison, the explorer and the drawing of the machine.
-        charts = [lift_chart(machine, duty=duty) for duty in machine.duties]
-        (folder / "chart.csv").write_text(chart_csv_text(charts), encoding="utf-8")
+    # The charts and the drawing are made by the figure workers, beside the figures (the
+    # charts first: they take longest); this process meanwhile sweeps the other duties and
+    # level track and writes the explorer.
+    tasks: dict[str, Callable[[], Any]] = {
+        f"chart {k}": partial(lift_chart, machine, duty=duty)
+        for k, duty in enumerate(machine.duties)}
+    tasks["drawing"] = partial(drawing_html, result)
+    with figures_in_background(result, folder, field_slew_deg, svg=svg,
+                               tasks=tasks) as figures:
         headlines = [DutyHeadline(duty, result.summary if duty.name == own.name else run_sweep(
             machine, replace(result.settings, duty=duty.name), keep_positions=False).summary)
             for duty in machine.duties]
@@ -211,14 +217,15 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
                                             "track.gradient_permille": 0.0})
             level = run_sweep(flat, result.settings, keep_positions=False).summary
         write_explorer(result, folder)
-        drawing = drawing_html(result)
         tool_section = None
         if tool_results is not None:
             from railspectrum.render.report import tools_html
             from railspectrum.render.tools import write_tool_figures
 
-            tool_files = write_tool_figures(tool_results, folder / "figures")
+            tool_files = write_tool_figures(tool_results, folder / "figures", svg=svg)
             tool_section = tools_html([r.row() for r in tool_results], tool_files)
-        collectives = write_collectives_figure(result, folder)
+        collectives = write_collectives_figure(result, folder, svg=svg)
+    charts = [figures.results[f"chart {k}"] for k in range(len(machine.duties))]
+    (folder / "chart.csv").write_text(chart_csv_text(charts), encoding="utf-8")
     write_report(result, folder, [*figures.files, *collectives], charts, level_summary=level,
-                 drawing=drawing, duties=headlines, tools=tool_section)
+                 drawing=figures.results["drawing"], duties=headlines, tools=tool_section)

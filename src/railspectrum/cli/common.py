@@ -13,11 +13,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import click
-from rich.console import Console
-from rich.table import Table
 
 from railspectrum.cli.params import BYTE_SIZE, NUMBER, SLEW_RANGE, OutPath
 from railspectrum.errors import InputError, MachineFileError
@@ -27,6 +25,10 @@ from railspectrum.memory import DEFAULT_MEMORY_FRACTION, memory_limit, physical_
 from railspectrum.render.words import factor_words
 from railspectrum.support import DEFAULT_SUPPORT_MODEL, SUPPORT_MODELS
 from railspectrum.sweep import DEFAULT_POSITIONS, DEFAULT_SLEW_RANGE
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.table import Table
 
 __all__ = [
     "DEFAULT_MEMORY_FRACTION",
@@ -39,9 +41,11 @@ __all__ = [
     "QUIET_OPT",
     "SLEW_OPT",
     "SUPPORT_OPT",
+    "SVG_OPT",
     "check_duty",
     "check_memory",
     "check_strokes",
+    "check_svg",
     "console",
     "duty_words",
     "err_console",
@@ -51,24 +55,53 @@ __all__ = [
     "out_option",
     "overrides_options",
     "physical_memory_bytes",
+    "rich_console",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
 def _console(stderr: bool = False) -> Console:
+    from rich.console import Console
+
     c = Console(stderr=stderr, highlight=False)
     return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120)
 
 
-#: Standard output and standard error.
-console = _console()
-err_console = _console(stderr=True)
+class _LazyConsole:
+    """A rich console made on first use: importing rich costs a run that prints nothing
+    (``--quiet``) tens of milliseconds. Any attribute is the console's."""
+
+    def __init__(self, stderr: bool) -> None:
+        self._stderr = stderr
+        self._console: Console | None = None
+
+    def real(self) -> Console:
+        """The console itself (made now if not yet)."""
+        if self._console is None:
+            self._console = _console(self._stderr)
+        return self._console
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.real(), name)
+
+
+def rich_console(c: Console) -> Console:
+    """The rich console behind :data:`console` or :data:`err_console` (for rich objects that
+    take one, such as a progress bar), or ``c`` itself if it is one."""
+    return c.real() if isinstance(c, _LazyConsole) else c
+
+
+#: Standard output and standard error (made on first use).
+console = cast("Console", _LazyConsole(stderr=False))
+err_console = cast("Console", _LazyConsole(stderr=True))
 
 def facts_table() -> Table:
     """The two-column table (what, then its value; no header, no box) in which ``check``,
     ``point`` and ``run`` print what they found: rows added with ``add_row(what, value)``,
     printed with ``console.print``."""
+    from rich.table import Table
+
     return Table(show_header=False, box=None, padding=(0, 2))
 
 
@@ -217,3 +250,12 @@ POSITIONS_OPT = click.option(
     "--positions", default=DEFAULT_POSITIONS, show_default=True, type=click.IntRange(min=1),
     help="Arm positions per slew angle: round(N^(1/3)) strokes per cylinder.")
 QUIET_OPT = click.option("--quiet", is_flag=True, help="Print nothing but errors.")
+SVG_OPT = click.option("--svg", is_flag=True,
+                       help="Also write each figure as SVG (figures/NAME.svg) besides its PNG.")
+
+
+def check_svg(svg: bool, no_figures: bool) -> None:
+    """Refuse ``--svg`` with ``--no-figures`` (no figure to write as SVG)."""
+    if svg and no_figures:
+        raise InputError("--svg: the figures are not written with --no-figures; give one "
+                         "of the two")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,14 +17,17 @@ from railspectrum.cli.common import (
     QUIET_OPT,
     SLEW_OPT,
     SUPPORT_OPT,
+    SVG_OPT,
     check_duty,
     check_memory,
+    check_svg,
     console,
     duty_words,
     err_console,
     facts_table,
     load,
     overrides_options,
+    rich_console,
 )
 from railspectrum.cli.params import ANGLE_DEG, CLASS_WIDTH_KN, PAYLOAD_KG
 from railspectrum.errors import CheckFailed, InputError
@@ -57,6 +61,7 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @click.option("--no-positions", is_flag=True,
               help="Skip positions.parquet (one row per configuration: the largest file); "
                    "spectra, summary and pictures are written as ever.")
+@SVG_OPT
 @click.option("--field-slew", type=ANGLE_DEG, default=None,
               help="Slew angle of the fields of Fig. 7, degrees (default: where the largest "
                    "wheel load occurs).")
@@ -79,24 +84,23 @@ PROGRESS_CONFIGURATIONS = 1_000_000
 @QUIET_OPT
 @MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
-        duty: str | None, payload: float | None, no_figures: bool, no_positions: bool,
-        field_slew: float | None, tools: Path | None, class_width: float,
+        duty: str | None, payload: float | None, no_figures: bool, svg: bool,
+        no_positions: bool, field_slew: float | None, tools: Path | None, class_width: float,
         collectives_weighting: str, collectives_table: str | None, quiet: bool,
         max_memory: int | None, **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
     Writes spectrum.csv, positions.parquet (unless --no-positions), summary.json,
     collectives.csv and equivalent_loads.csv into --out, and unless --no-figures also
-    figures/, chart.csv, report.html and explorer.html; with --tools also tools.csv (and the
-    tools' figures and report section). A positions.parquet expected over 200 MB is
-    announced with its size first. The folder is
-    replaced as a whole when every file is complete; a folder that is not one of
-    railspectrum run is refused.
+    figures/ (PNG; --svg adds SVG), chart.csv, report.html and explorer.html; with --tools
+    also tools.csv (and the tools' figures and report section). A positions.parquet
+    expected over 200 MB is announced with its size first. The folder is replaced as a
+    whole when every file is complete; a folder that is not one of railspectrum run is
+    refused.
     """
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
     from railspectrum.run import write_run
 
+    check_svg(svg, no_figures)
     m = load(machine, options)
     # The duty asked for first, so that the pictures (chart, drawing) rate for it too.
     m = m.with_default_duty(check_duty(duty, m))
@@ -109,22 +113,30 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
         _say_positions_size(m, settings)
     configurations = len(settings.slew_deg) * settings.per_cylinder ** 3
     show = not quiet and console.is_terminal and configurations > PROGRESS_CONFIGURATIONS
-    # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
-    # processes while the bar is open, and a fork must not copy a thread holding the
-    # console's lock. The bar is redrawn from the sweep's progress callback instead.
-    with Progress(TextColumn("sweeping"), BarColumn(), TextColumn("{task.percentage:>3.0f} %"),
-                  TimeRemainingColumn(), console=console, transient=True, auto_refresh=False,
-                  disable=not show) as bar:
-        task = bar.add_task("sweep", total=1)
+    def write(progress: Callable[[int, int], None] | None) -> tuple[Any, list[Path]]:
+        return write_run(m, settings, out_dir, progress=progress, figures=not no_figures,
+                         field_slew_deg=field_slew, svg=svg, tools=catalogue,
+                         positions=not no_positions, collectives=collectives)
 
-        def progress(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=max(total, 1))
-            bar.refresh()
+    if not show:
+        result, written = write(None)
+    else:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-        result, written = write_run(m, settings, out_dir, progress=progress,
-                                    figures=not no_figures, field_slew_deg=field_slew,
-                                    tools=catalogue, positions=not no_positions,
-                                    collectives=collectives)
+        # No refresh thread (auto_refresh=False): the figures are rendered in forked worker
+        # processes while the bar is open, and a fork must not copy a thread holding the
+        # console's lock. The bar is redrawn from the sweep's progress callback instead.
+        with Progress(TextColumn("sweeping"), BarColumn(),
+                      TextColumn("{task.percentage:>3.0f} %"), TimeRemainingColumn(),
+                      console=rich_console(console), transient=True,
+                      auto_refresh=False) as bar:
+            task = bar.add_task("sweep", total=1)
+
+            def progress(done: int, total: int) -> None:
+                bar.update(task, completed=done, total=max(total, 1))
+                bar.refresh()
+
+            result, written = write(progress)
     if not quiet:
         evaluated = tuple(float(x) for x in result.spectrum["slew_deg"].to_pylist())
         _print_summary(result.summary, evaluated, out_dir, written)
@@ -150,7 +162,7 @@ def sweep_settings(m: Machine, slews: Any, positions: int, support: str,
     railspectrum.errors.InputError
         Too few strokes per cylinder, too much memory.
     """
-    from railspectrum.check import check_machine
+    from railspectrum.check import check_machine, holds_empty_chain
     from railspectrum.sweep import SweepSettings, slews_of_range, sweep_memory_bytes
 
     ctx = click.get_current_context()
@@ -160,9 +172,10 @@ def sweep_settings(m: Machine, slews: Any, positions: int, support: str,
         slews = slews_of_range(wf.slew_min_deg, wf.slew_max_deg)
     given = ctx.get_parameter_source("positions") is not click.core.ParameterSource.DEFAULT
     n = _strokes_per_cylinder(positions)
-    report = check_machine(m)
-    if not all(c.holds_empty_chain for c in report.cylinders):
-        raise CheckFailed(m.source_label, report.problems)
+    # The empty chain alone first: the whole check, with every duty's rated masses, costs
+    # more than the sweep and is needed only for the reasons.
+    if not holds_empty_chain(m):
+        raise CheckFailed(m.source_label, check_machine(m).problems)
     settings = SweepSettings(tuple(float(s) for s in slews), n,
                              support, payload, duty)  # type: ignore[arg-type]
     level = bool(m.track.cant_mm or m.track.gradient_permille) and level_sweep

@@ -3,7 +3,7 @@
 Each tool of the catalogue (:mod:`railspectrum.tools`) is evaluated with its rated payload
 over the working space, with the options of ``run`` (slew angles, positions, support model,
 duty, cant, gradient, working field). The folder (default ``railspectrum-tools``) gets
-``tools.csv``, a figure per tool (``figures/tool-NN-SLUG.png`` and ``.svg``, unless
+``tools.csv``, a figure per tool (``figures/tool-NN-SLUG.png``, with ``--svg`` ``.svg``; not with
 ``--no-figures``) and ``manifest.json``, replaced as a whole as a run's folder is
 (:class:`railspectrum.io.StagedOutput`). ``--example`` prints the built-in example
 catalogue, or writes it to ``--out FILE``.
@@ -25,7 +25,9 @@ from railspectrum.cli.common import (
     QUIET_OPT,
     SLEW_OPT,
     SUPPORT_OPT,
+    SVG_OPT,
     check_duty,
+    check_svg,
     console,
     load,
     overrides_options,
@@ -57,11 +59,12 @@ DEFAULT_TOOLS_FOLDER = "railspectrum-tools"
 @DUTY_OPT
 @overrides_options
 @click.option("--no-figures", is_flag=True, help="Skip the figure of each tool.")
+@SVG_OPT
 @QUIET_OPT
 @MAX_MEMORY_OPT
 def tools(catalogue: Path | None, machine: str | None, out_dir: Path, example: bool,
           slews: Any, positions: int, support: str, duty: str | None, no_figures: bool,
-          quiet: bool, max_memory: int | None, **options: Any) -> None:
+          svg: bool, quiet: bool, max_memory: int | None, **options: Any) -> None:
     """Evaluate each tool of a catalogue, carrying its rated payload, over the working space.
 
     Writes tools.csv (one row per tool: where tool mass + rated payload <= m_t), a figure
@@ -77,6 +80,7 @@ def tools(catalogue: Path | None, machine: str | None, out_dir: Path, example: b
     if catalogue is None:
         raise click.UsageError("give a CATALOGUE file (`railspectrum tools --example` prints "
                                "one)")
+    check_svg(svg, no_figures)
     from railspectrum._version import __version__
     from railspectrum.io import TOOLS_FOLDER, StagedOutput, json_text
     from railspectrum.render.tools import tools_csv_text, write_tool_figures
@@ -94,7 +98,7 @@ def tools(catalogue: Path | None, machine: str | None, out_dir: Path, example: b
                       needed_bytes=TOOL_FILES_BYTES * len(results) + (1 << 20)) as stage:
         stage.path("tools.csv").write_text(tools_csv_text(results), encoding="utf-8")
         if not no_figures:
-            write_tool_figures(results, stage.path("figures"))
+            write_tool_figures(results, stage.path("figures"), svg=svg)
         first = results[0].sweep.summary["settings"]
         stage.path("manifest.json").write_text(json_text({
             "program": f"railspectrum {__version__}", "kind": "tools",

@@ -137,15 +137,18 @@ def build_collectives_figure(result: SweepResult) -> tuple[FigureSpec, Figure]:
     return spec, fig
 
 
-def write_collectives_figure(result: SweepResult, out_dir: Path) -> list[Path]:
-    """Write ``out_dir/figures/fig8.png`` and ``fig8.svg`` (:func:`build_collectives_figure`).
+def write_collectives_figure(result: SweepResult, out_dir: Path, *,
+                             svg: bool = False) -> list[Path]:
+    """Write ``out_dir/figures/fig8.png`` (and with ``svg`` ``fig8.svg``, ``--svg``)
+    (:func:`build_collectives_figure`).
 
     Returns
     -------
     list of pathlib.Path
-        The PNG and the SVG.
+        The PNG (then the SVG).
     """
     spec, fig = build_collectives_figure(result)
     rc: dict[str, Any] = dict(cast(Any, matplotlib.rcParams.copy()))
     rc.pop("backend", None)
-    return render_figure(spec, fig, Path(out_dir) / "figures", rc)
+    return render_figure(spec, fig, Path(out_dir) / "figures", rc,
+                         ("png", "svg") if svg else ("png",))

@@ -173,12 +173,15 @@ def build_tool_figure(result: ToolResult, name: str) -> tuple[FigureSpec, Figure
     return spec, fig
 
 
-def write_tool_figures(results: Sequence[ToolResult], folder: Path) -> list[Path]:
-    """Write each tool's figure as ``folder/NAME.png`` and ``NAME.svg`` (PNG then SVG, in
-    the catalogue's order; :func:`tool_figure_names`), in this process."""
+def write_tool_figures(results: Sequence[ToolResult], folder: Path, *,
+                       svg: bool = False) -> list[Path]:
+    """Write each tool's figure as ``folder/NAME.png`` (and with ``svg`` ``NAME.svg``, PNG
+    then SVG; ``--svg``), in the catalogue's order (:func:`tool_figure_names`), in this
+    process."""
     rc = _caller_rc()
     paths: list[Path] = []
     for result, name in zip(results, tool_figure_names(results), strict=True):
         spec, fig = build_tool_figure(result, name)
-        paths += render_figure(spec, fig, Path(folder), rc)
+        paths += render_figure(spec, fig, Path(folder), rc,
+                               ("png", "svg") if svg else ("png",))
     return paths
