@@ -111,10 +111,11 @@ def test_svg_is_opt_in(tmp_path: Path, run_cli: RunCli) -> None:
     assert code == 0, err
     code, _, err = run_cli(["run", "--out", str(tmp_path / "svg"), "--svg", *small])
     assert code == 0, err
-    pngs = {f"{n}.png" for n in FIGURE_NAMES}
+    names = (*FIGURE_NAMES, "fig8")  # Fig. 8, the load collectives (render.collectives)
+    pngs = {f"{n}.png" for n in names}
     assert {p.name for p in (tmp_path / "png" / "figures").iterdir()} == pngs
     assert {p.name for p in (tmp_path / "svg" / "figures").iterdir()} == \
-        pngs | {f"{n}.svg" for n in FIGURE_NAMES}
+        pngs | {f"{n}.svg" for n in names}
     for name in pngs:
         assert (tmp_path / "png" / "figures" / name).read_bytes() == \
             (tmp_path / "svg" / "figures" / name).read_bytes(), name
