@@ -877,3 +877,36 @@ def test_the_program_is_recognised(argv: list[str], orig_argv: list[str],
     monkeypatch.setattr(sys, "orig_argv", orig_argv)
     monkeypatch.setitem(sys.modules, "__main__", main)
     assert _startup.started_as_program() is expected
+
+
+def _catches(pid: int, sig: signal.Signals) -> bool:
+    """Whether process ``pid`` has a handler for ``sig`` (Linux: /proc/PID/status)."""
+    try:
+        text = Path(f"/proc/{pid}/status").read_text(encoding="ascii")
+    except OSError:
+        return False
+    caught = next(int(line.split()[1], 16) for line in text.splitlines()
+                  if line.startswith("SigCgt:"))
+    return bool(caught >> (sig - 1) & 1)
+
+
+@pytest.mark.slow
+def test_an_ignored_hangup_stays_ignored(tmp_path: Path) -> None:
+    """``nohup railspectrum run``: SIGHUP is ignored by the caller, so a hangup during the
+    run changes nothing; the run ends as ever (exit 0, its folder complete)."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "railspectrum", "run", "--out", str(out), "--slew", "0:90:1",
+         "--positions", "4913", "--no-figures", "--quiet"], env=ENV,
+        stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN))
+    try:
+        # The lock is taken inside the command, after cli.main has installed its handlers.
+        assert _lock_holder(tmp_path / ".out.railspectrum-lock") == str(proc.pid)
+        assert _catches(proc.pid, signal.SIGTERM) and not _catches(proc.pid, signal.SIGHUP)
+        proc.send_signal(signal.SIGHUP)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert (proc.returncode, err) == (0, "")
+    assert (out / "summary.json").is_file()

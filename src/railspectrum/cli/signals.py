@@ -123,7 +123,8 @@ def _unraisable(unraisable: Any) -> None:
 
 
 def install() -> dict[signal.Signals, Handler]:
-    """Make SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` in this process.
+    """Make SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` in this process; one
+    that is ignored (``nohup``) stays ignored.
 
     Returns
     -------
@@ -138,6 +139,10 @@ def install() -> dict[signal.Signals, Handler]:
     _previous_alarm = None
     previous: dict[signal.Signals, Handler] = {}
     for s in HANDLED:
+        # A signal the caller ignores stays ignored (``nohup railspectrum run``: a hangup
+        # must not end the run).
+        if signal.getsignal(s) is signal.SIG_IGN:
+            continue
         try:
             previous[s] = signal.signal(s, _handler)
         except (ValueError, OSError):  # not the main thread
