@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+import strategies as S
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from matplotlib import patches
 from matplotlib.path import Path as MplPath
 from PIL import Image
@@ -147,3 +151,186 @@ def test_outline_of_points_square() -> None:
     # The outline lies about a pixel or two outside the points, never inside them.
     assert (1000.0 + 2 * 10.0) ** 2 <= area <= (1000.0 + 2 * 25.0) ** 2
     assert outline_of_points([], [], 10.0) == []
+
+
+# --------------------------------------------------------------------------------------
+# Labels: legible where the report shows them, and clear of each other and of the key
+# lines (issue 10.9). Checked on the renderer's text extents.
+
+
+def _renderer(fig: Any) -> Any:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    fig.draw_without_rendering()
+    return canvas.get_renderer()
+
+
+def _text_only_box(text: Any, renderer: Any) -> tuple[float, float, float, float]:
+    """The extent of the text alone (an annotation's leader line left out), pixels."""
+    from matplotlib.text import Annotation, Text
+
+    if isinstance(text, Annotation):
+        text.update_positions(renderer)
+    b = Text.get_window_extent(text, renderer)
+    return (b.x0, b.y0, b.x1, b.y1)
+
+
+def _labels(fig: Any, renderer: Any) -> list[tuple[Any, str, tuple[float, float, float, float]]]:
+    from railspectrum.render.labels import LABEL_GID
+
+    return [(ax, t.get_text(), _text_only_box(t, renderer))
+            for ax in fig.axes for t in ax.texts if t.get_gid() == LABEL_GID]
+
+
+def _key_lines(fig: Any) -> list[tuple[Any, str, np.ndarray, float]]:
+    """The lines no label may cover, in pixels: the envelope, the support plane, the
+    cylinders (barrel and rod), the rails; with their axes and half width, pixels."""
+    side, plan = fig.axes[0], fig.axes[1]
+    px = fig.dpi / 72.0
+    out = []
+    for ax, name in ((side, "side"), (plan, "plan")):
+        for ln in ax.get_lines():
+            xy = np.column_stack([np.asarray(ln.get_xdata(), dtype=float),
+                                  np.asarray(ln.get_ydata(), dtype=float)])
+            what = None
+            if ln.get_gid() == "envelope":
+                what = "envelope"
+            elif name == "side" and ln.get_linewidth() in (5.0, 2.2):
+                what = "cylinder"
+            elif name == "side" and np.allclose(xy[:, 1], 0.0) and len(xy) == 2:
+                what = "support plane"
+                xy = np.array([[ax.get_xlim()[0], 0.0], [ax.get_xlim()[1], 0.0]])
+            elif name == "plan" and ln.get_linewidth() == 3.0:
+                what = "rail"
+            if what is not None:
+                out.append((ax, what, ax.transData.transform(xy),
+                            0.5 * ln.get_linewidth() * px))
+    return out
+
+
+def _segment_meets_box(p: np.ndarray, q: np.ndarray, box: tuple[float, ...],
+                       grow: float) -> bool:
+    """Sampled densely (every 0.25 px): does the segment p–q come within the box?"""
+    n = max(2, int(np.hypot(*(q - p)) / 0.25) + 2)
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    pts = p + t * (q - p)
+    x0, y0, x1, y1 = box
+    inside = ((pts[:, 0] >= x0 - grow) & (pts[:, 0] <= x1 + grow)
+              & (pts[:, 1] >= y0 - grow) & (pts[:, 1] <= y1 + grow))
+    return bool(inside.any())
+
+
+def assert_labels_clear(fig: Any) -> None:
+    """No two labels' text extents intersect; no label covers a key line; every label
+    lies inside its axes."""
+    renderer = _renderer(fig)
+    labels = _labels(fig, renderer)
+    assert labels
+    for i, (_, ta, a) in enumerate(labels):
+        for _, tb, b in labels[i + 1:]:
+            apart = a[2] < b[0] or b[2] < a[0] or a[3] < b[1] or b[3] < a[1]
+            assert apart, f"label {ta!r} overlaps label {tb!r}"
+    lines = _key_lines(fig)
+    assert {w for _, w, _, _ in lines} >= {"cylinder", "support plane", "rail"}
+    for ax, text, box in labels:
+        frame = ax.get_window_extent(renderer)
+        assert frame.x0 <= box[0] and box[2] <= frame.x1, f"{text!r} leaves its axes"
+        assert frame.y0 <= box[1] and box[3] <= frame.y1, f"{text!r} leaves its axes"
+        for line_ax, what, xy, half in lines:
+            if line_ax is not ax:
+                continue
+            # Only the segments near the box need the dense test.
+            for p, q in itertools.pairwise(xy):
+                if (max(p[0], q[0]) < box[0] - half or min(p[0], q[0]) > box[2] + half
+                        or max(p[1], q[1]) < box[1] - half or min(p[1], q[1]) > box[3] + half):
+                    continue
+                assert not _segment_meets_box(p, q, box, half), f"{text!r} covers the {what}"
+
+
+def test_label_overlap_check_sees_an_overlap(default_machine: Machine) -> None:
+    """The check above fails for a label moved onto another and onto the envelope."""
+    fig, _ = machine_figure(default_machine, 52.0, (930.0, 1604.0, 1767.25))
+    renderer = _renderer(fig)
+    (first, _, _), _ = _labels(fig, renderer)[:2]
+    texts = [t for t in first.texts if t.get_gid() == "label"]
+    texts[0].xyann = texts[1].xyann
+    texts[0].xy = texts[1].xy
+    with pytest.raises(AssertionError, match="overlaps label"):
+        assert_labels_clear(fig)
+
+
+@pytest.mark.parametrize(("slew", "strokes"), [
+    (52.0, (930.0, 1604.0, 1767.25)),   # the report's pose: the largest wheel load
+    (0.0, None), (38.0, (1200.0, 1500.0, 2000.0)), (90.0, (1000.0, 1700.0, 2300.0)),
+    (215.0, (1400.0, 1200.0, 1500.0))])
+def test_labels_clear_of_each_other_and_the_lines(default_machine: Machine, slew: float,
+                                                  strokes: Any) -> None:
+    lengths = nominal_strokes(default_machine) if strokes is None else strokes
+    lo = [c.length_min_mm for c in default_machine.cylinders]
+    hi = [c.length_max_mm for c in default_machine.cylinders]
+    lengths = tuple(min(max(s, a), b) for s, a, b in zip(lengths, lo, hi, strict=True))
+    fig, _ = machine_figure(default_machine, slew, lengths)
+    assert_labels_clear(fig)
+
+
+@pytest.mark.parametrize("duty", ["paper", "rail static, axle locked",
+                                  "rail lift-and-carry, axle free"])
+def test_labels_clear_for_each_duty(default_machine: Machine, duty: str) -> None:
+    fig, _ = machine_figure(default_machine, 52.0, (930.0, 1604.0, 1767.25), duty=duty,
+                            payload_kg=500.0 if "free" in duty else None)
+    assert_labels_clear(fig)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["compact-offaxis", "long-reach", "fragile"])
+def test_labels_clear_for_other_machines(name: str) -> None:
+    machine = S.named(name)
+    rng = np.random.default_rng(10)
+    for slew, strokes in S.random_configurations(machine, rng, 3):
+        fig, _ = machine_figure(machine, slew, strokes)
+        assert_labels_clear(fig)
+
+
+@pytest.mark.slow
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(machine=S.machines(), seed=st.integers(0, 2**16))
+def test_labels_clear_for_random_machines(machine: Machine, seed: int) -> None:
+    ((slew, strokes),) = S.random_configurations(machine, np.random.default_rng(seed), 1)
+    fig, _ = machine_figure(machine, slew, strokes)
+    assert_labels_clear(fig)
+
+
+def test_every_text_is_legible_at_the_reports_width(default_machine: Machine) -> None:
+    """Every text of the report's drawing is at least MIN_DISPLAYED_PX high where the
+    report shows it: the PNG is figure width × REPORT_DRAWING_DPI pixels wide, shown at
+    most REPORT_WIDTH_PX wide (report.css: body max-width 60em of 16 px)."""
+    from matplotlib.text import Text
+
+    from railspectrum.render import report
+    from railspectrum.render.drawing import MIN_DISPLAYED_PX, displayed_px
+
+    css = (Path(report.__file__).parent / "static" / "report.css").read_text(encoding="utf-8")
+    assert "max-width: 60em" in css and report.REPORT_WIDTH_PX == 60 * 16
+    fig, _ = machine_figure(default_machine, 52.0, (930.0, 1604.0, 1767.25))
+    renderer = _renderer(fig)
+    width_in = float(fig.get_size_inches()[0])
+    texts = [t for t in fig.findobj(Text) if t.get_text().strip() and t.get_visible()
+             and t.get_window_extent(renderer).width > 0]
+    assert len(texts) > 30
+    for t in texts:
+        px = displayed_px(t.get_fontsize(), width_in, report.REPORT_DRAWING_DPI,
+                          report.REPORT_WIDTH_PX)
+        assert px >= MIN_DISPLAYED_PX, f"{t.get_text()[:30]!r}: {px:.1f} px"
+    # Before issue 10.9 the labels were 7 pt on a 13 in figure: 7.2 px there.
+    assert displayed_px(7.0, 13.0, 100.0, report.REPORT_WIDTH_PX) < MIN_DISPLAYED_PX
+
+
+def test_labels_say_the_numbers_in_one_style(default_machine: Machine) -> None:
+    fig, res = machine_figure(default_machine, 52.0, (930.0, 1604.0, 1767.25))
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert "G1 9,000 kg" in texts and "G2 7,800 kg" in texts
+    assert any(t.startswith(f"m_t = {res.mt_kg:,.0f} kg") for t in texts)
+    assert "C4 1,604 mm" in texts
+    ticks = [t.get_text() for t in fig.axes[0].get_yticklabels()]
+    assert "2,000" in ticks

@@ -13,7 +13,6 @@ from typing import Any
 
 import click
 import numpy as np
-from rich.table import Table
 
 from railspectrum.chart import (
     DEFAULT_RADII_START_MM,
@@ -33,11 +32,15 @@ from railspectrum.cli.common import (
     load,
     out_option,
     overrides_options,
+    print_table,
+    print_text,
+    unbroken,
 )
 from railspectrum.cli.params import HEIGHTS_MM, RADII_MM, FiniteFloat, RangeType
 from railspectrum.errors import InputError
 from railspectrum.machine import Duty, Machine
 from railspectrum.ranges import RangeSpec, range_text
+from railspectrum.readable import num
 
 __all__ = ["chart", "duty_names", "duty_words", "sector_title"]
 
@@ -60,7 +63,7 @@ def duty_words(duty: Duty) -> str:
         parts.append(f"k_1 {duty.wheel_lift_factor:.4g}")
     parts.append(f"k_h {duty.hydraulic_factor:.4g}")
     if duty.min_wheel_load_kN is not None:
-        parts.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
+        parts.append(f"least wheel load {num(duty.min_wheel_load_kN)} kN")
     return ", ".join(parts)
 
 
@@ -140,36 +143,35 @@ def chart(machine: str | None, out_dir: Path, heights_mm: Any, radii: RangeSpec 
             "machine": {"name": m.name, "file": m.source_label, "sha256": m.sha256},
             "manifest": {"files": stage.manifest()}}), encoding="utf-8")
         written = stage.commit()
-    console.print(f"[bold]{m.name}[/]")
-    console.print(f"  {m.source_label}, sha256 {m.sha256[:12] or '—'}")
-    console.print(f"  rated lift capacity, payload in kg (tool {m.tool.name} {m.tool.mass_kg:g} "
-                  f"kg not included)")
-    console.print("  * = limited by the hydraulics; heights with no cell in reach are left out")
+    print_text(unbroken(m.name), style="bold")
+    print_text(f"{m.source_label}, sha256 {m.sha256[:12] or '—'}", indent=2)
+    print_text(f"rated lift capacity, payload in kg (tool {m.tool.name} "
+               f"{num(m.tool.mass_kg)} kg not included)", indent=2)
+    print_text("* = limited by the hydraulics; heights with no cell in reach are left out",
+               indent=2)
     for ch in charts:
         _print_chart(m, ch)
     files = ", ".join(p.relative_to(out_dir).as_posix() for p in written)
-    console.print(f"  wrote {out_dir}/: {files}")
+    print_text(f"wrote {out_dir}/: {files}", indent=2)
 
 
 def _print_chart(m: Machine, ch: LiftChart) -> None:
     tr = m.track
-    console.print(f"\n[bold]duty {ch.duty.name!r}[/]: {duty_words(ch.duty)}; cant "
-                  f"{tr.cant_mm:g} mm, gradient {tr.gradient_permille:g} ‰")
+    console.print()
+    print_text(f"duty {ch.duty.name!r}: {duty_words(ch.duty)}; cant {num(tr.cant_mm)} mm, "
+               f"gradient {num(tr.gradient_permille)} ‰", style="bold")
     shown = [h for h in range(ch.heights_mm.size - 1, -1, -1) if bool(ch.reached_heights[h])]
     for k, sector in enumerate(ch.modes):
-        console.print(sector_title(sector))  # not the table's title: that wraps to its width
-        t = Table(box=None, padding=(0, 1))
-        t.add_column("height \\ radius")
-        for r in ch.radii_mm:
-            t.add_column(f"{r / 1000:g} m", justify="right")
+        print_text(sector_title(sector))
+        rows = []
         for row in shown:
             cells = []
             for r_i in range(ch.radii_mm.size):
                 v = ch.payload_kg[k, row, r_i]
                 star = "*" if ch.hydraulic[k, row, r_i] else ""
-                cells.append("" if not np.isfinite(v) else f"{v:.0f}{star}")
-            t.add_row(f"{ch.heights_mm[row] / 1000:+g} m", *cells)
-        console.print(t)
+                cells.append("" if not np.isfinite(v) else f"{num(v, 0)}{star}")
+            rows.append([f"{num(ch.heights_mm[row] / 1000, sign=True)} m", *cells])
+        print_table(["height \\ radius", *[f"{num(r / 1000)} m" for r in ch.radii_mm]], rows)
 
 
 def sector_title(sector: ChartSector) -> str:

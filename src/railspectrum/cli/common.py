@@ -1,5 +1,5 @@
 """What the commands share: the consoles, the common arguments and options, the machine,
-the memory limit.
+the memory limit, and how they print.
 
 :func:`load` reads the machine (``MACHINE``) and applies the override options
 (:data:`OVERRIDES`: ``--cant``, ``--max-height``, …), so that an impossible value is
@@ -7,18 +7,28 @@ reported with its option's name; :func:`check_strokes` checks ``--strokes`` agai
 machine's cylinders; :func:`check_memory` refuses, before anything is allocated, work
 whose estimated memory exceeds the limit (:func:`memory_limit`: ``--max-memory``, or
 :data:`DEFAULT_MEMORY_FRACTION` of the memory this computer, or its container, has).
+
+What the commands print is laid out by :func:`print_text`, :func:`print_items` and
+:func:`print_table`: on a terminal, lines are broken to its width between phrases (after
+``", "``, ``"; "``, ``": "``), never inside one unless a phrase alone is wider; piped or
+redirected, every line and every item stays whole on one line. No line ends in spaces.
+Numbers are written by :func:`railspectrum.readable.num` (``13,635 kg``, never ``-0.0``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable
+import re
+import textwrap
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
 import click
+from rich.cells import cell_len
 from rich.console import Console
+from rich.text import Text
 
 from railspectrum.cli.params import BYTE_SIZE, NUMBER, OutPath
 from railspectrum.errors import InputError, MachineFileError
@@ -44,19 +54,148 @@ __all__ = [
     "out_option",
     "overrides_options",
     "physical_memory_bytes",
+    "print_items",
+    "print_table",
+    "print_text",
+    "unbroken",
+    "wrap_phrases",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
 def _console(stderr: bool = False) -> Console:
+    """A console of standard output (error): rich's own on a terminal; else one that never
+    wraps (``soft_wrap``), so that a piped line stays one line."""
     c = Console(stderr=stderr, highlight=False)
-    return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120)
+    return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120,
+                                           soft_wrap=True)
 
 
 #: Standard output and standard error.
 console = _console()
 err_console = _console(stderr=True)
+
+#: Where a line may break: after these, before the next phrase.
+_PHRASE_END = re.compile(r"(?<=[,;:]) +|  +")
+#: A space that :func:`wrap_phrases` never breaks at (printed as a space).
+KEEP = "\u00a0"
+#: A number and its unit stay on one line.
+_NUMBER_UNIT = re.compile(r"(?<=\d) (?=(?:kg|mm|kNm|kN|MPa|m|s)\b|[%‰°])")
+
+
+def unbroken(text: str) -> str:
+    """``text`` never broken across lines by :func:`wrap_phrases` (a machine's name)."""
+    return text.replace(" ", KEEP)
+#: Narrowest a wrapped column is made, characters (a narrower terminal is let wrap it).
+MIN_COLUMN = 24
+
+
+def wrap_phrases(text: str, width: int | None) -> list[str]:
+    """``text`` in lines of at most ``width`` cells, broken between phrases.
+
+    A phrase ends after ``", "``, ``"; "`` or ``": "`` (a thousands comma, ``13,635``, has
+    no space after it and is no end). Whole phrases fill each line; a phrase wider than
+    ``width`` alone is broken between words. ``width`` None: one line. No line begins or
+    ends with a space. A number and its unit (``100.0 %``, ``1,212 kg``) and the text of
+    :func:`unbroken` stay together.
+    """
+    text = _NUMBER_UNIT.sub(KEEP, text.strip())
+    return [line.replace(KEEP, " ") for line in _wrap(text, width)]
+
+
+def _wrap(text: str, width: int | None) -> list[str]:
+    if width is None or cell_len(text) <= width:
+        return [text]
+    width = max(width, 1)
+    lines: list[str] = []
+    line = ""
+    for phrase in _PHRASE_END.split(text):
+        joined = f"{line} {phrase}" if line else phrase
+        if cell_len(joined) <= width:
+            line = joined
+            continue
+        if line:
+            lines.append(line)
+        if cell_len(phrase) <= width:
+            line = phrase
+        else:
+            pieces = textwrap.wrap(phrase, width, break_long_words=False,
+                                   break_on_hyphens=False) or [phrase]
+            lines.extend(pieces[:-1])
+            line = pieces[-1]
+    if line:
+        lines.append(line)
+    return lines
+
+
+def _width(out: Console) -> int | None:
+    """The width to lay out for: the terminal's, or None (no wrapping) when piped."""
+    return out.width if out.is_terminal else None
+
+
+def _emit(out: Console, line: str, style: str | None = None) -> None:
+    out.print(Text(line.rstrip(), style=style or ""), soft_wrap=True, crop=False)
+
+
+def print_text(text: str, *, indent: int = 0, hang: int = 2, style: str | None = None,
+               out: Console | None = None) -> None:
+    """Print a line of text, indented by ``indent`` spaces; on a terminal broken to its
+    width between phrases (:func:`wrap_phrases`), the lines after the first indented by
+    ``hang`` more. ``style``: a rich style (``"bold"``); the text is not markup."""
+    out = out or console
+    width = _width(out)
+    first = True
+    for line in wrap_phrases(text, None if width is None else
+                             max(width - indent - hang, MIN_COLUMN)):
+        _emit(out, " " * (indent if first else indent + hang) + line, style)
+        first = False
+
+
+def print_items(rows: Sequence[tuple[str, str] | tuple[str, str, str | None]], *,
+                indent: int = 2, out: Console | None = None) -> None:
+    """Print ``key  value`` items, the values aligned after the widest key.
+
+    On a terminal each value is broken to the terminal's width between phrases
+    (:func:`wrap_phrases`), its further lines aligned under it; piped, each item is one
+    line. A third element of a row is a rich style for its value (``"red"``).
+    """
+    out = out or console
+    if not rows:
+        return
+    width = _width(out)
+    keys = [cell_len(r[0]) for r in rows]
+    # On a narrow terminal a key wider than a third of it has a line of its own.
+    cap = max(keys) if width is None else max(12, width // 3)
+    key_w = max([k for k in keys if k <= cap] or [cap])
+    room = None if width is None else max(width - indent - key_w - 2, MIN_COLUMN)
+    for row in rows:
+        key, value = row[0], row[1]
+        style = row[2] if len(row) > 2 else None
+        lines = wrap_phrases(value, room)
+        if cell_len(key) > key_w:
+            _emit(out, " " * indent + key)
+            key = ""
+        for k, line in enumerate(lines):
+            head = " " * indent + (key + " " * (key_w - cell_len(key)) if k == 0
+                                   else " " * key_w) + "  "
+            text = Text(head)
+            text.append(line, style=style or "")
+            text.rstrip()
+            out.print(text, soft_wrap=True, crop=False)
+
+
+def print_table(header: Sequence[str], rows: Sequence[Sequence[str]], *, indent: int = 1,
+                out: Console | None = None) -> None:
+    """Print a table: the first column left-aligned, the others right-aligned, two spaces
+    apart, no line ending in spaces."""
+    out = out or console
+    table = [list(header), *[list(r) for r in rows]]
+    widths = [max(cell_len(r[c]) for r in table) for c in range(len(header))]
+    for r in table:
+        cells = [r[0] + " " * (widths[0] - cell_len(r[0]))]
+        cells += [" " * (widths[c] - cell_len(r[c])) + r[c] for c in range(1, len(r))]
+        _emit(out, " " * indent + "  ".join(cells))
 
 #: Command-line options that override a key of the machine file: option → (key, help).
 OVERRIDES: dict[str, tuple[str, str]] = {

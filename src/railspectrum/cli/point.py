@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     DUTY_OPT,
@@ -15,12 +14,15 @@ from railspectrum.cli.common import (
     SUPPORT_OPT,
     check_duty,
     check_strokes,
-    console,
     load,
     overrides_options,
+    print_items,
+    print_text,
+    unbroken,
 )
 from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, STROKES_MM, OutPath
-from railspectrum.machine import Machine
+from railspectrum.machine import CYLINDER_NAMES, Machine
+from railspectrum.readable import num
 
 __all__ = ["draw", "field_note", "point"]
 
@@ -41,7 +43,8 @@ def field_note(machine: Machine, reach_mm: float, height_mm: float) -> str:
     wf = machine.working_field
     violated = [key for key, beyond in tip_limits_violated(machine, reach_mm, height_mm).items()
                 if bool(beyond)]
-    return " and ".join(f"{_BEYOND[key]} {key} = {getattr(wf, key):g} mm" for key in violated)
+    return " and ".join(f"{_BEYOND[key]} {key} = {num(getattr(wf, key))} mm"
+                        for key in violated)
 
 
 @click.command()
@@ -68,61 +71,65 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
     if as_json:
         sys.stdout.write(json_text(res.to_json_dict()))
         return
-    console.print(f"[bold]{m.name}[/]  ({m.source_label})")
-    t = Table(show_header=False, box=None, padding=(0, 2))
+    print_text(f"{unbroken(m.name)}  ({m.source_label})", style="bold")
+    t: list[tuple[str, str]] = []
     d = res.duty
     factors = [f"k_s {d.stability_factor:.4g}"]
     if d.wheel_lift_factor is not None:
         factors.append(f"k_1 {d.wheel_lift_factor:.4g}")
     factors.append(f"k_h {d.hydraulic_factor:.4g}")
     if d.min_wheel_load_kN is not None:
-        factors.append(f"least wheel load {d.min_wheel_load_kN:g} kN")
-    t.add_row("duty", f"{d.name!r}: axle {d.axle}, {', '.join(factors)}")
-    t.add_row("slew angle φ2", f"{res.slew_deg:g}°")
-    t.add_row("strokes C3, C4, C5", ", ".join(f"{c:g} mm" for c in res.strokes_mm))
-    t.add_row("joint angles θ3, θ4, θ5", ", ".join(f"{a:.2f}°" for a in res.joint_angles_deg))
+        factors.append(f"least wheel load {num(d.min_wheel_load_kN)} kN")
+    t.append(("duty", f"{d.name!r}: axle {d.axle}, {', '.join(factors)}"))
+    t.append(("slew angle φ2", f"{num(res.slew_deg)}°"))
+    t.append(("strokes C3, C4, C5", ", ".join(f"{num(c)} mm" for c in res.strokes_mm)))
+    t.append(("joint angles θ3, θ4, θ5", ", ".join(f"{num(a, 2)}°"
+                                                  for a in res.joint_angles_deg)))
     note = field_note(m, res.tip_reach_mm, res.tip_height_mm)
-    field = f"  (outside the working field: {note})" if note else ""
-    t.add_row("arm tip", f"reach {res.tip_reach_mm:.0f} mm, height {res.tip_height_mm:.0f} mm"
-              + field)
-    t.add_row("allowable mass, stability",
+    field = f" (outside the working field: {note})" if note else ""
+    t.append(("arm tip", f"reach {num(res.tip_reach_mm, 0)} mm, height "
+              f"{num(res.tip_height_mm, 0)} mm" + field))
+    t.append(("allowable mass, stability",
               "unlimited (load point inside the support rectangle)" if res.mts_kg is None
-              else f"{res.mts_kg:.0f} kg")
+              else f"{num(res.mts_kg, 0)} kg"))
     if d.wheel_lift_factor is not None:
-        t.add_row("allowable mass, wheel lift", "unlimited (no wheel lifts)"
-                  if res.wheel_lift_kg is None else f"{res.wheel_lift_kg:.0f} kg")
+        t.append(("allowable mass, wheel lift", "unlimited (no wheel lifts)"
+                  if res.wheel_lift_kg is None else f"{num(res.wheel_lift_kg, 0)} kg"))
     if d.min_wheel_load_kN is not None:
-        t.add_row("allowable mass, least wheel load", "unlimited"
-                  if res.min_wheel_load_kg is None else f"{res.min_wheel_load_kg:.0f} kg")
+        t.append(("allowable mass, least wheel load", "unlimited"
+                  if res.min_wheel_load_kg is None else f"{num(res.min_wheel_load_kg, 0)} kg"))
     for name, value in res.mti_kg.items():
-        t.add_row(f"allowable mass, {name}", "unlimited" if value is None else f"{value:.0f} kg")
-    t.add_row("allowable total mass m_t", f"{res.mt_kg:.0f} kg, limited by {res.limited_by}")
-    t.add_row("payload (m_t − tool)", f"{res.payload_kg:.0f} kg ({m.tool.name} "
-              f"{m.tool.mass_kg:g} kg)")
-    t.add_row("reduced force F_o", "(" + ", ".join(f"{x:.2f}" for x in res.reduced_force_kn)
-              + ") kN")
-    t.add_row("reduced moment M_o", "(" + ", ".join(f"{x:.2f}" for x in res.reduced_moment_knm)
-              + ") kNm")
+        t.append((f"allowable mass, {name}",
+                  "unlimited" if value is None else f"{num(value, 0)} kg"))
+    t.append(("allowable total mass m_t", f"{num(res.mt_kg, 0)} kg, limited by "
+              f"{res.limited_by}"))
+    t.append(("payload (m_t − tool)", f"{num(res.payload_kg, 0)} kg ({m.tool.name} "
+              f"{num(m.tool.mass_kg)} kg)"))
+    t.append(("reduced force F_o", "(" + ", ".join(num(x, 2) for x in res.reduced_force_kn)
+              + ") kN"))
+    t.append(("reduced moment M_o", "(" + ", ".join(num(x, 2)
+                                                    for x in res.reduced_moment_knm) + ") kNm"))
     if res.given_payload_kg is not None:
         verdict = "permitted" if res.permitted else f"NOT permitted (limited by {res.limited_by})"
-        t.add_row("loads evaluated with", f"payload {res.given_payload_kg:g} kg + tool = "
-                  f"{res.load_kg:g} kg: {verdict}")
+        t.append(("loads evaluated with", f"payload {num(res.given_payload_kg)} kg + tool = "
+                  f"{num(res.load_kg)} kg: {verdict}"))
     else:
-        t.add_row("loads evaluated with", f"the allowable total mass {res.mt_kg:.0f} kg")
-    loads = ", ".join(f"{k} {v:.1f}" for k, v in res.wheel_loads_kn.items())
-    t.add_row(f"wheel loads ({res.support_model})", f"{loads} kN (compressive)")
+        t.append(("loads evaluated with", f"the allowable total mass {num(res.mt_kg, 0)} kg"))
+    loads = ", ".join(f"{k} {num(v, 1)}" for k, v in res.wheel_loads_kn.items())
+    t.append((f"wheel loads ({res.support_model})", f"{loads} kN (compressive)"))
     limit = m.track.max_wheel_load_kN
     if limit is not None:
         worst = max(res.wheel_loads_kn.values())
-        t.add_row("wheel-load limit", f"{limit:g} kN: " + (
-            "within" if worst <= limit else f"EXCEEDED ({worst:.1f} kN)"))
+        t.append(("wheel-load limit", f"{num(limit)} kN: " + (
+            "within" if worst <= limit else f"EXCEEDED ({num(worst, 1)} kN)")))
     if res.cant_mm or res.gradient_permille:
         across, along = res.track_force_kn
-        t.add_row("track", f"cant {res.cant_mm:g} mm, gradient {res.gradient_permille:g} ‰")
-        t.add_row("force on the track, in its plane",
-                  f"{across:.2f} kN across, {along:.2f} kN along; twist "
-                  f"{res.reduced_moment_knm[1]:.2f} kNm")
-    console.print(t)
+        t.append(("track", f"cant {num(res.cant_mm)} mm, gradient "
+                  f"{num(res.gradient_permille)} ‰"))
+        t.append(("force on the track, in its plane",
+                  f"{num(across, 2)} kN across, {num(along, 2)} kN along; twist "
+                  f"{num(res.reduced_moment_knm[1], 2)} kNm"))
+    print_items(t)
 
 
 @click.command()
@@ -147,5 +154,6 @@ def draw(machine: str | None, slew_deg: float, strokes: tuple[float, float, floa
     m = m.with_default_duty(check_duty(duty, m))  # the drawing rates for the default duty
     lengths = nominal_strokes(m) if strokes is None else check_strokes(strokes, m)
     draw_machine(m, slew_deg, lengths, out_path, support=support)  # type: ignore[arg-type]
-    console.print(f"drew {m.name} at φ2 = {slew_deg:g}°, strokes "
-                  f"{', '.join(f'{c:g}' for c in lengths)} mm: {out_path}")
+    print_text(f"drew {m.name} at φ2 = {num(slew_deg)}°, strokes "
+               f"{', '.join(f'{CYLINDER_NAMES[k]} {num(c)} mm' for k, c in enumerate(lengths))}: "
+               f"{out_path}")

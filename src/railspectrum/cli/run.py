@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     DUTY_OPT,
@@ -20,10 +19,14 @@ from railspectrum.cli.common import (
     err_console,
     load,
     overrides_options,
+    print_items,
+    print_text,
+    unbroken,
 )
 from railspectrum.cli.params import ANGLE_DEG, PAYLOAD_KG, SLEW_RANGE
 from railspectrum.errors import CheckFailed, InputError
 from railspectrum.ranges import common_step
+from railspectrum.readable import num
 
 __all__ = ["run"]
 
@@ -135,7 +138,7 @@ def _strokes_per_cylinder(positions: int) -> int:
     n = per_cylinder(positions)
     if n < MIN_STROKES_PER_CYLINDER:
         low = MIN_STROKES_PER_CYLINDER
-        raise InputError(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
+        raise InputError(f"--positions {positions}: {n} strokes per cylinder ({num(n ** 3)} "
                          f"positions); at least {low} per cylinder are needed (--positions "
                          f"{low ** 3} or more)")
     return n
@@ -146,24 +149,25 @@ def _say_rounding(positions: int, n: int, quiet: bool) -> None:
     ``quiet``: ``--quiet``, or the default 5000). Said once the sweep is accepted, so that a
     refused one ends in its one line."""
     if n ** 3 != positions and not quiet:
-        err_console.print(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
+        err_console.print(f"--positions {positions}: {n} strokes per cylinder ({num(n ** 3)} "
                           f"positions)", soft_wrap=True)
 
 
 def _count(n: int) -> str:
-    """A count for a message: its digits, or how many digits it has when they are many."""
+    """A count for a message (:func:`railspectrum.readable.num`), or how many digits it has
+    when they are many."""
     digits = str(n)
-    return digits if len(digits) <= 24 else f"a {len(digits)}-digit number of"
+    return num(n) if len(digits) <= 24 else f"a {len(digits)}-digit number of"
 
 
 def _slew_text(summary_slew: dict[str, Any], angles: tuple[float, ...]) -> str:
     """The slew angles of a run in words: ``0° to 90° by 2°``, ``38°`` or ``0°, 10°, 90°``."""
     if summary_slew["count"] == 1:
-        return f"{summary_slew['start']:g}°"
+        return f"{num(summary_slew['start'])}°"
     if summary_slew["step"] is not None and common_step(angles) is not None:
-        return (f"{summary_slew['start']:g}° to {summary_slew['stop']:g}° by "
-                f"{summary_slew['step']:g}°")
-    return ", ".join(f"{a:g}°" for a in angles)
+        return (f"{num(summary_slew['start'])}° to {num(summary_slew['stop'])}° by "
+                f"{num(summary_slew['step'])}°")
+    return ", ".join(f"{num(a)}°" for a in angles)
 
 
 def _duty_text(duty: dict[str, Any]) -> str:
@@ -173,60 +177,67 @@ def _duty_text(duty: dict[str, Any]) -> str:
         parts.append(f"k_1 {duty['wheel_lift_factor']:.4g}")
     parts.append(f"k_h {duty['hydraulic_factor']:.4g}")
     if duty["min_wheel_load_kN"] is not None:
-        parts.append(f"least wheel load {duty['min_wheel_load_kN']:g} kN")
+        parts.append(f"least wheel load {num(duty['min_wheel_load_kN'])} kN")
     return ", ".join(parts)
+
+
+def _percent(share: float) -> str:
+    return f"{num(share * 100, 1)} %"
 
 
 def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: Path,
                    written: list[Path]) -> None:
     s, r = summary["settings"], summary["results"]
     sl = s["slew_deg"]
-    console.print(f"[bold]{summary['machine']['name']}[/]  ({summary['machine']['file']})")
-    console.print(f"  {sl['count']} slew angles ({_slew_text(sl, angles)}) × "
-                  f"{s['positions_in_working_field']} positions in the working field (of "
-                  f"{s['grid_positions']}: {s['strokes_per_cylinder']} strokes per cylinder); "
-                  f"support model {s['support_model']}")
+    print_text(f"{unbroken(summary['machine']['name'])}  ({summary['machine']['file']})",
+               style="bold")
+    print_text(f"{num(sl['count'])} slew angles ({_slew_text(sl, angles)}) × "
+               f"{num(s['positions_in_working_field'])} positions in the working field (of "
+               f"{num(s['grid_positions'])}: {num(s['strokes_per_cylinder'])} strokes per "
+               f"cylinder); support model {s['support_model']}", indent=2)
     d = s["duty"]
-    console.print(f"  duty {d['name']!r}: {_duty_text(d)}")
-    t = Table(show_header=False, box=None, padding=(0, 2))
+    print_text(f"duty {d['name']!r}: {_duty_text(d)}", indent=2)
+    t: list[tuple[str, str]] = []
     w = r["largest_wheel_load_kN"]
     if w["value"] is None and s["positions_in_working_field"] and "payload" in r:
-        t.add_row("largest wheel load", f"none: the payload {r['payload']['payload_kg']:g} kg "
-                  f"is permitted nowhere in the working space")
+        t.append(("largest wheel load", f"none: the payload {num(r['payload']['payload_kg'])} "
+                  f"kg is permitted nowhere in the working space"))
     elif w["value"] is None:
-        t.add_row("largest wheel load", "none (no position in the working field)")
+        t.append(("largest wheel load", "none (no position in the working field)"))
     else:
-        t.add_row("largest wheel load",
-                  f"{w['value']:.1f} kN on {w['support']} at φ2 = {w['slew_deg']:g}°, "
-                  f"tip reach {w['tip_mm']['reach']:.0f} mm, height {w['tip_mm']['height']:.0f} mm")
+        t.append(("largest wheel load",
+                  f"{num(w['value'], 1)} kN on {w['support']} at φ2 = {num(w['slew_deg'])}°, "
+                  f"tip reach {num(w['tip_mm']['reach'], 0)} mm, height "
+                  f"{num(w['tip_mm']['height'], 0)} mm"))
         lo, hi = r["smallest_allowable_mass_kg"], r["largest_allowable_mass_kg"]
-        t.add_row("allowable total mass",
-                  f"{lo['value']:.0f} kg ({lo['limited_by']}, φ2 = {lo['slew_deg']:g}°) to "
-                  f"{hi['value']:.0f} kg ({hi['limited_by']}, φ2 = {hi['slew_deg']:g}°), "
-                  f"tool included")
-        share = ", ".join(f"{k} {v * 100:.1f} %" for k, v in r["limited_by_share"].items())
-        t.add_row("governing limit", f"{share} of the working space")
+        t.append(("allowable total mass",
+                  f"{num(lo['value'], 0)} kg ({lo['limited_by']}, φ2 = {num(lo['slew_deg'])}°) "
+                  f"to {num(hi['value'], 0)} kg ({hi['limited_by']}, φ2 = "
+                  f"{num(hi['slew_deg'])}°), tool included"))
+        share = ", ".join(f"{k} {_percent(v)}" for k, v in r["limited_by_share"].items())
+        t.append(("governing limit", f"{share} of the working space"))
         tr = s["track"]
         if tr["cant_mm"] or tr["gradient_permille"]:
             f = r["largest_track_force_kN"]
-            t.add_row("track", f"cant {tr['cant_mm']:g} mm, gradient {tr['gradient_permille']:g} "
-                      f"‰; largest force on the track in its plane {f['value']:.1f} kN "
-                      f"(φ2 = {f['slew_deg']:g}°)")
+            t.append(("track", f"cant {num(tr['cant_mm'])} mm, gradient "
+                      f"{num(tr['gradient_permille'])} ‰; largest force on the track in its "
+                      f"plane {num(f['value'], 1)} kN (φ2 = {num(f['slew_deg'])}°)"))
         if "payload" in r:
             pay = r["payload"]
             worst = min(pay["permitted_share_by_slew"], key=lambda x: x["share"])
-            t.add_row("payload", f"{pay['payload_kg']:g} kg (+ tool = {pay['total_mass_kg']:g} kg)"
-                      f" permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
-                      f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
-                      f"wheel loads are for the payload, where permitted")
+            t.append(("payload", f"{num(pay['payload_kg'])} kg (+ tool = "
+                      f"{num(pay['total_mass_kg'])} kg) permitted in "
+                      f"{_percent(pay['permitted_share'])} of the working space (least: "
+                      f"{_percent(worst['share'])} at φ2 = {num(worst['slew_deg'])}°); wheel "
+                      f"loads are for the payload, where permitted"))
         if "wheel_load_limit" in r:
             lim = r["wheel_load_limit"]
-            t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "
-                      f"{lim['within_share'] * 100:.1f} % of the working space stays within it")
+            t.append(("wheel-load limit", f"{num(lim['max_wheel_load_kN'])} kN: "
+                      f"{_percent(lim['within_share'])} of the working space stays within it"))
     top = [p.relative_to(out_dir) for p in written]
     names = [p.as_posix() for p in top if len(p.parts) == 1]
     figures = [p for p in top if len(p.parts) > 1]
     if figures:
         names.append(f"{figures[0].parts[0]}/ ({len(figures)} files)")
-    t.add_row("wrote", f"{out_dir}/: {', '.join(names)}")
-    console.print(t)
+    t.append(("wrote", f"{out_dir}/: {', '.join(names)}"))
+    print_items(t)

@@ -51,7 +51,8 @@ def _console(stderr: bool = False) -> Any:
     from rich.console import Console
 
     c = Console(stderr=stderr, highlight=False)
-    return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120)
+    return c if c.is_terminal else Console(stderr=stderr, highlight=False, width=120,
+                                           soft_wrap=True)
 
 
 def _err(message: str) -> None:
@@ -125,9 +126,12 @@ def study(study_file: Path, out_dir: Path, scheduler: str | None, workers: int |
 
         def on_start(label: str, threads: int, todo: int) -> None:
             if not quiet:
+                from railspectrum.readable import num
+
                 of, before = ("", "") if todo == spec.size else \
-                    (f" of {spec.size}", f" ({spec.size - todo} finished before)")
-                bar.console.print(f"computing {todo}{of} variants {label}{before}")
+                    (f" of {num(spec.size)}", f" ({num(spec.size - todo)} finished before)")
+                bar.console.print(f"computing {num(todo)}{of} variants {label}{before}",
+                                  soft_wrap=True, markup=False)
 
         try:
             run = run_study(spec, out_dir, scheduler=scheduler, workers=workers, resume=resume,
@@ -145,26 +149,33 @@ def study(study_file: Path, out_dir: Path, scheduler: str | None, workers: int |
             raise SystemExit(ExitStatus.FAILED) from None
     if quiet:
         return
+    from railspectrum.cli.common import print_text
+    from railspectrum.readable import num
+
+    def say(text: str, indent: int = 2) -> None:
+        print_text(text, indent=indent, out=out)
+
     total_s = time.perf_counter() - started
-    line = f"[bold]{spec.machine.name}[/]: {spec.size} variants ({spec.kind}"
+    line = f"{spec.machine.name}: {num(spec.size)} variants ({spec.kind}"
     if spec.levels is not None:
-        line += " " + " × ".join(str(len(lv)) for lv in spec.levels)
-    out.print(line + f"), {len(spec.settings.slew_deg)} slew angles × "
-              f"{spec.settings.per_cylinder ** 3} grid positions each")
+        line += " " + " × ".join(num(len(lv)) for lv in spec.levels)
+    say(line + f"), {num(len(spec.settings.slew_deg))} slew angles × "
+        f"{num(spec.settings.per_cylinder ** 3)} grid positions each", indent=0)
     if run.computed:
         rate = run.computed / run.wall_s if run.wall_s > 0 else float("inf")
         share = run.overhead_share
-        busy = "" if share != share else f"; {100 * (1 - share):.0f} % of worker time computing"
-        out.print(f"  computed {run.computed} {run.executor} in {run.wall_s:.1f} s "
-                  f"({rate:.1f} variants/s{busy})"
-                  + (f"; {run.resumed} finished before" if run.resumed else ""))
+        busy = "" if share != share else f"; {num(100 * (1 - share), 0)} % of worker time " \
+            "computing"
+        say(f"computed {num(run.computed)} {run.executor} in {num(run.wall_s, 1)} s "
+            f"({num(rate, 1)} variants/s{busy})"
+            + (f"; {num(run.resumed)} finished before" if run.resumed else ""))
     else:
-        out.print(f"  all {run.resumed} variants were finished before")
+        say(f"all {num(run.resumed)} variants were finished before")
     if run.invalid:
-        out.print(f"  {run.invalid} impossible variants (their reason is in the error column)")
+        say(f"{num(run.invalid)} impossible variants (their reason is in the error column)")
     if run.wheres:
-        out.print(f"  {int(run.selected.sum())} of {spec.size} variants meet "
-                  + " and ".join(str(w) for w in run.wheres))
+        say(f"{num(int(run.selected.sum()))} of {num(spec.size)} variants meet "
+            + " and ".join(str(w) for w in run.wheres))
     names = ", ".join(p.name for p in run.written)
-    out.print(f"  wrote {out_dir}/: {names} ({total_s:.1f} s in all)")
+    say(f"wrote {out_dir}/: {names} ({num(total_s, 1)} s in all)")
     sys.stdout.flush()

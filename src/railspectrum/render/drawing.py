@@ -30,17 +30,23 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, cast
 
+import matplotlib
 import numpy as np
 from matplotlib import patches
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 from numpy.typing import ArrayLike, NDArray
 
 from railspectrum.engine import PointResult, evaluate_point
 from railspectrum.field import working_field_outline
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import CYLINDER_NAMES, Duty, Machine
+from railspectrum.readable import num
+from railspectrum.render.labels import LabelPlacer
 from railspectrum.render.stamp import PNG_KEY, STAMP_GID, add_stamp, one_line, stamp_parts
 from railspectrum.support import WHEEL_SIGNS, WHEELS, SupportModel
 
@@ -55,6 +61,44 @@ FloatArray = NDArray[np.float64]
 
 #: PNG resolution of the drawing, dots per inch.
 DPI = 150
+
+#: Size of the drawing (before the stamp's band), inches: as wide as the report shows it
+#: (:data:`railspectrum.render.report.REPORT_WIDTH_PX` at 100 dpi is 9.6 in), so that
+#: its text is read there at about its size in points × 96/72 (:func:`displayed_px`).
+FIGSIZE_IN = (10.0, 6.4)
+#: Font size of the labels (pins, mass centres, cylinders, wheels), points.
+LABEL_FONTSIZE = 9.0
+#: Font size of the titles, points; of the axis labels, ticks and legend, points.
+TITLE_FONTSIZE = 10.0
+TEXT_FONTSIZE = 8.5
+#: Font size of the drawing's stamp, points.
+STAMP_FONTSIZE = 8.5
+#: The smallest a text of the drawing may be where it is read, pixels (CSS px).
+MIN_DISPLAYED_PX = 11.0
+
+_RC: dict[str, Any] = {
+    "font.size": TEXT_FONTSIZE,
+    "axes.titlesize": TITLE_FONTSIZE,
+    "axes.labelsize": TEXT_FONTSIZE,
+    "legend.fontsize": TEXT_FONTSIZE,
+    "xtick.labelsize": TEXT_FONTSIZE,
+    "ytick.labelsize": TEXT_FONTSIZE,
+    "figure.titlesize": TITLE_FONTSIZE,
+}
+
+
+def displayed_px(fontsize_pt: float, figure_width_in: float, dpi: float,
+                 shown_width_px: float) -> float:
+    """The height of a font where a picture is shown, pixels.
+
+    A PNG of a figure ``figure_width_in`` inches wide at ``dpi`` is
+    ``figure_width_in·dpi`` pixels wide; a page that shows it at most ``shown_width_px``
+    wide (CSS ``max-width: 100%`` in a column that wide) scales it by
+    ``min(1, shown_width_px / (figure_width_in·dpi))``; a font of ``fontsize_pt`` points
+    is ``fontsize_pt·dpi/72`` pixels in the PNG.
+    """
+    scale = min(1.0, shown_width_px / (figure_width_in * dpi))
+    return fontsize_pt * dpi / 72.0 * scale
 
 #: Keys of the Agg PNG metadata that carry no date and no version: same inputs, same bytes.
 PNG_METADATA: dict[str, str | None] = {"Software": "railspectrum (matplotlib Agg)"}
@@ -99,17 +143,18 @@ def _pt(pose: ArmPose, name: str) -> tuple[float, float]:
     return float(pose.u[name][0]), float(pose.v[name][0])
 
 
-def _mass_centre(ax: Axes, u: float, v: float, radius: float, label: str) -> None:
+def _mass_centre(ax: Axes, place: LabelPlacer, u: float, v: float, radius: float,
+                 label: str) -> None:
     """The usual centre-of-mass symbol (a circle with two black quadrants) and a label."""
     for start, colour in ((0, "white"), (90, _INK), (180, "white"), (270, _INK)):
         ax.add_patch(patches.Wedge((u, v), radius, start, start + 90, facecolor=colour,
                                    edgecolor=_INK, linewidth=0.6, zorder=6))
-    ax.annotate(label, (u, v), xytext=(4, 4), textcoords="offset points", fontsize=7,
-                color=_INK, zorder=7)
+    place.disc_data((u, v), radius)
+    place.label((u, v), label, direction_deg=-30.0, fontsize=LABEL_FONTSIZE, color=_INK)
 
 
 def _side_view(ax: Axes, machine: Machine, pose: ArmPose, res: PointResult,
-               outline: Sequence[FloatArray]) -> None:
+               outline: Sequence[FloatArray]) -> LabelPlacer:
     phi = math.radians(res.slew_deg)
     cos, sin = math.cos(phi), math.sin(phi)
     a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
@@ -119,18 +164,28 @@ def _side_view(ax: Axes, machine: Machine, pose: ArmPose, res: PointResult,
     scale = max(machine.links[1].length_mm, 1000.0)
     pin_r = 0.035 * scale
     com_r = 0.05 * scale
+    place = LabelPlacer(ax)
+    # The labels in the order they are placed: the result first, then the pins, the
+    # mass centres, the cylinders and the wheels.
+    load = _pt(pose, "load")
+    place.label(load, f"m_t = {num(res.mt_kg, 0)} kg\n(limited by {res.limited_by})",
+                direction_deg=-45.0, near_pt=6.0, fontsize=LABEL_FONTSIZE + 0.5,
+                color="#c62828", fontweight="bold")
 
     # Working field envelope.
     for k, line in enumerate(outline):
         ax.plot(line[:, 0], line[:, 1], color="#1f77b4", linestyle="--", linewidth=0.9,
                 label="working-field envelope of the arm tip O6" if k == 0 else None,
                 zorder=1, gid="envelope")
+        place.line(line, 0.9)
 
     # Support plane and slew axis.
     wheel_u = [(sx * a1 - axis_x) * cos + sz * b1 * sin for sx, sz in WHEEL_SIGNS]
     ax.axhline(0.0, color=_INK, linewidth=1.2, zorder=2)
+    place.line([(-1e7, 0.0), (1e7, 0.0)], 1.2)
     ax.axvline(0.0, color="#777777", linestyle="-.", linewidth=0.8, zorder=1,
                label="slew axis")
+    place.line([(0.0, -1e7), (0.0, 1e7)], 0.8, hard=False)
     # Undercarriage: a box over the wheels' span, wheels at their contacts' projections.
     wheel_r = min(0.3 * s1y, 420.0)
     lo, hi = min(wheel_u) - wheel_r, max(wheel_u) + wheel_r
@@ -138,19 +193,12 @@ def _side_view(ax: Axes, machine: Machine, pose: ArmPose, res: PointResult,
     ax.add_patch(patches.Rectangle((lo, wheel_r), hi - lo, body_top - wheel_r,
                                    facecolor="#d9d9d9", edgecolor=_INK, linewidth=0.8,
                                    zorder=3, label="undercarriage L1"))
+    place.polygon([(lo, wheel_r), (hi, wheel_r), (hi, body_top), (lo, body_top)], 0.8,
+                  hard=False)
     for u in wheel_u:
         ax.add_patch(patches.Circle((u, wheel_r), wheel_r, facecolor="#9e9e9e",
                                     edgecolor=_INK, linewidth=0.8, zorder=4))
-    # Wheels whose projections coincide share one label; close ones are staggered.
-    groups: dict[float, list[str]] = {}
-    for name, u in zip(WHEELS, wheel_u, strict=True):
-        groups.setdefault(round(u, 1), []).append(name)
-    previous, row = -math.inf, 0
-    for u in sorted(groups):
-        row = (row + 1) % 2 if u - previous < 0.3 * scale else 0
-        previous = u
-        ax.annotate(", ".join(groups[u]), (u, 0.0), xytext=(0, -11 - 9 * row),
-                    textcoords="offset points", ha="center", fontsize=7, color=_INK)
+        place.disc_data((u, wheel_r), wheel_r, hard=False)
     # Slew ring and platform.
     ax.add_patch(patches.Rectangle((-0.3 * scale, body_top), 0.6 * scale, s1y - body_top,
                                    facecolor="#bdbdbd", edgecolor=_INK, linewidth=0.6,
@@ -164,7 +212,9 @@ def _side_view(ax: Axes, machine: Machine, pose: ArmPose, res: PointResult,
     ax.add_patch(patches.Rectangle((tail, s1y), front - tail, top - s1y,
                                    facecolor="#e8e8e8", edgecolor=_INK, linewidth=0.8,
                                    zorder=3, label="platform L2"))
+    place.polygon([(tail, s1y), (front, s1y), (front, top), (tail, top)], 0.8, hard=False)
     ax.plot([o3[0], b3[0]], [o3[1], b3[1]], color=_INK, linewidth=1.4, zorder=4)
+    place.line([o3, b3], 1.4)
 
     # Links as the hulls of their pins.
     members = (("O3", "A3", "B4", "O4"), ("O4", "A4", "B5", "O5"), ("O5", "A5", "O6"))
@@ -174,7 +224,9 @@ def _side_view(ax: Axes, machine: Machine, pose: ArmPose, res: PointResult,
         ax.add_patch(patches.Polygon(hull, closed=True, facecolor=_LINK_COLOURS[k],
                                      edgecolor=_INK, linewidth=0.9, alpha=0.9, zorder=5,
                                      label=f"L{k + 3} {link.name}"))
-    # Cylinders: barrel from B, rod from A.
+        place.polygon(hull, 0.9)
+    # Cylinders: barrel from B, rod from A (labelled after the pins and mass centres).
+    cylinder_labels: list[tuple[tuple[float, float], str, float]] = []
     for k, cyl in enumerate(machine.cylinders):
         i = k + 3
         bu, bv = _pt(pose, f"B{i}")
@@ -186,48 +238,63 @@ def _side_view(ax: Axes, machine: Machine, pose: ArmPose, res: PointResult,
                 zorder=6)
         ax.plot([mu, au], [mv, av], color="#b0bec5", linewidth=2.2, solid_capstyle="butt",
                 zorder=6)
+        place.line([(bu, bv), (mu, mv)], 5.0)
+        place.line([(mu, mv), (au, av)], 2.2)
         count = f"{cyl.count}× " if cyl.count > 1 else ""
-        ax.annotate(f"{CYLINDER_NAMES[k]} {count}{length:.0f} mm", ((bu + au) / 2, (bv + av) / 2),
-                    xytext=(5, -9), textcoords="offset points", fontsize=7, color="#37474f",
-                    zorder=8)
+        # Preferably across the cylinder.
+        normal = math.degrees(math.atan2(au - bu, -(av - bv)))
+        cylinder_labels.append((((bu + au) / 2, (bv + av) / 2),
+                                f"{CYLINDER_NAMES[k]} {count}{num(length, 0)} mm", normal))
     # Pins.
     ax.add_patch(patches.Circle(o2, pin_r, facecolor="white", edgecolor=_INK, zorder=7))
-    ax.annotate("O2", o2, xytext=(4, 3), textcoords="offset points", fontsize=7, zorder=8)
+    place.disc_data(o2, pin_r)
+    place.label(o2, "O2", direction_deg=135.0, fontsize=LABEL_FONTSIZE, fontweight="bold")
     for name in ("O3", "O4", "O5", "O6", "A3", "B3", "A4", "B4", "A5", "B5"):
         u, v = _pt(pose, name)
         ax.add_patch(patches.Circle((u, v), pin_r, facecolor="white", edgecolor=_INK,
                                     linewidth=0.8, zorder=7))
+        place.disc_data((u, v), pin_r)
         if name.startswith("O"):
-            ax.annotate(name, (u, v), xytext=(4, 3), textcoords="offset points",
-                        fontsize=7, fontweight="bold", zorder=8)
+            place.label((u, v), name, direction_deg=30.0, fontsize=LABEL_FONTSIZE,
+                        fontweight="bold")
     # Mass centres: L1 projected into the plane, L2…L5.
     t1 = machine.undercarriage.com_mm
-    _mass_centre(ax, (t1[0] - axis_x) * cos + t1[2] * sin, t1[1], com_r,
-                 f"G1 {machine.undercarriage.mass_kg:g} kg")
-    _mass_centre(ax, *g2, com_r, f"G2 {machine.platform.mass_kg:g} kg")
+    _mass_centre(ax, place, (t1[0] - axis_x) * cos + t1[2] * sin, t1[1], com_r,
+                 f"G1 {num(machine.undercarriage.mass_kg)} kg")
+    _mass_centre(ax, place, *g2, com_r, f"G2 {num(machine.platform.mass_kg)} kg")
     for k, link in enumerate(machine.links):
-        _mass_centre(ax, *_pt(pose, f"G{k + 3}"), com_r, f"G{k + 3} {link.mass_kg:g} kg")
+        _mass_centre(ax, place, *_pt(pose, f"G{k + 3}"), com_r,
+                     f"G{k + 3} {num(link.mass_kg)} kg")
+    for xy, text, normal in cylinder_labels:
+        place.label(xy, text, direction_deg=normal, fontsize=LABEL_FONTSIZE, color="#263238")
+    # Wheels whose projections coincide share one label, below the support plane.
+    groups: dict[float, list[str]] = {}
+    for name, u in zip(WHEELS, wheel_u, strict=True):
+        groups.setdefault(round(u, 1), []).append(name)
+    for u in sorted(groups):
+        place.label((u, 0.0), ", ".join(groups[u]), direction_deg=-90.0,
+                    fontsize=LABEL_FONTSIZE, color=_INK)
     # Tool and load point.
     o6 = _pt(pose, "O6")
-    load = _pt(pose, "load")
     if load != o6:
         ax.plot([o6[0], load[0]], [o6[1], load[1]], color=_INK, linewidth=1.0, zorder=6)
+        place.line([o6, load], 1.0)
     arrow = 0.25 * scale
     ax.annotate("", xy=load, xytext=(load[0], load[1] + arrow),
                 arrowprops={"arrowstyle": "-|>", "color": "#c62828", "linewidth": 1.6},
                 zorder=9)
+    place.line([load, (load[0], load[1] + arrow)], 6.0)
     ax.plot(*load, marker="o", color="#c62828", markersize=5, zorder=9, linestyle="none",
             label="load point")
-    ax.annotate(f"m_t = {res.mt_kg:,.0f} kg\n(limited by {res.limited_by})", load,
-                xytext=(8, -22), textcoords="offset points", fontsize=8, color="#c62828",
-                zorder=9)
+    place.disc(load, 3.0)
 
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("u, distance from the slew axis in the boom plane (mm)")
     ax.set_ylabel("height above the support plane (mm)")
-    ax.set_title(f"Side view in the boom plane, φ2 = {res.slew_deg:g}°", fontsize=10)
+    ax.set_title(f"Side view in the boom plane, φ2 = {num(res.slew_deg)}°")
     ax.grid(True, color="#eeeeee", linewidth=0.6, zorder=0)
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
+    _axes_text(ax)
+    return place
 
 
 def _track_words(machine: Machine) -> str:
@@ -248,22 +315,27 @@ def _track_words(machine: Machine) -> str:
     return f"{cant}\n{grad}"
 
 
-def _plan_view(ax: Axes, machine: Machine, res: PointResult) -> None:
+def _plan_view(ax: Axes, machine: Machine, res: PointResult) -> LabelPlacer:
     a1, b1 = machine.track.half_gauge_mm, machine.track.half_wheelbase_mm
     axis_x = machine.undercarriage.slew_joint_mm[0]
     phi = math.radians(res.slew_deg)
     lx, _, lz = res.load_point_mm
     span_z = max(b1 + 1500.0, abs(lz) + 800.0)
+    place = LabelPlacer(ax)
     # Rails (x = ±a1, along z): page coordinates are (z, x).
     for sx in (1, -1):
         ax.plot([-span_z, span_z], [sx * a1, sx * a1], color="#616161", linewidth=3.0,
                 solid_capstyle="butt", zorder=2, label="rails" if sx > 0 else None)
+        place.line([(-span_z, sx * a1), (span_z, sx * a1)], 3.0)
     ax.add_patch(patches.Rectangle((-b1, -a1), 2 * b1, 2 * a1, fill=False, edgecolor=_INK,
                                    linestyle="--", linewidth=0.9, zorder=3,
                                    label="support rectangle (tipping edges)"))
-    ax.add_patch(patches.Polygon([(b1, 0), (0, a1), (-b1, 0), (0, -a1)], closed=True,
+    place.polygon([(-b1, -a1), (b1, -a1), (b1, a1), (-b1, a1)], 0.9, hard=False)
+    diamond = [(b1, 0), (0, a1), (-b1, 0), (0, -a1)]
+    ax.add_patch(patches.Polygon(diamond, closed=True,
                                  fill=False, edgecolor="#2e7d32", linestyle=":", linewidth=1.0,
                                  zorder=3, label="no wheel lifts inside"))
+    place.polygon(diamond, 1.0, hard=False)
     finite = [v for v in res.wheel_loads_kn.values() if math.isfinite(v)]
     biggest = max([abs(v) for v in finite] + [1.0])
     for name, (sx, sz) in zip(WHEELS, WHEEL_SIGNS, strict=True):
@@ -272,44 +344,62 @@ def _plan_view(ax: Axes, machine: Machine, res: PointResult) -> None:
         colour = "#1565c0" if math.isfinite(load) and load > 0 else "#bdbdbd"
         ax.plot(sz * b1, sx * a1, marker="o", markersize=size, color=colour,
                 markeredgecolor=_INK, zorder=5, linestyle="none")
-        if not math.isfinite(load):
-            text = f"{name}\nno static solution"
-        elif load > 0:
-            text = f"{name}\n{load:.1f} kN"
-        elif load == 0:
-            text = f"{name}\nlifts (0 kN)"
-        else:
-            text = f"{name}\nlifts ({load:.1f} kN)"
-        ax.annotate(text, (sz * b1, sx * a1), xytext=(14 * sz, 14 * sx),
-                    textcoords="offset points", ha="left" if sz > 0 else "right",
-                    va="bottom" if sx > 0 else "top", fontsize=8, zorder=8)
+        place.disc((sz * b1, sx * a1), 0.5 * size + 0.5)
     # Boom direction: from the slew axis to the load point.
     ax.plot(0.0, axis_x, marker="+", markersize=10, color=_INK, zorder=6, linestyle="none")
+    place.disc((0.0, axis_x), 5.0, hard=False)
     ax.annotate("", xy=(lz, lx), xytext=(0.0, axis_x),
                 arrowprops={"arrowstyle": "-|>", "color": "#c62828", "linewidth": 1.5},
                 zorder=7)
+    place.line([(0.0, axis_x), (lz, lx)], 4.0)
     ax.plot(lz, lx, marker="o", color="#c62828", markersize=5, zorder=7, linestyle="none",
-            label=f"load point, boom at φ2 = {res.slew_deg:g}° from +x toward +z")
+            label=f"load point, boom at φ2 = {num(res.slew_deg)}° from +x toward +z")
+    place.disc((lz, lx), 3.0)
     arc_r = 0.6 * a1
     arc = np.linspace(0.0, phi, 40)
-    ax.plot(arc_r * np.sin(arc), axis_x + arc_r * np.cos(arc), color="#c62828",
-            linewidth=0.8, zorder=7)
+    arc_line = np.column_stack([arc_r * np.sin(arc), axis_x + arc_r * np.cos(arc)])
+    ax.plot(arc_line[:, 0], arc_line[:, 1], color="#c62828", linewidth=0.8, zorder=7)
+    place.line(arc_line, 0.8, hard=False)
     ex, ez = res.resultant_mm
     if math.isfinite(ex) and math.isfinite(ez):
         ax.plot(ez, ex, marker="X", markersize=9, color="#6a1b9a", zorder=9,
                 linestyle="none",
-                label=f"resultant W = {-res.reduced_force_kn[1]:.1f} kN at "
-                      f"(x {ex:.0f}, z {ez:.0f}) mm")
-    ymax = max(a1, abs(lx - axis_x) + abs(axis_x)) + 0.6 * a1 + 600.0
+                label=f"resultant W = {num(-res.reduced_force_kn[1], 1)} kN at "
+                      f"(x {num(ex, 0)}, z {num(ez, 0)}) mm")
+        place.disc((ez, ex), 5.0)
+    # The wheels' loads, outward from each wheel.
+    for name, (sx, sz) in zip(WHEELS, WHEEL_SIGNS, strict=True):
+        load = res.wheel_loads_kn[name]
+        if not math.isfinite(load):
+            text = f"{name}\nno static solution"
+        elif load > 0:
+            text = f"{name}\n{num(load, 1)} kN"
+        elif load == 0:
+            text = f"{name}\nlifts (0 kN)"
+        else:
+            text = f"{name}\nlifts ({num(load, 1)} kN)"
+        place.label((sz * b1, sx * a1), text, direction_deg=math.degrees(math.atan2(sx, sz)),
+                    fontsize=LABEL_FONTSIZE, color=_INK)
+    # Room for the wheels' labels beyond the rails, whatever the track's proportions.
+    ymax = max(max(a1, abs(lx - axis_x) + abs(axis_x)) + 0.6 * a1 + 900.0, 0.55 * span_z)
     ax.set_xlim(-span_z, span_z)
     ax.set_ylim(-ymax, ymax)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("z, along the track (mm)\n" + _track_words(machine), fontsize=9)
+    ax.set_xlabel("z, along the track (mm)\n" + _track_words(machine))
     ax.set_ylabel("x, across the track (mm)")
-    ax.set_title(f"Plan view from above: wheel loads ({res.support_model} supports)",
-                 fontsize=10)
+    ax.set_title(f"Plan view from above:\nwheel loads ({res.support_model} supports)")
     ax.grid(True, color="#eeeeee", linewidth=0.6, zorder=0)
-    ax.legend(loc="best", fontsize=7, framealpha=0.9)
+    _axes_text(ax)
+    return place
+
+
+def _axes_text(ax: Axes) -> None:
+    """Tick labels at :data:`TEXT_FONTSIZE` (ticks are made when drawn, after the rc
+    context), in the style of every number (:func:`railspectrum.readable.num`)."""
+    ax.tick_params(labelsize=TEXT_FONTSIZE)
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(FuncFormatter(lambda x, _pos: num(x)))
 
 
 def machine_figure(
@@ -336,22 +426,35 @@ def machine_figure(
                          payload_kg=payload_kg, duty=duty)
     pose = arm_pose(machine, np.asarray(res.strokes_mm, dtype=float)[:, None])
     outline = working_field_outline(machine)
-    fig = Figure(figsize=(13.0, 6.2), layout="constrained")
-    grid = fig.add_gridspec(1, 2, width_ratios=(1.45, 1.0))
-    side = fig.add_subplot(grid[0, 0])
-    plan = fig.add_subplot(grid[0, 1])
-    _side_view(side, machine, pose, res, outline)
-    _plan_view(plan, machine, res)
-    strokes = ", ".join(f"{c:g}" for c in res.strokes_mm)
-    fig.suptitle(f"{machine.name} ({machine.source_label})\nφ2 = {res.slew_deg:g}°, "
-                 f"strokes C3, C4, C5 = {strokes} mm; tip reach {res.tip_reach_mm:.0f} mm, "
-                 f"height {res.tip_height_mm:.0f} mm", fontsize=10)
-    add_stamp(fig, drawing_stamp(machine, res), fontsize=STAMP_FONTSIZE)
+    with matplotlib.rc_context(cast(Any, _RC)):
+        fig = Figure(figsize=FIGSIZE_IN, layout="constrained")
+        FigureCanvasAgg(fig)  # measures the labels' text
+        grid = fig.add_gridspec(1, 2, width_ratios=(1.45, 1.0))
+        side = fig.add_subplot(grid[0, 0])
+        plan = fig.add_subplot(grid[0, 1])
+        placers = [_side_view(side, machine, pose, res, outline),
+                   _plan_view(plan, machine, res)]
+        handles, labels = [], []
+        for ax in (side, plan):
+            h, lab = ax.get_legend_handles_labels()
+            handles += h
+            labels += lab
+        fig.legend(handles, labels, loc="outside lower center", ncol=3, framealpha=0.9)
+        strokes = ", ".join(f"{CYLINDER_NAMES[k]} {num(c)} mm"
+                            for k, c in enumerate(res.strokes_mm))
+        fig.suptitle(f"{machine.name} ({machine.source_label})\nφ2 = {num(res.slew_deg)}°, "
+                     f"strokes {strokes}; tip reach {num(res.tip_reach_mm, 0)} mm, "
+                     f"height {num(res.tip_height_mm, 0)} mm")
+        add_stamp(fig, drawing_stamp(machine, res), fontsize=STAMP_FONTSIZE)
+        # The labels are placed in the layout of everything else, which is then kept
+        # (the constrained layout of equal-aspect axes moves a little on each run).
+        fig.draw_without_rendering()
+        fig.set_layout_engine("none")
+        renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+        for place in placers:
+            place.place(renderer)
     return fig, res
 
-
-#: Font size of the drawing's stamp, points.
-STAMP_FONTSIZE = 8.0
 
 
 def drawing_stamp(machine: Machine, res: PointResult) -> list[str]:

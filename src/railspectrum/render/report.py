@@ -44,6 +44,8 @@ if TYPE_CHECKING:
     from railspectrum.sweep import SweepResult
 
 __all__ = [
+    "REPORT_DRAWING_DPI",
+    "REPORT_WIDTH_PX",
     "DutyHeadline",
     "Table1Row",
     "charts_html",
@@ -53,6 +55,14 @@ __all__ = [
     "table1_rows",
     "write_report",
 ]
+
+#: The widest the report shows a picture, CSS pixels: its column (``body { max-width:
+#: 60em }`` in ``static/report.css``) at the browsers' default font of 16 px; the pictures
+#: are ``max-width: 100%`` of it.
+REPORT_WIDTH_PX = 60 * 16
+#: Resolution of the report's drawing of the machine, dots per inch: its PNG is about as
+#: wide as the report shows it (:data:`railspectrum.render.drawing.FIGSIZE_IN`).
+REPORT_DRAWING_DPI = 100
 
 
 # --------------------------------------------------------------------------------------
@@ -369,7 +379,7 @@ def drawing_html(result: SweepResult) -> str:
                                 payload_kg=result.settings.payload_kg,
                                 duty=result.engine.duty)
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=100,
+        fig.savefig(buf, format="png", dpi=REPORT_DRAWING_DPI,
                     metadata={**drawing_metadata(fig), "Software": "railspectrum"})
     return (f'<figure id="machine"><img src="{_b64_png(buf.getvalue())}" alt="drawing of the '
             f'machine"><figcaption><b>The machine</b> {_E(what)}: side view in the boom plane '

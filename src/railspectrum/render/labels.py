@@ -1,0 +1,366 @@
+"""Labels that do not overlap: placed from the extents of their text.
+
+A drawing's labels (pin names, masses, cylinder lengths, wheel loads) each belong to a
+point of an axes. :class:`LabelPlacer` puts each label near its point where its text's
+extent (measured by the renderer, :meth:`matplotlib.text.Text.get_window_extent`)
+
+* intersects no label placed before it,
+* crosses none of the *hard* obstacles (the key lines: envelopes, cylinders, support
+  plane, rails, arrows; the pins and mass centres; the legend), and
+* stays inside the axes,
+
+preferring the nearest such place and, among near ones, the place clear of the *soft*
+obstacles (outlines and fills whose covering is tolerable). A label placed away from its
+point gets a thin leader line to it, and that line is an obstacle for the labels after it.
+
+Everything is computed in display pixels after the figure's layout has run
+(:meth:`matplotlib.figure.Figure.draw_without_rendering`); the labels are then kept out of
+the layout (``in_layout=False``) so that the layout they were placed in is the one drawn.
+Offsets are in points: the placement holds at any dpi. The same inputs give the same
+placement (no randomness, a fixed order of candidates).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backend_bases import RendererBase
+from matplotlib.text import Annotation
+from matplotlib.transforms import Bbox
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "LABEL_GID",
+    "LabelPlacer",
+    "boxes_overlap",
+    "segments_hit_box",
+    "text_box",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: ``gid`` of every placed label (the tests find them by it).
+LABEL_GID = "label"
+#: Clearance kept between a label and anything else, points.
+CLEARANCE_PT = 1.5
+#: Distances tried from a label's point to its text, points (the nearest first).
+DISTANCES_PT = (3.0, 7.0, 12.0, 18.0, 26.0, 36.0, 48.0, 62.0, 80.0, 100.0, 125.0, 155.0,
+                190.0, 230.0)
+#: Beyond this distance a label gets a leader line to its point, points.
+LEADER_FROM_PT = 10.0
+#: Directions tried at each distance, degrees from the label's preferred one.
+TURNS_DEG = (0.0, 15.0, -15.0, 30.0, -30.0, 45.0, -45.0, 60.0, -60.0, 75.0, -75.0, 90.0, -90.0,
+             105.0, -105.0, 120.0, -120.0, 135.0, -135.0, 150.0, -150.0, 165.0, -165.0, 180.0)
+
+
+def segments_hit_boxes(segments: ArrayLike, boxes: ArrayLike,
+                       grow: ArrayLike = 0.0) -> NDArray[np.bool_]:
+    """Which segments cross or touch which axis-aligned boxes (Liang–Barsky clipping).
+
+    Parameters
+    ----------
+    segments
+        Shape (N, 4): x0, y0, x1, y1 of each segment (any one unit, e.g. pixels).
+    boxes
+        Shape (K, 4): x0, y0, x1, y1 of each box, x0 ≤ x1 and y0 ≤ y1, in that unit.
+    grow
+        Each box grown on every side by this, for each segment (shape (N,) or a scalar):
+        the half width of a line drawn along the segment.
+
+    Returns
+    -------
+    numpy.ndarray of bool, shape (K, N)
+    """
+    seg = np.asarray(segments, dtype=float).reshape(1, -1, 4)
+    box = np.asarray(boxes, dtype=float).reshape(-1, 1, 4)
+    g = np.broadcast_to(np.asarray(grow, dtype=float), seg.shape[1:2])[None, :]
+    x0, y0 = seg[..., 0], seg[..., 1]
+    dx, dy = seg[..., 2] - x0, seg[..., 3] - y0
+    bx0, by0 = box[..., 0] - g, box[..., 1] - g
+    bx1, by1 = box[..., 2] + g, box[..., 3] + g
+    shape = np.broadcast_shapes(x0.shape, bx0.shape)
+    t0 = np.zeros(shape)
+    t1 = np.ones(shape)
+    inside = np.ones(shape, dtype=bool)
+    for p, q in ((-dx, x0 - bx0), (dx, bx1 - x0), (-dy, y0 - by0), (dy, by1 - y0)):
+        p = np.broadcast_to(p, shape)
+        flat = p == 0.0
+        inside &= ~(flat & (q < 0.0))
+        r = q / np.where(flat, 1.0, p)
+        t0 = np.where(~flat & (p < 0.0), np.maximum(t0, r), t0)
+        t1 = np.where(~flat & (p > 0.0), np.minimum(t1, r), t1)
+    hit: NDArray[np.bool_] = np.asarray(inside & (t0 <= t1), dtype=bool)
+    return hit
+
+
+def segments_hit_box(segments: ArrayLike, box: Sequence[float]) -> NDArray[np.bool_]:
+    """Which segments (shape (N, 4)) cross or touch one box (x0, y0, x1, y1): shape (N,)
+    (:func:`segments_hit_boxes`)."""
+    return np.asarray(segments_hit_boxes(segments, [box])[0], dtype=bool)
+
+
+def _near(segments: FloatArray, half: FloatArray, region: Sequence[float]
+          ) -> NDArray[np.bool_]:
+    """Which segments (grown by ``half``) have their bounding box touch ``region``."""
+    if len(segments) == 0:
+        return np.zeros(0, dtype=bool)
+    lo_x = np.minimum(segments[:, 0], segments[:, 2]) - half
+    hi_x = np.maximum(segments[:, 0], segments[:, 2]) + half
+    lo_y = np.minimum(segments[:, 1], segments[:, 3]) - half
+    hi_y = np.maximum(segments[:, 1], segments[:, 3]) + half
+    return np.asarray((hi_x >= region[0]) & (lo_x <= region[2])
+                      & (hi_y >= region[1]) & (lo_y <= region[3]))
+
+
+def _boxes_overlap_many(cands: FloatArray, others: FloatArray) -> NDArray[np.bool_]:
+    """(K, 4) boxes against (P, 4) boxes: whether each candidate touches any other."""
+    if len(others) == 0:
+        return np.zeros(len(cands), dtype=bool)
+    c, o = cands[:, None, :], others[None, :, :]
+    apart = (c[..., 2] < o[..., 0]) | (o[..., 2] < c[..., 0]) | \
+        (c[..., 3] < o[..., 1]) | (o[..., 3] < c[..., 1])
+    return np.asarray((~apart).any(axis=1))
+
+
+def _px_per_pt(renderer: RendererBase) -> float:
+    """Pixels per point of the renderer."""
+    return float(np.asarray(renderer.points_to_pixels(1.0), dtype=float))
+
+
+def boxes_overlap(a: Sequence[float], b: Sequence[float]) -> bool:
+    """Whether two boxes (x0, y0, x1, y1) share any point."""
+    return not (a[2] < b[0] or b[2] < a[0] or a[3] < b[1] or b[3] < a[1])
+
+
+def text_box(text: Any, renderer: RendererBase) -> tuple[float, float, float, float]:
+    """The extent of a text artist's text alone (an annotation's arrow left out), pixels,
+    as (x0, y0, x1, y1)."""
+    from matplotlib.text import Text
+
+    if isinstance(text, Annotation):  # where the annotation's offset puts it now
+        text.update_positions(renderer)
+    bbox: Bbox = Text.get_window_extent(text, renderer)
+    return (float(bbox.x0), float(bbox.y0), float(bbox.x1), float(bbox.y1))
+
+
+@dataclass
+class _Obstacle:
+    """Segments (data coordinates, shape (N, 4)) with a half width in points, or a disc."""
+
+    segments: FloatArray
+    half_width_pt: float
+    hard: bool
+
+
+@dataclass
+class _Label:
+    xy: tuple[float, float]
+    text: str
+    direction_deg: float
+    style: dict[str, Any]
+    near_pt: float
+
+
+@dataclass
+class LabelPlacer:
+    """Collects an axes' obstacles and labels, then places the labels (:meth:`place`).
+
+    Parameters
+    ----------
+    ax
+        The axes the labels and obstacles belong to (data coordinates).
+    leader_colour
+        Colour of the leader lines.
+    """
+
+    ax: Axes
+    leader_colour: str = "#555555"
+    _obstacles: list[_Obstacle] = field(default_factory=list)
+    _boxes: list[tuple[tuple[float, float, float, float], bool]] = field(default_factory=list)
+    _labels: list[_Label] = field(default_factory=list)
+
+    def line(self, xy: ArrayLike, width_pt: float = 1.0, *, hard: bool = True) -> None:
+        """A polyline through the points ``xy`` (shape (N, 2), data coordinates) drawn
+        ``width_pt`` points wide."""
+        pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts) == 1:
+            pts = np.vstack([pts, pts])
+        if len(pts) >= 2:
+            self._obstacles.append(_Obstacle(np.hstack([pts[:-1], pts[1:]]),
+                                             0.5 * width_pt, hard))
+
+    def polygon(self, xy: ArrayLike, width_pt: float = 1.0, *, hard: bool = True) -> None:
+        """The outline of a closed polygon through ``xy`` (data coordinates)."""
+        pts = np.asarray(xy, dtype=float).reshape(-1, 2)
+        self.line(np.vstack([pts, pts[:1]]), width_pt, hard=hard)
+
+    def disc(self, xy: Sequence[float], radius_pt: float, *, hard: bool = True) -> None:
+        """A round mark (a marker, a pin) at ``xy`` (data coordinates), ``radius_pt``
+        points in radius."""
+        self.line([xy, xy], 2.0 * radius_pt, hard=hard)
+
+    def disc_data(self, xy: Sequence[float], radius: float, *, hard: bool = True) -> None:
+        """A circle at ``xy`` of ``radius`` in data units (a pin, a wheel): its square."""
+        x, y = float(xy[0]), float(xy[1])
+        self._boxes.append(((x - radius, y - radius, x + radius, y + radius), hard))
+
+    def box(self, x0: float, y0: float, x1: float, y1: float, *, hard: bool = True) -> None:
+        """An axis-aligned box in data coordinates that labels must not cover (a fill)."""
+        self._boxes.append(((min(x0, x1), min(y0, y1), max(x0, x1), max(y0, y1)), hard))
+
+    def label(self, xy: Sequence[float], text: str, *, direction_deg: float = 45.0,
+              near_pt: float = 3.0, **style: Any) -> None:
+        """A label for the point ``xy`` (data coordinates), preferably in the direction
+        ``direction_deg`` (counter-clockwise from the +x of the page) from it, at least
+        ``near_pt`` points away. ``style``: text properties (``fontsize``, ``color``…)."""
+        self._labels.append(_Label((float(xy[0]), float(xy[1])), text, direction_deg,
+                                   style, near_pt))
+
+    # ----------------------------------------------------------------------------------
+
+    def _pixels(self, renderer: RendererBase) -> tuple[list[tuple[FloatArray, float, bool]],
+                                                       list[tuple[tuple[float, ...], bool]]]:
+        to_px = self.ax.transData.transform
+        px_per_pt = _px_per_pt(renderer)
+        segs: list[tuple[FloatArray, float, bool]] = []
+        for ob in self._obstacles:
+            a = to_px(ob.segments[:, :2])
+            b = to_px(ob.segments[:, 2:])
+            segs.append((np.hstack([a, b]), ob.half_width_pt * px_per_pt, ob.hard))
+        boxes: list[tuple[tuple[float, ...], bool]] = []
+        for (x0, y0, x1, y1), hard in self._boxes:
+            (p0, q0), (p1, q1) = (tuple(float(v) for v in row)
+                                  for row in to_px([(x0, y0), (x1, y1)]))
+            boxes.append(((min(p0, p1), min(q0, q1), max(p0, p1), max(q0, q1)), hard))
+        return segs, boxes
+
+    def place(self, renderer: RendererBase,
+              avoid: Sequence[tuple[float, float, float, float]] = ()) -> list[Annotation]:
+        """Place the labels, in the order they were given, and return their artists.
+
+        Parameters
+        ----------
+        renderer
+            The renderer of the figure, after its layout has run.
+        avoid
+            Further boxes, pixels (x0, y0, x1, y1), no label may touch (a legend, labels
+            of another placer).
+
+        Returns
+        -------
+        list of matplotlib.text.Annotation
+            The labels (``gid`` :data:`LABEL_GID`), with leader lines where placed away.
+        """
+        px_per_pt = _px_per_pt(renderer)
+        pad = CLEARANCE_PT * px_per_pt
+        segs, boxes = self._pixels(renderer)
+        hard_seg = [(sg, half) for sg, half, hard in segs if hard]
+        soft_seg = [(sg, half) for sg, half, hard in segs if not hard]
+
+        def joined(parts: list[tuple[FloatArray, float]]) -> tuple[FloatArray, FloatArray]:
+            if not parts:
+                return np.zeros((0, 4)), np.zeros(0)
+            return (np.vstack([sg for sg, _ in parts]),
+                    np.concatenate([np.full(len(sg), half) for sg, half in parts]))
+
+        hard_lines, hard_half = joined(hard_seg)
+        soft_lines, soft_half = joined(soft_seg)
+        hard_boxes = np.array([b for b, hard in boxes if hard], dtype=float).reshape(-1, 4)
+        soft_boxes = np.array([b for b, hard in boxes if not hard], dtype=float).reshape(-1, 4)
+        frame = self.ax.get_window_extent(renderer)
+        placed: list[tuple[float, float, float, float]] = [
+            (float(b[0]), float(b[1]), float(b[2]), float(b[3])) for b in avoid]
+        leaders: list[FloatArray] = []
+        artists: list[Annotation] = []
+        to_px = self.ax.transData.transform
+        dist = np.repeat(np.asarray(DISTANCES_PT), len(TURNS_DEG))
+        turns = np.tile(np.asarray(TURNS_DEG), len(DISTANCES_PT))
+        for lab in self._labels:
+            artist = self.ax.annotate(lab.text, lab.xy, xytext=(0.0, 0.0),
+                                      textcoords="offset points", ha="center", va="center",
+                                      zorder=10, gid=LABEL_GID, annotation_clip=False,
+                                      **lab.style)
+            x0, y0, x1, y1 = text_box(artist, renderer)
+            w, h = x1 - x0, y1 - y0
+            # The centre of the text relative to the point at offset (0, 0), pixels.
+            cx0, cy0 = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+            px, py = (float(v) for v in to_px(lab.xy))
+            d = np.maximum(dist, lab.near_pt)
+            ang = np.radians(lab.direction_deg + turns)
+            ux, uy = np.cos(ang), np.sin(ang)
+            reach = d * px_per_pt + np.abs(ux) * w / 2 + np.abs(uy) * h / 2
+            cx, cy = px + ux * reach, py + uy * reach
+            cands = np.column_stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2])
+            grown = cands + np.array([-pad, -pad, pad, pad])
+            # The true gap between the point and the text, points.
+            gap = np.hypot(np.maximum.reduce([cands[:, 0] - px, np.zeros(len(cx)),
+                                              px - cands[:, 2]]),
+                           np.maximum.reduce([cands[:, 1] - py, np.zeros(len(cy)),
+                                              py - cands[:, 3]])) / px_per_pt
+            inside = ((frame.x0 <= cands[:, 0]) & (cands[:, 2] <= frame.x1)
+                      & (frame.y0 <= cands[:, 1]) & (cands[:, 3] <= frame.y1))
+            # Clashes with labels (and their leaders): never, if it can be helped.
+            clash = _boxes_overlap_many(grown, np.array(placed, dtype=float).reshape(-1, 4))
+            if leaders:
+                clash = clash | segments_hit_boxes(np.vstack(leaders), grown).any(axis=1)
+            far = gap > LEADER_FROM_PT
+            if placed and far.any():  # this label's leader across an earlier label
+                lead = np.column_stack([np.full(len(cx), px), np.full(len(cx), py), cx, cy])
+                crosses = segments_hit_boxes(lead, np.array(placed, dtype=float)).any(axis=0)
+                clash = clash | (far & crosses)
+            # Hard obstacles: the key lines and marks.
+            hard = _boxes_overlap_many(grown, hard_boxes).astype(float)
+            region = (*grown[:, :2].min(axis=0), *grown[:, 2:].max(axis=0))
+            near_hard = _near(hard_lines, hard_half, region)
+            near_soft = _near(soft_lines, soft_half, region)
+            if near_hard.any():
+                hard += segments_hit_boxes(hard_lines[near_hard], grown,
+                                           hard_half[near_hard]).sum(axis=1)
+            soft = np.zeros(len(cands))
+            if near_soft.any():
+                soft += segments_hit_boxes(soft_lines[near_soft], grown,
+                                           soft_half[near_soft]).sum(axis=1)
+            if len(soft_boxes):
+                c, o = grown[:, None, :], soft_boxes[None, :, :]
+                soft += (~((c[..., 2] < o[..., 0]) | (o[..., 2] < c[..., 0])
+                           | (c[..., 3] < o[..., 1]) | (o[..., 3] < c[..., 1]))).sum(axis=1)
+            cost = gap + 15.0 * soft + 0.02 * np.abs(turns)
+            # The cheapest clear place; failing that, the one crossing fewest key lines;
+            # failing that (a crowded axes), the one with fewest clashes.
+            cost = cost + 1e4 * hard + 1e7 * clash + 1e9 * ~inside
+            k = int(np.argmin(cost))
+            best = (float(cost[k]), float(cx[k]), float(cy[k]),
+                    (float(cands[k, 0]), float(cands[k, 1]), float(cands[k, 2]),
+                     float(cands[k, 3])))
+            _, cx, cy, cand = best
+            offset = ((cx - cx0) / px_per_pt, (cy - cy0) / px_per_pt)
+            lead_k = self._leader(px, py, cand, float(gap[k]))
+            artist.remove()
+            arrow = None if lead_k is None else {
+                "arrowstyle": "-", "color": self.leader_colour, "linewidth": 0.6,
+                "shrinkA": 0.0, "shrinkB": 0.0}
+            artist = self.ax.annotate(lab.text, lab.xy, xytext=offset,
+                                      textcoords="offset points", ha="center", va="center",
+                                      zorder=10, gid=LABEL_GID, annotation_clip=False,
+                                      arrowprops=arrow, **lab.style)
+            artist.set_in_layout(False)
+            if lead_k is not None:
+                leaders.append(lead_k)
+            placed.append(cand)
+            artists.append(artist)
+        return artists
+
+    @staticmethod
+    def _leader(px: float, py: float, box: tuple[float, float, float, float],
+                dist_pt: float) -> FloatArray | None:
+        """The leader from the point toward the box's centre (pixels; matplotlib draws it
+        up to the text's edge), or None when the label is near enough to need none."""
+        if dist_pt <= LEADER_FROM_PT:
+            return None
+        qx, qy = 0.5 * (box[0] + box[2]), 0.5 * (box[1] + box[3])
+        return np.array([[px, py, qx, qy]], dtype=float)
