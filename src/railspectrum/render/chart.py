@@ -28,6 +28,7 @@ import numpy as np
 from railspectrum.chart import ALL_ROUND, CHART_COLUMNS, ChartSector, LiftChart
 from railspectrum.io import atomic_path, format_number
 from railspectrum.machine import Duty
+from railspectrum.readable import num
 from railspectrum.render.stamp import (
     MARGIN_PT,
     PNG_KEY,
@@ -96,19 +97,19 @@ def _cell_text(chart: LiftChart, quantity: Quantity, m: int, h: int, r: int) -> 
     if not math.isfinite(value):
         return "—"
     mark = "*" if bool(chart.hydraulic[m, h, r]) else ""
-    return f"{value:,.0f}{mark}".replace(",", "\u2009")
+    return f"{num(value, 0)}{mark}"
 
 
 def _quantity_words(chart: LiftChart, quantity: Quantity) -> str:
     tool = chart.machine.tool
     if quantity == "payload":
         return (f"payload in kg: allowable total mass minus the tool "
-                f"({tool.name}, {tool.mass_kg:g} kg)")
-    return f"allowable total mass in kg, tool ({tool.name}, {tool.mass_kg:g} kg) included"
+                f"({tool.name}, {num(tool.mass_kg)} kg)")
+    return f"allowable total mass in kg, tool ({tool.name}, {num(tool.mass_kg)} kg) included"
 
 
 def _percent(factor: float) -> str:
-    return f"{100.0 / factor:.0f} %"
+    return f"{num(100.0 / factor, 0)} %"
 
 
 def rating_words(duty: Duty) -> str:
@@ -127,7 +128,7 @@ def rating_words(duty: Duty) -> str:
             terms.append(f"{_percent(duty.wheel_lift_factor)} of the load that unloads one "
                          f"wheel")
     if duty.min_wheel_load_kN is not None:
-        terms.append(f"the load at which a wheel keeps {duty.min_wheel_load_kN:g} kN")
+        terms.append(f"the load at which a wheel keeps {num(duty.min_wheel_load_kN)} kN")
     terms.append(f"{_percent(duty.hydraulic_factor)} of the hydraulic capacity")
     least = "the smaller" if len(terms) == 2 else "the least"
     listed = ", ".join(terms[:-1]) + " and " + terms[-1]
@@ -155,7 +156,7 @@ def sector_heading(sector: ChartSector, angle: str = "") -> str:
     if sector.span_deg is None:
         return f"{sector.name} ({angle}{sector.key}°)"
     a, b = sector.span_deg
-    return f"{sector.name} ({angle}{a:g}° to {b:g}°)"
+    return f"{sector.name} ({angle}{num(a)}° to {num(b)}°)"
 
 
 def chart_title(chart: LiftChart) -> str:
@@ -192,7 +193,7 @@ def chart_html(chart: LiftChart, quantity: Quantity = "payload") -> str:
              f"<caption>{esc(chart_title(chart))}</caption>",
              "<thead>",
              '<tr><th rowspan="2" scope="col">height<br>m</th>'
-             + "".join(f'<th colspan="{n_m}" scope="colgroup">{r / 1000:g} m</th>'
+             + "".join(f'<th colspan="{n_m}" scope="colgroup">{num(r / 1000)} m</th>'
                        for r in chart.radii_mm)
              + "</tr>",
              "<tr>" + "".join(f'<th scope="col">{esc(sector_heading(m))}</th>'
@@ -205,7 +206,7 @@ def chart_html(chart: LiftChart, quantity: Quantity = "payload") -> str:
                 text = _cell_text(chart, quantity, m, h, r)
                 cls = ' class="hydraulic"' if bool(chart.hydraulic[m, h, r]) else ""
                 cells.append(f"<td{cls}>{esc(text)}</td>")
-        lines.append(f'<tr><th scope="row">{chart.heights_mm[h] / 1000:g}</th>'
+        lines.append(f'<tr><th scope="row">{num(chart.heights_mm[h] / 1000)}</th>'
                      + "".join(cells) + "</tr>")
     lines += ["</tbody>", "</table>",
               f'<p class="lift-chart-note">{esc(_legend(chart, quantity))} '
@@ -339,12 +340,12 @@ def chart_figure(chart: LiftChart, curves: LiftChart | None = None,
     box(0, 1, 1, "m", bold=True, face="0.88")
     for r in range(n_r):
         x0 = 1 + r * n_m
-        box(x0, 0, n_m, f"radius {chart.radii_mm[r] / 1000:g} m", bold=True, face="0.88")
+        box(x0, 0, n_m, f"radius {num(chart.radii_mm[r] / 1000)} m", bold=True, face="0.88")
         for m, mode in enumerate(chart.modes):
             box(x0 + m, 1, 1, _two_lines(sector_heading(mode)), face="0.94", size=6.5)
     for row, h in enumerate(shown):
         y = 2 + row
-        box(0, y, 1, f"{chart.heights_mm[h] / 1000:g}", bold=True, face="0.94")
+        box(0, y, 1, f"{num(chart.heights_mm[h] / 1000)}", bold=True, face="0.94")
         for r in range(n_r):
             for m in range(n_m):
                 hyd = bool(chart.hydraulic[m, h, r])
@@ -371,7 +372,7 @@ def chart_figure(chart: LiftChart, curves: LiftChart | None = None,
             if not drawn.any():
                 continue
             color = f"C{h % 10}"
-            axc.plot(x, y, "-", color=color, lw=1.4, label=f"{curves.heights_mm[h] / 1000:g} m")
+            axc.plot(x, y, "-", color=color, lw=1.4, label=f"{num(curves.heights_mm[h] / 1000)} m")
             hyd = curves.hydraulic[m, h] & drawn
             axc.plot(x[hyd], y[hyd], "o", color=color, ms=3.2, mfc="white", mew=1.0)
             axc.plot(x[drawn & ~hyd], y[drawn & ~hyd], "o", color=color, ms=3.2)

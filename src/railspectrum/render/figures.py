@@ -61,6 +61,7 @@ from matplotlib.ticker import MultipleLocator
 from numpy.typing import NDArray
 
 from railspectrum.field import CellGrid, cell_grid, working_field_outline
+from railspectrum.readable import num
 from railspectrum.render.stamp import PNG_KEY, SVG_KEY, add_stamp, one_line
 from railspectrum.support import WHEELS
 from railspectrum.sweep import SweepResult
@@ -192,7 +193,7 @@ def _largest_wheel(result: SweepResult) -> tuple[str, float | None, float | None
 
 
 def _fmt_angle(x: float) -> str:
-    return f"{x:g}°"
+    return f"{num(x)}°"
 
 
 def figure_specs(result: SweepResult, field_slew_deg: float | None = None) -> list[FigureSpec]:
@@ -224,7 +225,8 @@ def figure_specs(result: SweepResult, field_slew_deg: float | None = None) -> li
     load = result.load_kg
     mode = ("" if load is None else
             f"Payload mode: F_o, M_o and the wheel loads are for the tool and a payload of "
-            f"{load - result.machine.tool.mass_kg:g} kg (a total of {load:g} kg at the load point);"
+            f"{num(load - result.machine.tool.mass_kg)} kg (a total of {num(load)} kg at the "
+            f"load point);"
             f" their spectra against φ2 are over the positions that permit the payload (where "
             f"it is at most m_t), their fields over every position where the machine stands, "
             f"with the cells hatched where no configuration permits it. G_t and m_t are the "
@@ -240,10 +242,11 @@ def figure_specs(result: SweepResult, field_slew_deg: float | None = None) -> li
             trend = "lower" if gmax[t] < gmax[lo] else "higher"
             agree = "as in the paper" if trend == "lower" else "unlike the paper, where it is lower"
             remarks["fig3a"] = (f"Here the largest G_t across the track (φ2 = "
-                                f"{_fmt_angle(transverse)}, {gmax[t]:.1f} kN) is {trend} than "
-                                f"along it (φ2 = {_fmt_angle(longitudinal)}, {gmax[lo]:.1f} kN), "
+                                f"{_fmt_angle(transverse)}, {num(gmax[t], 1)} kN) is {trend} than "
+                                f"along it (φ2 = {_fmt_angle(longitudinal)}, "
+                                f"{num(gmax[lo], 1)} kN), "
                                 f"{agree}.")
-    where = (f"The largest wheel load of the sweep is {wheel_value:.1f} kN on {wheel} at "
+    where = (f"The largest wheel load of the sweep is {num(wheel_value, 1)} kN on {wheel} at "
              f"φ2 = {_fmt_angle(float(wheel_slew))}" if wheel_value is not None
              and wheel_slew is not None else "The sweep has no wheel load")
     lift = ("Wheel loads are compressive, positive (−F of the paper's eqs. 26–29). "
@@ -398,12 +401,12 @@ def _spectrum_figure(result: SweepResult, spec: FigureSpec,
         support, wslew, wvalue = _largest_wheel(result)
         if support == f"O{heads[0][1:]}" and wslew is not None and wvalue is not None:
             ax.plot([wslew], [wvalue], marker="*", markersize=11, color="black",
-                    linestyle="none", label=f"largest wheel load, {wvalue:.1f} kN at "
-                                            f"φ2 = {wslew:g}°", gid="largest")
+                    linestyle="none", label=f"largest wheel load, {num(wvalue, 1)} kN at "
+                                            f"φ2 = {num(wslew)}°", gid="largest")
         limit = result.machine.track.max_wheel_load_kN
         if limit is not None:
             ax.axhline(limit, color="#c62828", linewidth=1.2, linestyle="-.", gid="limit",
-                       label=f"wheel-load limit {limit:g} kN (track.max_wheel_load_kN)")
+                       label=f"wheel-load limit {num(limit)} kN (track.max_wheel_load_kN)")
             if wheel_ylim is not None:
                 ax.set_ylim(wheel_ylim[0], max(wheel_ylim[1], 1.05 * limit))
         if result.settings.support == "linear":
@@ -496,9 +499,10 @@ def _field_figure(spec: FigureSpec, cols: dict[str, NDArray[Any]], row: int, gri
         yc = 0.5 * (grid.y_edges[best[0]] + grid.y_edges[best[0] + 1])
         ax.plot([xc], [yc], marker="P", markersize=9, markerfacecolor="white",
                 markeredgecolor="black", markeredgewidth=0.8, linestyle="none", zorder=4,
-                label=f"largest: {float(field.max()):,.1f} {unit}", gid="field_max")
+                label=f"largest: {num(float(field.max()), 1)} {unit}", gid="field_max")
     legend = fig.legend(loc="outside lower center", ncol=2, frameon=False, fontsize=7.5,
-                        title=f"each {grid.cell_mm:g} mm × {grid.cell_mm:g} mm cell: the maximum "
+                        title=f"each {num(grid.cell_mm)} mm × {num(grid.cell_mm)} mm cell: "
+                              f"the maximum "
                               f"over the configurations whose tip is in it\n"
                               f"({values.size} configurations in all); white: not reached")
     legend.get_title().set_fontsize(7.5)

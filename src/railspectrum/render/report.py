@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
 from railspectrum.machine import Duty, Machine
+from railspectrum.readable import num
 from railspectrum.render.assets import static_text
 
 if TYPE_CHECKING:
@@ -98,9 +99,7 @@ class Table1Row:
 
 
 def _num(x: float) -> str:
-    if isinstance(x, int) or float(x).is_integer():
-        return f"{x:.0f}"
-    return f"{x:.6g}"
+    return num(x)
 
 
 def _vec(v: Sequence[float]) -> str:
@@ -241,15 +240,15 @@ def _fmt(value: Any) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, int):
-        return str(value)
+        return num(value)
     if isinstance(value, float):
         if not math.isfinite(value):
             return "—"
         if value.is_integer() and abs(value) < 1e15:
-            return f"{value:.0f}"
-        return f"{value:.6g}"
-    if isinstance(value, list | tuple):
-        return ", ".join(_fmt(v) for v in value)
+            return num(value, 0)
+        return num(value)
+    if isinstance(value, list | tuple):  # not ", ": the thousands have commas
+        return " / ".join(_fmt(v) for v in value)
     if isinstance(value, dict):
         return "; ".join(f"{k} {_fmt(v)}" for k, v in value.items())
     return str(value)
@@ -293,11 +292,12 @@ def _table1(machine: Machine) -> str:
 
 
 def _fixed(value: Any, digits: int) -> str:
-    """A number to ``digits`` decimals ("—" if missing); a list of them, comma-separated."""
+    """A number to ``digits`` decimals ("—" if missing); a list of them, separated by " / "
+    (not ", ": the thousands have commas)."""
     if isinstance(value, list | tuple):
-        return ", ".join(_fixed(v, digits) for v in value)
+        return " / ".join(_fixed(v, digits) for v in value)
     if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
-        return f"{value:.{digits}f}"
+        return num(value, digits)
     return "—"
 
 
@@ -327,7 +327,7 @@ def _results(summary: dict[str, Any]) -> str:
                      f"limited by {_E(str(m.get('limited_by')))}, {_where(m)}.</li>")
     share = r.get("limited_by_share") or {}
     if share:
-        text = ", ".join(f"{_E(str(k))} {100 * float(v):.1f} %" for k, v in share.items())
+        text = ", ".join(f"{_E(str(k))} {num(100 * float(v), 1)} %" for k, v in share.items())
         parts.append(f"<li><b>Governing limit</b> (share of all configurations): {text}.</li>")
     shown = {"largest_wheel_load_kN", "smallest_allowable_mass_kg",
              "largest_allowable_mass_kg", "limited_by_share"}
@@ -370,7 +370,7 @@ def drawing_html(result: SweepResult) -> str:
     if w.get("strokes_mm") and w.get("slew_deg") is not None:
         slew, strokes = float(w["slew_deg"]), [float(x) for x in w["strokes_mm"]]
         what = ("at the configuration of the largest wheel load of the sweep "
-                f"(φ2 = {slew:g}°)")
+                f"(φ2 = {num(slew)}°)")
     else:
         slew, strokes = 0.0, list(nominal_strokes(result.machine))
         what = "at mid-stroke, φ2 = 0°"
@@ -413,7 +413,7 @@ def _factor_words(duty: Duty) -> str:
         parts.append(f"k_1 {duty.wheel_lift_factor:.4g}")
     parts.append(f"k_h {duty.hydraulic_factor:.4g}")
     if duty.min_wheel_load_kN is not None:
-        parts.append(f"least wheel load {duty.min_wheel_load_kN:g} kN")
+        parts.append(f"least wheel load {num(duty.min_wheel_load_kN)} kN")
     return ", ".join(parts)
 
 
@@ -436,7 +436,7 @@ def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str
     for row in rows:
         d, r = row.duty, row.summary.get("results", {})
         share = r.get("limited_by_share") or {}
-        shares = ", ".join(f"{k} {100.0 * float(v):.1f} %" for k, v in share.items()
+        shares = ", ".join(f"{k} {num(100.0 * float(v), 1)} %" for k, v in share.items()
                            if float(v) > 0.0) or "—"
         w = r.get("largest_wheel_load_kN") or {}
         wheel = "—" if w.get("value") is None else \
@@ -595,7 +595,7 @@ def _comparison(summary: dict[str, Any], level: dict[str, Any]) -> str:
         va, vb = a.get("value"), b.get("value")
         change = ""
         if va and vb is not None:
-            change = f"{100.0 * (vb - va) / va:+.1f} %"
+            change = f"{num(100.0 * (vb - va) / va, 1, sign=True)} %"
         rows.append(f"<tr><th>{_E(what)}</th><td>{_E(_headline(va, a, unit, digits))}</td>"
                     f"<td>{_E(_headline(vb, b, unit, digits))}</td><td>{_E(change)}</td></tr>")
     return (f"<p>The same sweep on level track and on the track asked for ({_E(here)}).</p>"

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 
 from railspectrum.machine import Duty, Machine
+from railspectrum.readable import num, signless_zero
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -62,7 +63,7 @@ MARGIN_PT = 3.0
 
 
 def _number(x: float) -> str:
-    return f"{x:g}"
+    return num(x)
 
 
 def stamp_parts(
@@ -118,7 +119,8 @@ def stamp_parts(
         said = axle is None or f"axle {axle}" in duty.lower()
         parts.append(f"duty {duty}" + ("" if said else f" (axle {axle})"))
     if gravity_m_s2 is not None:
-        parts.append("gravity (" + ", ".join(f"{g:.4g}" for g in gravity_m_s2) + ") m/s²")
+        parts.append("gravity (" + ", ".join(signless_zero(f"{g:.4g}") for g in gravity_m_s2)
+                     + ") m/s²")
     else:
         cant = machine.track.cant_mm if cant_mm is None else cant_mm
         gradient = machine.track.gradient_permille if gradient_permille is None \
