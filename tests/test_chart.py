@@ -362,7 +362,7 @@ def test_hydraulic_limits_are_marked(chart: LiftChart) -> None:
     # does not, even if a cylinder binds as well.
     cell = chart.cell("90", 0.0, 3000.0)
     assert cell["limit"] in ("C3", "C4", "C5") and "stability" not in cell["binding"]
-    assert f"{cell['payload_kg']:,.0f}*".replace(",", "\u2009") in html_text
+    assert f"{cell['payload_kg']:,.0f}*" in html_text
 
 
 def test_ties_between_limits_go_to_stability(chart: LiftChart) -> None:

@@ -48,7 +48,7 @@ def test_a_chart_per_duty(machine_file: Path, tmp_path: Path, run_cli: RunCli) -
     assert {r["cant_mm"] for r in rows} == {"150"}
     for r in rows:
         if r["height_mm"] == "0":
-            assert f"{float(r['payload_kg']):.0f}" in out
+            assert f"{float(r['payload_kg']):,.0f}" in out
     for png in tmp_path.glob("*.png"):
         with Image.open(png) as img:
             meta: Any = img

@@ -155,7 +155,7 @@ def test_point_table(run_cli: RunCli) -> None:
 def test_check_passes_the_default(run_cli: RunCli) -> None:
     code, out, _ = run_cli(["check"])
     assert code == 0
-    assert "20745 kg without tool" in out
+    assert "20,745 kg without tool" in out
     assert "push 489.9 kN, pull 238.7 kN" in out
     assert "machine check passed" in out
 
@@ -327,7 +327,7 @@ def test_chart_command(tmp_path: Path, run_cli: RunCli) -> None:
     for r in rows:
         assert float(r["payload_kg"]) == pytest.approx(float(r["mass_kg"]) - 200.0)
         # The printed table shows the same payloads.
-        assert f"{float(r['payload_kg']):.0f}" in out
+        assert f"{float(r['payload_kg']):,.0f}" in out
     assert (tmp_path / "chart.png").stat().st_size > 10_000
 
 
@@ -438,10 +438,10 @@ def test_payload_is_checked_once_before_anything_else(payload: str, run_cli: Run
 
 @pytest.mark.parametrize(("options", "note"), [
     (["--min-height", "0"], "below min_height_mm = 0 mm"),
-    (["--max-height", "-2000"], "above max_height_mm = -2000 mm"),
-    (["--min-reach", "3000"], "nearer than min_reach_mm = 3000 mm"),
+    (["--max-height", "-2000"], "above max_height_mm = -2,000 mm"),
+    (["--min-reach", "3000"], "nearer than min_reach_mm = 3,000 mm"),
     (["--max-reach", "2000", "--min-height", "-1000"],
-     "farther than max_reach_mm = 2000 mm and below min_height_mm = -1000 mm"),
+     "farther than max_reach_mm = 2,000 mm and below min_height_mm = -1,000 mm"),
 ])
 def test_point_names_the_working_field_limits_it_violates(options: list[str], note: str,
                                                           run_cli: RunCli) -> None:
@@ -449,7 +449,7 @@ def test_point_names_the_working_field_limits_it_violates(options: list[str], no
     code, out, err = run_cli(["point", "--slew", "0", "--strokes", "1200,1500,2000", *options])
     assert code == 0, err
     words = " ".join(out.split())  # the table may wrap the row
-    assert (f"arm tip reach 2507 mm, height -1296 mm (outside the working field: {note}) "
+    assert (f"arm tip reach 2,507 mm, height -1,296 mm (outside the working field: {note}) "
             f"allowable mass, stability") in words
 
 

@@ -122,7 +122,7 @@ def test_report_has_every_caption_and_the_headline_results(run_dir: Any) -> None
     wheel = result.summary["results"]["largest_wheel_load_kN"]
     assert f"{wheel['value']:.1f} kN on {wheel['support']}" in text
     low = result.summary["results"]["smallest_allowable_mass_kg"]
-    assert f"{low['value']:.0f} kg (tool included), limited by {low['limited_by']}" in text
+    assert f"{low['value']:,.0f} kg (tool included), limited by {low['limited_by']}" in text
     for section in ("Assumptions and errata", "arctan(b1/a1)", "d_3l", "a_i × e_ci",
                     "no-tension", "linear", "unlimited", "−F of the paper"):
         assert escape(section) in text, section
@@ -196,11 +196,11 @@ def test_chart_section_is_rendered_as_grids(tmp_path: Path) -> None:
     assert "Lift-capacity chart" in text
     assert "Slew 0°" in text and "Slew 90°" in text
     page = _parse(text)
-    grid = [cells for _, cells in page.rows if cells and cells[0] in ("1500", "0")]
+    grid = [cells for _, cells in page.rows if cells and cells[0] in ("1,500", "0")]
     # Slew 0°: heights 1500 and 0 (top down), radii 3000 and 4500; slew 90°: one cell.
-    assert grid[0] == ["1500", "2700", ""]
-    assert grid[1] == ["0", "3000", "1900"]
-    assert grid[2] == ["0", "5000"]
+    assert grid[0] == ["1,500", "2,700", ""]
+    assert grid[1] == ["0", "3,000", "1,900"]
+    assert grid[2] == ["0", "5,000"]
     assert 'title="limited by C3"' in text
     # A table of another shape is shown as it is.
     other = pa.table({"a": [1, 2], "b": ["x", "y"]})
@@ -248,8 +248,8 @@ def test_report_compares_the_duties(duty_run: Any) -> None:
         summary = run_sweep(machine, replace(SMALL, duty=duty.name),
                             keep_positions=False).summary["results"]
         low, high = summary["smallest_allowable_mass_kg"], summary["largest_allowable_mass_kg"]
-        assert row[3] == f"{low['value']:.0f} kg, {low['limited_by']}, φ2 = {low['slew_deg']:g}°"
-        assert row[4] == (f"{high['value']:.0f} kg, {high['limited_by']}, "
+        assert row[3] == f"{low['value']:,.0f} kg, {low['limited_by']}, φ2 = {low['slew_deg']:g}°"
+        assert row[4] == (f"{high['value']:,.0f} kg, {high['limited_by']}, "
                           f"φ2 = {high['slew_deg']:g}°")
         shares = [f"{k} {100 * v:.1f} %" for k, v in summary["limited_by_share"].items()
                   if v > 0]

@@ -90,7 +90,7 @@ def test_stamp_text_names_everything(machine: Machine, canted: Machine) -> None:
                         support="no-tension", payload_kg=1200.0)
     assert parts == [f"{machine.name} (sha256 {machine.sha256[:12]})",
                      "duty rail static, axle locked",
-                     "cant 150 mm, gradient 10 ‰", "support no-tension", "payload 1200 kg"]
+                     "cant 150 mm, gradient 10 ‰", "support no-tension", "payload 1,200 kg"]
     assert stamp_parts(machine) == [f"{machine.name} (sha256 {machine.sha256[:12]})",
                                     "cant 0 mm, gradient 0 ‰"]
     memory = machine.model_copy(update={"sha256": ""})
@@ -116,7 +116,7 @@ def test_every_figure_is_stamped(result: SweepResult, canted: Machine) -> None:
         assert text == one_line(spec.stamp), name
         assert f"sha256 {canted.sha256[:12]}" in text and canted.name in text
         assert "cant 150 mm, gradient 10 ‰" in text
-        assert "support no-tension" in text and "payload 1200 kg" in text
+        assert "support no-tension" in text and "payload 1,200 kg" in text
 
 
 @pytest.mark.parametrize("name", ["fig3a", "fig6a", "fig4a", "fig7a"])
@@ -147,7 +147,7 @@ def test_the_drawing_is_stamped(canted: Machine, tmp_path: Path, payload: float 
     text = one_line(_stamp(fig).get_text())
     assert f"sha256 {canted.sha256[:12]}" in text
     assert "cant 150 mm, gradient 10 ‰" in text and "support linear" in text
-    assert ("payload 1500 kg" in text) == (payload is not None)
+    assert ("payload 1,500 kg" in text) == (payload is not None)
     assert res.given_payload_kg == payload
     _clear_of_everything(fig)
     path = draw_machine(canted, 38.0, nominal_strokes(canted), tmp_path / "m.png", "linear",

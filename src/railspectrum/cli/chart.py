@@ -170,7 +170,8 @@ def _print_chart(m: Machine, ch: LiftChart) -> None:
                 v = ch.payload_kg[k, row, r_i]
                 star = "*" if ch.hydraulic[k, row, r_i] else ""
                 cells.append("" if not np.isfinite(v) else f"{num(v, 0)}{star}")
-            rows.append([f"{num(ch.heights_mm[row] / 1000, sign=True)} m", *cells])
+            height = num(ch.heights_mm[row] / 1000)
+            rows.append([f"{'' if height.startswith('-') else '+'}{height} m", *cells])
         print_table(["height \\ radius", *[f"{num(r / 1000)} m" for r in ch.radii_mm]], rows)
 
 
