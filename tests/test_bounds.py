@@ -57,15 +57,15 @@ def edited(old: str, new: str) -> str:
 
 @pytest.mark.parametrize(("args", "line"), [
     (["run", "--slew", "0", "--positions", "1000000000", "--max-memory", "1GiB"],
-     "this sweep (1 slew angle × 1000000000 grid positions, 1000 strokes per cylinder, with "
+     "this sweep (1 slew angle × 1,000,000,000 grid positions, 1,000 strokes per cylinder, with "
      "the pictures) needs about 1.2 TiB of memory, more than the limit of 1.0 GiB "
      "(--max-memory): give fewer --positions or slew angles (--slew), or --no-figures"),
     (["run", "--positions", "1000000", "--no-figures", "--max-memory", "1GiB"],
-     "this sweep (46 slew angles × 1000000 grid positions, 100 strokes per cylinder) needs "
+     "this sweep (46 slew angles × 1,000,000 grid positions, 100 strokes per cylinder) needs "
      "about 1.3 GiB of memory, more than the limit of 1.0 GiB (--max-memory): give fewer "
      "--positions or slew angles (--slew)"),
     (["run", "--slew", "0", "--positions", "99999999999999999999", "--max-memory", "500MB"],
-     "this sweep (1 slew angle × 100000010754112419469 grid positions, 4641589 strokes per "
+     "this sweep (1 slew angle × 100,000,010,754,112,419,469 grid positions, 4,641,589 strokes per "
      "cylinder, with the pictures) needs about 1.3e+23 B of memory, more than the limit of "
      "477 MiB (--max-memory): give fewer --positions or slew angles (--slew), or "
      "--no-figures"),
@@ -79,7 +79,7 @@ def edited(old: str, new: str) -> str:
      "3 duties) needs about 115 TiB of memory, more than the limit of 4.0 GiB (--max-memory): "
      "give fewer --heights or --radii, a larger --all-round-step, or one --duty"),
     (["check", "--positions", "1000000000", "--max-memory", "4GiB"],
-     "checking 1000000000 grid positions (1000 strokes per cylinder) needs about 24.6 TiB of "
+     "checking 1,000,000,000 grid positions (1,000 strokes per cylinder) needs about 24.6 TiB of "
      "memory, more than the limit of 4.0 GiB (--max-memory): give fewer --positions"),
 ], ids=["sweep", "no-figures", "huge-positions", "400-digit-positions", "chart", "check"])
 def test_too_large_is_refused_up_front(args: list[str], line: str, tmp_path: Path,
@@ -101,7 +101,7 @@ def test_the_default_limit_is_half_the_memory(capsys: pytest.CaptureFixture[str]
                     f"this computer has; --max-memory changes it)")
     refused(capsys, ["run", "--slew", "0", "--positions", "1000000000", "--out",
                      str(tmp_path / "o")],
-            f"this sweep (1 slew angle × 1000000000 grid positions, 1000 strokes per cylinder, "
+            f"this sweep (1 slew angle × 1,000,000,000 grid positions, 1,000 strokes per cylinder, "
             f"with the pictures) needs about 1.2 TiB of memory, more than {text}: give fewer "
             f"--positions or slew angles (--slew), or --no-figures")
 
@@ -167,7 +167,7 @@ def test_a_payload_permitted_nowhere_says_so(tmp_path: Path,
                                       "--positions", "125", "--no-figures", "--payload",
                                       "900000"])
     assert code == 0, err
-    assert "largest wheel load    none: the payload 900000 kg is permitted nowhere in the " \
+    assert "largest wheel load    none: the payload 900,000 kg is permitted nowhere in the " \
         "working space" in out
 
 
