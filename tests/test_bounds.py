@@ -167,7 +167,7 @@ def test_a_payload_permitted_nowhere_says_so(tmp_path: Path,
                                       "--positions", "125", "--no-figures", "--payload",
                                       "900000"])
     assert code == 0, err
-    assert "largest wheel load    none: the payload 900,000 kg is permitted nowhere in the " \
+    assert "largest wheel load  none: the payload 900,000 kg is permitted nowhere in the " \
         "working space" in out
 
 
