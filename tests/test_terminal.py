@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import html
+import io
 import re
 from pathlib import Path
 from typing import Any
@@ -155,7 +156,7 @@ def test_no_line_ends_in_spaces_and_numbers_are_in_one_style(
 
 def _terminal(width: int) -> Console:
     return Console(force_terminal=True, width=width, color_system=None, highlight=False,
-                   record=True, file=open("/dev/null", "w", encoding="utf-8"))  # noqa: SIM115
+                   record=True, file=io.StringIO())
 
 
 def test_wrap_breaks_between_phrases_only() -> None:
