@@ -24,14 +24,17 @@ from railspectrum.cli.common import (
     console,
     duty_words,
     err_console,
-    facts_table,
     load,
     overrides_options,
+    print_items,
+    print_text,
     rich_console,
+    unbroken,
 )
 from railspectrum.cli.params import ANGLE_DEG, CLASS_WIDTH_KN, PAYLOAD_KG
 from railspectrum.errors import CheckFailed, InputError
 from railspectrum.ranges import common_step
+from railspectrum.readable import num
 
 if TYPE_CHECKING:
     from railspectrum.collectives import CollectiveSettings
@@ -240,7 +243,7 @@ def _strokes_per_cylinder(positions: int) -> int:
     n = per_cylinder(positions)
     if n < MIN_STROKES_PER_CYLINDER:
         low = MIN_STROKES_PER_CYLINDER
-        raise InputError(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
+        raise InputError(f"--positions {positions}: {n} strokes per cylinder ({num(n ** 3)} "
                          f"positions); at least {low} per cylinder are needed (--positions "
                          f"{low ** 3} or more)")
     return n
@@ -251,7 +254,7 @@ def _say_rounding(positions: int, n: int, quiet: bool) -> None:
     ``quiet``: ``--quiet``, or the default :data:`~railspectrum.sweep.DEFAULT_POSITIONS`).
     Said once the sweep is accepted, so that a refused one ends in its one line."""
     if n ** 3 != positions and not quiet:
-        err_console.print(f"--positions {positions}: {n} strokes per cylinder ({n ** 3} "
+        err_console.print(f"--positions {positions}: {n} strokes per cylinder ({num(n ** 3)} "
                           f"positions)", soft_wrap=True)
 
 
@@ -282,100 +285,108 @@ def _size(n: int) -> str:
 
 
 def _count(n: int) -> str:
-    """A count for a message: its digits, or how many digits it has when they are many."""
+    """A count for a message (:func:`railspectrum.readable.num`), or how many digits it has
+    when they are many."""
     digits = str(n)
-    return digits if len(digits) <= 24 else f"a {len(digits)}-digit number of"
+    return num(n) if len(digits) <= 24 else f"a {len(digits)}-digit number of"
 
 
 def _slew_text(summary_slew: dict[str, Any], angles: tuple[float, ...]) -> str:
     """The slew angles of a run in words: ``0° to 90° by 2°``, ``38°`` or ``0°, 10°, 90°``."""
     if summary_slew["count"] == 1:
-        return f"{summary_slew['start']:g}°"
+        return f"{num(summary_slew['start'])}°"
     if summary_slew["step"] is not None and common_step(angles) is not None:
-        return (f"{summary_slew['start']:g}° to {summary_slew['stop']:g}° by "
-                f"{summary_slew['step']:g}°")
-    return ", ".join(f"{a:g}°" for a in angles)
+        return (f"{num(summary_slew['start'])}° to {num(summary_slew['stop'])}° by "
+                f"{num(summary_slew['step'])}°")
+    return ", ".join(f"{num(a)}°" for a in angles)
 
 
 def _payload_text(pay: dict[str, Any]) -> str:
     """The payload's verdict in words (``results.payload`` of ``summary.json``): where it is
     permitted, or that it is permitted nowhere and the largest payload permitted anywhere,
     where and by which limit."""
-    given = f"{pay['payload_kg']:g} kg (+ tool = {pay['total_mass_kg']:g} kg)"
+    given = f"{num(pay['payload_kg'])} kg (+ tool = {num(pay['total_mass_kg'])} kg)"
     if pay["permitted_nowhere"]:
         big = pay["largest_permitted_payload_kg"]
-        strokes = ", ".join(f"{c:.0f}" for c in big["strokes_mm"])
-        where = (f"limited by {big['limited_by']}, at φ2 = {big['slew_deg']:g}°, strokes "
-                 f"{strokes} mm, tip reach {big['tip_mm']['reach']:.0f} mm, height "
-                 f"{big['tip_mm']['height']:.0f} mm")
+        strokes = ", ".join(num(c, 0) for c in big["strokes_mm"])
+        where = (f"limited by {big['limited_by']}, at φ2 = {num(big['slew_deg'])}°, strokes "
+                 f"{strokes} mm, tip reach {num(big['tip_mm']['reach'], 0)} mm, height "
+                 f"{num(big['tip_mm']['height'], 0)} mm")
         if big["value"] < 0:
             return (f"{given} is permitted nowhere in the working space; not even the tool "
-                    f"alone is (the largest allowable total mass falls {-big['value']:.0f} kg "
-                    f"short of the tool's mass, {where})")
+                    f"alone is (the largest allowable total mass falls "
+                    f"{num(-big['value'], 0)} kg short of the tool's mass, {where})")
         return (f"{given} is permitted nowhere in the working space; the largest payload "
-                f"permitted anywhere is {big['value']:.0f} kg ({where})")
+                f"permitted anywhere is {num(big['value'], 0)} kg ({where})")
     worst = min(pay["permitted_share_by_slew"], key=lambda x: x["share"])
-    return (f"{given} permitted in {pay['permitted_share'] * 100:.1f} % of the working space "
-            f"(least: {worst['share'] * 100:.1f} % at φ2 = {worst['slew_deg']:g}°); "
+    return (f"{given} permitted in {_percent(pay['permitted_share'])} of the working space "
+            f"(least: {_percent(worst['share'])} at φ2 = {num(worst['slew_deg'])}°); "
             f"wheel loads are for the payload, where permitted")
+
+
+def _percent(share: float) -> str:
+    return f"{num(share * 100, 1)} %"
 
 
 def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: Path,
                    written: list[Path]) -> None:
     s, r = summary["settings"], summary["results"]
     sl = s["slew_deg"]
-    console.print(f"[bold]{summary['machine']['name']}[/]  ({summary['machine']['file']})")
-    console.print(f"  {sl['count']} slew angles ({_slew_text(sl, angles)}) × "
-                  f"{s['positions_in_working_field']} positions in the working field (of "
-                  f"{s['grid_positions']}: {s['strokes_per_cylinder']} strokes per cylinder); "
-                  f"support model {s['support_model']}")
+    print_text(f"{unbroken(summary['machine']['name'])}  ({summary['machine']['file']})",
+               style="bold")
+    print_text(f"{num(sl['count'])} slew angle{'' if sl['count'] == 1 else 's'} "
+               f"({_slew_text(sl, angles)}) × "
+               f"{num(s['positions_in_working_field'])} positions in the working field (of "
+               f"{num(s['grid_positions'])}: {num(s['strokes_per_cylinder'])} strokes per "
+               f"cylinder); support model {s['support_model']}", indent=2)
     d = s["duty"]
-    console.print(f"  duty {d['name']!r}: {duty_words(d)}")
-    t = facts_table()
+    print_text(f"duty {d['name']!r}: {duty_words(d)}", indent=2)
+    t: list[tuple[str, str]] = []
     w = r["largest_wheel_load_kN"]
     pay = r.get("payload")
     if not s["positions_in_working_field"]:
-        t.add_row("largest wheel load", "none (no position in the working field)")
+        t.append(("largest wheel load", "none (no position in the working field)"))
     else:
         if w["value"] is None and pay is not None:
-            t.add_row("largest wheel load", f"none: the payload {pay['payload_kg']:g} kg "
-                      f"is permitted nowhere in the working space")
+            t.append(("largest wheel load", f"none: the payload {num(pay['payload_kg'])} kg "
+                      f"is permitted nowhere in the working space"))
         elif w["value"] is not None:
-            t.add_row("largest wheel load",
-                      f"{w['value']:.1f} kN on {w['support']} at φ2 = {w['slew_deg']:g}°, "
-                      f"tip reach {w['tip_mm']['reach']:.0f} mm, height "
-                      f"{w['tip_mm']['height']:.0f} mm")
+            t.append(("largest wheel load",
+                      f"{num(w['value'], 1)} kN on {w['support']} at φ2 = "
+                      f"{num(w['slew_deg'])}°, tip reach {num(w['tip_mm']['reach'], 0)} mm, "
+                      f"height {num(w['tip_mm']['height'], 0)} mm"))
         lo, hi = r["smallest_allowable_mass_kg"], r["largest_allowable_mass_kg"]
-        t.add_row("allowable total mass",
-                  f"{lo['value']:.0f} kg ({lo['limited_by']}, φ2 = {lo['slew_deg']:g}°) to "
-                  f"{hi['value']:.0f} kg ({hi['limited_by']}, φ2 = {hi['slew_deg']:g}°), "
-                  f"tool included")
-        share = ", ".join(f"{k} {v * 100:.1f} %" for k, v in r["limited_by_share"].items())
-        t.add_row("governing limit", f"{share} of the working space")
+        t.append(("allowable total mass",
+                  f"{num(lo['value'], 0)} kg ({lo['limited_by']}, φ2 = {num(lo['slew_deg'])}°) "
+                  f"to {num(hi['value'], 0)} kg ({hi['limited_by']}, φ2 = "
+                  f"{num(hi['slew_deg'])}°), tool included"))
+        share = ", ".join(f"{k} {_percent(v)}" for k, v in r["limited_by_share"].items())
+        t.append(("governing limit", f"{share} of the working space"))
         tr = s["track"]
         f = r["largest_track_force_kN"]
         if (tr["cant_mm"] or tr["gradient_permille"]) and f["value"] is not None:
-            t.add_row("track", f"cant {tr['cant_mm']:g} mm, gradient {tr['gradient_permille']:g} "
-                      f"‰; largest force on the track in its plane {f['value']:.1f} kN "
-                      f"(φ2 = {f['slew_deg']:g}°)")
+            t.append(("track", f"cant {num(tr['cant_mm'])} mm, gradient "
+                      f"{num(tr['gradient_permille'])} ‰; largest force on the track in its "
+                      f"plane {num(f['value'], 1)} kN (φ2 = {num(f['slew_deg'])}°)"))
         if pay is not None:
-            t.add_row("payload", _payload_text(pay))
+            t.append(("payload", _payload_text(pay)))
         if "collectives" in r and "collectives" in s:
             c, cs = r["collectives"], s["collectives"]
             eq = c["equivalent_load_kN"]
-            rails = ", ".join(f"{item} {eq[item]['m3']:.1f} kN" for item in ("rail +x", "rail -x")
+            rails = ", ".join(f"{item} {num(eq[item]['m3'], 1)} kN"
+                              for item in ("rail +x", "rail -x")
                               if eq.get(item, {}).get("m3") is not None)
-            t.add_row("load collectives", f"{cs['class_width_kN']:g} kN classes, weighting "
-                      f"{cs['weighting']}; {c['counted_share'] * 100:.1f} % of the working "
-                      f"space counted" + (f"; F_eq(m = 3) {rails}" if rails else ""))
+            t.append(("load collectives", f"{num(cs['class_width_kN'])} kN classes, weighting "
+                      f"{cs['weighting']}; {_percent(c['counted_share'])} of the working "
+                      f"space counted" + (f"; F_eq(m = 3) {rails}" if rails else "")))
         if "wheel_load_limit" in r:
             lim = r["wheel_load_limit"]
-            t.add_row("wheel-load limit", f"{lim['max_wheel_load_kN']:g} kN: "
-                      f"{lim['within_share'] * 100:.1f} % of the working space stays within it")
+            t.append(("wheel-load limit", f"{num(lim['max_wheel_load_kN'])} kN: "
+                      f"{_percent(lim['within_share'])} of the working space stays within it"))
     top = [p.relative_to(out_dir) for p in written]
     names = [p.as_posix() for p in top if len(p.parts) == 1]
     figures = [p for p in top if len(p.parts) > 1]
     if figures:
         names.append(f"{figures[0].parts[0]}/ ({len(figures)} files)")
-    t.add_row("wrote", f"{out_dir}/: {', '.join(names)}")
-    console.print(t)
+    t.append(("wrote", f"{out_dir}/: {', '.join(names)}"))
+    print_items(t)

@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Any
 
 import click
-from rich.table import Table
 
 from railspectrum.cli.common import (
     DUTY_OPT,
@@ -28,13 +27,16 @@ from railspectrum.cli.common import (
     SVG_OPT,
     check_duty,
     check_svg,
-    console,
     load,
     overrides_options,
+    print_table,
+    print_text,
+    unbroken,
 )
 from railspectrum.cli.params import OutPath
 from railspectrum.cli.run import load_catalogue, sweep_settings
 from railspectrum.errors import InputError
+from railspectrum.readable import num
 
 __all__ = ["DEFAULT_TOOLS_FOLDER", "tools"]
 
@@ -130,40 +132,42 @@ def _example(catalogue: Path | None, machine: str | None, out: Path, to_file: bo
                          f"(railspectrum does not overwrite it)")
     with atomic_path(out) as tmp:
         tmp.write_text(text, encoding="utf-8")
-    console.print(f"wrote {out}: the example tool catalogue (every mass an estimate)")
+    print_text(f"wrote {out}: the example tool catalogue (every mass an estimate)")
 
 
 def _pct(x: float) -> str:
-    return f"{100.0 * x:.1f} %"
+    return f"{num(100.0 * x, 1)} %"
 
 
 def _print_tools(name: str, source: str, results: list[Any], out_dir: Path,
                  written: list[Path]) -> None:
     first = results[0].sweep
     s = first.summary["settings"]
-    console.print(f"[bold]{name}[/]  ({source})")
-    console.print(f"  {s['slew_deg']['count']} slew angles × {s['positions_in_working_field']} "
-                  f"positions in the working field; duty {s['duty']['name']!r}; support "
-                  f"model {s['support_model']}; cant {s['track']['cant_mm']:g} mm, gradient "
-                  f"{s['track']['gradient_permille']:g} ‰")
-    console.print("  permitted where tool mass + rated payload ≤ m_t (as run --payload)")
-    t = Table(box=None, padding=(0, 1))
-    for head in ("tool", "mass", "payload", "permitted", "least (at φ2)",
-                 "largest payload everywhere", "largest wheel load", "verdict"):
-        t.add_column(head, justify="left" if head in ("tool", "verdict") else "right")
+    count = s["slew_deg"]["count"]
+    print_text(f"{unbroken(name)}  ({source})", style="bold")
+    print_text(f"{num(count)} slew angle{'' if count == 1 else 's'} × "
+               f"{num(s['positions_in_working_field'])} positions in the working field; duty "
+               f"{s['duty']['name']!r}; support model {s['support_model']}; cant "
+               f"{num(s['track']['cant_mm'])} mm, gradient "
+               f"{num(s['track']['gradient_permille'])} ‰", indent=2)
+    print_text("permitted where tool mass + rated payload ≤ m_t (as run --payload)", indent=2)
+    rows = []
     for r in results:
         tool = r.tool
-        t.add_row(tool.name, f"{tool.mass_kg:g} kg", f"{tool.rated_payload_kg:g} kg",
-                  _pct(r.permitted_share),
-                  f"{_pct(r.permitted_share_min_slew)} ({r.permitted_share_min_slew_deg:g}°)",
-                  "—" if r.largest_payload_everywhere_kg is None
-                  else f"{r.largest_payload_everywhere_kg:.0f} kg",
-                  "—" if r.largest_wheel_load_kN is None else f"{r.largest_wheel_load_kN:.1f} kN",
-                  r.verdict)
-    console.print(t)
+        rows.append((tool.name, f"{num(tool.mass_kg)} kg", f"{num(tool.rated_payload_kg)} kg",
+                     _pct(r.permitted_share),
+                     f"{_pct(r.permitted_share_min_slew)} "
+                     f"({num(r.permitted_share_min_slew_deg)}°)",
+                     "—" if r.largest_payload_everywhere_kg is None
+                     else f"{num(r.largest_payload_everywhere_kg, 0)} kg",
+                     "—" if r.largest_wheel_load_kN is None
+                     else f"{num(r.largest_wheel_load_kN, 1)} kN",
+                     r.verdict))
+    print_table(("tool", "mass", "payload", "permitted", "least (at φ2)",
+                 "largest payload everywhere", "largest wheel load", "verdict"), rows, indent=2)
     top = [p.relative_to(out_dir) for p in written]
     names = [p.as_posix() for p in top if len(p.parts) == 1]
     figures = [p for p in top if len(p.parts) > 1]
     if figures:
         names.append(f"{figures[0].parts[0]}/ ({len(figures)} files)")
-    console.print(f"  wrote {out_dir}/: {', '.join(names)}")
+    print_text(f"wrote {out_dir}/: {', '.join(names)}", indent=2)

@@ -1,13 +1,16 @@
 """How a duty is said, in the words the report, the chart and the terminal share.
 
-A light module (the standard library only), so that the command line can use it without
-loading what the rest of :mod:`railspectrum.render` needs (matplotlib, pyarrow).
+A light module (the standard library and :mod:`railspectrum.readable` only), so that the
+command line can use it without loading what the rest of :mod:`railspectrum.render` needs
+(matplotlib, pyarrow).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
+
+from railspectrum.readable import num
 
 if TYPE_CHECKING:
     from railspectrum.machine import Duty
@@ -38,5 +41,5 @@ def factor_words(duty: Duty | Mapping[str, Any]) -> str:
         parts.append(f"k_1 {get('wheel_lift_factor'):.4g}")
     parts.append(f"k_h {get('hydraulic_factor'):.4g}")
     if get("min_wheel_load_kN") is not None:
-        parts.append(f"least wheel load {get('min_wheel_load_kN'):g} kN")
+        parts.append(f"least wheel load {num(get('min_wheel_load_kN'))} kN")
     return ", ".join(parts)
