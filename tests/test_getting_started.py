@@ -112,20 +112,20 @@ def test_a_payload_permitted_nowhere_gives_the_largest_permitted_one(
     # The existing keys keep their meaning.
     assert summary["results"]["largest_allowable_mass_kg"]["value"] == float(mt[k])
     assert summary["results"]["largest_wheel_load_kN"] == {"value": None}
-    strokes = ", ".join(f"{c:.0f}" for c in big["strokes_mm"])
-    assert (f"payload 50000 kg (+ tool = {50000 + tool:g} kg) is permitted nowhere in the "
-            f"working space; the largest payload permitted anywhere is {big['value']:.0f} kg "
+    strokes = ", ".join(f"{c:,.0f}" for c in big["strokes_mm"])
+    assert (f"payload 50,000 kg (+ tool = {50000 + tool:,g} kg) is permitted nowhere in the "
+            f"working space; the largest payload permitted anywhere is {big['value']:,.0f} kg "
             f"(limited by {big['limited_by']}, at φ2 = {big['slew_deg']:g}°, strokes "
-            f"{strokes} mm, tip reach {big['tip_mm']['reach']:.0f} mm, height "
-            f"{big['tip_mm']['height']:.0f} mm)") in stdout
-    assert "largest wheel load none: the payload 50000 kg is permitted nowhere" in stdout
+            f"{strokes} mm, tip reach {big['tip_mm']['reach']:,.0f} mm, height "
+            f"{big['tip_mm']['height']:,.0f} mm)") in stdout
+    assert "largest wheel load none: the payload 50,000 kg is permitted nowhere" in stdout
     assert "allowable total mass" in stdout  # the allowable masses are still shown
     assert "no position in the working field" not in stdout
     # The report says it too.
     html = _results(summary)
     assert "no position in the working field" not in html
     assert (f"is <b>permitted nowhere</b> in the working space; the largest payload "
-            f"permitted anywhere is {big['value']:.0f} kg, limited by {big['limited_by']}, "
+            f"permitted anywhere is {big['value']:,.0f} kg, limited by {big['limited_by']}, "
             f"at φ2 = {big['slew_deg']:g}°") in html
 
 
@@ -416,8 +416,8 @@ def test_a_tool_too_heavy_everywhere_is_said(default_machine: Machine) -> None:
     assert pay["permitted_nowhere"] is True
     assert big["value"] == summary["results"]["largest_allowable_mass_kg"]["value"] - 50000.0 < 0
     text = _payload_text(pay)
-    assert text.startswith(f"0 kg (+ tool = 50000 kg) is permitted nowhere in the working "
+    assert text.startswith(f"0 kg (+ tool = 50,000 kg) is permitted nowhere in the working "
                            f"space; not even the tool alone is (the largest allowable total "
-                           f"mass falls {-big['value']:.0f} kg short of the tool's mass, "
+                           f"mass falls {-big['value']:,.0f} kg short of the tool's mass, "
                            f"limited by {big['limited_by']}, at φ2 = {big['slew_deg']:g}°")
     assert "not even the tool alone is" in _results(summary)

@@ -111,7 +111,10 @@ def test_run_summary_is_one_item_per_line_piped(run_cli: Any, tmp_path: Path,
         "tool included",
         "  governing limit       stability 36.7 %, wheel-lift 0.0 %, min-wheel-load 0.0 %, "
         "C3 41.4 %, C4 0.0 %, C5 21.9 % of the working space",
-        f"  wrote                 {out_dir}/: positions.parquet, spectrum.csv, summary.json",
+        "  load collectives      5 kN classes, weighting positions; 100.0 % of the working "
+        "space counted; F_eq(m = 3) rail +x 209.1 kN, rail -x 73.5 kN",
+        f"  wrote                 {out_dir}/: collectives.csv, equivalent_loads.csv, "
+        "positions.parquet, spectrum.csv, summary.json",
     ]
 
 
