@@ -582,8 +582,10 @@ class _ItemSums:
     smallest: float = math.inf
     largest: float = -math.inf
 
-    def add(self, classes: NDArray[np.int64], loads: FloatArray, w: FloatArray,
+    def add(self, classes: NDArray[np.int64], loads: FloatArray, w: FloatArray | None,
             exponents: tuple[int, ...]) -> None:
+        """Count loads ``loads`` (kN) of classes ``classes`` with weights ``w`` (``None``:
+        every weight is 1, as for the ``positions`` weighting)."""
         if classes.size == 0:
             return
         lo, hi = int(classes.min()), int(classes.max())
@@ -597,10 +599,31 @@ class _ItemSums:
         counts = np.bincount(classes - lo, weights=w, minlength=hi - lo + 1)
         self.weights[lo - self.low:hi - self.low + 1] += counts
         f = np.maximum(loads, 0.0)
-        sums = np.array([np.sum(w * f**m) for m in exponents])
+        powers = _powers(f, exponents)
+        sums = np.array([float(np.sum(powers[m])) if w is None else float(np.dot(w, powers[m]))
+                         for m in exponents])
         self.powers = sums if self.powers.size == 0 else self.powers + sums
         self.smallest = min(self.smallest, float(loads.min()))
         self.largest = max(self.largest, float(loads.max()))
+
+
+def _powers(f: FloatArray, exponents: tuple[int, ...]) -> dict[int, FloatArray]:
+    """F^m for each whole m ≥ 1 of ``exponents``, by multiplications (F², F³ = F²·F,
+    F⁴ = F²·F², F⁵ = F⁴·F, …: an even power squares its half, an odd one multiplies the
+    power below by F), much cheaper than ``f**m`` through the library's ``pow``; equal to
+    it to a few units in the last place."""
+    cache: dict[int, FloatArray] = {1: f}
+
+    def power(m: int) -> FloatArray:
+        if m not in cache:
+            if m % 2 == 0:
+                half = power(m // 2)
+                cache[m] = half * half
+            else:
+                cache[m] = power(m - 1) * f
+        return cache[m]
+
+    return {m: power(m) for m in exponents}
 
 
 class CollectiveAccumulator:
@@ -690,13 +713,23 @@ class CollectiveAccumulator:
 
     def _add(self, slews: FloatArray, wheels: FloatArray, permitted: NDArray[np.bool_],
              positions: slice) -> None:
-        w = self._weights(slews, positions)
-        counted = permitted & np.isfinite(wheels).all(axis=0) & (w > 0)
+        counted = permitted & np.isfinite(wheels).all(axis=0)
+        wc: FloatArray | None
+        if self._table is None and self._position_weights is None:
+            # ``positions``: every weight is 1, the weight sums are counts (exact).
+            wc = None
+            n_counted = int(counted.sum())
+            self._weight_all += float(counted.size)
+            self._weight_counted += float(n_counted)
+        else:
+            w = self._weights(slews, positions)
+            counted &= w > 0
+            n_counted = int(counted.sum())
+            self._weight_all += float(np.sum(w))
+            wc = w[counted]
+            self._weight_counted += float(np.sum(wc))
         self.configurations += counted.size
-        self.counted += int(counted.sum())
-        self._weight_all += float(np.sum(w))
-        wc = w[counted]
-        self._weight_counted += float(np.sum(wc))
+        self.counted += n_counted
         width = self.settings.class_width_kN
         for item in ITEMS:
             loads = item_loads_kn(wheels, item)[counted]
