@@ -24,6 +24,7 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
+from railspectrum._arrow import bool_array, dictionary_array, float64_array, string_array
 from railspectrum._version import __version__
 from railspectrum.collectives import CollectiveAccumulator, Collectives, CollectiveSettings
 from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point
@@ -432,7 +433,7 @@ def block_columns(engine: Engine, block: Block) -> dict[str, NDArray[Any]]:
     return cols
 
 
-_LIMIT_DICTIONARY = pa.array(list(LIMITS), type=pa.string())
+_LIMIT_DICTIONARY = string_array(LIMITS)
 
 #: Arrow schema of ``positions.parquet``.
 POSITIONS_SCHEMA = pa.schema([
@@ -448,17 +449,16 @@ def columns_table(cols: dict[str, NDArray[Any]]) -> pa.Table:
     for name in POSITION_COLUMNS:
         a = np.ravel(cols[name])
         if name == "limited_by":
-            arrays.append(pa.DictionaryArray.from_arrays(pa.array(a, type=pa.int8()),
-                                                         _LIMIT_DICTIONARY))
+            arrays.append(dictionary_array(a, _LIMIT_DICTIONARY))
         elif name == "permitted":
-            arrays.append(pa.array(a, type=pa.bool_()))
+            arrays.append(bool_array(a))
         elif name == "within_wheel_limit":
-            arrays.append(pa.array(a == 1.0, mask=np.isnan(a), type=pa.bool_()))
+            arrays.append(bool_array(a == 1.0, valid=~np.isnan(a)))
         elif name in ("mts_kg", "mt3_kg", "mt4_kg", "mt5_kg", "wheel_lift_kg",
                       "min_wheel_load_kg"):
-            arrays.append(pa.array(a, mask=~np.isfinite(a), type=pa.float64()))
+            arrays.append(float64_array(a, valid=np.isfinite(a)))
         else:
-            arrays.append(pa.array(a, type=pa.float64()))
+            arrays.append(float64_array(a))
     return pa.Table.from_arrays(arrays, schema=POSITIONS_SCHEMA)
 
 
@@ -819,8 +819,7 @@ def run_sweep(
                 on_table(table)
         if progress is not None:
             progress(reducer.configurations, total)
-    spectrum = pa.table({c: pa.array([r.get(c, math.nan) for r in reducer.rows],
-                                     type=pa.float64())
+    spectrum = pa.table({c: float64_array([r.get(c, math.nan) for r in reducer.rows])
                          for c in SPECTRUM_COLUMNS})
     for name in ("positions", "permitted_positions"):
         k = SPECTRUM_COLUMNS.index(name)

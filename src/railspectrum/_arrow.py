@@ -1,0 +1,84 @@
+"""Arrow arrays built from numpy buffers, without pyarrow's pandas check (issue 11).
+
+``pa.array(...)`` asks pyarrow's pandas shim whether its argument is a pandas object,
+which imports pandas where it is installed (the ``[study]`` extra): about 0.3 s of every
+process that builds a table. These helpers build the same arrays with
+``pa.Array.from_buffers`` from numpy buffers (values, and a validity bitmap packed
+little-endian, as Arrow lays it out), which never touches the shim. Same content as
+``pa.array(values, mask=~valid, type=...)``: equal arrays, equal null masks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["bool_array", "dictionary_array", "float64_array", "int8_array", "string_array"]
+
+
+def _validity(valid: ArrayLike | None, n: int) -> tuple[pa.Buffer | None, int]:
+    """The validity bitmap (``None``: no nulls) and the null count."""
+    if valid is None:
+        return None, 0
+    ok = np.ravel(np.asarray(valid, dtype=bool))
+    if ok.size != n:
+        raise ValueError(f"validity of {ok.size} values for an array of {n}")
+    nulls = n - int(np.count_nonzero(ok))
+    if nulls == 0:
+        return None, 0
+    return pa.py_buffer(np.packbits(ok, bitorder="little")), nulls
+
+
+def _numeric(values: ArrayLike, dtype: type[np.generic], type_: pa.DataType,
+             valid: ArrayLike | None) -> pa.Array:
+    data = np.ascontiguousarray(np.ravel(np.asarray(values, dtype=dtype)))
+    bitmap, nulls = _validity(valid, data.size)
+    return pa.Array.from_buffers(type_, data.size, [bitmap, pa.py_buffer(data)],
+                                 null_count=nulls)
+
+
+def float64_array(values: ArrayLike, valid: ArrayLike | None = None) -> pa.Array:
+    """A ``float64`` array of ``values`` (flattened), null where ``valid`` is False.
+
+    NaN stays a value where it is valid (as ``pa.array`` of a numpy array does).
+    """
+    return _numeric(values, np.float64, pa.float64(), valid)
+
+
+def int8_array(values: ArrayLike, valid: ArrayLike | None = None) -> pa.Array:
+    """An ``int8`` array of ``values`` (flattened), null where ``valid`` is False."""
+    return _numeric(values, np.int8, pa.int8(), valid)
+
+
+def bool_array(values: ArrayLike, valid: ArrayLike | None = None) -> pa.Array:
+    """A ``bool`` array of ``values`` (flattened, bit-packed), null where ``valid`` is
+    False."""
+    bits = np.ravel(np.asarray(values, dtype=bool))
+    bitmap, nulls = _validity(valid, bits.size)
+    return pa.Array.from_buffers(pa.bool_(), bits.size,
+                                 [bitmap, pa.py_buffer(np.packbits(bits, bitorder="little"))],
+                                 null_count=nulls)
+
+
+def string_array(values: Sequence[str | None]) -> pa.Array:
+    """A ``string`` array (UTF-8, 32-bit offsets) of ``values``, null where ``None``."""
+    encoded = [b"" if v is None else v.encode("utf-8") for v in values]
+    lengths = np.fromiter((len(b) for b in encoded), dtype=np.int64, count=len(encoded))
+    offsets = np.zeros(len(encoded) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    if offsets[-1] > np.iinfo(np.int32).max:
+        raise ValueError("more than 2 GiB of text in one string array")
+    valid = None if all(v is not None for v in values) else [v is not None for v in values]
+    bitmap, nulls = _validity(valid, len(encoded))
+    return pa.Array.from_buffers(pa.string(), len(encoded),
+                                 [bitmap, pa.py_buffer(offsets.astype(np.int32)),
+                                  pa.py_buffer(b"".join(encoded))], null_count=nulls)
+
+
+def dictionary_array(indices: NDArray[Any], dictionary: pa.Array) -> pa.DictionaryArray:
+    """A dictionary array of ``int8`` ``indices`` (flattened) into ``dictionary``."""
+    return pa.DictionaryArray.from_arrays(int8_array(indices), dictionary)

@@ -1,0 +1,93 @@
+"""Arrow arrays from numpy buffers (railspectrum._arrow) equal pa.array's, nulls included,
+and a run without figures no longer imports pandas through pyarrow's pandas check."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from railspectrum._arrow import (
+    bool_array,
+    dictionary_array,
+    float64_array,
+    int8_array,
+    string_array,
+)
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+floats = st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                            st.sampled_from([0.0, -0.0, np.nan])), max_size=70)
+
+
+def _same(got: pa.Array, want: pa.Array) -> None:
+    assert got.type == want.type and len(got) == len(want)
+    assert got.null_count == want.null_count
+    assert got.is_null().equals(want.is_null())
+    if pa.types.is_floating(got.type):
+        # NaN is a value here (not null): compare the raw values, bit for bit.
+        a = np.asarray(got.to_numpy(zero_copy_only=False))
+        b = np.asarray(want.to_numpy(zero_copy_only=False))
+        assert a.tobytes() == b.tobytes()
+    else:
+        assert got.equals(want)
+    got.validate(full=True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(floats, st.data())
+def test_float64_and_bool_arrays_equal_pa_array(values: list[float], data: st.DataObject
+                                                ) -> None:
+    a = np.array(values, dtype=float)
+    valid = np.array(data.draw(st.lists(st.booleans(), min_size=a.size, max_size=a.size)),
+                     dtype=bool)
+    _same(float64_array(a), pa.array(a, type=pa.float64()))
+    _same(float64_array(a, valid=valid), pa.array(a, mask=~valid, type=pa.float64()))
+    _same(float64_array(a, valid=np.isfinite(a)),
+          pa.array(a, mask=~np.isfinite(a), type=pa.float64()))
+    _same(bool_array(a > 0), pa.array(a > 0, type=pa.bool_()))
+    _same(bool_array(a > 0, valid=valid), pa.array(a > 0, mask=~valid, type=pa.bool_()))
+    # Sliced (not starting on a byte) and read back.
+    if a.size > 3:
+        _same(bool_array(a[3:] > 0, valid=valid[3:]),
+              pa.array(a[3:] > 0, mask=~valid[3:], type=pa.bool_()))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.one_of(st.none(), st.text(max_size=6)), max_size=40))
+def test_string_array_equals_pa_array(values: list[str | None]) -> None:
+    _same(string_array(values), pa.array(values, type=pa.string()))
+
+
+def test_dictionary_and_int8_arrays_equal_pa_array() -> None:
+    codes = np.array([0, 2, 1, 1, 0, 2], dtype=np.int8)
+    names = string_array(["stability", "C3", "C4"])
+    want = pa.DictionaryArray.from_arrays(pa.array(codes, type=pa.int8()),
+                                          pa.array(["stability", "C3", "C4"]))
+    assert dictionary_array(codes, names).equals(want)
+    _same(int8_array(codes, valid=codes > 0),
+          pa.array(codes, mask=codes == 0, type=pa.int8()))
+    with pytest.raises(ValueError, match="validity of 2 values for an array of 6"):
+        float64_array(codes, valid=[True, False])
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pandas") is None, reason="pandas not installed")
+def test_a_run_without_figures_does_not_import_pandas(tmp_path: Path) -> None:
+    code = ("import sys, railspectrum.cli.group\n"
+            "from railspectrum import cli\n"
+            f"assert cli.main(['run', '--no-figures', '--quiet', '--out', {str(tmp_path / 'o')!r}"
+            "]) == 0\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'pandas'))\n")
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
