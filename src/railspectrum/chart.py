@@ -132,6 +132,7 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
+from railspectrum._arrow import float64_array, string_array
 from railspectrum.engine import LIMITS, Engine
 from railspectrum.errors import InputError
 from railspectrum.field import field_mask, slew_mask, stroke_grid
@@ -1359,27 +1360,31 @@ def _long_table(heights: FloatArray, radii: FloatArray, modes: Sequence[ChartSec
 
     def col(a: FloatArray) -> pa.Array:
         flat = np.ravel(a)
-        return pa.array(flat, mask=empty | ~np.isfinite(flat), type=pa.float64())
+        return float64_array(flat, valid=~(empty | ~np.isfinite(flat)))
+
+    def const(value: float | None) -> pa.Array:
+        if value is None:
+            return float64_array(np.full(n, np.nan), valid=np.zeros(n, dtype=bool))
+        return float64_array(np.full(n, float(value)))
 
     return pa.table({
-        "slew": pa.array(mode_keys, type=pa.string()),
-        "height_mm": pa.array(hh, type=pa.float64()),
-        "radius_mm": pa.array(rr, type=pa.float64()),
+        "slew": string_array(mode_keys),
+        "height_mm": float64_array(hh),
+        "radius_mm": float64_array(rr),
         "mass_kg": col(mass),
         "payload_kg": col(payload),
-        "limit": pa.array([None if c < 0 else LIMITS[c] for c in lim.tolist()],
-                          type=pa.string()),
-        "binding": pa.array([None if c < 0 else binding_names(int(bm))
-                             for c, bm in zip(lim.tolist(), binding.ravel().tolist(),
-                                              strict=True)], type=pa.string()),
+        "limit": string_array([None if c < 0 else LIMITS[c] for c in lim.tolist()]),
+        "binding": string_array([None if c < 0 else binding_names(int(bm))
+                                 for c, bm in zip(lim.tolist(), binding.ravel().tolist(),
+                                                  strict=True)]),
         "governing_slew_deg": col(slew),
         "c3_mm": col(strokes[0]),
         "c4_mm": col(strokes[1]),
         "c5_mm": col(strokes[2]),
-        "duty": pa.array([duty] * n, type=pa.string()),
-        "sector": pa.array(mode_names, type=pa.string()),
-        "cant_mm": pa.array([track[0]] * n, type=pa.float64()),
-        "gradient_permille": pa.array([track[1]] * n, type=pa.float64()),
+        "duty": string_array([duty] * n),
+        "sector": string_array(mode_names),
+        "cant_mm": const(track[0]),
+        "gradient_permille": const(track[1]),
     })
 
 
