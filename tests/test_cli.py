@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import subprocess
 import sys
 import threading
@@ -395,9 +396,16 @@ def test_chart_radii_beyond_the_reach(tmp_path: Path, run_cli: RunCli) -> None:
 # One grammar for the ranges: the values the commands are given
 
 
+def _command(name: str) -> click.Command:
+    """A command of the group (its module loaded now: the group loads them lazily)."""
+    cmd = cli.get_command(click.Context(cli), name)
+    assert cmd is not None
+    return cmd
+
+
 def _params(command: str, args: list[str]) -> dict[str, Any]:
     """The values click gives ``command`` for ``args`` (parsed, not run)."""
-    cmd = cli.commands[command]
+    cmd = _command(command)
     with cmd.make_context(command, args) as ctx:
         return dict(ctx.params)
 
@@ -455,11 +463,11 @@ def test_defaults_are_the_computing_modules() -> None:
     for name in ("run", "check"):
         assert _params(name, [])["positions"] == DEFAULT_POSITIONS
     for name in ("run", "point", "draw"):
-        opts = {o.name: o for o in cli.commands[name].params}
+        opts = {o.name: o for o in _command(name).params}
         assert opts["support"].default == DEFAULT_SUPPORT_MODEL
-    run_opts = {o.name: o for o in cli.commands["run"].params}
+    run_opts = {o.name: o for o in _command("run").params}
     assert run_opts["slews"].default == DEFAULT_SLEW_RANGE
-    chart_opts = {o.name: o for o in cli.commands["chart"].params}
+    chart_opts = {o.name: o for o in _command("chart").params}
     assert chart_opts["all_round_step"].default == chart_mod.DEFAULT_ALL_ROUND_STEP_DEG == 2.0
     for fn in (chart_mod.lift_chart, chart_mod.lift_capacity):
         params = inspect.signature(fn).parameters
@@ -487,7 +495,7 @@ def test_chart_defaults_come_from_the_chart() -> None:
     """Without --heights and --radii the chart's own defaults apply, and the help says which."""
     params = _params("chart", [])
     assert params["heights_mm"] is None and params["radii"] is None
-    help_text = cli.commands["chart"].get_help(click.Context(cli.commands["chart"]))
+    help_text = _command("chart").get_help(click.Context(_command("chart")))
     heights = default_heights_mm()
     step = heights[1] - heights[0]
     assert f"[default: {heights[0]:g}:{heights[-1]:g}:{step:g}]" in " ".join(help_text.split())
@@ -668,6 +676,46 @@ def test_no_command_shows_the_help(run_cli: RunCli) -> None:
     assert code in (ExitStatus.OK, ExitStatus.BAD_INPUT)  # by click's version
     assert "Commands:" in out + err and "--traceback" in out + err
     assert "railspectrum: error" not in err
+
+
+def test_the_group_knows_each_command_and_its_help_without_loading_it() -> None:
+    """The group loads a command's module only when the command is used (issue 11); the
+    short help it keeps for ``railspectrum --help`` is the command's own."""
+    from click.utils import make_default_short_help
+
+    from railspectrum.cli.group import COMMANDS
+
+    assert cli.list_commands(click.Context(cli)) == sorted(COMMANDS)
+    for name, (_, first_paragraph) in COMMANDS.items():
+        cmd = _command(name)
+        assert cmd.name == name and not cmd.hidden and not cmd.deprecated
+        assert cmd.short_help is None and cmd.help is not None
+        assert first_paragraph == " ".join(cmd.help.split("\n\n")[0].split())
+        for limit in range(20, 130, 3):
+            assert make_default_short_help(first_paragraph, limit) == \
+                cmd.get_short_help_str(limit)
+    assert cli.get_command(click.Context(cli), "nosuch") is None
+
+
+def test_group_help_is_the_same_unloaded_and_loaded(tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """``railspectrum --help`` in a fresh process (no command loaded) is the help of the
+    group with every command loaded, and loads no command."""
+    code = ("import sys\nfrom railspectrum import cli\n"
+            "status = cli.main(['--help'])\n"
+            "print(sorted(m for m in sys.modules if m.startswith('railspectrum.cli.') and m "
+            "not in ('railspectrum.cli.group', 'railspectrum.cli.signals')), file=sys.stderr)\n"
+            "sys.exit(status)\n")
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"),
+               COLUMNS="80")
+    fresh = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, check=True)
+    assert fresh.stderr.strip() == "[]"
+    monkeypatch.setenv("COLUMNS", "80")
+    for name in cli.list_commands(click.Context(cli)):
+        _command(name)
+    ctx = click.Context(cli, info_name="railspectrum")
+    assert fresh.stdout == cli.get_help(ctx) + "\n"
 
 
 # --------------------------------------------------------------------------------------

@@ -1,23 +1,20 @@
 """The command group and how each failure ends (:func:`failure`).
 
 :func:`railspectrum.cli.main` runs the group; this module is imported by it once the
-signal handling is in place (it imports click and, through the commands, the rest).
+signal handling is in place (it imports click; each command's module, and through it the
+rest, is imported only when that command runs: :data:`COMMANDS`).
 """
 
 from __future__ import annotations
 
 import errno
 from dataclasses import dataclass
+from gettext import gettext
+from types import ModuleType
 
 import click
+from click.utils import make_default_short_help
 
-# The command modules by module (railspectrum.cli.run stays the module, not the command).
-from railspectrum.cli import chart as _chart
-from railspectrum.cli import check as _check
-from railspectrum.cli import point as _point
-from railspectrum.cli import run as _run
-from railspectrum.cli import study as _study
-from railspectrum.cli import tools as _tools
 from railspectrum.cli.signals import Interrupted, interrupted_line
 from railspectrum.errors import CheckFailed, ExitStatus, InputError, MachineFileError
 from railspectrum.io.files import OutputBusy, OutputRefused
@@ -41,7 +38,89 @@ def _traceback_option(ctx: click.Context, param: click.Parameter, value: bool) -
         ctx.obj.traceback = True
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+#: Each command: the module that defines it (as the attribute of its name) and the first
+#: paragraph of its help, which ``railspectrum --help`` shortens as click does, without
+#: importing the module (tests/test_cli.py checks it against the command's own help).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "machines": ("check", "List the built-in machines, or write one into a file "
+                          "(--export NAME FILE)."),
+    "keys": ("check", "Every key of a machine file: its kind, unit, default, bounds and "
+                      "meaning."),
+    "run": ("run", "Sweep the whole working space: tables, figures, lift chart, report and "
+                   "explorer."),
+    "point": ("point", "Evaluate one configuration: allowable load, reduced force and "
+                       "moment, wheel loads."),
+    "chart": ("chart", "Rated lift-capacity charts (ISO 10567): chart.csv and a PNG per "
+                       "duty, in its own folder."),
+    "draw": ("point", "Draw the machine: side view in the boom plane and plan of the wheels "
+                      "with their loads."),
+    "check": ("check", "Check a machine: masses, forces, ranges, and whether it can work. "
+                       "Exit 1 if not."),
+    "study": ("study", "Run a study: many variants of a machine, each swept over its working "
+                       "space."),
+    "tools": ("tools", "Evaluate each tool of a catalogue, carrying its rated payload, over "
+                       "the working space."),
+}
+
+
+def _command_module(module: str) -> ModuleType:
+    """The module ``railspectrum.cli.MODULE`` of :data:`COMMANDS`, imported now (each
+    import written out, so that tests/test_layers.py sees it)."""
+    if module == "check":
+        from railspectrum.cli import check
+
+        return check
+    if module == "run":
+        from railspectrum.cli import run  # the module, not the command
+
+        return run
+    if module == "point":
+        from railspectrum.cli import point
+
+        return point
+    if module == "chart":
+        from railspectrum.cli import chart
+
+        return chart
+    if module == "study":
+        from railspectrum.cli import study
+
+        return study
+    if module == "tools":
+        from railspectrum.cli import tools
+
+        return tools
+    raise KeyError(module)
+
+
+class _LazyGroup(click.Group):
+    """A group that imports a command's module only when the command is used (click's
+    lazy-loading pattern): ``railspectrum run`` does not load chart, study or tools."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*COMMANDS, *self.commands})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in self.commands and cmd_name in COMMANDS:
+            command = getattr(_command_module(COMMANDS[cmd_name][0]), cmd_name)
+            assert isinstance(command, click.Command) and command.name == cmd_name
+            self.add_command(command)
+        return self.commands.get(cmd_name)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """The commands and their short help, as :meth:`click.Group.format_commands` (no
+        command is hidden) but from :data:`COMMANDS` for those not loaded."""
+        names = self.list_commands(ctx)
+        if not names:
+            return
+        limit = formatter.width - 6 - max(len(name) for name in names)
+        rows = [(name, self.commands[name].get_short_help_str(limit) if name in self.commands
+                 else make_default_short_help(COMMANDS[name][1], limit)) for name in names]
+        with formatter.section(gettext("Commands")):
+            formatter.write_dl(rows)
+
+
+@click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="railspectrum")
 @click.option("--traceback", is_flag=True, expose_value=False, is_eager=True,
               callback=_traceback_option,
@@ -53,10 +132,6 @@ def cli() -> None:
     (see `railspectrum machines`); without it, the built-in 22 t machine.
     """
 
-
-for _command in (_check.machines, _check.keys, _run.run, _point.point, _chart.chart,
-                 _point.draw, _check.check, _study.study, _tools.tools):
-    cli.add_command(_command)
 
 
 def failure(exc: BaseException, *, traceback_shown: bool = False) -> tuple[ExitStatus | int,
