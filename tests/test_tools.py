@@ -285,7 +285,7 @@ def test_each_tool_s_figure_shows_its_zone_at_the_critical_slew(
     assert r.verdict == "partly"
     spec, fig = build_tool_figure(r, "tool-01-hook")
     assert spec.slew_deg == r.permitted_share_min_slew_deg
-    assert "tool hook (200 kg" in spec.stamp and "payload 2000 kg" in spec.stamp
+    assert "tool hook (200 kg" in spec.stamp and "payload 2,000 kg" in spec.stamp
     mesh = next(c for c in fig.axes[0].collections if c.get_gid() == "zone")
     zone = np.ma.masked_invalid(np.ma.asarray(mesh.get_array())).compressed()
     # Independently: the cells of the critical angle's configurations.
@@ -300,8 +300,11 @@ def test_each_tool_s_figure_shows_its_zone_at_the_critical_slew(
     expected = sorted(0 if s == {True} else 2 if s == {False} else 1 for s in cells.values())
     assert sorted(zone.astype(int).tolist()) == expected
     files = write_tool_figures([r], tmp_path)
-    assert [p.name for p in files] == ["tool-01-hook.png", "tool-01-hook.svg"]
+    assert [p.name for p in files] == ["tool-01-hook.png"]  # PNG only unless svg
     assert b"tool hook (200 kg" in files[0].read_bytes()
+    both = write_tool_figures([r], tmp_path / "svg", svg=True)
+    assert [p.name for p in both] == ["tool-01-hook.png", "tool-01-hook.svg"]
+    assert both[0].read_bytes() == files[0].read_bytes()
 
 
 @pytest.mark.slow

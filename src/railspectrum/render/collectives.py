@@ -19,6 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from railspectrum.collectives import Collectives, ItemCollective
+from railspectrum.readable import num
 from railspectrum.render.figures import (
     STAMP_FONTSIZE,
     FigureSpec,
@@ -55,27 +56,28 @@ def collectives_caption(result: SweepResult, collectives: Collectives) -> str:
     """The caption of Fig. 8: what is counted, the weighting, the class width, the mode."""
     s = collectives.settings
     weighting = _WEIGHTING_TEXT[s.weighting].format(
-        cell=f"{collectives.cell_mm:g}" if collectives.cell_mm is not None else "",
+        cell=num(collectives.cell_mm) if collectives.cell_mm is not None else "",
         file=s.table.source if s.table is not None else "")
     load = result.load_kg
     mode = ("at the allowable load m_t of each configuration, as the spectra" if load is None
-            else f"with the tool and a payload of {load - result.machine.tool.mass_kg:g} kg "
-                 f"({load:g} kg at the load point), counted only where it is permitted "
+            else f"with the tool and a payload of {num(load - result.machine.tool.mass_kg)} kg "
+                 f"({num(load)} kg at the load point), counted only where it is permitted "
                  f"(tool plus payload ≤ m_t), the shares over those configurations")
-    counted = (f"{collectives.counted_configurations} of {collectives.configurations} "
-               f"configurations counted ({collectives.counted_share * 100:.1f} % of the "
+    counted = (f"{num(collectives.counted_configurations)} of "
+               f"{num(collectives.configurations)} "
+               f"configurations counted ({num(collectives.counted_share * 100, 1)} % of the "
                f"weight); a configuration where a wheel load has no static solution is not "
                f"counted.")
     rail = collectives.item("rail +x")
     eq = rail.equivalent_load_kN.get(3)
-    eq_text = (f" Damage-equivalent load F_eq(3) of rail +x: {eq:.1f} kN "
+    eq_text = (f" Damage-equivalent load F_eq(3) of rail +x: {num(eq, 1)} kN "
                f"(equivalent_loads.csv)." if eq is not None and np.isfinite(eq) else "")
     return " ".join(
         f"Fig. 8 (beyond the paper). Load collectives of the track: exceedance share of the "
         f"load of each wheel (left) and of each rail (right: rail +x = O11 + O12 on x = +a1, "
         f"rail -x = O13 + O14), the share of the working space whose load is at or above "
         f"the load on the axis, at the lower bound of each class of "
-        f"{s.class_width_kN:g} kN (collectives.csv; log share axis). Loads {mode}; "
+        f"{num(s.class_width_kN)} kN (collectives.csv; log share axis). Loads {mode}; "
         f"{weighting}. {counted}{eq_text}".split())
 
 
@@ -83,7 +85,7 @@ def collectives_spec(result: SweepResult, collectives: Collectives) -> FigureSpe
     """The :class:`~railspectrum.render.figures.FigureSpec` of Fig. 8."""
     return FigureSpec(COLLECTIVES_FIGURE, "collectives", (), None,
                       f"Load collectives: exceedance of wheel and rail loads "
-                      f"({collectives.settings.class_width_kN:g} kN classes, weighting "
+                      f"({num(collectives.settings.class_width_kN)} kN classes, weighting "
                       f"{collectives.settings.weighting})",
                       collectives_caption(result, collectives), figure_stamp(result))
 

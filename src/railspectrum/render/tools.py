@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from railspectrum.field import cell_grid, working_field_outline
+from railspectrum.readable import num
 from railspectrum.render.figures import (
     _FIELD_SIZE,
     STAMP_FONTSIZE,
@@ -78,21 +79,22 @@ def _stamp(result: ToolResult) -> str:
     parts = ["railspectrum", *stamp_parts(sweep.machine, duty=sweep.engine.duty,
                                           support=sweep.settings.support,
                                           payload_kg=tool.rated_payload_kg)]
-    parts.append(f"tool {tool.name} ({tool.mass_kg:g} kg, load point {tool.load_offset_mm:g} "
-                 f"mm below the arm tip)")
+    parts.append(f"tool {tool.name} ({num(tool.mass_kg)} kg, load point "
+                 f"{num(tool.load_offset_mm)} mm below the arm tip)")
     return wrap_parts(parts, _FIELD_SIZE[0] * 72.0 - 4.0 * MARGIN_PT, STAMP_FONTSIZE)
 
 
 def _spec(result: ToolResult, name: str) -> FigureSpec:
     tool, slew = result.tool, result.permitted_share_min_slew_deg
     total = tool.mass_kg + tool.rated_payload_kg
-    title = f"{tool.name}: permitted zone at φ2 = {slew:g}° (critical slew angle)"
-    caption = (f"Where the tool {tool.name} ({tool.mass_kg:g} kg, load point "
-               f"{tool.load_offset_mm:g} mm below the arm tip) may carry its rated payload "
-               f"{tool.rated_payload_kg:g} kg (total {total:g} kg ≤ m_t), over the arm-tip "
-               f"coordinates (X6, Y6) at φ2 = {slew:g}°, the slew angle where the least share "
-               f"of the working field permits it ({100.0 * result.permitted_share_min_slew:.1f} "
-               f"%; {100.0 * result.permitted_share:.1f} % over every slew angle, verdict "
+    title = f"{tool.name}: permitted zone at φ2 = {num(slew)}° (critical slew angle)"
+    least = num(100.0 * result.permitted_share_min_slew, 1)
+    caption = (f"Where the tool {tool.name} ({num(tool.mass_kg)} kg, load point "
+               f"{num(tool.load_offset_mm)} mm below the arm tip) may carry its rated payload "
+               f"{num(tool.rated_payload_kg)} kg (total {num(total)} kg ≤ m_t), over the "
+               f"arm-tip coordinates (X6, Y6) at φ2 = {num(slew)}°, the slew angle where the "
+               f"least share of the working field permits it ({least} %; "
+               f"{num(100.0 * result.permitted_share, 1)} % over every slew angle, verdict "
                f"{result.verdict}). Green: {_ZONE_WORDS[0]}; amber: {_ZONE_WORDS[1]}; red: "
                f"{_ZONE_WORDS[2]}; white: not reached. Beyond the paper (its conclusion: tools "
                f"that keep the machine stable in the entire working space).")
@@ -165,8 +167,8 @@ def build_tool_figure(result: ToolResult, name: str) -> tuple[FigureSpec, Figure
         handles += ax.get_legend_handles_labels()[0]
         legend = fig.legend(handles=handles, loc="outside lower center", ncol=3,
                             frameon=False, fontsize=7.5,
-                            title=f"each {grid.cell_mm:g} mm × {grid.cell_mm:g} mm cell: its "
-                                  f"configurations ({permitted.size} in all); white: not "
+                            title=f"each {num(grid.cell_mm)} mm × {num(grid.cell_mm)} mm cell: its "
+                                  f"configurations ({num(permitted.size)} in all); white: not "
                                   f"reached")
         legend.get_title().set_fontsize(7.5)
         add_stamp(fig, spec.stamp, fontsize=STAMP_FONTSIZE)
