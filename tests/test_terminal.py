@@ -227,3 +227,28 @@ def test_report_chart_and_figures_write_thousands_one_way(run_cli: Any, tmp_path
     for name in ("spectrum.csv", "chart.csv"):
         body = (out_dir / name).read_text(encoding="utf-8")
         assert '"' not in body and "\u2009" not in body
+
+
+def test_figure_tick_labels_write_thousands_one_way() -> None:
+    """Linear axes (colour bars included) label their ticks as every number for people
+    (``2,000``, ``-2,000``); a logarithmic axis keeps its powers of ten."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    from railspectrum.render.stamp import readable_ticks
+
+    fig = Figure()
+    ax, log = fig.subplots(1, 2)
+    image = ax.imshow([[0.0, 12000.0]], extent=(0.0, 5000.0, -3000.0, 3000.0))
+    fig.colorbar(image, ax=ax)
+    log.set_yscale("log")
+    log.set_ylim(1e-4, 1.0)
+    readable_ticks(fig)
+    fig.canvas.draw()
+    labels = [t.get_text() for a in fig.axes for t in a.get_xticklabels() + a.get_yticklabels()]
+    assert "2,000" in labels and "-2,000" in labels and "10,000" in labels
+    assert not [t for t in labels if re.fullmatch(r"-?\d{4,}", t)]
+    assert isinstance(log.yaxis.get_major_formatter(), LogFormatterSciNotation)

@@ -35,6 +35,7 @@ from railspectrum.render.stamp import (
     add_stamp,
     band_height_in,
     one_line,
+    readable_ticks,
     stamp_text,
 )
 
@@ -388,6 +389,7 @@ def chart_figure(chart: LiftChart, curves: LiftChart | None = None,
         if m == n_m - 1:
             axc.legend(title="height", fontsize=7, title_fontsize=7.5, loc="upper right",
                        frameon=False)
+    readable_ticks(fig)
     add_stamp(fig, stamp, fontsize=STAMP_FONTSIZE, grow=False)
     return fig
 

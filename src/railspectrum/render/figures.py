@@ -63,7 +63,7 @@ from numpy.typing import NDArray
 
 from railspectrum.field import CellGrid, cell_grid, working_field_outline
 from railspectrum.readable import num
-from railspectrum.render.stamp import PNG_KEY, SVG_KEY, add_stamp, one_line
+from railspectrum.render.stamp import PNG_KEY, SVG_KEY, add_stamp, one_line, readable_ticks
 from railspectrum.support import WHEELS
 from railspectrum.sweep import SweepResult
 
@@ -509,7 +509,7 @@ def _field_figure(spec: FigureSpec, cols: dict[str, NDArray[Any]], row: int, gri
                         title=f"each {num(grid.cell_mm)} mm × {num(grid.cell_mm)} mm cell: "
                               f"the maximum "
                               f"over the configurations whose tip is in it\n"
-                              f"({values.size} configurations in all); white: not reached")
+                              f"({num(values.size)} configurations in all); white: not reached")
     legend.get_title().set_fontsize(7.5)
     return fig
 
@@ -695,6 +695,7 @@ def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any
         The files written, in the order of ``formats``.
     """
     with matplotlib.rc_context(cast(Any, rc)):
+        readable_ticks(fig)
         with _style():
             lay_out_once(fig, DPI)
         paths = []

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from matplotlib.layout_engine import ConstrainedLayoutEngine
+from matplotlib.ticker import FuncFormatter, ScalarFormatter
 
 from railspectrum.machine import Duty, Machine
 from railspectrum.readable import num, signless_zero
@@ -41,6 +42,7 @@ __all__ = [
     "add_stamp",
     "band_height_in",
     "one_line",
+    "readable_ticks",
     "stamp_parts",
     "stamp_text",
     "text_width_pt",
@@ -258,3 +260,16 @@ def add_stamp(fig: Figure, stamp: str | Sequence[str], *, fontsize: float = 7.0,
                       fontsize=fontsize, color=STAMP_COLOUR, linespacing=LINE_SPACING,
                       gid=STAMP_GID)
     return artist
+
+
+def readable_ticks(fig: Figure) -> None:
+    """Write the tick labels of every linear axis of ``fig`` (colour bars included) in the
+    one style of numbers for people (:func:`railspectrum.readable.num`: ``2,000``, never
+    ``-0``); logarithmic axes keep their powers of ten. Called before the layout, so that
+    the layout makes room for the labels as they are drawn."""
+    formatter = FuncFormatter(lambda x, _pos: num(x))
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "linear" and \
+                    isinstance(axis.get_major_formatter(), ScalarFormatter):
+                axis.set_major_formatter(formatter)
