@@ -565,6 +565,15 @@ class _Reducer:
                     "across_kN": float(cols["Fx_kN"][i, j]),
                     "along_kN": float(cols["Fz_kN"][i, j]),
                     **self._where(block.slew_deg[i], j)})
+        self._add_mt_extremes(block)
+        forbidden = ~permitted
+        if forbidden.any():
+            self.forbidden_counts += np.bincount(block.limited_by[forbidden],
+                                                 minlength=len(LIMITS))[: len(LIMITS)]
+
+    def _add_mt_extremes(self, block: Block) -> None:
+        """The smallest and largest allowable mass m_t so far, where, and what limits it
+        (the first of equal values, in the sweep's order)."""
         mt = block.mt_kg
         i, j = (int(x) for x in np.unravel_index(np.argmin(mt), mt.shape))
         if not float(mt[i, j]) >= self.smallest_mt.value:
@@ -576,11 +585,6 @@ class _Reducer:
             self.largest_mt = _Extreme(float(mt[i, j]), {
                 "limited_by": LIMITS[int(block.limited_by[i, j])],
                 **self._where(block.slew_deg[i], j)})
-        forbidden = ~permitted
-        if forbidden.any():
-            self.forbidden_counts += np.bincount(block.limited_by[forbidden],
-                                                 minlength=len(LIMITS))[: len(LIMITS)]
-
 
     def _add_at_allowable(self, block: Block) -> bool:
         """:meth:`add` reduced from the block's arrays; False (nothing done) where it does
@@ -669,16 +673,7 @@ class _Reducer:
         if not 0.0 <= self.largest_track.value:  # every track force is +0: the first
             self.largest_track = _Extreme(0.0, {"across_kN": 0.0, "along_kN": 0.0,
                                                 **self._where(block.slew_deg[0], 0)})
-        i, j = (int(x) for x in np.unravel_index(np.argmin(mt), mt.shape))
-        if not float(mt[i, j]) >= self.smallest_mt.value:
-            self.smallest_mt = _Extreme(float(mt[i, j]), {
-                "limited_by": LIMITS[int(block.limited_by[i, j])],
-                **self._where(block.slew_deg[i], j)})
-        i, j = (int(x) for x in np.unravel_index(np.argmax(mt), mt.shape))
-        if not float(mt[i, j]) <= self.largest_mt.value:
-            self.largest_mt = _Extreme(float(mt[i, j]), {
-                "limited_by": LIMITS[int(block.limited_by[i, j])],
-                **self._where(block.slew_deg[i], j)})
+        self._add_mt_extremes(block)
         return True
 
 
