@@ -75,6 +75,8 @@ __all__ = [
     "Format",
     "StartMethod",
     "build_figures",
+    "field_frame",
+    "field_limits",
     "figure_specs",
     "figure_stamp",
     "figure_start_method",
@@ -437,19 +439,52 @@ def _outside(outline: list[FloatArray], x_lo: float, x_hi: float, y_lo: float, y
     return patch
 
 
-def _field_figure(spec: FigureSpec, cols: dict[str, NDArray[Any]], row: int, grid: CellGrid,
-                  outline: list[FloatArray], clim: tuple[float, float] | None) -> Figure:
-    column = spec.columns[0]
-    values = np.asarray(cols[column][row], dtype=float)
-    field = grid.reduce_max(values)
-    # Axes limits: the cells and the envelope, with a margin; the figure's height follows
-    # the field's aspect so that the field fills the width.
+def field_limits(grid: CellGrid, outline: list[FloatArray]) -> tuple[float, float, float,
+                                                                     float]:
+    """Axes limits of a field over (X6, Y6), mm: the cells, the support plane and the
+    envelope of the working field, with a margin of 4 % of the larger extent.
+
+    Returns
+    -------
+    tuple of float
+        x_lo, x_hi, y_lo, y_hi, mm.
+    """
     xs = [grid.x_edges[[0, -1]]] + [line[:, 0] for line in outline]
     ys = [grid.y_edges[[0, -1]], np.zeros(1)] + [line[:, 1] for line in outline]
     x_lo, x_hi = float(np.min(np.concatenate(xs))), float(np.max(np.concatenate(xs)))
     y_lo, y_hi = float(np.min(np.concatenate(ys))), float(np.max(np.concatenate(ys)))
     margin = 0.04 * max(x_hi - x_lo, y_hi - y_lo, 1.0)
-    x_lo, x_hi, y_lo, y_hi = x_lo - margin, x_hi + margin, y_lo - margin, y_hi + margin
+    return x_lo - margin, x_hi + margin, y_lo - margin, y_hi + margin
+
+
+def field_frame(ax: Axes, outline: list[FloatArray],
+                limits: tuple[float, float, float, float], title: str) -> None:
+    """What every field over (X6, Y6) draws around its cells: the envelope of the working
+    field (dashed), the support plane Y6 = 0, equal scales within ``limits`` (mm, as
+    :func:`field_limits`), the axis labels, ``title`` and the grid."""
+    for k, line in enumerate(outline):
+        ax.plot(line[:, 0], line[:, 1], color="#222222", linestyle="--", linewidth=0.8,
+                label="envelope of the working field" if k == 0 else None, gid="envelope",
+                zorder=3)
+    ax.axhline(0.0, color="#8b4513", linewidth=1.2, label="support plane Y6 = 0", zorder=3)
+    x_lo, x_hi, y_lo, y_hi = limits
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(y_lo, y_hi)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("X6, horizontal reach of the arm tip from the slew axis (mm)")
+    ax.set_ylabel("Y6, height of the arm tip above the support plane (mm)")
+    ax.set_title(title)
+    ax.grid(True, color="#d9d9d9", linewidth=0.4)
+    ax.set_axisbelow(False)
+
+
+def _field_figure(spec: FigureSpec, cols: dict[str, NDArray[Any]], row: int, grid: CellGrid,
+                  outline: list[FloatArray], clim: tuple[float, float] | None) -> Figure:
+    column = spec.columns[0]
+    values = np.asarray(cols[column][row], dtype=float)
+    field = grid.reduce_max(values)
+    # The figure's height follows the field's aspect so that the field fills the width.
+    x_lo, x_hi, y_lo, y_hi = field_limits(grid, outline)
     aspect = (y_hi - y_lo) / max(x_hi - x_lo, 1.0)
     axes_w = _FIELD_SIZE[0] - 1.9
     height = min(max(axes_w * aspect + 1.9, 4.0), 9.0)
@@ -485,19 +520,7 @@ def _field_figure(spec: FigureSpec, cols: dict[str, NDArray[Any]], row: int, gri
                                    label="hatched: payload permitted nowhere in the cell")
             hatch.set_gid("not_permitted")
             ax.add_collection(hatch)
-    for k, line in enumerate(outline):
-        ax.plot(line[:, 0], line[:, 1], color="#222222", linestyle="--", linewidth=0.8,
-                label="envelope of the working field" if k == 0 else None, gid="envelope",
-                zorder=3)
-    ax.axhline(0.0, color="#8b4513", linewidth=1.2, label="support plane Y6 = 0", zorder=3)
-    ax.set_xlim(x_lo, x_hi)
-    ax.set_ylim(y_lo, y_hi)
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("X6, horizontal reach of the arm tip from the slew axis (mm)")
-    ax.set_ylabel("Y6, height of the arm tip above the support plane (mm)")
-    ax.set_title(spec.title)
-    ax.grid(True, color="#d9d9d9", linewidth=0.4)
-    ax.set_axisbelow(False)
+    field_frame(ax, outline, (x_lo, x_hi, y_lo, y_hi), spec.title)
     if not field.mask.all():
         best = np.unravel_index(int(np.argmax(field.filled(-np.inf))), field.shape)
         xc = 0.5 * (grid.x_edges[best[1]] + grid.x_edges[best[1] + 1])

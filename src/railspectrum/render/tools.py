@@ -34,6 +34,8 @@ from railspectrum.render.figures import (
     _caller_rc,
     _outside,
     _style,
+    field_frame,
+    field_limits,
     render_figure,
 )
 from railspectrum.render.stamp import MARGIN_PT, add_stamp, stamp_parts, wrap_parts
@@ -131,12 +133,7 @@ def build_tool_figure(result: ToolResult, name: str) -> tuple[FigureSpec, Figure
     field = np.ma.masked_array(zone, mask=~reached)
     outline = working_field_outline(sweep.machine)
     with _style():
-        xs = [grid.x_edges[[0, -1]]] + [line[:, 0] for line in outline]
-        ys = [grid.y_edges[[0, -1]], np.zeros(1)] + [line[:, 1] for line in outline]
-        x_lo, x_hi = float(np.min(np.concatenate(xs))), float(np.max(np.concatenate(xs)))
-        y_lo, y_hi = float(np.min(np.concatenate(ys))), float(np.max(np.concatenate(ys)))
-        margin = 0.04 * max(x_hi - x_lo, y_hi - y_lo, 1.0)
-        x_lo, x_hi, y_lo, y_hi = x_lo - margin, x_hi + margin, y_lo - margin, y_hi + margin
+        x_lo, x_hi, y_lo, y_hi = limits = field_limits(grid, outline)
         aspect = (y_hi - y_lo) / max(x_hi - x_lo, 1.0)
         height = min(max((_FIELD_SIZE[0] - 1.0) * aspect + 1.9, 4.0), 9.0)
         fig = Figure(figsize=(_FIELD_SIZE[0], height), layout="constrained")
@@ -147,20 +144,7 @@ def build_tool_figure(result: ToolResult, name: str) -> tuple[FigureSpec, Figure
         mesh.set_gid("zone")
         if outline:
             ax.add_patch(_outside(outline, x_lo, x_hi, y_lo, y_hi))
-        for k, line in enumerate(outline):
-            ax.plot(line[:, 0], line[:, 1], color="#222222", linestyle="--", linewidth=0.8,
-                    label="envelope of the working field" if k == 0 else None,
-                    gid="envelope", zorder=3)
-        ax.axhline(0.0, color="#8b4513", linewidth=1.2, label="support plane Y6 = 0",
-                   zorder=3)
-        ax.set_xlim(x_lo, x_hi)
-        ax.set_ylim(y_lo, y_hi)
-        ax.set_aspect("equal", adjustable="box")
-        ax.set_xlabel("X6, horizontal reach of the arm tip from the slew axis (mm)")
-        ax.set_ylabel("Y6, height of the arm tip above the support plane (mm)")
-        ax.set_title(spec.title)
-        ax.grid(True, color="#d9d9d9", linewidth=0.4)
-        ax.set_axisbelow(False)
+        field_frame(ax, outline, limits, spec.title)
         handles: list[Any] = [Patch(facecolor=c, edgecolor="none", label=w)
                               for c, w in zip(ZONE_COLOURS, ("permitted", "partly",
                                                              "not permitted"), strict=True)]
