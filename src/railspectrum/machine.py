@@ -976,6 +976,20 @@ def _relation_errors(machine: Machine, raw: dict[str, Any]) -> list[tuple[str, s
     return problems
 
 
+def _name_problem(seen: dict[str, int], k: int, name: str, table: str, what: str
+                  ) -> tuple[str, str] | None:
+    """The problem of the ``k``-th name (from 1) of a list of tables (``[[duties]]``, a
+    catalogue's ``[[tools]]``): empty, or given before (``seen``: name → its first ``k``,
+    updated here); ``None`` if it has none."""
+    key = f"{table}[{k}].name"
+    if not name.strip():
+        return key, f"a {what} needs a name"
+    if name in seen:
+        return key, f"{what} {name!r} is named twice (also {table}[{seen[name]}])"
+    seen[name] = k
+    return None
+
+
 def _duty_errors(machine: Machine) -> list[tuple[str, str]]:
     """Problems of the ``[[duties]]`` tables and the oscillating axle (issue 8)."""
     problems: list[tuple[str, str]] = []
@@ -988,13 +1002,9 @@ def _duty_errors(machine: Machine) -> list[tuple[str, str]]:
     seen: dict[str, int] = {}
     for k, duty in enumerate(entries, start=1):
         key = f"duties[{k}]"
-        if not duty.name.strip():
-            problems.append((f"{key}.name", "a duty needs a name"))
-        elif duty.name in seen:
-            problems.append((f"{key}.name", f"duty {duty.name!r} is named twice (also "
-                                            f"duties[{seen[duty.name]}])"))
-        else:
-            seen[duty.name] = k
+        named = _name_problem(seen, k, duty.name, "duties", "duty")
+        if named is not None:
+            problems.append(named)
         if duty.axle == "free" and machine.track.oscillating_axle == "none":
             problems.append((f"{key}.axle", f"duty {duty.name!r}: a free axle needs an "
                                             f"oscillating one, and track.oscillating_axle "

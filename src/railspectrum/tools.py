@@ -59,6 +59,7 @@ from railspectrum.machine import (
     NonNegative,
     Tool,
     _describe,
+    _name_problem,
     _number,
     _problems,
     _short,
@@ -165,13 +166,9 @@ def _value_problems(catalogue: Catalogue) -> list[tuple[str, str]]:
     seen: dict[str, int] = {}
     for k, tool in enumerate(catalogue.tools, start=1):
         key = f"tools[{k}]"
-        if not tool.name.strip():
-            problems.append((f"{key}.name", "a tool needs a name"))
-        elif tool.name in seen:
-            problems.append((f"{key}.name", f"tool {tool.name!r} is named twice (also "
-                                            f"tools[{seen[tool.name]}])"))
-        else:
-            seen[tool.name] = k
+        named = _name_problem(seen, k, tool.name, "tools", "tool")
+        if named is not None:
+            problems.append(named)
         for name, (lo, hi, unit) in _BOUNDS.items():
             value = getattr(tool, name)
             if not lo <= value <= hi:
