@@ -20,6 +20,7 @@ from railspectrum._arrow import (
     dictionary_array,
     float64_array,
     int8_array,
+    int64_array,
     string_array,
 )
 
@@ -78,6 +79,40 @@ def test_dictionary_and_int8_arrays_equal_pa_array() -> None:
           pa.array(codes, mask=codes == 0, type=pa.int8()))
     with pytest.raises(ValueError, match="validity of 2 values for an array of 6"):
         float64_array(codes, valid=[True, False])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(-(2**53), 2**53), max_size=40), st.data())
+def test_int64_array_equals_pa_array(values: list[int], data: st.DataObject) -> None:
+    valid = np.array(data.draw(st.lists(st.booleans(), min_size=len(values),
+                                        max_size=len(values))), dtype=bool)
+    want = pa.array(values, type=pa.int64())
+    _same(int64_array(values), want)
+    # Whole floats (the sweep's counts) as the safe cast of a float64 array gives them.
+    _same(int64_array(np.array(values, dtype=float)), want)
+    _same(int64_array(values, valid=valid), pa.array(values, mask=~valid, type=pa.int64()))
+
+
+@pytest.mark.parametrize("values", [[1.0, 2.5], [1.0, np.nan], [1e19]])
+def test_int64_array_refuses_what_is_not_a_whole_number(values: list[float]) -> None:
+    with pytest.raises(ValueError) as refused:
+        int64_array(values)
+    assert str(refused.value) == "int64_array of values that are not whole numbers"
+
+
+def test_a_run_without_figures_imports_neither_pyarrow_compute_nor_numpy_ma(
+        tmp_path: Path) -> None:
+    """``pyarrow.compute`` (a cast imports it: 0.07 s) and ``numpy.ma`` (``np.unique``:
+    0.04 s) are not needed by a run without figures (issue 11)."""
+    code = ("import sys, railspectrum.cli.group\n"
+            "from railspectrum import cli\n"
+            f"assert cli.main(['run', '--no-figures', '--quiet', '--out', {str(tmp_path / 'o')!r}"
+            "]) == 0\n"
+            "print(sorted(m for m in sys.modules if m in ('pyarrow.compute', 'numpy.ma')))\n")
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
 
 
 @pytest.mark.skipif(importlib.util.find_spec("pandas") is None, reason="pandas not installed")

@@ -25,7 +25,7 @@ from pydantic import BaseModel
 import railspectrum
 from railspectrum.errors import ExitStatus, InputError, MachineFileError
 from railspectrum.io.files import format_bytes as io_format_bytes
-from railspectrum.machine import Machine, key_reference, load_machine
+from railspectrum.machine import Machine, field_description, key_reference, load_machine
 from railspectrum.memory import format_bytes, memory_limit
 from railspectrum.render.report import _results
 from railspectrum.run import positions_file_bytes
@@ -319,14 +319,14 @@ def test_export_bad_input_is_one_line(args: list[str], expected: str, tmp_path: 
     assert list(tmp_path.iterdir()) == []
 
 
-def _model_keys(model: type[BaseModel], prefix: str = "") -> list[tuple[str, Any]]:
-    """Every key of the model, independently of key_reference: (key, field)."""
+def _model_keys(model: type[BaseModel], prefix: str = "") -> list[tuple[str, str | None]]:
+    """Every key of the model, independently of key_reference: (key, description)."""
     out = []
     for name, field in model.model_fields.items():
         if field.exclude:
             continue
         key = f"{prefix}.{field.alias or name}" if prefix else field.alias or name
-        out.append((key, field))
+        out.append((key, field_description(model, name)))
         for sub in _models_in(field.annotation):
             many = "list" in str(field.annotation)
             out.extend(_model_keys(sub, f"{key}[*]" if many else key))
@@ -348,8 +348,8 @@ def test_keys_lists_every_key_of_the_model(run_cli: RunCli) -> None:
               not line.startswith(" ") and "  (" in line]
     assert listed == [key for key, _ in model]  # every key, in the model's order, once
     assert [d.key for d in key_reference()] == listed
-    for key, field in model:
-        assert field.description, f"{key} has no description in machine.py"
+    for key, description in model:
+        assert description, f"{key} has no description in machine.py"
     docs = {d.key: d for d in key_reference()}
     # Units from the names, defaults and bounds from the model and PLAUSIBLE.
     assert (docs["track.half_gauge_mm"].unit, docs["track.half_gauge_mm"].default,
@@ -421,3 +421,24 @@ def test_a_tool_too_heavy_everywhere_is_said(default_machine: Machine) -> None:
                            f"mass falls {-big['value']:,.0f} kg short of the tool's mass, "
                            f"limited by {big['limited_by']}, at φ2 = {big['slew_deg']:g}°")
     assert "not even the tool alone is" in _results(summary)
+
+
+def test_field_descriptions_are_the_attribute_docstrings() -> None:
+    """field_description reads what pydantic's use_attribute_docstrings would have made the
+    description (an independent reading: pydantic's own extractor), for every field."""
+    from pydantic._internal._docs_extraction import extract_docstrings_from_cls
+
+    import railspectrum.machine as machine_module
+
+    models = [m for m in vars(machine_module).values() if isinstance(m, type)
+              and issubclass(m, BaseModel) and m.__module__ == machine_module.__name__]
+    assert len(models) >= 12
+    for model in models:
+        theirs: dict[str, str] = {}
+        for cls in reversed(model.__mro__):
+            if isinstance(cls, type) and issubclass(cls, BaseModel) and \
+                    cls.__module__ == machine_module.__name__:
+                theirs.update(extract_docstrings_from_cls(cls, use_inspect=True))
+        for name in model.model_fields:
+            assert field_description(model, name) == theirs.get(name), (model, name)
+    assert field_description(machine_module.Track, "cant_mm") is not None

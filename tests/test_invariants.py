@@ -561,3 +561,26 @@ def test_default_empty_machine_stays_near_the_slew_axis() -> None:
     assert round(hooked) == 311
     assert round(bare) == 251
     assert hooked < machine.track.half_gauge_mm
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(S.machines(), st.sampled_from([0.0, 35.0, -80.0, 150.0]),
+       st.sampled_from([0.0, 12.0, -25.0]), st.sampled_from([2.0, 5.0, 7.5]))
+def test_empty_chain_check_is_every_slew_angle_evaluated(machine: Machine, cant_mm: float,
+                                                         gradient_permille: float,
+                                                         step_deg: float) -> None:
+    """check._not_held evaluates F(0) without its slope, and once where the in-plane
+    gravity is the same at every slew angle; it must flag exactly the positions the force
+    needed with m = 0 (eq. 22) flags at some slew angle 0°…360°, evaluated at every angle
+    (the check as first written)."""
+    from railspectrum.check import _not_held
+    from railspectrum.machine import with_overrides
+
+    machine = with_overrides(machine, {"track.cant_mm": cant_mm,
+                                       "track.gradient_permille": gradient_permille})
+    engine = Engine(machine, arm_pose(machine, stroke_grid(machine, 6)))
+    g = engine.gravity
+    slews = np.radians(np.arange(0.0, 360.0, step_deg))[:, None, None]
+    f0 = engine.statics.needed_force(0.0, g[0] * np.cos(slews) + g[2] * np.sin(slews), g[1])
+    expected = np.any(~((f0 <= engine.statics.push) & (f0 >= -engine.statics.pull)), axis=0)
+    np.testing.assert_array_equal(_not_held(engine, step_deg), expected)

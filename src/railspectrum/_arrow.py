@@ -17,7 +17,8 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["bool_array", "dictionary_array", "float64_array", "int8_array", "string_array"]
+__all__ = ["bool_array", "dictionary_array", "float64_array", "int8_array", "int64_array",
+           "string_array"]
 
 
 def _validity(valid: ArrayLike | None, n: int) -> tuple[pa.Buffer | None, int]:
@@ -52,6 +53,21 @@ def float64_array(values: ArrayLike, valid: ArrayLike | None = None) -> pa.Array
 def int8_array(values: ArrayLike, valid: ArrayLike | None = None) -> pa.Array:
     """An ``int8`` array of ``values`` (flattened), null where ``valid`` is False."""
     return _numeric(values, np.int8, pa.int8(), valid)
+
+
+def int64_array(values: ArrayLike, valid: ArrayLike | None = None) -> pa.Array:
+    """An ``int64`` array of ``values`` (flattened), null where ``valid`` is False.
+
+    ``values`` must be whole numbers (counts): a float with a fraction, not finite or out
+    of the int64 range is refused, as pyarrow's safe cast refuses it, rather than
+    truncated.
+    """
+    given = np.ravel(np.asarray(values))
+    if given.dtype.kind == "f":
+        if not bool(np.all(np.isfinite(given) & (given == np.trunc(given))
+                           & (np.abs(given) < 2.0**63))):
+            raise ValueError("int64_array of values that are not whole numbers")
+    return _numeric(given, np.int64, pa.int64(), valid)
 
 
 def bool_array(values: ArrayLike, valid: ArrayLike | None = None) -> pa.Array:

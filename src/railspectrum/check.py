@@ -101,10 +101,19 @@ def _not_held(engine: Engine, slew_step_deg: float) -> NDArray[np.bool_]:
     m = 0 (eq. 22) lies outside its range (eq. 24) at some slew angle 0°…360° by
     ``slew_step_deg`` (on cant the in-plane gravity depends on it)."""
     g = engine.gravity
-    check_slews = np.radians(np.arange(0.0, 360.0, slew_step_deg))[:, None, None]
+    check_slews = np.radians(np.arange(0.0, 360.0, slew_step_deg))
     g_u = g[0] * np.cos(check_slews) + g[2] * np.sin(check_slews)
-    f0 = engine.statics.needed_force(0.0, g_u, g[1])  # (S, 3, P)
-    push, pull = engine.statics.push, engine.statics.pull
+    # F(0) depends on the slew angle only through g_u, so where g_u is the same at every
+    # angle (level track: 0) it is evaluated once instead of 180 times. F(0)
+    # is force_line's (eq. 22) without its slope: needed_force(0, ...) = F(0) + slope·0,
+    # which is F(0) wherever the slope is finite (the lever is not 0: the machine's check
+    # keeps cylinders off dead centre); where the lever is 0, F(0) is ±inf or NaN, which
+    # no cylinder holds, as before.
+    statics = engine.statics
+    if np.all(g_u == g_u[0]):
+        g_u = g_u[:1]  # (not np.unique: it imports numpy.ma, 0.04 s)
+    f0 = -statics.chain_moment(g_u[:, None, None], g[1]) / statics.lever  # (S or 1, 3, P)
+    push, pull = statics.push, statics.pull
     held: NDArray[np.bool_] = (f0 <= push) & (f0 >= -pull)
     not_held: NDArray[np.bool_] = np.any(~held, axis=0)
     return not_held

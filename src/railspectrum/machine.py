@@ -26,12 +26,16 @@ joint, y is up when the link is horizontal.
 
 from __future__ import annotations
 
+import ast
+import functools
 import hashlib
+import inspect
 import json
 import math
 import os
 import re
 import stat
+import sys
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -61,6 +65,7 @@ __all__ = [
     "MachineFileError",
     "Sector",
     "builtin_machines",
+    "field_description",
     "key_reference",
     "load_machine",
     "parse_machine",
@@ -126,8 +131,11 @@ Vec3 = Annotated[list[Finite], Len(3, 3)]
 
 class _Section(BaseModel):
     # The attribute docstrings are the fields' descriptions: `railspectrum keys` prints them
-    # (key_reference), so the reference of the keys is the model's own text.
-    model_config = ConfigDict(extra="forbid", frozen=True, use_attribute_docstrings=True)
+    # (key_reference, field_description), so the reference of the keys is the model's own
+    # text. They are read from this module's source only when asked for, not by pydantic's
+    # use_attribute_docstrings, which parses the source of every model at import: 0.1 s of
+    # every run (issue 11).
+    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class Track(_Section):
@@ -416,8 +424,7 @@ class Machine(_Section):
     sha256: str = Field(default="", exclude=True)
 
     model_config = ConfigDict(extra="forbid", frozen=True, validate_by_alias=True,
-                              validate_by_name=False, serialize_by_alias=True,
-                              use_attribute_docstrings=True)
+                              validate_by_name=False, serialize_by_alias=True)
 
     @property
     def duties(self) -> tuple[Duty, ...]:
@@ -1183,6 +1190,48 @@ def _default(field: Any) -> str:
     return str(value)
 
 
+@functools.cache
+def _attribute_docstrings() -> dict[str, dict[str, str]]:
+    """Class name → field name → the field's attribute docstring, for this module's classes.
+
+    An attribute docstring is a string statement right after an annotated assignment in
+    a class body, cleaned as :func:`inspect.cleandoc` cleans it: what pydantic's
+    ``use_attribute_docstrings`` makes the field's description. Empty if the module's
+    source cannot be read.
+    """
+    try:
+        tree = ast.parse(inspect.getsource(sys.modules[__name__]))
+    except (OSError, TypeError):
+        return {}
+    docs: dict[str, dict[str, str]] = {}
+    for node in tree.body:
+        if not isinstance(node, ast.ClassDef):
+            continue
+        docs[node.name] = {
+            before.target.id: inspect.cleandoc(stmt.value.value)
+            for before, stmt in zip(node.body, node.body[1:], strict=False)
+            if isinstance(before, ast.AnnAssign) and isinstance(before.target, ast.Name)
+            and isinstance(stmt, ast.Expr) and isinstance(stmt.value, ast.Constant)
+            and isinstance(stmt.value.value, str)}
+    return docs
+
+
+def field_description(model: type[BaseModel], name: str) -> str | None:
+    """The description of field ``name`` of ``model`` (a section of :class:`Machine`).
+
+    The field's ``description`` if the model gives one, else its attribute docstring in
+    this module (the model's own class or the one it inherits the field from).
+    """
+    field = model.model_fields[name]
+    if field.description:
+        return field.description
+    docs = _attribute_docstrings()
+    for cls in model.__mro__:
+        if name in docs.get(cls.__name__, {}) and cls.__module__ == __name__:
+            return docs[cls.__name__][name]
+    return None
+
+
 def key_reference() -> list[KeyDoc]:
     """Every key a machine file may have, with its kind, unit, default, bounds and meaning.
 
@@ -1204,7 +1253,7 @@ def key_reference() -> list[KeyDoc]:
             sub = item if isinstance(item, type) and issubclass(item, BaseModel) else None
             if isinstance(bare, type) and issubclass(bare, BaseModel):
                 out.append(KeyDoc(key, "table", "", _default(field), "",
-                                  _plain(field.description or bare.__doc__)))
+                                  _plain(field_description(model, name) or bare.__doc__)))
                 walk(bare, key)
                 continue
             if sub is not None:
@@ -1212,7 +1261,7 @@ def key_reference() -> list[KeyDoc]:
                 count = (f"exactly {sizes[0].min_length} tables" if sizes and
                          sizes[0].min_length == sizes[0].max_length else "")
                 out.append(KeyDoc(key, "list of tables", "", _default(field), count,
-                                  _plain(field.description or sub.__doc__)))
+                                  _plain(field_description(model, name) or sub.__doc__)))
                 walk(sub, f"{key}[*]")
                 continue
             unit = next((u for end, u in _UNIT_SUFFIXES if name.endswith(end)), "")
@@ -1223,7 +1272,7 @@ def key_reference() -> list[KeyDoc]:
             if key in _RELATIONS:
                 words.append(_RELATIONS[key])
             out.append(KeyDoc(key, _kind(bare, constraints), unit, _default(field),
-                              "; ".join(words), _plain(field.description)))
+                              "; ".join(words), _plain(field_description(model, name))))
 
     walk(Machine, "")
     return out

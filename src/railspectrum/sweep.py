@@ -24,7 +24,13 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
-from railspectrum._arrow import bool_array, dictionary_array, float64_array, string_array
+from railspectrum._arrow import (
+    bool_array,
+    dictionary_array,
+    float64_array,
+    int64_array,
+    string_array,
+)
 from railspectrum._version import __version__
 from railspectrum.collectives import CollectiveAccumulator, Collectives, CollectiveSettings
 from railspectrum.engine import LIMITS, Block, Engine, PointResult, evaluate_point
@@ -100,6 +106,9 @@ SPECTRUM_COLUMNS = ("slew_deg", "positions", *(
     # Extensions (appended): positions that permit the payload (all, at the allowable
     # load), the largest in-plane track force, the share within the wheel-load limit.
     "permitted_positions", "permitted_share", "Ft_max_kN", "within_wheel_limit_share")
+#: The columns of :data:`SPECTRUM_COLUMNS` that are counts (``int64``); the rest are
+#: ``float64``.
+SPECTRUM_COUNT_COLUMNS = ("positions", "permitted_positions")
 
 
 #: Slew angles of a range are rounded to this many decimals (of a degree).
@@ -814,11 +823,12 @@ def run_sweep(
                 on_table(table)
         if progress is not None:
             progress(reducer.configurations, total)
-    spectrum = pa.table({c: float64_array([r.get(c, math.nan) for r in reducer.rows])
+    # The two counts are int64 columns, the rest float64 (built from buffers: a cast would
+    # import pyarrow.compute, 0.07 s of every run).
+    spectrum = pa.table({c: int64_array([r[c] for r in reducer.rows])
+                         if c in SPECTRUM_COUNT_COLUMNS else
+                         float64_array([r.get(c, math.nan) for r in reducer.rows])
                          for c in SPECTRUM_COLUMNS})
-    for name in ("positions", "permitted_positions"):
-        k = SPECTRUM_COLUMNS.index(name)
-        spectrum = spectrum.set_column(k, name, spectrum[name].cast(pa.int64()))
     summary = _summary(machine, settings, engine, grid, reducer, slews)
     positions = pa.concat_tables(tables) if keep_positions and tables else None
     counted = None if collect is None else collect.result()
