@@ -13,7 +13,8 @@ its figure workers (user + system: a loaded machine inflates it less than the wa
 With ``--baseline REV`` the same runs are timed for the package as it was at git revision
 ``REV`` (checked out into a temporary work tree and put first on ``PYTHONPATH``),
 alternating with the current tree, so that both are measured under the same load. Wall
-time: run it on a quiet machine, and read the load average it prints.
+time: run it on a quiet machine, and read the load average it prints. Each tree's byte
+code is compiled first, and the runs may cache it, as an installed package does.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ RUNS = {
 def _time_once(src: Path, args: list[str]) -> tuple[float, float]:
     """(wall, CPU) seconds of one run as a fresh process; CPU is the process's and its
     workers' (user + system), which a loaded machine inflates less than the wall time."""
-    env = dict(os.environ, PYTHONPATH=str(src))
+    env = _environment(src)
     with tempfile.TemporaryDirectory() as out:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
@@ -52,6 +53,22 @@ def _time_once(src: Path, args: list[str]) -> tuple[float, float]:
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         return wall, cpu
+
+
+def _environment(src: Path) -> dict[str, str]:
+    """The environment of a timed run: ``src`` first on the path, and byte-code caching
+    on, as an installed package has it (``pip install`` compiles it): with
+    ``PYTHONDONTWRITEBYTECODE`` set, every run would compile railspectrum's modules again
+    (about 0.05 s)."""
+    env = dict(os.environ, PYTHONPATH=str(src))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
+def _warm_up(src: Path) -> None:
+    """Compile the package's byte code once (``compileall``), as an installation does."""
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(src)], env=_environment(src),
+                   check=True, capture_output=True)
 
 
 def _baseline_tree(rev: str, into: Path) -> Path:
@@ -73,6 +90,8 @@ def main() -> None:
         if args.baseline:
             trees = {f"at {args.baseline}": _baseline_tree(args.baseline, tmp / "base"),
                      **trees}
+        for src in trees.values():
+            _warm_up(src)
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
               f"{args.repeat} runs each, alternating")
         for key, (name, extra, target) in RUNS.items():
