@@ -302,3 +302,32 @@ def test_no_empty_cell_inside_the_envelope_at_the_default_sweep(
         field = grid.reduce_max(cols[spec.columns[0]][0])
         empty = np.ma.getmaskarray(field) & interior
         assert not empty.any(), (spec.name, grid.cell_mm, np.argwhere(empty))
+
+
+def test_each_file_of_a_figure_is_one_drawing_pass(small_result: SweepResult, tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """render_figure lays a figure out once and then draws it once per file: savefig's own
+    layout pass (which it makes for any layout engine, a placeholder included) is gone."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    from railspectrum.render import figures as module
+
+    draws: list[int] = []
+    real = Figure.draw
+
+    def counted(self: Figure, renderer: Any) -> None:
+        draws.append(1)
+        real(self, renderer)
+
+    monkeypatch.setattr(Figure, "draw", counted)
+    plan = module._plan(small_result, None)
+    rc = module._caller_rc()
+    for name in ("fig3a", "fig5a"):
+        spec = plan.spec(name)
+        with matplotlib.rc_context(rc), module._style():
+            fig = module._build(plan, spec)
+        draws.clear()
+        paths = module.render_figure(spec, fig, tmp_path, rc, ("png", "svg"))
+        assert [p.name for p in paths] == [f"{name}.png", f"{name}.svg"]
+        assert len(draws) == 2, name

@@ -679,12 +679,18 @@ def lay_out_once(fig: Figure, dpi: float) -> None:
     ``savefig`` of a figure with a layout engine draws the whole figure once without output
     to lay it out, then again for the file; laid out here, each file is one drawing pass,
     with the same bytes, from the same positions for every format. Save at ``dpi``.
+
+    The engine is removed, not set to ``"none"``: that leaves a placeholder engine, and
+    ``savefig`` makes its extra drawing pass for any engine, placeholder included (about
+    a tenth of each figure's time, issue 11).
     """
     fig.set_dpi(dpi)
     engine = fig.get_layout_engine()
     if engine is not None:
         engine.execute(fig)
-    fig.set_layout_engine("none")
+    with matplotlib.rc_context({"figure.autolayout": False,
+                                "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
 
 
 def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any],
