@@ -19,6 +19,7 @@ from railspectrum._arrow import (
     bool_array,
     dictionary_array,
     float64_array,
+    float64_values,
     int8_array,
     int64_array,
     string_array,
@@ -121,6 +122,42 @@ def test_a_run_without_figures_does_not_import_pandas(tmp_path: Path) -> None:
             "from railspectrum import cli\n"
             f"assert cli.main(['run', '--no-figures', '--quiet', '--out', {str(tmp_path / 'o')!r}"
             "]) == 0\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'pandas'))\n")
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.lists(st.one_of(st.none(), st.floats(allow_nan=True)), max_size=12),
+                min_size=1, max_size=4),
+       st.sampled_from([pa.float64(), pa.int64(), pa.int32(), pa.int8()]),
+       st.integers(0, 3), st.integers(0, 3))
+def test_float64_values_equals_to_numpy(chunks: list[list[float | None]], type_: pa.DataType,
+                                        start: int, stop: int) -> None:
+    """float64_values reads chunked and sliced columns with nulls as to_numpy does (floats;
+    whole numbers for the integer types; NaN where null)."""
+    if pa.types.is_integer(type_):
+        chunks = [[None if v is None or not np.isfinite(v) else int(v) % 100 for v in c]
+                  for c in chunks]
+    column = pa.chunked_array([pa.array(c, type=type_) for c in chunks], type=type_)
+    column = column.slice(start, max(0, len(column) - start - stop))
+    want = np.asarray(column.to_numpy(), dtype=float)
+    for got in (float64_values(column), float64_values(column.combine_chunks())):
+        assert got.dtype == np.float64
+        assert got.tobytes() == want.tobytes() or np.array_equal(got, want, equal_nan=True)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("pandas") is None, reason="pandas not installed")
+def test_a_run_with_its_pictures_does_not_import_pandas(tmp_path: Path) -> None:
+    """The figures and the explorer read the spectrum with float64_values: to_numpy of an
+    Arrow column imports pandas where it is installed (0.3–0.9 s before the figure workers
+    start, issue 11)."""
+    code = ("import sys, railspectrum.cli.group\n"
+            "from railspectrum import cli\n"
+            f"assert cli.main(['run', '--quiet', '--out', {str(tmp_path / 'o')!r}]) == 0\n"
             "print(sorted(m for m in sys.modules if m.split('.')[0] == 'pandas'))\n")
     env = dict(os.environ, PYTHONPATH=str(SRC))
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,

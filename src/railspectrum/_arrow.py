@@ -1,11 +1,14 @@
-"""Arrow arrays built from numpy buffers, without pyarrow's pandas check (issue 11).
+"""Arrow arrays built from numpy buffers, and read back into numpy, without pyarrow's
+pandas check (issue 11).
 
 ``pa.array(...)`` asks pyarrow's pandas shim whether its argument is a pandas object,
 which imports pandas where it is installed (the ``[study]`` extra): about 0.3 s of every
 process that builds a table. These helpers build the same arrays with
 ``pa.Array.from_buffers`` from numpy buffers (values, and a validity bitmap packed
 little-endian, as Arrow lays it out), which never touches the shim. Same content as
-``pa.array(values, mask=~valid, type=...)``: equal arrays, equal null masks.
+``pa.array(values, mask=~valid, type=...)``: equal arrays, equal null masks. The other way,
+``to_numpy`` (and ``np.asarray``) of an Arrow array go through the same shim, so
+:func:`float64_values` reads a numeric column from its buffers.
 """
 
 from __future__ import annotations
@@ -17,8 +20,8 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["bool_array", "dictionary_array", "float64_array", "int8_array", "int64_array",
-           "string_array"]
+__all__ = ["bool_array", "dictionary_array", "float64_array", "float64_values", "int8_array",
+           "int64_array", "string_array"]
 
 
 def _validity(valid: ArrayLike | None, n: int) -> tuple[pa.Buffer | None, int]:
@@ -98,3 +101,36 @@ def string_array(values: Sequence[str | None]) -> pa.Array:
 def dictionary_array(indices: NDArray[Any], dictionary: pa.Array) -> pa.DictionaryArray:
     """A dictionary array of ``int8`` ``indices`` (flattened) into ``dictionary``."""
     return pa.DictionaryArray.from_arrays(int8_array(indices), dictionary)
+
+
+_NUMERIC = {pa.float64(): np.float64, pa.int64(): np.int64, pa.int32(): np.int32,
+            pa.int8(): np.int8}
+
+
+def float64_values(column: pa.Array | pa.ChunkedArray) -> NDArray[np.float64]:
+    """The values of a numeric column as a new ``float64`` numpy array, NaN where null.
+
+    What ``np.asarray(column.to_numpy(zero_copy_only=False), dtype=float)`` gives for a
+    ``float64``, ``int64``, ``int32`` or ``int8`` column (chunked or not), read from the
+    chunks' buffers. Other types go through ``to_numpy``.
+    """
+    chunks = column.chunks if isinstance(column, pa.ChunkedArray) else [column]
+    if column.type not in _NUMERIC:
+        return np.asarray(column.to_numpy(zero_copy_only=False), dtype=float)
+    dtype = _NUMERIC[column.type]
+    out = np.empty(len(column), dtype=np.float64)
+    at = 0
+    for chunk in chunks:
+        n = len(chunk)
+        validity, data = chunk.buffers()
+        if n:
+            assert data is not None
+            out[at:at + n] = np.frombuffer(data, dtype=dtype, count=n, offset=chunk.offset
+                                           * np.dtype(dtype).itemsize)
+            if chunk.null_count:
+                assert validity is not None
+                bits = np.unpackbits(np.frombuffer(validity, dtype=np.uint8),
+                                     bitorder="little")[chunk.offset:chunk.offset + n]
+                out[at:at + n][bits == 0] = np.nan
+        at += n
+    return out

@@ -45,7 +45,6 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import numpy as np
 from annotated_types import Len
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -401,8 +400,9 @@ def evaluate_tool(machine: Machine, tool: CatalogueTool,
     by_slew = payload["permitted_share_by_slew"]
     worst = min(by_slew, key=lambda r: r["share"])  # the first of equal ones
     spectrum = sweep.spectrum
-    positions = int(np.sum(spectrum["positions"].to_numpy(zero_copy_only=False)))
-    permitted = int(np.sum(spectrum["permitted_positions"].to_numpy(zero_copy_only=False)))
+    # (to_pylist: to_numpy would import pandas through pyarrow's pandas check)
+    positions = int(sum(spectrum["positions"].to_pylist()))
+    permitted = int(sum(spectrum["permitted_positions"].to_pylist()))
     verdict: Verdict = "everywhere" if permitted == positions else \
         "nowhere" if permitted == 0 else "partly"
     least = results["smallest_allowable_mass_kg"]["value"]

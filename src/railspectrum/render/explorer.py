@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from railspectrum._arrow import float64_values
 from railspectrum.engine import LIMITS
 from railspectrum.field import _NICE_CELLS_MM, CellGrid, cell_grid, working_field_outline
 from railspectrum.render.assets import static_text
@@ -135,8 +136,7 @@ def explorer_data(result: SweepResult) -> dict[str, Any]:
     """
     engine = result.engine
     pose = engine.pose
-    slews = np.asarray(result.spectrum["slew_deg"].to_numpy(zero_copy_only=False),
-                       dtype=float)
+    slews = float64_values(result.spectrum["slew_deg"])
     grid = explorer_cells(result)
     rows, cols_n = grid.shape
     cells = _Cells(grid)
@@ -185,10 +185,8 @@ def explorer_data(result: SweepResult) -> dict[str, Any]:
     quantities = []
     for k, (column, stem, label, unit, digits) in enumerate(QUANTITIES):
         b = stack(best[k])
-        lo_col = np.asarray(result.spectrum[f"{stem}_min_{unit}"].to_numpy(
-            zero_copy_only=False), dtype=float)
-        hi_col = np.asarray(result.spectrum[f"{stem}_max_{unit}"].to_numpy(
-            zero_copy_only=False), dtype=float)
+        lo_col = float64_values(result.spectrum[f"{stem}_min_{unit}"])
+        hi_col = float64_values(result.spectrum[f"{stem}_max_{unit}"])
         quantities.append({
             "column": column, "label": label, "unit": unit, "digits": digits,
             **_encode(np.where(b == -np.inf, np.nan, b)),

@@ -61,6 +61,7 @@ from matplotlib.path import Path as MplPath
 from matplotlib.ticker import MultipleLocator
 from numpy.typing import NDArray
 
+from railspectrum._arrow import float64_values
 from railspectrum.field import CellGrid, cell_grid, working_field_outline
 from railspectrum.readable import num
 from railspectrum.render.stamp import PNG_KEY, SVG_KEY, add_stamp, one_line, readable_ticks
@@ -166,7 +167,7 @@ class FigureSpec:
 
 
 def _slews(result: SweepResult) -> FloatArray:
-    return np.asarray(result.spectrum["slew_deg"].to_numpy(zero_copy_only=False), dtype=float)
+    return float64_values(result.spectrum["slew_deg"])
 
 
 def _nearest_slew(slews: FloatArray, target: float) -> float:
@@ -187,7 +188,7 @@ def _direction(slew: float) -> str:
 
 
 def _col(result: SweepResult, name: str) -> FloatArray:
-    return np.asarray(result.spectrum[name].to_numpy(zero_copy_only=False), dtype=float)
+    return float64_values(result.spectrum[name])
 
 
 def _largest_wheel(result: SweepResult) -> tuple[str, float | None, float | None]:
