@@ -18,6 +18,8 @@ from typing import Any
 
 import pytest
 from duty_machines import duty_machine
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 from railspectrum import load_machine
@@ -281,3 +283,54 @@ def test_report_of_one_duty_has_a_one_row_duties_table(run_dir: Any, tmp_path: P
     text = report_html(result, figures, with_drawing=False,
                        duties=[DutyHeadline(result.engine.duty, result.summary)])
     assert text.count("(this report)") == 1 and "<h3>The duties</h3>" in text
+
+
+_KEYS = st.text(alphabet=st.characters(min_codepoint=0x21, max_codepoint=0x7e), min_size=1,
+                max_size=12)
+_VALUES = st.text(alphabet=st.characters(blacklist_categories=("Cs",),
+                                         blacklist_characters="\0"), max_size=40)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(_KEYS, _VALUES, st.sampled_from(["plain", "zip", "itxt",
+                                                           "itxt-zip"])), max_size=5),
+       st.booleans())
+def test_png_text_reads_the_chunks_as_pil_does(entries: list[tuple[str, str, str]],
+                                              after_image: bool) -> None:
+    """The report reads a figure's Title and Description from the PNG's chunks without
+    decoding it; the same dictionary as PIL's Image.text, for tEXt, zTXt and iTXt chunks
+    (compressed or not), before or after the image data."""
+    from PIL import PngImagePlugin
+
+    from railspectrum.render.report import _png_text
+
+    info = PngImagePlugin.PngInfo()
+    for key, value, how in entries:
+        if how in ("plain", "zip"):
+            try:
+                value.encode("latin-1")
+            except UnicodeEncodeError:
+                how = "itxt"
+        if how == "plain":
+            info.add_text(key, value)
+        elif how == "zip":
+            info.add_text(key, value, zip=True)
+        else:
+            info.add_itxt(key, value, lang="en", tkey=key, zip=how == "itxt-zip")
+    buf = io.BytesIO()
+    Image.new("RGBA", (3, 2), (10, 20, 30, 255)).save(buf, format="png", pnginfo=info)
+    data = buf.getvalue()
+    if after_image:  # move the text chunks after IDAT, as matplotlib's PNGs have them
+        chunks, at = [], 8
+        while at < len(data):
+            n = int.from_bytes(data[at:at + 4], "big")
+            chunks.append(data[at:at + 12 + n])
+            at += 12 + n
+        text = [c for c in chunks if c[4:8] in (b"tEXt", b"zTXt", b"iTXt")]
+        rest = [c for c in chunks if c not in text]
+        data = data[:8] + b"".join(rest[:-1] + text + rest[-1:])
+    with Image.open(io.BytesIO(data)) as img:
+        want = {str(k): str(v) for k, v in img.text.items()}
+    assert _png_text(data) == want
+    assert _png_text(data[:-20]) in ({}, want)  # cut short: nothing, or what came first
+    assert _png_text(b"GIF89a") == {}

@@ -30,6 +30,7 @@ import base64
 import html
 import io
 import math
+import zlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -225,15 +226,47 @@ def _b64_png(data: bytes) -> str:
 
 
 def _png_text(data: bytes) -> dict[str, str]:
-    """Text metadata of a PNG (tEXt, iTXt): the figures' Title and Description."""
-    from PIL import Image
+    """Text metadata of a PNG (tEXt, zTXt, iTXt chunks): the figures' Title and Description.
 
-    try:
-        with Image.open(io.BytesIO(data)) as img:
-            text = getattr(img, "text", {}) or {}
-            return {str(k): str(v) for k, v in text.items()}
-    except Exception:  # a PNG that PIL cannot read still goes in, without a caption
+    Read from the chunks themselves, as PIL's ``Image.text`` reads them (keys latin-1;
+    tEXt and zTXt values latin-1, iTXt values UTF-8; a later chunk of the same key wins),
+    without decoding the image, which ``Image.text`` does to reach the chunks after the
+    image data (0.6 s for a run's figures, issue 11). A PNG that cannot be read gives
+    ``{}`` (it still goes in, without a caption).
+    """
+    if not data.startswith(b"\x89PNG\r\n\x1a\n"):
         return {}
+    text: dict[str, str] = {}
+    at = 8
+    try:
+        while at + 8 <= len(data):
+            length = int.from_bytes(data[at:at + 4], "big")
+            kind, body = data[at + 4:at + 8], data[at + 8:at + 8 + length]
+            if len(body) < length:
+                return {}
+            at += 12 + length
+            if kind == b"IEND":
+                break
+            if kind == b"tEXt":
+                key, _, value = body.partition(b"\0")
+                text[key.decode("latin-1")] = value.decode("latin-1", "replace")
+            elif kind == b"zTXt":
+                key, _, value = body.partition(b"\0")
+                text[key.decode("latin-1")] = zlib.decompress(value[1:]).decode("latin-1",
+                                                                                  "replace")
+            elif kind == b"iTXt":
+                key, _, rest = body.partition(b"\0")
+                compressed, method, rest = rest[0], rest[1], rest[2:]
+                _language, _, rest = rest.partition(b"\0")
+                _translated, _, value = rest.partition(b"\0")
+                if compressed:
+                    if method != 0:
+                        continue
+                    value = zlib.decompress(value)
+                text[key.decode("latin-1")] = value.decode("utf-8")
+    except (IndexError, UnicodeDecodeError, zlib.error):
+        return {}
+    return text
 
 
 def _fmt(value: Any) -> str:
