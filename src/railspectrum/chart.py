@@ -123,6 +123,7 @@ are empty: ``mass_kg``, ``payload_kg``, ``limit`` and the rest are null.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -408,13 +409,9 @@ class _Geometry:
     def t_range(self) -> tuple[float, float]:
         return self.c3.length_min_mm, self.c3.length_max_mm
 
-    def solve(self, t: FloatArray, tip_u: FloatArray, tip_v: FloatArray,
-              branch: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Strokes putting the arm tip at (tip_u, tip_v) with C3 at length t, and the violation.
-
-        All arguments broadcast. Returns the strokes, shape ``(3, ...)`` (clipped into their
-        ranges), and the largest constraint violation, mm (≤ 0: feasible).
-        """
+    def _chain(self, t: FloatArray, tip_u: FloatArray, tip_v: FloatArray, branch: FloatArray
+               ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The lengths of C4 and C5 (unclipped) and the largest constraint violation, mm."""
         th3 = joint_angle(self.c3, t)
         o4u = self.o3[0] + self.s3 * np.cos(th3)
         o4v = self.o3[1] + self.s3 * np.sin(th3)
@@ -431,6 +428,27 @@ class _Geometry:
         c4, v4 = self.c4.stroke(wrap_angle(phi4 - th3))
         c5, v5 = self.c5.stroke(wrap_angle(phi5 - phi4))
         violation = np.maximum(violation, np.maximum(v4, v5))
+        return c4, c5, violation
+
+    def violation(self, t: FloatArray, tip_u: FloatArray, tip_v: FloatArray,
+                  branch: FloatArray) -> FloatArray:
+        """The largest constraint violation of :meth:`solve` alone, mm (≤ 0: feasible).
+
+        All arguments broadcast; the result has their shape.
+        """
+        violation = self._chain(t, tip_u, tip_v, branch)[2]
+        shape = np.broadcast_shapes(np.shape(t), np.shape(tip_u), np.shape(tip_v),
+                                    np.shape(branch))
+        return violation if violation.shape == shape else np.broadcast_to(violation, shape)
+
+    def solve(self, t: FloatArray, tip_u: FloatArray, tip_v: FloatArray,
+              branch: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Strokes putting the arm tip at (tip_u, tip_v) with C3 at length t, and the violation.
+
+        All arguments broadcast. Returns the strokes, shape ``(3, ...)`` (clipped into their
+        ranges), and the largest constraint violation, mm (≤ 0: feasible).
+        """
+        c4, c5, violation = self._chain(t, tip_u, tip_v, branch)
         shape = np.broadcast(t, tip_u, tip_v, branch).shape
         strokes = np.stack([
             np.broadcast_to(t, shape).astype(float),
@@ -439,26 +457,43 @@ class _Geometry:
         ])
         return strokes, np.broadcast_to(violation, shape)
 
+    def inside(self, tip_u: FloatArray, tip_v: FloatArray) -> BoolArray:
+        """True where an arm tip at (tip_u, tip_v) is inside the working field.
+
+        :func:`railspectrum.field.field_mask`, which judges the arm tip O6, of a pose with
+        its tip at the target itself, so that a cell on a limit of the field (a radius
+        equal to ``min_reach_mm``, say) is not cut into pieces by rounding. It depends on
+        the target alone, not on the configuration reaching it: the searches form it once
+        per target. The arguments broadcast.
+        """
+        tu, tv = np.broadcast_arrays(np.asarray(tip_u, dtype=float),
+                                     np.asarray(tip_v, dtype=float))
+        shape = tu.shape
+        tu, tv = tu.ravel(), tv.ravel()
+        offset = self.machine.tool.load_offset_mm
+        tip = ArmPose(np.empty((3, tu.size)), np.empty((3, tu.size)), np.empty((3, tu.size)),
+                      {"O6": tu, "load": tu}, {"O6": tv, "load": tv - offset})
+        out: BoolArray = field_mask(self.machine, tip).reshape(shape)
+        return out
+
+    def feasible_only(self, t: FloatArray, tip_u: FloatArray, tip_v: FloatArray,
+                      branch: FloatArray, inside: BoolArray) -> BoolArray:
+        """:meth:`feasible`'s first result alone, ``inside`` given (:meth:`inside`)."""
+        ok: BoolArray = (self.violation(t, tip_u, tip_v, branch) <= FEASIBILITY_TOL_MM) & inside
+        return ok
+
     def feasible(self, t: FloatArray, tip_u: FloatArray, tip_v: FloatArray,
-                 branch: FloatArray) -> tuple[BoolArray, FloatArray, FloatArray]:
+                 branch: FloatArray, inside: BoolArray | None = None
+                 ) -> tuple[BoolArray, FloatArray, FloatArray]:
         """Feasibility (strokes and working field), strokes and violation of configurations.
 
-        The working field (:func:`railspectrum.field.field_mask`) is judged on the pose with
-        its arm tip at the target itself, so that a cell on a limit of the field (a radius
-        equal to ``min_reach_mm``, say) is not cut into pieces by rounding.
+        ``inside``: :meth:`inside` of the targets if already known (it broadcasts with the
+        other arguments).
         """
         strokes, violation = self.solve(t, tip_u, tip_v, branch)
-        shape = violation.shape
-        ok = violation <= FEASIBILITY_TOL_MM
-        pose = arm_pose(self.machine, strokes.reshape(3, -1))
-        tu = np.broadcast_to(tip_u, shape).ravel()
-        tv = np.broadcast_to(tip_v, shape).ravel()
-        offset = self.machine.tool.load_offset_mm
-        snapped = ArmPose(pose.strokes_mm, pose.theta_rad, pose.phi_rad,
-                          {**pose.u, "O6": tu, "load": tu},
-                          {**pose.v, "O6": tv, "load": tv - offset})
-        inside = field_mask(self.machine, snapped).reshape(shape)
-        return ok & inside, strokes, violation
+        if inside is None:
+            inside = self.inside(tip_u, tip_v)
+        return (violation <= FEASIBILITY_TOL_MM) & inside, strokes, violation
 
 
 def _golden_max(fun: Callable[[FloatArray], FloatArray], a: FloatArray, b: FloatArray,
@@ -519,7 +554,12 @@ class _Intervals:
 
 def _feasible_intervals(geo: _Geometry, tip_u: FloatArray, tip_v: FloatArray,
                         samples: int) -> _Intervals:
-    """Find every interval of c3 (per cell and branch) where the configuration is feasible."""
+    """Find every interval of c3 (per cell and branch) where the configuration is feasible.
+
+    The ends of every interval (runs of feasible samples, and the intervals narrower than
+    the sample spacing found between them) are located by one bisection over all of them
+    at once, each end a lane doing the steps it would do alone.
+    """
     n_cells = tip_u.size
     t_lo, t_hi = geo.t_range
     ts = np.linspace(t_lo, t_hi, samples)
@@ -527,13 +567,9 @@ def _feasible_intervals(geo: _Geometry, tip_u: FloatArray, tip_v: FloatArray,
     cell = np.repeat(np.arange(n_cells), 2)
     branch = np.tile(np.array([1.0, -1.0]), n_cells)
     tu, tv = tip_u[cell][:, None], tip_v[cell][:, None]
+    inside = geo.inside(tip_u[cell], tip_v[cell])  # per row: the target's alone
     br = branch[:, None]
-    ok, _, viol = geo.feasible(ts[None, :], tu, tv, br)
-
-    def pred_for(rows: IntArray) -> Callable[[FloatArray], BoolArray]:
-        def pred(t: FloatArray) -> BoolArray:
-            return geo.feasible(t, tip_u[cell[rows]], tip_v[cell[rows]], branch[rows])[0]
-        return pred
+    ok, _, viol = geo.feasible(ts[None, :], tu, tv, br, inside[:, None])
 
     # Runs of feasible samples.
     prev = np.concatenate([np.zeros((ok.shape[0], 1), bool), ok[:, :-1]], axis=1)
@@ -542,16 +578,12 @@ def _feasible_intervals(geo: _Geometry, tip_u: FloatArray, tip_v: FloatArray,
     r_end, j_end = np.nonzero(ok & ~nxt)
     lo = ts[j_start].copy()
     hi = ts[j_end].copy()
-    inner = j_start > 0
-    if inner.any():
-        rows = r_start[inner]
-        lo[inner] = _bisect(pred_for(rows), ts[j_start[inner]], ts[j_start[inner] - 1])
-    inner = j_end < samples - 1
-    if inner.any():
-        rows = r_end[inner]
-        hi[inner] = _bisect(pred_for(rows), ts[j_end[inner]], ts[j_end[inner] + 1])
-    rows_all = [r_start]
-    lo_all, hi_all = [lo], [hi]
+    inner_lo = j_start > 0
+    inner_hi = j_end < samples - 1
+    # The bisections' lanes: (rows, known good, known bad), in the order they are put back.
+    rows_b = [r_start[inner_lo], r_end[inner_hi]]
+    good_b = [ts[j_start[inner_lo]], ts[j_end[inner_hi]]]
+    bad_b = [ts[j_start[inner_lo] - 1], ts[j_end[inner_hi] + 1]]
 
     # Intervals narrower than the sample spacing: local minima of the violation between
     # infeasible samples, close enough to zero to dip below it.
@@ -561,26 +593,39 @@ def _feasible_intervals(geo: _Geometry, tip_u: FloatArray, tip_v: FloatArray,
     v_next = np.concatenate([v[:, 1:], np.full((v.shape[0], 1), np.inf)], axis=1)
     dip = ~ok & (viol <= v_prev) & (viol <= v_next) & (viol < 20.0 * spacing + 1.0)
     r_dip, j_dip = np.nonzero(dip)
+    rows_dip = r_dip[:0]
     if r_dip.size:
         a = ts[np.maximum(j_dip - 1, 0)]
         b = ts[np.minimum(j_dip + 1, samples - 1)]
         tu_d, tv_d, br_d = tip_u[cell[r_dip]], tip_v[cell[r_dip]], branch[r_dip]
 
         def neg_violation(t: FloatArray) -> FloatArray:
-            return -geo.solve(t, tu_d, tv_d, br_d)[1]
+            return -geo.violation(t, tu_d, tv_d, br_d)
 
         x, _ = _golden_max(neg_violation, a, b, steps=70)
-        found = geo.feasible(x, tu_d, tv_d, br_d)[0]
+        found = geo.feasible_only(x, tu_d, tv_d, br_d, inside[r_dip])
         if found.any():
-            rows = r_dip[found]
+            rows_dip = r_dip[found]
             seed = x[found]
-            pred = pred_for(rows)
-            rows_all.append(rows)
-            lo_all.append(_bisect(pred, seed, a[found]))
-            hi_all.append(_bisect(pred, seed, b[found]))
-    rows_cat = np.concatenate(rows_all)
-    return _Intervals(cell[rows_cat], branch[rows_cat], np.concatenate(lo_all),
-                      np.concatenate(hi_all))
+            rows_b += [rows_dip, rows_dip]
+            good_b += [seed, seed]
+            bad_b += [a[found], b[found]]
+    rows = np.concatenate(rows_b)
+    ends: list[FloatArray] = [lo[:0]] * 4
+    if rows.size:
+        tu_b, tv_b, br_b, in_b = tip_u[cell[rows]], tip_v[cell[rows]], branch[rows], inside[rows]
+
+        def pred(t: FloatArray) -> BoolArray:
+            return geo.feasible_only(t, tu_b, tv_b, br_b, in_b)
+
+        ends = np.split(_bisect(pred, np.concatenate(good_b), np.concatenate(bad_b)),
+                        np.cumsum([r.size for r in rows_b])[:-1])
+        lo[inner_lo] = ends[0]
+        hi[inner_hi] = ends[1]
+    rows_cat = np.concatenate([r_start, rows_dip])
+    lo_cat = np.concatenate([lo, ends[2]]) if rows_dip.size else lo
+    hi_cat = np.concatenate([hi, ends[3]]) if rows_dip.size else hi
+    return _Intervals(cell[rows_cat], branch[rows_cat], lo_cat, hi_cat)
 
 
 # --------------------------------------------------------------------------------------
@@ -1039,49 +1084,144 @@ def default_radii_mm(machine: Machine, start_mm: float = DEFAULT_RADII_START_MM,
     return out
 
 
-class _Objective:
-    """m_t of configurations for one slew column: min over its angles (eq. 25)."""
+#: Slew columns of at most this many angles (over the side, over the end) may be evaluated
+#: apart from the wider ones (all round, the sectors), so that their configurations are
+#: not evaluated at the wide columns' angles (:class:`_Objective`).
+_NARROW_SLEWS = 8
+#: The work of setting up one engine, in configurations evaluated (its fixed cost of
+#: numpy calls, against about 14 M configurations/s): :class:`_Objective` evaluates the
+#: narrow columns apart from the wide ones where that saves more than this.
+_ENGINE_CONFIGURATIONS = 16_384
 
-    def __init__(self, geo: _Geometry, slew_deg: FloatArray, gravity: ArrayLike | None,
-                 duty: Duty) -> None:
-        self.geo = geo
-        self.slew = slew_deg
+
+@dataclass(frozen=True)
+class _SlewGroup:
+    """Slew columns evaluated by one engine: their angles, and each column's among them."""
+
+    modes: tuple[int, ...]
+    slew_deg: FloatArray  # the columns' angles, each distinct value (bit for bit) once
+    rows: tuple[IntArray, ...]  # per column: the rows of its angles in slew_deg, its order
+
+
+def _slew_group(slews: Sequence[FloatArray], modes: list[int]) -> _SlewGroup:
+    bits = np.concatenate([slews[m] for m in modes]).view(np.uint64)
+    distinct, inverse = np.unique(bits, return_inverse=True)
+    ends = np.cumsum([slews[m].size for m in modes])[:-1]
+    rows = np.split(inverse.ravel().astype(np.int64), ends)
+    return _SlewGroup(tuple(modes), distinct.view(np.float64), tuple(rows))
+
+
+def _slew_groups(slews: Sequence[FloatArray], most: int, *, apart: bool) -> list[_SlewGroup]:
+    """The columns with angles, as groups of at most ``most`` distinct angles each.
+
+    ``apart``: narrow columns (at most :data:`_NARROW_SLEWS` angles) and wide ones go to
+    separate groups. A column wider than ``most`` is a group of its own.
+    """
+    with_angles = [m for m, a in enumerate(slews) if a.size]
+    pools = ([m for m in with_angles if slews[m].size <= _NARROW_SLEWS],
+             [m for m in with_angles if slews[m].size > _NARROW_SLEWS]) if apart \
+        else (with_angles,)
+    groups: list[_SlewGroup] = []
+    for pool in pools:
+        current: list[int] = []
+        for m in pool:
+            trial = [*current, m]
+            if current and _slew_group(slews, trial).slew_deg.size > most:
+                groups.append(_slew_group(slews, current))
+                current = [m]
+            else:
+                current = trial
+        if current:
+            groups.append(_slew_group(slews, current))
+    return groups
+
+
+class _Objective:
+    """m_t of configurations for the chart's slew columns: min over each one's angles (eq. 25).
+
+    The configurations of the columns of one :class:`_SlewGroup` are evaluated by one
+    :class:`railspectrum.engine.Engine` at all the group's angles, and each column takes
+    the minimum over its own angles: the engine computes every (angle, configuration) on
+    its own, so each value is the one an engine of that column's angles alone gives.
+    """
+
+    def __init__(self, machine: Machine, slews: Sequence[FloatArray],
+                 gravity: ArrayLike | None, duty: Duty, most_slews: int) -> None:
+        self.machine = machine
+        self.slews = [np.asarray(a, dtype=float) for a in slews]
         self.gravity = gravity
         self.duty = duty
+        self.together = _slew_groups(self.slews, most_slews, apart=False)
+        self.apart = _slew_groups(self.slews, most_slews, apart=True)
 
-    def __call__(self, strokes: FloatArray, ok: BoolArray
+    def _groups(self, per_mode: IntArray) -> list[_SlewGroup]:
+        """The grouping that costs less for ``per_mode`` configurations of each column."""
+        def cost(groups: list[_SlewGroup]) -> int:
+            return sum(_ENGINE_CONFIGURATIONS + int(per_mode[list(g.modes)].sum())
+                       * g.slew_deg.size for g in groups)
+        return self.apart if cost(self.apart) < cost(self.together) else self.together
+
+    def __call__(self, strokes: FloatArray, ok: BoolArray, mode: IntArray | None = None
                  ) -> tuple[FloatArray, NDArray[np.int8], FloatArray, NDArray[np.int8]]:
-        """Evaluate configurations of any shape ``(...)`` (strokes ``(3, ...)``).
+        """Evaluate P configurations (strokes ``(3, P)``, ``ok`` ``(P,)``).
+
+        ``mode``: the column (index into the slews) of each configuration, shape ``(P,)``;
+        None: every column at every configuration.
 
         Returns the value (−inf where not ``ok``), the governing limit (index into
         ``LIMITS``, −1 where not ok; within :data:`TIE_RTOL` the earlier name), the slew
         angle where the value holds, and the binding limits as a bit mask (bit k for
-        ``LIMITS[k]``).
+        ``LIMITS[k]``); shape ``(P,)``, or ``(columns, P)`` with ``mode`` None.
         """
-        shape = ok.shape
-        flat = strokes.reshape(3, -1)
-        okf = ok.ravel()
-        value = np.full(okf.size, -np.inf)
-        limit = np.full(okf.size, -1, dtype=np.int8)
-        binding = np.zeros(okf.size, dtype=np.int8)
-        slew = np.full(okf.size, np.nan)
-        idx = np.nonzero(okf)[0]
-        if idx.size:
-            engine = Engine(self.geo.machine, arm_pose(self.geo.machine, flat[:, idx]),
-                            self.gravity, support=CHART_SUPPORT, duty=self.duty)
-            block = engine.evaluate(self.slew)
-            worst = np.argmin(block.mt_kg, axis=0)
-            cols = np.arange(idx.size)
-            mt = block.mt_kg[worst, cols]
-            each = block.limits_kg[:, worst, cols]
-            tied = each <= mt * (1.0 + TIE_RTOL)
-            value[idx] = mt
-            limit[idx] = np.argmax(tied, axis=0).astype(np.int8)
-            binding[idx] = np.sum(tied * (1 << np.arange(len(LIMITS)))[:, None],
-                                  axis=0).astype(np.int8)
-            slew[idx] = self.slew[worst]
-        return (value.reshape(shape), limit.reshape(shape), slew.reshape(shape),
-                binding.reshape(shape))
+        n = ok.size
+        shape = (len(self.slews), n) if mode is None else (n,)
+        value = np.full(shape, -np.inf)
+        limit = np.full(shape, -1, dtype=np.int8)
+        binding = np.zeros(shape, dtype=np.int8)
+        slew = np.full(shape, np.nan)
+        idx = np.nonzero(ok)[0]
+        if idx.size == 0:
+            return value, limit, slew, binding
+        pose = arm_pose(self.machine, strokes[:, idx])
+        bits = (1 << np.arange(len(LIMITS)))[:, None]
+        groups = self.together if mode is None else self._groups(
+            np.bincount(mode[idx], minlength=len(self.slews)))
+        for group in groups:
+            if mode is None:
+                lanes = np.arange(idx.size)
+            else:
+                lanes = np.nonzero(np.isin(mode[idx], group.modes))[0]
+                if lanes.size == 0:
+                    continue
+            sub = pose if lanes.size == idx.size else pose.subset(lanes)
+            engine = Engine(self.machine, sub, self.gravity, support=CHART_SUPPORT,
+                            duty=self.duty)
+            block = engine.evaluate(group.slew_deg)
+            inf = np.full(block.mt_kg.shape, np.inf)
+            each_limit = (block.mts_kg,
+                          inf if block.wheel_lift_kg is None else block.wheel_lift_kg,
+                          inf if block.min_wheel_load_kg is None else block.min_wheel_load_kg,
+                          *block.mti_kg)
+            for m, rows in zip(group.modes, group.rows, strict=True):
+                if mode is None:
+                    cols = lanes
+                    at: tuple[Any, ...] = (m, idx)
+                else:
+                    cols = np.nonzero(mode[idx[lanes]] == m)[0]
+                    if cols.size == 0:
+                        continue
+                    at = (idx[lanes[cols]],)
+                mt_all = block.mt_kg[rows][:, cols]
+                worst = np.argmin(mt_all, axis=0)
+                mt = mt_all[worst, np.arange(cols.size)]
+                r = rows[worst]
+                each = np.stack([lim[r, cols] for lim in each_limit])
+                tied = each <= mt * (1.0 + TIE_RTOL)
+                value[at] = mt
+                limit[at] = np.argmax(tied, axis=0).astype(np.int8)
+                binding[at] = np.sum(tied * bits, axis=0).astype(np.int8)
+                slew[at] = self.slews[m][worst]
+        return value, limit, slew, binding
 
 
 def lift_chart(
@@ -1245,17 +1385,18 @@ def lift_capacity(
     tip_v = hv + machine.tool.load_offset_mm
     cells = _Cells.empty(len(modes), tip_u.size)
     iv = _feasible_intervals(geo, tip_u, tip_v, samples)
-    if iv.cell.size:
+    active = [m for m, mode in enumerate(modes) if mode.slew_deg.size]
+    if iv.cell.size and active:
         frac = np.linspace(0.0, 1.0, refine_samples)
         ts = iv.lo[:, None] + (iv.hi - iv.lo)[:, None] * frac[None, :]
         tu, tv = tip_u[iv.cell][:, None], tip_v[iv.cell][:, None]
         ok, strokes, _ = geo.feasible(ts, tu, tv, iv.branch[:, None])
-        for m, mode in enumerate(modes):
-            if mode.slew_deg.size == 0:
-                continue
-            objective = _Objective(geo, mode.slew_deg, gravity, rated)
-            f = objective(strokes, ok)[0]
-            _best_per_cell(geo, objective, iv, ts, f, tip_u, tip_v, cells, m)
+        most = max(all_round_count(all_round_step_deg) + 2,
+                   max(mode.slew_deg.size for mode in modes))
+        objective = _Objective(machine, [mode.slew_deg for mode in modes], gravity, rated,
+                               most)
+        f = objective(strokes.reshape(3, -1), ok.ravel())[0].reshape((len(modes), *ok.shape))
+        _best_per_cell(geo, objective, iv, ts, f, tip_u, tip_v, cells, active)
     g = np.asarray(gravity, dtype=float) if gravity is not None else None
     settings = {
         "gravity_m_s2": None if g is None else [float(x) for x in g],
@@ -1291,53 +1432,73 @@ class _Cells:
 
 def _best_per_cell(geo: _Geometry, objective: _Objective, iv: _Intervals, ts: FloatArray,
                    f: FloatArray, tip_u: FloatArray, tip_v: FloatArray, cells: _Cells,
-                   mode: int) -> None:
-    """Refine the best local maxima of ``f`` (intervals × samples); keep each cell's best.
+                   modes: Sequence[int]) -> None:
+    """Refine the best local maxima of ``f`` (columns × intervals × samples); keep the best.
 
-    A sample is a local maximum when no neighbour on its interval is higher (the interval
-    ends count, with one neighbour). The best :data:`_TOP_CANDIDATES` of each cell are
-    refined by golden-section search between their neighbours; a cell's value is the best
-    refined or sampled value, so it is never below any sample.
+    For each column of ``modes``: a sample is a local maximum when no neighbour on its
+    interval is higher (the interval ends count, with one neighbour). The best
+    :data:`_TOP_CANDIDATES` of each cell are refined by golden-section search between
+    their neighbours; a cell's value is the best refined or sampled value, so it is never
+    below any sample. The searches of every column run as lanes of one golden-section
+    search.
     """
     k = ts.shape[1]
-    fin = np.isfinite(f)
-    left = np.concatenate([np.full((f.shape[0], 1), -np.inf), f[:, :-1]], axis=1)
-    right = np.concatenate([f[:, 1:], np.full((f.shape[0], 1), -np.inf)], axis=1)
-    peak = fin & (f >= left) & (f >= right)
-    r_pk, j_pk = np.nonzero(peak)
-    if r_pk.size == 0:
+    picked = []  # per column: its candidates' (interval rows, samples, cells, values)
+    for m in modes:
+        fm = f[m]
+        fin = np.isfinite(fm)
+        left = np.concatenate([np.full((fm.shape[0], 1), -np.inf), fm[:, :-1]], axis=1)
+        right = np.concatenate([fm[:, 1:], np.full((fm.shape[0], 1), -np.inf)], axis=1)
+        peak = fin & (fm >= left) & (fm >= right)
+        r_pk, j_pk = np.nonzero(peak)
+        if r_pk.size == 0:
+            continue
+        cell = iv.cell[r_pk]
+        values = fm[r_pk, j_pk]
+        order = np.lexsort((-values, cell))
+        cell_o = cell[order]
+        rank = np.arange(order.size) - np.searchsorted(cell_o, cell_o, side="left")
+        keep = order[rank < _TOP_CANDIDATES]
+        picked.append((m, r_pk[keep], j_pk[keep], cell[keep], values[keep]))
+    if not picked:
         return
-    cell = iv.cell[r_pk]
-    values = f[r_pk, j_pk]
-    order = np.lexsort((-values, cell))
-    cell_o = cell[order]
-    rank = np.arange(order.size) - np.searchsorted(cell_o, cell_o, side="left")
-    keep = order[rank < _TOP_CANDIDATES]
-    rows, js, cell, values = r_pk[keep], j_pk[keep], cell[keep], values[keep]
+    mode = np.concatenate([np.full(p[1].size, p[0], dtype=np.int64) for p in picked])
+    rows, js, cell, values = (np.concatenate([p[i] for p in picked]) for i in range(1, 5))
     a = ts[rows, np.maximum(js - 1, 0)]
     b = ts[rows, np.minimum(js + 1, k - 1)]
     tu, tv, br = tip_u[cell], tip_v[cell], iv.branch[rows]
+    inside = geo.inside(tu, tv)
 
     def fun(t: FloatArray) -> FloatArray:
-        ok, strokes, _ = geo.feasible(t, tu, tv, br)
-        return objective(strokes, ok)[0]
+        ok, strokes, _ = geo.feasible(t, tu, tv, br, inside)
+        return objective(strokes, ok, mode)[0]
 
     x, fx = _golden_max(fun, a, b)
     use = fx > values
     t_best = np.where(use, x, ts[rows, js])
     v_best = np.where(use, fx, values)
-    # Each cell's best candidate.
-    order = np.lexsort((-v_best, cell))
-    cell_o = cell[order]
-    firsts = order[np.r_[True, cell_o[1:] != cell_o[:-1]]]
-    sel = cell[firsts]
-    ok, strokes, _ = geo.feasible(t_best[firsts], tip_u[sel], tip_v[sel], br[firsts])
-    value, lim, sl, bind = objective(strokes, ok)
-    cells.mass[mode, sel] = np.where(ok, value, np.nan)
-    cells.limit[mode, sel] = lim
-    cells.binding[mode, sel] = bind
-    cells.slew[mode, sel] = sl
-    cells.strokes[:, mode, sel] = np.where(ok, strokes, np.nan)
+    # Each cell's best candidate, per column.
+    bounds = np.cumsum([0] + [p[1].size for p in picked])
+    firsts = []
+    for lo, hi in itertools.pairwise(bounds):
+        c_m = cell[lo:hi]
+        order = np.lexsort((-v_best[lo:hi], c_m))
+        cell_o = c_m[order]
+        firsts.append(lo + order[np.r_[True, cell_o[1:] != cell_o[:-1]]])
+    best = np.concatenate(firsts)
+    sel = cell[best]
+    ok, strokes, _ = geo.feasible(t_best[best], tip_u[sel], tip_v[sel], br[best], inside[best])
+    value, lim, sl, bind = objective(strokes, ok, mode[best])
+    mass = np.where(ok, value, np.nan)
+    strokes = np.where(ok, strokes, np.nan)
+    for m in modes:
+        here = mode[best] == m
+        at = sel[here]
+        cells.mass[m, at] = mass[here]
+        cells.limit[m, at] = lim[here]
+        cells.binding[m, at] = bind[here]
+        cells.slew[m, at] = sl[here]
+        cells.strokes[:, m, at] = strokes[:, here]
 
 
 def binding_names(mask: int) -> str:
