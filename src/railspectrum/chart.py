@@ -1012,17 +1012,58 @@ class LiftChart:
         }
 
 
+def _tip_pose(machine: Machine, strokes_mm: FloatArray) -> ArmPose:
+    """The arm tip O6 and the load point of :func:`railspectrum.kinematics.arm_pose`, alone.
+
+    The same operations on the same arrays as ``arm_pose`` for these points (eqs. 4, 5, 8,
+    10), so the same bits; the other points are left out (``u`` and ``v`` hold ``"O6"``
+    and ``"load"`` only). ``strokes_mm``: shape ``(3, P)``.
+    """
+    c = np.asarray(strokes_mm, dtype=float)
+    theta = np.stack([joint_angle(cyl, c[k]) for k, cyl in enumerate(machine.cylinders)])
+    phi = np.cumsum(theta, axis=0)
+    zeros = np.zeros(c.shape[1])
+    s1y = machine.undercarriage.slew_joint_mm[1]
+    s2 = machine.platform.boom_joint_mm
+    cos = np.cos(phi)
+    sin = np.sin(phi)
+    ou, ov = zeros + s2[0], zeros + (s1y + s2[1])  # O3
+    for k, link in enumerate(machine.links):  # O4, O5, O6 (eq. 8)
+        ou = ou + cos[k] * link.length_mm
+        ov = ov + sin[k] * link.length_mm
+    return ArmPose(c, theta, phi, {"O6": ou, "load": ou.copy()},
+                   {"O6": ov, "load": ov - machine.tool.load_offset_mm})
+
+
+#: The last machines' greatest reach: (machine, mm), by the machine's identity (a machine
+#: is frozen; the entry holds it, so its id is not reused while cached).
+_REACH_CACHE: dict[int, tuple[Machine, float]] = {}
+_REACH_CACHE_SIZE = 8
+
+
 def greatest_reach_mm(machine: Machine) -> float:
     """The greatest radius of the load point over the strokes and the working field, mm.
 
     A dense stroke grid, then a pattern search (box-constrained, vectorised) from its best
-    pose, to about a micrometre.
+    pose, to about a micrometre. Remembered for the last few machines (the chart's default
+    radii, its curves and ``railspectrum chart`` each ask).
     """
+    cached = _REACH_CACHE.get(id(machine))
+    if cached is not None and cached[0] is machine:
+        return cached[1]
+    reach = _greatest_reach_mm(machine)
+    if len(_REACH_CACHE) >= _REACH_CACHE_SIZE:
+        _REACH_CACHE.clear()
+    _REACH_CACHE[id(machine)] = (machine, reach)
+    return reach
+
+
+def _greatest_reach_mm(machine: Machine) -> float:
     lo = np.array([c.length_min_mm for c in machine.cylinders])
     hi = np.array([c.length_max_mm for c in machine.cylinders])
 
     def reach(strokes: FloatArray) -> FloatArray:
-        pose = arm_pose(machine, strokes)
+        pose = _tip_pose(machine, strokes)
         out: FloatArray = np.where(field_mask(machine, pose), pose.u["load"], -np.inf)
         return out
 
@@ -1100,7 +1141,8 @@ class _SlewGroup:
 
     modes: tuple[int, ...]
     slew_deg: FloatArray  # the columns' angles, each distinct value (bit for bit) once
-    rows: tuple[IntArray, ...]  # per column: the rows of its angles in slew_deg, its order
+    rows: tuple[IntArray | None, ...]  # per column: its angles' rows in slew_deg, its
+    # order (None: all the rows, in order)
 
 
 def _slew_group(slews: Sequence[FloatArray], modes: list[int]) -> _SlewGroup:
@@ -1108,7 +1150,9 @@ def _slew_group(slews: Sequence[FloatArray], modes: list[int]) -> _SlewGroup:
     distinct, inverse = np.unique(bits, return_inverse=True)
     ends = np.cumsum([slews[m].size for m in modes])[:-1]
     rows = np.split(inverse.ravel().astype(np.int64), ends)
-    return _SlewGroup(tuple(modes), distinct.view(np.float64), tuple(rows))
+    every = np.arange(distinct.size)
+    return _SlewGroup(tuple(modes), distinct.view(np.float64),
+                      tuple(None if np.array_equal(r, every) else r for r in rows))
 
 
 def _slew_groups(slews: Sequence[FloatArray], most: int, *, apart: bool) -> list[_SlewGroup]:
@@ -1161,7 +1205,8 @@ class _Objective:
                        * g.slew_deg.size for g in groups)
         return self.apart if cost(self.apart) < cost(self.together) else self.together
 
-    def __call__(self, strokes: FloatArray, ok: BoolArray, mode: IntArray | None = None
+    def __call__(self, strokes: FloatArray, ok: BoolArray, mode: IntArray | None = None, *,
+                 value_only: bool = False
                  ) -> tuple[FloatArray, NDArray[np.int8], FloatArray, NDArray[np.int8]]:
         """Evaluate P configurations (strokes ``(3, P)``, ``ok`` ``(P,)``).
 
@@ -1171,7 +1216,8 @@ class _Objective:
         Returns the value (−inf where not ``ok``), the governing limit (index into
         ``LIMITS``, −1 where not ok; within :data:`TIE_RTOL` the earlier name), the slew
         angle where the value holds, and the binding limits as a bit mask (bit k for
-        ``LIMITS[k]``); shape ``(P,)``, or ``(columns, P)`` with ``mode`` None.
+        ``LIMITS[k]``); shape ``(P,)``, or ``(columns, P)`` with ``mode`` None. With
+        ``value_only`` only the value is formed (the others are left empty).
         """
         n = ok.size
         shape = (len(self.slews), n) if mode is None else (n,)
@@ -1187,37 +1233,42 @@ class _Objective:
         groups = self.together if mode is None else self._groups(
             np.bincount(mode[idx], minlength=len(self.slews)))
         for group in groups:
-            if mode is None:
-                lanes = np.arange(idx.size)
+            lane_mode = None if mode is None else mode[idx]
+            if lane_mode is None or len(groups) == 1:
+                lanes, sub = idx, pose
             else:
-                lanes = np.nonzero(np.isin(mode[idx], group.modes))[0]
-                if lanes.size == 0:
+                chosen = np.isin(lane_mode, group.modes)
+                if not chosen.any():
                     continue
-            sub = pose if lanes.size == idx.size else pose.subset(lanes)
+                lanes, sub, lane_mode = idx[chosen], pose.subset(chosen), lane_mode[chosen]
             engine = Engine(self.machine, sub, self.gravity, support=CHART_SUPPORT,
                             duty=self.duty)
             block = engine.evaluate(group.slew_deg)
-            inf = np.full(block.mt_kg.shape, np.inf)
-            each_limit = (block.mts_kg,
-                          inf if block.wheel_lift_kg is None else block.wheel_lift_kg,
-                          inf if block.min_wheel_load_kg is None else block.min_wheel_load_kg,
-                          *block.mti_kg)
             for m, rows in zip(group.modes, group.rows, strict=True):
-                if mode is None:
-                    cols = lanes
-                    at: tuple[Any, ...] = (m, idx)
+                at: tuple[Any, ...]
+                mt_all = block.mt_kg if rows is None else block.mt_kg[rows]
+                if lane_mode is None:
+                    cols, at = None, (m, lanes)
                 else:
-                    cols = np.nonzero(mode[idx[lanes]] == m)[0]
+                    cols = np.nonzero(lane_mode == m)[0]
                     if cols.size == 0:
                         continue
-                    at = (idx[lanes[cols]],)
-                mt_all = block.mt_kg[rows][:, cols]
+                    mt_all = mt_all[:, cols]
+                    at = (lanes[cols],)
                 worst = np.argmin(mt_all, axis=0)
-                mt = mt_all[worst, np.arange(cols.size)]
-                r = rows[worst]
-                each = np.stack([lim[r, cols] for lim in each_limit])
-                tied = each <= mt * (1.0 + TIE_RTOL)
+                mt = mt_all[worst, np.arange(worst.size)]
                 value[at] = mt
+                if value_only:
+                    continue
+                r = worst if rows is None else rows[worst]
+                c = np.arange(worst.size) if cols is None else cols
+                inf = np.full(worst.size, np.inf)
+                each = np.stack([
+                    block.mts_kg[r, c],
+                    inf if block.wheel_lift_kg is None else block.wheel_lift_kg[r, c],
+                    inf if block.min_wheel_load_kg is None else block.min_wheel_load_kg[r, c],
+                    *(mti[r, c] for mti in block.mti_kg)])
+                tied = each <= mt * (1.0 + TIE_RTOL)
                 limit[at] = np.argmax(tied, axis=0).astype(np.int8)
                 binding[at] = np.sum(tied * bits, axis=0).astype(np.int8)
                 slew[at] = self.slews[m][worst]
@@ -1395,7 +1446,8 @@ def lift_capacity(
                    max(mode.slew_deg.size for mode in modes))
         objective = _Objective(machine, [mode.slew_deg for mode in modes], gravity, rated,
                                most)
-        f = objective(strokes.reshape(3, -1), ok.ravel())[0].reshape((len(modes), *ok.shape))
+        f = objective(strokes.reshape(3, -1), ok.ravel(), value_only=True)[0]
+        f = f.reshape((len(modes), *ok.shape))
         _best_per_cell(geo, objective, iv, ts, f, tip_u, tip_v, cells, active)
     g = np.asarray(gravity, dtype=float) if gravity is not None else None
     settings = {
@@ -1471,7 +1523,7 @@ def _best_per_cell(geo: _Geometry, objective: _Objective, iv: _Intervals, ts: Fl
 
     def fun(t: FloatArray) -> FloatArray:
         ok, strokes, _ = geo.feasible(t, tu, tv, br, inside)
-        return objective(strokes, ok, mode)[0]
+        return objective(strokes, ok, mode, value_only=True)[0]
 
     x, fx = _golden_max(fun, a, b)
     use = fx > values
