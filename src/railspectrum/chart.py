@@ -73,10 +73,13 @@ intervals, down to single points at the edge of the workspace, so the search
    refines the best local maxima (interior maxima and interval ends alike) by
    golden-section search on their brackets.
 
-The configurations of all cells are evaluated together: one vectorised
-:class:`railspectrum.engine.Engine` per slew column and step, at all the column's slew
-angles at once. The default chart (7 heights × 3 radii × 3 columns, all round by 2°)
-takes about 0.15 s.
+The searches of all cells and slew columns run together, each a lane of one vectorised
+search doing the steps it would do alone: one bisection for the ends of every interval,
+one golden-section search for the maxima of every column, and at each step one
+:class:`railspectrum.engine.Engine` over the configurations of the columns at all their
+slew angles at once (or one for the over-side and over-end columns and one for the
+wider ones, where that is less work). The default chart (7 heights × 3 radii × 3
+columns, all round by 2°) takes about 0.15 s of CPU (``benchmarks/chart.py``).
 
 What governs
 ------------
