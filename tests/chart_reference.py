@@ -421,3 +421,37 @@ def reference_capacity(machine: Machine, radius_mm: ArrayLike, height_mm: ArrayL
             _best_per_cell(geo, objective, iv, ts, f, tip_u, tip_v, cells, m)
     return {"mass": cells.mass, "limit": cells.limit, "binding": cells.binding,
             "slew": cells.slew, "strokes": cells.strokes}
+
+
+def reference_greatest_reach_mm(machine: Machine) -> float:
+    """The old ``greatest_reach_mm``: the full pose, one pattern step at a time."""
+    from railspectrum.errors import InputError
+    from railspectrum.field import stroke_grid
+
+    lo = np.array([c.length_min_mm for c in machine.cylinders])
+    hi = np.array([c.length_max_mm for c in machine.cylinders])
+
+    def reach(strokes: FloatArray) -> FloatArray:
+        pose = arm_pose(machine, strokes)
+        out: FloatArray = np.where(field_mask(machine, pose), pose.u["load"], -np.inf)
+        return out
+
+    grid = stroke_grid(machine, 25)
+    r = reach(grid)
+    if not np.isfinite(r).any():
+        raise InputError("no stroke combination puts the arm tip inside the working field")
+    best = grid[:, int(np.argmax(r))]
+    best_r = float(np.max(r))
+    step = (hi - lo) / float(25 - 1)
+    moves = np.stack(np.meshgrid(*[np.array([-1.0, 0.0, 1.0])] * 3, indexing="ij")).reshape(3, -1)
+    for _ in range(200):
+        cand = np.clip(best[:, None] + moves * step[:, None], lo[:, None], hi[:, None])
+        rc = reach(cand)
+        k = int(np.argmax(rc))
+        if rc[k] > best_r:
+            best, best_r = cand[:, k], float(rc[k])
+        else:
+            step = step / 2.0
+            if float(step.max()) < 1e-7:
+                break
+    return best_r

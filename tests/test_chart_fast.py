@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from chart_reference import reference_capacity
+from chart_reference import reference_capacity, reference_greatest_reach_mm
 from duty_machines import duty_machine
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -163,6 +163,23 @@ def test_tip_pose_is_arm_poses_tip(machine: Machine, seed: int) -> None:
     for point in ("O6", "load"):
         assert np.array_equal(tip.u[point], full.u[point], equal_nan=True)
         assert np.array_equal(tip.v[point], full.v[point], equal_nan=True)
+
+
+@settings(max_examples=15, deadline=None)
+@given(machines())
+def test_greatest_reach_is_the_old_search(machine: Machine) -> None:
+    try:
+        expected = reference_greatest_reach_mm(machine)
+    except InputError:
+        with pytest.raises(InputError):
+            greatest_reach_mm(machine)
+        return
+    assert greatest_reach_mm(machine) == expected
+
+
+@pytest.mark.parametrize("name", ["default", "compact-offaxis", "long-reach", "fragile"])
+def test_greatest_reach_of_the_named_machines_is_the_old_search(name: str) -> None:
+    assert greatest_reach_mm(named(name)) == reference_greatest_reach_mm(named(name))
 
 
 def test_greatest_reach_is_remembered_per_machine(tmp_path: Path) -> None:

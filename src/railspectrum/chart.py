@@ -237,6 +237,9 @@ DEFAULT_REFINE_SAMPLES = 25
 DEFAULT_CURVE_STEP_MM = 250.0
 #: Stroke values per cylinder of the grid :func:`greatest_reach_mm` starts from.
 _REACH_GRID = 25
+#: Steps of :func:`greatest_reach_mm`'s pattern search evaluated at once (the step and the
+#: halvings that follow it if nothing better is found).
+_REACH_LOOKAHEAD = 4
 
 _INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
 _GOLDEN_STEPS = 40
@@ -1079,16 +1082,27 @@ def _greatest_reach_mm(machine: Machine) -> float:
     best_r = float(np.max(r))
     step = (hi - lo) / float(_REACH_GRID - 1)
     moves = np.stack(np.meshgrid(*[np.array([-1.0, 0.0, 1.0])] * 3, indexing="ij")).reshape(3, -1)
-    for _ in range(200):
-        cand = np.clip(best[:, None] + moves * step[:, None], lo[:, None], hi[:, None])
-        rc = reach(cand)
-        k = int(np.argmax(rc))
-        if rc[k] > best_r:
-            best, best_r = cand[:, k], float(rc[k])
-        else:
-            step = step / 2.0
-            if float(step.max()) < 1e-7:
-                break
+    n = moves.shape[1]
+    done = 0  # steps of the pattern search taken, at most 200
+    while done < 200:
+        # This step's candidates and those of the next halvings (the steps taken if this
+        # one finds nothing better), evaluated at once; each step then as alone.
+        steps = [step]
+        for _ in range(_REACH_LOOKAHEAD - 1):
+            steps.append(steps[-1] / 2.0)
+        cands = [np.clip(best[:, None] + moves * s[:, None], lo[:, None], hi[:, None])
+                 for s in steps]
+        rcs = reach(np.concatenate(cands, axis=1))
+        for j, cand in enumerate(cands):
+            done += 1
+            rc = rcs[j * n:(j + 1) * n]
+            k = int(np.argmax(rc))
+            if rc[k] > best_r:
+                best, best_r = cand[:, k], float(rc[k])
+                break  # the later candidates were about the old best
+            step = steps[j] / 2.0
+            if float(step.max()) < 1e-7 or done == 200:
+                return best_r
     return best_r
 
 
