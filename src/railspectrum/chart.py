@@ -1146,9 +1146,11 @@ def default_radii_mm(machine: Machine, start_mm: float = DEFAULT_RADII_START_MM,
 #: apart from the wider ones (all round, the sectors), so that their configurations are
 #: not evaluated at the wide columns' angles (:class:`_Objective`).
 _NARROW_SLEWS = 8
-#: The work of setting up one engine, in configurations evaluated (its fixed cost of
-#: numpy calls, against about 14 M configurations/s): :class:`_Objective` evaluates the
-#: narrow columns apart from the wide ones where that saves more than this.
+#: The work of one more engine (its set-up and an evaluation's fixed part: numpy calls on
+#: small arrays), in configurations evaluated: :class:`_Objective` evaluates the narrow
+#: columns apart from the wide ones where that saves more than this. Measured on the
+#: default chart: a second engine costs more than the 26 × 178 configurations it saves;
+#: with radii every 250 mm (about 400 × 178) it is much less.
 _ENGINE_CONFIGURATIONS = 16_384
 
 
