@@ -641,7 +641,9 @@ def test_no_literal_exit_status_in_the_command_line() -> None:
 
 def test_progress_bar_runs_no_thread(tmp_path: Path, run_cli: RunCli,
                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    """The bar is redrawn from the progress callback: no refresh thread (figures fork)."""
+    """The bar is redrawn from the progress callback: no refresh thread (figures fork).
+    The threads of the Parquet writer (positions.parquet) are the only ones, and they end
+    with the file, before anything forks."""
     import railspectrum.cli.run as run_command
     import railspectrum.run as run_module
 
@@ -657,7 +659,9 @@ def test_progress_bar_runs_no_thread(tmp_path: Path, run_cli: RunCli,
         report = kwargs["progress"]
 
         def progress(done: int, total: int) -> None:
-            seen.append(set(threading.enumerate()) - before)
+            seen.append({t for t in set(threading.enumerate()) - before
+                         if not t.name.startswith(("railspectrum-parquet",
+                                                   "railspectrum-sha256"))})
             report(done, total)
 
         kwargs["progress"] = progress
@@ -668,6 +672,7 @@ def test_progress_bar_runs_no_thread(tmp_path: Path, run_cli: RunCli,
                             "--positions", "343", "--no-figures"])
     assert code == 0, err
     assert seen and all(not new for new in seen)
+    assert set(threading.enumerate()) <= before  # the writer's threads have ended
     assert "sweeping" in screen.getvalue() and "100 %" in screen.getvalue()
 
 

@@ -146,10 +146,15 @@ def write_run(
     counting = collectives or CollectiveSettings()
     with StagedOutput(out_dir, kind=RUN_FOLDER, needed_bytes=needed) as stage:
         if positions:
-            with write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA,
-                                      POSITION_POSE_COLUMNS) as write:
+            # Written by a thread of its own while the sweep goes on, and hashed as it is
+            # written (the manifest does not read it again).
+            stream = write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA,
+                                          POSITION_POSE_COLUMNS)
+            with stream as write:
                 result = run_sweep(machine, settings, keep_positions=False, on_table=write,
                                    progress=progress, collectives=counting)
+            assert stream.sha256 is not None
+            stage.record_sha256("positions.parquet", stream.sha256)
         else:
             result = run_sweep(machine, settings, keep_positions=False, progress=progress,
                                collectives=counting)

@@ -57,6 +57,7 @@ __all__ = [
     "CHART_FOLDER",
     "RUN_FOLDER",
     "TOOLS_FOLDER",
+    "FileDigest",
     "FolderKind",
     "OutputBusy",
     "OutputError",
@@ -67,6 +68,8 @@ __all__ = [
     "file_sha256",
     "forget_committed",
     "format_bytes",
+    "leave_signals_to_main_thread",
+    "start_writeback",
 ]
 
 #: Marker file inside every staging folder (its first line is :data:`_MARKER_TEXT`).
@@ -130,6 +133,83 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
+def _libc_sync_file_range() -> Any:
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).sync_file_range
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_int64, ctypes.c_int64, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    return fn
+
+
+#: Linux ``sync_file_range`` (``None`` elsewhere) and its flag "start writing, do not wait"
+#: (linux/fs.h).
+_SYNC_FILE_RANGE = _libc_sync_file_range()
+_SYNC_FILE_RANGE_WRITE = 2
+
+
+def start_writeback(fd: int, offset: int, length: int) -> None:
+    """Ask the system to start writing bytes ``offset`` to ``offset + length`` of a file to
+    disk, and return at once (Linux ``sync_file_range(SYNC_FILE_RANGE_WRITE)``; elsewhere,
+    or where it fails, nothing).
+
+    A head start only: it makes nothing durable. The commit's ``fsync`` still does
+    (:meth:`StagedOutput.commit`), and then has less left to wait for.
+    """
+    if _SYNC_FILE_RANGE is not None and length > 0:
+        _SYNC_FILE_RANGE(fd, offset, length, _SYNC_FILE_RANGE_WRITE)
+
+
+class FileDigest:
+    """The sha256 of a file that is being written, taken from its bytes piece by piece.
+
+    The writer (pyarrow's, into the file by its own descriptor) goes on; :meth:`update_to`
+    reads what has been written since the last call back (from the page cache: the bytes
+    were just written) and hashes it, so that the digest of a large file is ready when the
+    file is (:meth:`StagedOutput.record_sha256`), without reading it all again at the end.
+    Each piece hashed is then handed to the system to be written to disk
+    (:func:`start_writeback`), so that the commit's ``fsync`` has less left to wait for.
+
+    Not for use by two threads at once. The file must only grow while it is hashed.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._fd: int | None = os.open(path, os.O_RDONLY)
+        self._hash = hashlib.sha256()
+        self._buffer = bytearray(_DIGEST_PIECE_BYTES)
+        #: Bytes hashed so far.
+        self.size = 0
+
+    def update_to(self, size: int) -> None:
+        """Hash the file's bytes from :attr:`size` to ``size``."""
+        assert self._fd is not None
+        view = memoryview(self._buffer)
+        start = self.size
+        while self.size < size:
+            n = os.preadv(self._fd, [view[:min(len(view), size - self.size)]], self.size)
+            if n == 0:
+                raise OSError(errno.EIO, f"{self.path} is shorter than {size} bytes")
+            self._hash.update(view[:n])
+            self.size += n
+        start_writeback(self._fd, start, self.size - start)
+
+    def hexdigest(self) -> str:
+        """The sha256 of the bytes hashed so far, hex."""
+        return self._hash.hexdigest()
+
+    def close(self) -> None:
+        """Close the file (again: nothing)."""
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            os.close(fd)
+
+
+#: The piece :class:`FileDigest` reads at a time, bytes.
+_DIGEST_PIECE_BYTES = 4 << 20
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -147,6 +227,15 @@ def _signals_deferred() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def leave_signals_to_main_thread() -> None:
+    """In a helper thread, as its first step: SIGINT, SIGTERM, SIGHUP and SIGALRM are never
+    delivered to it, always to the main thread, whose handlers raise the interrupt there
+    and whose :func:`_signals_deferred` then holds them (the commit's swap is never cut in
+    two by a signal a helper thread received)."""
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
 
 
 def _user_name(rel: str) -> str:
@@ -546,6 +635,11 @@ def _remove_staging(root: Path) -> None:
         return
 
 
+def _identity(st: os.stat_result) -> tuple[int, ...]:
+    """What changes when a file is written: its device, inode, size and modification time."""
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+
+
 def _fsync(path: Path, directory: bool = False) -> None:
     flags = os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0)
     fd = os.open(path, flags)
@@ -598,6 +692,7 @@ class StagedOutput:
         self._lock_fd: int | None = None
         self._created: list[Path] = []
         self._root: Path | None = None
+        self._digests: dict[str, tuple[tuple[int, ...], str]] = {}
         try:
             self._enter()
         except BaseException as exc:
@@ -695,10 +790,27 @@ class StagedOutput:
         return sorted(p.relative_to(self.stage).as_posix() for p in self.stage.rglob("*")
                       if p.is_file())
 
+    def record_sha256(self, name: str, sha256: str) -> None:
+        """Give the sha256 of staged file ``name`` (a relative path), taken as it was
+        written (:class:`FileDigest`), so that :meth:`manifest` need not read it again.
+
+        The digest stands for the file as it is now (its size, modification time and
+        inode); if the file changes after this, :meth:`manifest` reads it again.
+        """
+        self._digests[name] = (_identity(os.stat(self.stage / name)), sha256)
+
     def manifest(self) -> dict[str, str]:
-        """sha256 of every staged file but the manifest file itself: ``{name: sha256}``."""
-        return {rel: file_sha256(self.stage / rel) for rel in self.files()
+        """sha256 of every staged file but the manifest file itself: ``{name: sha256}``
+        (those given by :meth:`record_sha256`, if unchanged since, without reading them)."""
+        return {rel: self._sha256(rel) for rel in self.files()
                 if rel != self.kind.manifest_name}
+
+    def _sha256(self, rel: str) -> str:
+        path = self.stage / rel
+        known = self._digests.get(rel)
+        if known is not None and known[0] == _identity(os.stat(path)):
+            return known[1]
+        return file_sha256(path)
 
     # The swap --------------------------------------------------------------------------
 

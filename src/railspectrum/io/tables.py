@@ -5,19 +5,24 @@ The same inputs give the same bytes. Imports nothing of railspectrum's.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
+from collections import deque
 from collections.abc import Collection, Iterable, Mapping, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-__all__ = ["format_number", "json_text", "rows_csv_text", "spectrum_csv_text",
-           "write_parquet_stream"]
+from railspectrum.io.files import FileDigest, leave_signals_to_main_thread
+
+__all__ = ["WRITE_AHEAD_TABLES", "format_number", "json_text", "rows_csv_text",
+           "spectrum_csv_text", "write_parquet_stream"]
 
 
 def format_number(x: Any) -> str:
@@ -71,6 +76,12 @@ def json_text(obj: Any) -> str:
     return json.dumps(_clean(obj), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
 
+#: Tables handed to the writer thread of :class:`write_parquet_stream` and not yet written
+#: in full, at most (the caller meanwhile forms the next one): the memory of a streamed
+#: sweep counts them (``railspectrum.sweep.BLOCK_CONFIGURATION_BYTES``).
+WRITE_AHEAD_TABLES = 1
+
+
 class write_parquet_stream:
     """Write Arrow tables, one row group each, into one Parquet file (zstd).
 
@@ -81,10 +92,24 @@ class write_parquet_stream:
     of the governing limit); BYTE_STREAM_SPLIT for the other floating-point columns (the
     results: bytes of like significance together, which zstd packs well); plain for the
     rest. The values read back are the same whatever the encoding.
+
+    With ``background`` (default) the row groups are encoded and written by a thread of
+    their own (pyarrow releases the GIL meanwhile) while the caller forms the next table:
+    ``write`` hands a table over and returns, waiting only while
+    :data:`WRITE_AHEAD_TABLES` are still being written. An error of the writer is raised
+    by the next ``write``, or as the block ends: the same exception. An exception in the
+    block (an interrupt) stops the writer after the row group it is writing, and leaves the
+    file incomplete (the caller discards it: :class:`railspectrum.io.StagedOutput`).
+    Either way the threads have ended when the block has. The file's bytes do not depend
+    on ``background``.
+
+    The file's sha256 is taken as it is written, row group by row group, by one more
+    thread (:class:`railspectrum.io.files.FileDigest`): :attr:`sha256`, once the block has
+    ended without an error.
     """
 
     def __init__(self, path: Path, schema: pa.Schema,
-                 dictionary_columns: Collection[str] = ()) -> None:
+                 dictionary_columns: Collection[str] = (), *, background: bool = True) -> None:
         self.path = path
         self.schema = schema
         unknown = set(dictionary_columns) - set(schema.names)
@@ -95,18 +120,93 @@ class write_parquet_stream:
         self.byte_stream_split = {f.name: "BYTE_STREAM_SPLIT" for f in schema
                                   if pa.types.is_floating(f.type)
                                   and f.name not in self.dictionary}
+        self.background = background
+        #: The sha256 of the file's bytes, hex: set when the block ends without an error.
+        self.sha256: str | None = None
+        self._sink: pa.NativeFile | None = None
+        self._digest: FileDigest | None = None
         self._writer: pq.ParquetWriter | None = None
+        self._pools: list[ThreadPoolExecutor] = []
+        self._pending: deque[Future[None]] = deque()  # row groups being written
+        self._hashing: deque[Future[None]] = deque()  # pieces being hashed
 
     def __enter__(self) -> Any:
-        self._writer = pq.ParquetWriter(self.path, self.schema, compression="zstd",
-                                        use_dictionary=self.dictionary,
-                                        column_encoding=self.byte_stream_split or None)
+        self._sink = pa.OSFile(str(self.path), mode="wb")
+        try:
+            self._digest = FileDigest(self.path)
+            self._writer = pq.ParquetWriter(self._sink, self.schema, compression="zstd",
+                                            use_dictionary=self.dictionary,
+                                            column_encoding=self.byte_stream_split or None)
+        except BaseException:
+            self._close(failed=True)
+            raise
+        if self.background:
+            self._pools = [ThreadPoolExecutor(1, thread_name_prefix=f"railspectrum-{name}",
+                                              initializer=leave_signals_to_main_thread)
+                           for name in ("parquet", "sha256")]
         return self.write
 
     def write(self, table: pa.Table) -> None:
-        assert self._writer is not None
-        self._writer.write_table(table)
+        """Write ``table`` as the next row group (in the background: hand it over)."""
+        if not self._pools:
+            self._write_table(table)
+            return
+        pending = self._pending
+        while pending and (pending[0].done() or len(pending) >= WRITE_AHEAD_TABLES):
+            pending.popleft().result()  # the writer's error, if any, raised here
+        pending.append(self._pools[0].submit(self._write_table, table))
 
-    def __exit__(self, *exc: object) -> None:
-        if self._writer is not None:
-            self._writer.close()
+    def _write_table(self, table: pa.Table) -> None:
+        """Write a row group, then have its bytes hashed (by the hashing thread)."""
+        assert self._writer is not None and self._sink is not None
+        self._writer.write_table(table)
+        self._hash_to(self._sink.tell())
+
+    def _hash_to(self, size: int) -> None:
+        assert self._digest is not None
+        if self._pools:
+            self._hashing.append(self._pools[1].submit(self._digest.update_to, size))
+        else:
+            self._digest.update_to(size)
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: object) -> None:
+        if exc is not None:
+            self._close(failed=True)
+            return
+        try:
+            while self._pending:
+                self._pending.popleft().result()
+            assert self._writer is not None and self._sink is not None
+            writer, self._writer = self._writer, None
+            writer.close()  # the footer
+            self._hash_to(self._sink.tell())
+            while self._hashing:
+                self._hashing.popleft().result()
+        except BaseException:
+            self._close(failed=True)
+            raise
+        assert self._digest is not None
+        self.sha256 = self._digest.hexdigest()
+        self._close(failed=False)
+
+    def _close(self, failed: bool) -> None:
+        """End the threads (the writer's after the row group it is writing), then close the
+        writer (after a failure, quietly) and the file."""
+        for future in (*self._pending, *self._hashing):
+            future.cancel()
+        self._pending.clear()
+        pools, self._pools = self._pools, []
+        for pool in pools:
+            pool.shutdown(wait=True)
+        self._hashing.clear()
+        try:
+            if self._writer is not None:
+                writer, self._writer = self._writer, None
+                with contextlib.suppress(Exception) if failed else contextlib.nullcontext():
+                    writer.close()
+        finally:
+            if self._digest is not None:
+                self._digest.close()
+            if self._sink is not None:
+                self._sink.close()
