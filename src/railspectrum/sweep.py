@@ -380,18 +380,12 @@ def iter_blocks(engine: Engine, slew_deg: FloatArray, load_kg: float | None = No
 # Per-configuration columns
 
 
-def block_columns(engine: Engine, block: Block) -> dict[str, NDArray[Any]]:
-    """The quantities of ``positions.parquet`` for a block, each of shape ``(S, P)``.
-
-    Masses kg, forces kN, moments kNm, angles degrees, lengths mm. Unlimited m_ts and m_ti
-    are +inf here.
-    """
+def _pose_tiles(engine: Engine, s: int) -> dict[str, NDArray[Any]]:
+    """The pose columns of a block of ``s`` slew angles (each position's strokes, angles
+    and tip, repeated for every slew angle), shape ``(S, P)``, read-only."""
     pose = engine.pose
-    s, p = block.mt_kg.shape
     tile = (s, 1)
-    force, moment = block.force_n, block.moment_nmm
-    cols: dict[str, NDArray[Any]] = {
-        "slew_deg": np.repeat(block.slew_deg[:, None], p, axis=1),
+    tiles = {
         "c3_mm": np.tile(pose.strokes_mm[0], tile),
         "c4_mm": np.tile(pose.strokes_mm[1], tile),
         "c5_mm": np.tile(pose.strokes_mm[2], tile),
@@ -400,6 +394,34 @@ def block_columns(engine: Engine, block: Block) -> dict[str, NDArray[Any]]:
         "theta5_deg": np.tile(np.degrees(pose.theta_rad[2]), tile),
         "x6_mm": np.tile(pose.u["O6"], tile),
         "y6_mm": np.tile(pose.v["O6"], tile),
+    }
+    for a in tiles.values():
+        a.flags.writeable = False
+    return tiles
+
+
+def block_columns(engine: Engine, block: Block,
+                  pose_tiles: dict[int, dict[str, NDArray[Any]]] | None = None
+                  ) -> dict[str, NDArray[Any]]:
+    """The quantities of ``positions.parquet`` for a block, each of shape ``(S, P)``.
+
+    Masses kg, forces kN, moments kNm, angles degrees, lengths mm. Unlimited m_ts and m_ti
+    are +inf here.
+
+    ``pose_tiles``: a dictionary kept by the caller over the blocks of one sweep, in which
+    the pose columns (the same for every block of as many slew angles) are formed once and
+    then shared, read-only, by the blocks' columns and tables.
+    """
+    s, p = block.mt_kg.shape
+    tiles = None if pose_tiles is None else pose_tiles.get(s)
+    if tiles is None:
+        tiles = _pose_tiles(engine, s)
+        if pose_tiles is not None:
+            pose_tiles[s] = tiles
+    force, moment = block.force_n, block.moment_nmm
+    cols: dict[str, NDArray[Any]] = {
+        "slew_deg": np.repeat(block.slew_deg[:, None], p, axis=1),
+        **tiles,
         "mts_kg": block.mts_kg,
         "mt3_kg": np.ascontiguousarray(block.mti_kg[0]),
         "mt4_kg": np.ascontiguousarray(block.mti_kg[1]),
@@ -798,11 +820,12 @@ def run_sweep(
                                                                      slews)
     tables: list[pa.Table] = []
     total = slews.size * engine.size
+    pose_tiles: dict[int, dict[str, NDArray[Any]]] = {}  # formed once for every block
     for block in iter_blocks(engine, slews, load):
         # The block's arrays (S slew angles × P positions): block.wheel_n, block.mt_kg,
         # block.permitted, ... — reduced here; the columns only for a table.
         tabled = keep_positions or on_table is not None
-        cols = block_columns(engine, block) if tabled else None
+        cols = block_columns(engine, block, pose_tiles) if tabled else None
         reducer.add(block, cols)
         if collect is not None:
             collect.add(block.slew_deg, block.wheel_n, block.permitted)

@@ -21,7 +21,7 @@ import pyarrow.parquet as pq
 
 from railspectrum.io.files import FileDigest, leave_signals_to_main_thread
 
-__all__ = ["WRITE_AHEAD_TABLES", "format_number", "json_text", "rows_csv_text",
+__all__ = ["WRITE_AHEAD_TABLES", "ZSTD_LEVEL", "format_number", "json_text", "rows_csv_text",
            "spectrum_csv_text", "write_parquet_stream"]
 
 
@@ -76,6 +76,9 @@ def json_text(obj: Any) -> str:
     return json.dumps(_clean(obj), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
 
 
+#: The zstd level of the Parquet files: -1, zstd's fastest ordinary level (issue 11: a
+#: tenth less of the writer's time than the default 3, for files 0.4 % larger).
+ZSTD_LEVEL = -1
 #: Tables handed to the writer thread of :class:`write_parquet_stream` and not yet written
 #: in full, at most (the caller meanwhile forms the next one): the memory of a streamed
 #: sweep counts them (``railspectrum.sweep.BLOCK_CONFIGURATION_BYTES``).
@@ -83,7 +86,8 @@ WRITE_AHEAD_TABLES = 1
 
 
 class write_parquet_stream:
-    """Write Arrow tables, one row group each, into one Parquet file (zstd).
+    """Write Arrow tables, one row group each, into one Parquet file (zstd,
+    :data:`ZSTD_LEVEL`).
 
     ``with write_parquet_stream(path, schema) as write: write(table)``.
 
@@ -135,6 +139,7 @@ class write_parquet_stream:
         try:
             self._digest = FileDigest(self.path)
             self._writer = pq.ParquetWriter(self._sink, self.schema, compression="zstd",
+                                            compression_level=ZSTD_LEVEL,
                                             use_dictionary=self.dictionary,
                                             column_encoding=self.byte_stream_split or None)
         except BaseException:
