@@ -294,7 +294,9 @@ BASE_BYTES = 128 << 20
 #: Per position of the stroke grid: strokes, arm poses, the engine's per-position arrays.
 GRID_POSITION_BYTES = 400
 #: Per configuration of a block of slew angles: the block, its columns, its Arrow table and
-#: the Parquet row group being written (``keep_positions=False``, streamed).
+#: the Parquet row group being written (``keep_positions=False``, streamed; the writer's
+#: thread holds one table ahead, ``io.tables.WRITE_AHEAD_TABLES``, which shares the pose
+#: columns with the next: the peak measured on the fine sweep did not grow).
 BLOCK_CONFIGURATION_BYTES = 900
 #: Per configuration kept in ``SweepResult.positions`` (``keep_positions=True``).
 KEPT_CONFIGURATION_BYTES = 240
