@@ -176,7 +176,7 @@ class FileDigest:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self._fd: int | None = os.open(path, os.O_RDONLY)
+        self._file = open(path, "rb", buffering=0)  # closed by close()
         self._hash = hashlib.sha256()
         self._buffer = bytearray(_DIGEST_PIECE_BYTES)
         #: Bytes hashed so far.
@@ -184,16 +184,16 @@ class FileDigest:
 
     def update_to(self, size: int) -> None:
         """Hash the file's bytes from :attr:`size` to ``size``."""
-        assert self._fd is not None
         view = memoryview(self._buffer)
         start = self.size
+        self._file.seek(start)
         while self.size < size:
-            n = os.preadv(self._fd, [view[:min(len(view), size - self.size)]], self.size)
-            if n == 0:
+            n = self._file.readinto(view[:min(len(view), size - self.size)])
+            if not n:
                 raise OSError(errno.EIO, f"{self.path} is shorter than {size} bytes")
             self._hash.update(view[:n])
             self.size += n
-        start_writeback(self._fd, start, self.size - start)
+        start_writeback(self._file.fileno(), start, self.size - start)
 
     def hexdigest(self) -> str:
         """The sha256 of the bytes hashed so far, hex."""
@@ -201,9 +201,7 @@ class FileDigest:
 
     def close(self) -> None:
         """Close the file (again: nothing)."""
-        if self._fd is not None:
-            fd, self._fd = self._fd, None
-            os.close(fd)
+        self._file.close()
 
 
 #: The piece :class:`FileDigest` reads at a time, bytes.
