@@ -285,13 +285,15 @@ def test_small_sweep_spectrum_is_the_reduction_of_the_positions(
 
 def test_positions_parquet_reads_back_as_with_the_default_encodings(
         tmp_path: Path, default_machine: Machine) -> None:
-    """The file's encodings (dictionary for the pose columns and limited_by,
-    BYTE_STREAM_SPLIT for the result floats) change its bytes, not what is read back: the
-    same table, schema and metadata as pyarrow's default encodings give, payload mode and
-    a wheel-load limit (nulls in every nullable column) included."""
+    """The file's encodings (dictionary for the tip and limited_by, plain for the other
+    pose columns, BYTE_STREAM_SPLIT for the result floats, zstd at level -1) change its
+    bytes, not what is read back: the same table, schema and metadata as pyarrow's default
+    encodings give, payload mode and a wheel-load limit (nulls in every nullable column)
+    included."""
     import pyarrow.parquet as pq
 
     from railspectrum.io import write_parquet_stream
+    from railspectrum.run import POSITIONS_DICTIONARY_COLUMNS, POSITIONS_PLAIN_COLUMNS
     from railspectrum.sweep import POSITION_POSE_COLUMNS, POSITIONS_SCHEMA
 
     settings = SweepSettings(slew_deg=(0.0, 30.0, 60.0), per_cylinder=6, payload_kg=1500.0)
@@ -305,7 +307,8 @@ def test_positions_parquet_reads_back_as_with_the_default_encodings(
         plain.write_table(table)
     plain.close()
     with write_parquet_stream(tmp_path / "encoded.parquet", POSITIONS_SCHEMA,
-                              POSITION_POSE_COLUMNS) as write:
+                              POSITIONS_DICTIONARY_COLUMNS,
+                              plain_columns=POSITIONS_PLAIN_COLUMNS) as write:
         for table in tables:
             write(table)
     before = pq.read_table(tmp_path / "default.parquet")
@@ -324,6 +327,11 @@ def test_positions_parquet_reads_back_as_with_the_default_encodings(
     meta = pq.ParquetFile(tmp_path / "encoded.parquet").metadata
     encodings = {meta.row_group(0).column(k).path_in_schema: meta.row_group(0).column(k).encodings
                  for k in range(meta.num_columns)}
-    assert all("RLE_DICTIONARY" in encodings[c] for c in (*POSITION_POSE_COLUMNS, "limited_by"))
+    assert set(POSITION_POSE_COLUMNS) == {*POSITIONS_DICTIONARY_COLUMNS,
+                                          *POSITIONS_PLAIN_COLUMNS}
+    assert all("RLE_DICTIONARY" in encodings[c] for c in (*POSITIONS_DICTIONARY_COLUMNS,
+                                                           "limited_by"))
+    assert all("RLE_DICTIONARY" not in encodings[c] and "BYTE_STREAM_SPLIT" not in
+               encodings[c] for c in POSITIONS_PLAIN_COLUMNS)
     assert "BYTE_STREAM_SPLIT" in encodings["mt_kg"] and "RLE_DICTIONARY" not in \
         encodings["mt_kg"]

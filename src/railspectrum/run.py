@@ -51,13 +51,22 @@ if TYPE_CHECKING:
 
 #: The disk space of one tool's files in a run (its row, its figure's PNG and SVG), bytes.
 TOOL_FILES_BYTES = 2 << 20
-__all__ = ["BIG_POSITIONS_FILE_BYTES", "POSITIONS_FILE_CONFIGURATION_BYTES", "TOOL_FILES_BYTES",
+__all__ = ["BIG_POSITIONS_FILE_BYTES", "POSITIONS_DICTIONARY_COLUMNS",
+           "POSITIONS_FILE_CONFIGURATION_BYTES", "POSITIONS_PLAIN_COLUMNS", "TOOL_FILES_BYTES",
            "positions_file_bytes", "write_run"]
 
 #: The expected size of ``positions.parquet`` per configuration (slew angle × position in
 #: the working field), bytes: 98–135 B measured (zstd; the default machine, 46 × 17³ to
 #: 10 × 50³, with and without a payload and cant).
 POSITIONS_FILE_CONFIGURATION_BYTES = 120
+#: The columns of ``positions.parquet`` dictionary-encoded (the tip of each position,
+#: repeated at every slew angle; and ``limited_by``, by its type) and plain (the other pose
+#: columns: few values in runs or short cycles, which zstd packs as small as a dictionary
+#: does, in half the time); the result floats are BYTE_STREAM_SPLIT
+#: (:class:`railspectrum.io.write_parquet_stream`).
+POSITIONS_DICTIONARY_COLUMNS = ("x6_mm", "y6_mm")
+POSITIONS_PLAIN_COLUMNS = tuple(c for c in POSITION_POSE_COLUMNS
+                                if c not in POSITIONS_DICTIONARY_COLUMNS)
 #: A run whose ``positions.parquet`` is expected to be larger than this says so before it
 #: starts (``railspectrum run``), bytes.
 BIG_POSITIONS_FILE_BYTES = 200_000_000
@@ -149,7 +158,8 @@ def write_run(
             # Written by a thread of its own while the sweep goes on, and hashed as it is
             # written (the manifest does not read it again).
             stream = write_parquet_stream(stage.path("positions.parquet"), POSITIONS_SCHEMA,
-                                          POSITION_POSE_COLUMNS)
+                                          POSITIONS_DICTIONARY_COLUMNS,
+                                          plain_columns=POSITIONS_PLAIN_COLUMNS)
             with stream as write:
                 result = run_sweep(machine, settings, keep_positions=False, on_table=write,
                                    progress=progress, collectives=counting)

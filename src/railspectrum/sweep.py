@@ -87,8 +87,8 @@ POSITION_COLUMNS = (
 )
 
 #: The pose columns of ``positions.parquet`` (the same values at every slew angle, or one
-#: per slew angle): dictionary-encoded in the file (:func:`railspectrum.io.
-#: write_parquet_stream`), as ``limited_by`` is.
+#: per slew angle): the tip dictionary-encoded in the file, the others plain
+#: (``railspectrum.run.POSITIONS_DICTIONARY_COLUMNS``).
 POSITION_POSE_COLUMNS = POSITION_COLUMNS[:9]
 
 _SPECTRUM_QUANTITIES = ("mt_kg", "Gt_kN", "Fo_kN", "Mo_kNm", "Mox_kNm", "Moz_kNm",

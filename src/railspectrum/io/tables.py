@@ -92,10 +92,12 @@ class write_parquet_stream:
     ``with write_parquet_stream(path, schema) as write: write(table)``.
 
     Encodings, per column: dictionary for ``dictionary_columns`` and for dictionary-typed
-    fields (values that repeat: the pose of each position at every slew angle, the name
-    of the governing limit); BYTE_STREAM_SPLIT for the other floating-point columns (the
-    results: bytes of like significance together, which zstd packs well); plain for the
-    rest. The values read back are the same whatever the encoding.
+    fields (values that repeat: the tip of each position at every slew angle, the name
+    of the governing limit); plain for ``plain_columns`` (values that zstd alone packs as
+    well and faster: the few strokes and angles of the grid, in runs or short cycles);
+    BYTE_STREAM_SPLIT for the other floating-point columns (the results: bytes of like
+    significance together, which zstd packs well); plain for the rest. The values read
+    back are the same whatever the encoding.
 
     With ``background`` (default) the row groups are encoded and written by a thread of
     their own (pyarrow releases the GIL meanwhile) while the caller forms the next table:
@@ -113,15 +115,23 @@ class write_parquet_stream:
     """
 
     def __init__(self, path: Path, schema: pa.Schema,
-                 dictionary_columns: Collection[str] = (), *, background: bool = True) -> None:
+                 dictionary_columns: Collection[str] = (), *,
+                 plain_columns: Collection[str] = (), background: bool = True) -> None:
         self.path = path
         self.schema = schema
-        unknown = set(dictionary_columns) - set(schema.names)
-        if unknown:
-            raise ValueError(f"dictionary_columns not in the schema: {sorted(unknown)}")
+        for what, names in (("dictionary_columns", dictionary_columns),
+                            ("plain_columns", plain_columns)):
+            unknown = set(names) - set(schema.names)
+            if unknown:
+                raise ValueError(f"{what} not in the schema: {sorted(unknown)}")
         self.dictionary = [f.name for f in schema
                            if f.name in dictionary_columns or pa.types.is_dictionary(f.type)]
-        self.byte_stream_split = {f.name: "BYTE_STREAM_SPLIT" for f in schema
+        both = set(self.dictionary) & set(plain_columns)
+        if both:
+            raise ValueError(f"columns both dictionary and plain: {sorted(both)}")
+        #: The encodings of the columns that are not dictionary-encoded, where not plain.
+        self.column_encoding = {f.name: ("PLAIN" if f.name in plain_columns
+                                           else "BYTE_STREAM_SPLIT") for f in schema
                                   if pa.types.is_floating(f.type)
                                   and f.name not in self.dictionary}
         self.background = background
@@ -141,7 +151,7 @@ class write_parquet_stream:
             self._writer = pq.ParquetWriter(self._sink, self.schema, compression="zstd",
                                             compression_level=ZSTD_LEVEL,
                                             use_dictionary=self.dictionary,
-                                            column_encoding=self.byte_stream_split or None)
+                                            column_encoding=self.column_encoding or None)
         except BaseException:
             self._close(failed=True)
             raise
