@@ -362,7 +362,7 @@ class CollectiveSettings:
 # Loads and weights
 
 
-def item_loads_kn(wheel_n: ArrayLike, item: str) -> FloatArray:
+def item_loads_kn(wheel_n: ArrayLike, item: str, out: FloatArray | None = None) -> FloatArray:
     """The load of an item (:data:`ITEMS`), kN, from the wheel loads O11…O14 in N.
 
     Parameters
@@ -372,13 +372,16 @@ def item_loads_kn(wheel_n: ArrayLike, item: str) -> FloatArray:
         :data:`railspectrum.support.WHEELS`.
     item
         A wheel, a rail (the sum of its two wheels) or an axle (likewise).
+    out
+        Where to write the loads (shape of one wheel's loads), returned; default new.
     """
     wheels = np.asarray(wheel_n, dtype=float)
     ks = ITEM_WHEELS[item]
     if len(ks) == 1:
-        out: FloatArray = wheels[ks[0]] / 1e3  # as the F1i_kN columns
-        return out
-    total: FloatArray = (wheels[ks[0]] + wheels[ks[1]]) / 1e3
+        load: FloatArray = np.divide(wheels[ks[0]], 1e3, out=out)  # as the F1i_kN columns
+        return load
+    total: FloatArray = np.add(wheels[ks[0]], wheels[ks[1]], out=out)
+    total /= 1e3
     return total
 
 
@@ -582,13 +585,28 @@ class _ItemSums:
     smallest: float = math.inf
     largest: float = -math.inf
 
-    def add(self, classes: NDArray[np.int64], loads: FloatArray, w: FloatArray | None,
-            exponents: tuple[int, ...]) -> None:
-        """Count loads ``loads`` (kN) of classes ``classes`` with weights ``w`` (``None``:
-        every weight is 1, as for the ``positions`` weighting)."""
-        if classes.size == 0:
+    def add(self, loads: FloatArray, width_kn: float, w: FloatArray | None,
+            exponents: tuple[int, ...], scratch: _Scratch) -> None:
+        """Count loads ``loads`` (kN, finite, 1-D) in classes ``floor(load / width_kn)``
+        with weights ``w`` (``None``: every weight is 1, as for the ``positions``
+        weighting); the temporaries are ``scratch``'s buffers.
+
+        The least and greatest class come from the least and greatest load (division by
+        a positive width and ``floor`` never reverse an order, so ``floor(min / width)``
+        is the least class exactly), and where every load is positive F = max(load, 0)
+        is the load itself: the same sums as forming them from every class and every F,
+        in fewer passes over the loads.
+        """
+        if loads.size == 0:
             return
-        lo, hi = int(classes.min()), int(classes.max())
+        smallest, largest = float(loads.min()), float(loads.max())
+        lo, hi = math.floor(smallest / width_kn), math.floor(largest / width_kn)
+        n = loads.size
+        quotient = np.divide(loads, width_kn, out=scratch.get("quotient", n))
+        np.floor(quotient, out=quotient)
+        classes = scratch.get("classes", n, np.int64)
+        np.copyto(classes, quotient, casting="unsafe")  # astype(np.int64)'s cast
+        classes -= lo
         if self.weights.size == 0:
             self.low, self.weights = lo, np.zeros(hi - lo + 1)
         elif lo < self.low or hi >= self.low + self.weights.size:
@@ -596,31 +614,50 @@ class _ItemSums:
             grown = np.zeros(max(hi, self.low + self.weights.size - 1) - new_low + 1)
             grown[self.low - new_low:self.low - new_low + self.weights.size] = self.weights
             self.low, self.weights = new_low, grown
-        counts = np.bincount(classes - lo, weights=w, minlength=hi - lo + 1)
+        counts = np.bincount(classes, weights=w, minlength=hi - lo + 1)
         self.weights[lo - self.low:hi - self.low + 1] += counts
-        f = np.maximum(loads, 0.0)
-        powers = _powers(f, exponents)
+        f = loads if smallest > 0.0 else np.maximum(loads, 0.0, out=scratch.get("F", n))
+        powers = _powers(f, exponents, scratch)
         sums = np.array([float(np.sum(powers[m])) if w is None else float(np.dot(w, powers[m]))
                          for m in exponents])
         self.powers = sums if self.powers.size == 0 else self.powers + sums
-        self.smallest = min(self.smallest, float(loads.min()))
-        self.largest = max(self.largest, float(loads.max()))
+        self.smallest = min(self.smallest, smallest)
+        self.largest = max(self.largest, largest)
 
 
-def _powers(f: FloatArray, exponents: tuple[int, ...]) -> dict[int, FloatArray]:
+class _Scratch:
+    """Buffers reused from one chunk to the next, by name (a new array for each
+    temporary of each chunk costs more than the arithmetic: the memory is fresh each time,
+    about 6× the time of the multiplications themselves, issue 11)."""
+
+    def __init__(self) -> None:
+        self._buffers: dict[str, NDArray[Any]] = {}
+
+    def get(self, name: str, n: int, dtype: type[np.generic] = np.float64) -> NDArray[Any]:
+        """A 1-D buffer of ``n`` values of ``dtype`` (its contents undefined)."""
+        buf = self._buffers.get(name)
+        if buf is None or buf.size < n or buf.dtype != dtype:
+            buf = self._buffers[name] = np.empty(max(n, _CHUNK), dtype=dtype)
+        return buf[:n]
+
+
+def _powers(f: FloatArray, exponents: tuple[int, ...], scratch: _Scratch | None = None
+            ) -> dict[int, FloatArray]:
     """F^m for each whole m ≥ 1 of ``exponents``, by multiplications (F², F³ = F²·F,
     F⁴ = F²·F², F⁵ = F⁴·F, …: an even power squares its half, an odd one multiplies the
     power below by F), much cheaper than ``f**m`` through the library's ``pow``; equal to
-    it to a few units in the last place."""
+    it to a few units in the last place. With ``scratch`` (1-D ``f``) the powers are
+    written into its buffers (valid until the next call)."""
     cache: dict[int, FloatArray] = {1: f}
 
     def power(m: int) -> FloatArray:
         if m not in cache:
+            out = None if scratch is None else scratch.get(f"F^{m}", f.size)
             if m % 2 == 0:
                 half = power(m // 2)
-                cache[m] = half * half
+                cache[m] = np.multiply(half, half, out=out)
             else:
-                cache[m] = power(m - 1) * f
+                cache[m] = np.multiply(power(m - 1), f, out=out)
         return cache[m]
 
     return {m: power(m) for m in exponents}
@@ -668,6 +705,7 @@ class CollectiveAccumulator:
                                  f"{slews.max():g}°, {span})")
             self._empty_rows = tuple(int(r) + 1 for r in np.flatnonzero(self._table.counts == 0))
         self._sums = {item: _ItemSums() for item in ITEMS}
+        self._scratch = _Scratch()
         self.configurations = 0
         self.counted = 0
         self._weight_all = 0.0
@@ -731,10 +769,13 @@ class CollectiveAccumulator:
         self.configurations += counted.size
         self.counted += n_counted
         width = self.settings.class_width_kN
+        every = n_counted == counted.size  # then loads[counted] is loads itself
+        scratch = self._scratch
         for item in ITEMS:
-            loads = item_loads_kn(wheels, item)[counted]
-            classes = np.floor(loads / width).astype(np.int64)
-            self._sums[item].add(classes, loads, wc, self.settings.exponents)
+            loads = item_loads_kn(wheels, item,
+                                  out=scratch.get("loads", counted.size).reshape(counted.shape))
+            self._sums[item].add(loads.ravel() if every else loads[counted], width, wc,
+                                 self.settings.exponents, scratch)
 
     def result(self) -> Collectives:
         """The collectives of everything added so far."""
