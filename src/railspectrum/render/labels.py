@@ -74,27 +74,67 @@ def segments_hit_boxes(segments: ArrayLike, boxes: ArrayLike,
     Returns
     -------
     numpy.ndarray of bool, shape (K, N)
+
+    Notes
+    -----
+    Only the pairs whose segment's bounding box comes within a margin of the grown box
+    are clipped (:func:`_far_pairs`); the others cannot hit, whatever the rounding. The
+    clipping itself is done element by element with the same floating-point operations
+    for every pair kept, so the answer is the one of clipping every pair.
     """
-    seg = np.asarray(segments, dtype=float).reshape(1, -1, 4)
-    box = np.asarray(boxes, dtype=float).reshape(-1, 1, 4)
-    g = np.broadcast_to(np.asarray(grow, dtype=float), seg.shape[1:2])[None, :]
-    x0, y0 = seg[..., 0], seg[..., 1]
-    dx, dy = seg[..., 2] - x0, seg[..., 3] - y0
-    bx0, by0 = box[..., 0] - g, box[..., 1] - g
-    bx1, by1 = box[..., 2] + g, box[..., 3] + g
-    shape = np.broadcast_shapes(x0.shape, bx0.shape)
-    t0 = np.zeros(shape)
-    t1 = np.ones(shape)
-    inside = np.ones(shape, dtype=bool)
+    seg = np.asarray(segments, dtype=float).reshape(-1, 4)
+    box = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    g = np.broadcast_to(np.asarray(grow, dtype=float), seg.shape[:1])
+    hit = np.zeros((len(box), len(seg)), dtype=bool)
+    if hit.size == 0:
+        return hit
+    ki, ni = np.nonzero(~_far_pairs(seg, box, g))
+    hit[ki, ni] = _clip_hits(seg[ni], box[ki], g[ni])
+    return hit
+
+
+def _far_pairs(seg: FloatArray, box: FloatArray, grow: FloatArray) -> NDArray[np.bool_]:
+    """(K, N): whether segment n's bounding box lies beyond box k grown by the largest
+    ``grow`` and a margin of 1e-9 of the largest coordinate (at least 1e-9).
+
+    Such a pair is no hit in :func:`_clip_hits` despite rounding: the segment lies wholly
+    beyond one side of the box by at least the margin, so that side's clipping ratio is
+    either negative (the segment runs away from the box, t1 < 0 ≤ t0) or, running toward
+    it, at least (1 + margin/|Δ|)(1 − 3u) > 1 (u = 2⁻⁵³, |Δ| ≤ twice the largest
+    coordinate), so t0 > 1 ≥ t1; a flat segment (Δ = 0) is outside exactly (q < 0).
+    NaN or infinite inputs make the margin NaN or infinite: then no pair is called far.
+    """
+    scale = max(1.0, float(np.abs(seg).max()), float(np.abs(box).max()),
+                float(np.abs(grow).max()) if len(grow) else 0.0)
+    reach = (float(grow.max()) if len(grow) else 0.0) + 1e-9 * scale
+    lo_x = np.minimum(seg[:, 0], seg[:, 2])
+    hi_x = np.maximum(seg[:, 0], seg[:, 2])
+    lo_y = np.minimum(seg[:, 1], seg[:, 3])
+    hi_y = np.maximum(seg[:, 1], seg[:, 3])
+    far = hi_x[None, :] < (box[:, 0] - reach)[:, None]
+    far |= lo_x[None, :] > (box[:, 2] + reach)[:, None]
+    far |= hi_y[None, :] < (box[:, 1] - reach)[:, None]
+    far |= lo_y[None, :] > (box[:, 3] + reach)[:, None]
+    return far
+
+
+def _clip_hits(seg: FloatArray, box: FloatArray, grow: FloatArray) -> NDArray[np.bool_]:
+    """Liang–Barsky for pairs: segment ``seg[i]`` (shape (M, 4)) against box ``box[i]``
+    (shape (M, 4)) grown by ``grow[i]``: whether they cross or touch, shape (M,)."""
+    x0, y0 = seg[:, 0], seg[:, 1]
+    dx, dy = seg[:, 2] - x0, seg[:, 3] - y0
+    bx0, by0 = box[:, 0] - grow, box[:, 1] - grow
+    bx1, by1 = box[:, 2] + grow, box[:, 3] + grow
+    t0 = np.zeros(len(seg))
+    t1 = np.ones(len(seg))
+    inside = np.ones(len(seg), dtype=bool)
     for p, q in ((-dx, x0 - bx0), (dx, bx1 - x0), (-dy, y0 - by0), (dy, by1 - y0)):
-        p = np.broadcast_to(p, shape)
         flat = p == 0.0
         inside &= ~(flat & (q < 0.0))
         r = q / np.where(flat, 1.0, p)
         t0 = np.where(~flat & (p < 0.0), np.maximum(t0, r), t0)
         t1 = np.where(~flat & (p > 0.0), np.minimum(t1, r), t1)
-    hit: NDArray[np.bool_] = np.asarray(inside & (t0 <= t1), dtype=bool)
-    return hit
+    return np.asarray(inside & (t0 <= t1), dtype=bool)
 
 
 def segments_hit_box(segments: ArrayLike, box: Sequence[float]) -> NDArray[np.bool_]:
