@@ -501,12 +501,24 @@ def machine_figure(
         # The labels are placed in the layout of everything else, which is then kept
         # (the constrained layout of equal-aspect axes moves a little on each run).
         fig.draw_without_rendering()
-        fig.set_layout_engine("none")
+        _keep_layout(fig)
         renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
         for place in placers:
             place.place(renderer)
     return fig, res
 
+
+
+def _keep_layout(fig: Figure) -> None:
+    """Keep the layout ``fig`` has now: no layout engine at all.
+
+    Not matplotlib's ``"none"`` engine (a placeholder): with any engine, ``savefig`` draws
+    the whole figure once more without output before drawing it into the file; with none,
+    it draws it once. The placeholder lays nothing out, so the file is the same.
+    """
+    with matplotlib.rc_context({"figure.autolayout": False,
+                                "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
 
 
 def drawing_stamp(machine: Machine, res: PointResult) -> list[str]:
