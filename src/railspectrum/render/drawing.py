@@ -500,9 +500,13 @@ def machine_figure(
         add_stamp(fig, drawing_stamp(machine, res), fontsize=STAMP_FONTSIZE)
         # The labels are placed in the layout of everything else, which is then kept
         # (the constrained layout of equal-aspect axes moves a little on each run).
-        fig.draw_without_rendering()
-        _keep_layout(fig)
         renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+        engine = fig.get_layout_engine()
+        if engine is not None:
+            engine.execute(fig)
+        for ax in fig.axes:  # the equal aspect, as drawing the axes would apply it
+            ax.apply_aspect()
+        _keep_layout(fig)
         for place in placers:
             place.place(renderer)
     return fig, res
