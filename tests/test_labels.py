@@ -5,10 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import ArrayLike, NDArray
 
+from railspectrum.render import labels
 from railspectrum.render.labels import segments_hit_box, segments_hit_boxes
 
 
@@ -70,7 +72,7 @@ def _segments(draw: st.DrawFn, boxes: list[tuple[float, float, float, float]]
     out = []
     corners = [(b[i], b[j]) for b in boxes for i in (0, 2) for j in (1, 3)]
     point = st.one_of(st.tuples(_COORD, _COORD), st.sampled_from(corners))
-    for _ in range(draw(st.integers(1, 12))):
+    for _ in range(draw(st.integers(1, 40))):
         (ax, ay), (bx, by) = draw(point), draw(point)
         kind = draw(st.sampled_from(["free", "point", "horizontal", "vertical", "nudged"]))
         if kind == "point":
@@ -94,7 +96,11 @@ def test_pruned_test_is_the_plain_one(data: st.DataObject) -> None:
         st.just(0.0), st.sampled_from([0.5, 1.5, 1e-9]),
         st.lists(st.one_of(st.just(0.0), st.floats(0.0, 4.0)), min_size=len(segs),
                  max_size=len(segs))))
-    _same(segs, boxes, grow)
+    # Small chunks, so that the coarse pass over chunks runs on these few segments too.
+    chunk = data.draw(st.sampled_from([1, 2, 3, labels._CHUNK]))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(labels, "_CHUNK", chunk)
+        _same(segs, boxes, grow)
 
 
 def test_pruned_test_on_edge_cases() -> None:
@@ -116,6 +122,7 @@ def test_pruned_test_on_edge_cases() -> None:
     ]
     for grow in (0.0, 0.5, 1e-12, [0.0] * 12 + [1e-15]):
         _same(segs, [box, (0.0, 0.0, 0.0, 0.0), (-1.0, -1.0, 1.0, 1.0)], grow)
+        _same(segs * 4, [box, (0.0, 0.0, 0.0, 0.0)], grow if np.isscalar(grow) else grow * 4)
     assert segments_hit_box(segs, box).tolist() == reference_hits(segs, [box])[0].tolist()
     assert segments_hit_box(segs[:2], box).tolist() == [True, False]
 

@@ -78,7 +78,7 @@ def segments_hit_boxes(segments: ArrayLike, boxes: ArrayLike,
     Notes
     -----
     Only the pairs whose segment's bounding box comes within a margin of the grown box
-    are clipped (:func:`_far_pairs`); the others cannot hit, whatever the rounding. The
+    are clipped (:func:`_near_pairs`); the others cannot hit, whatever the rounding. The
     clipping itself is done element by element with the same floating-point operations
     for every pair kept, so the answer is the one of clipping every pair.
     """
@@ -88,34 +88,63 @@ def segments_hit_boxes(segments: ArrayLike, boxes: ArrayLike,
     hit = np.zeros((len(box), len(seg)), dtype=bool)
     if hit.size == 0:
         return hit
-    ki, ni = np.nonzero(~_far_pairs(seg, box, g))
+    ki, ni = _near_pairs(seg, box, g)
     hit[ki, ni] = _clip_hits(seg[ni], box[ki], g[ni])
     return hit
 
 
-def _far_pairs(seg: FloatArray, box: FloatArray, grow: FloatArray) -> NDArray[np.bool_]:
-    """(K, N): whether segment n's bounding box lies beyond box k grown by the largest
-    ``grow`` and a margin of 1e-9 of the largest coordinate (at least 1e-9).
+#: Segments per chunk of :func:`_near_pairs`' first, coarse pass.
+_CHUNK = 16
 
-    Such a pair is no hit in :func:`_clip_hits` despite rounding: the segment lies wholly
+
+def _near_pairs(seg: FloatArray, box: FloatArray, grow: FloatArray
+                ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """The pairs (box k, segment n) that are not *far*: those whose segment's bounding
+    box comes within the box grown by the largest ``grow`` and a margin of 1e-9 of the
+    largest coordinate (at least 1e-9), as indices (k, n).
+
+    A far pair is no hit in :func:`_clip_hits` despite rounding: the segment lies wholly
     beyond one side of the box by at least the margin, so that side's clipping ratio is
     either negative (the segment runs away from the box, t1 < 0 ≤ t0) or, running toward
     it, at least (1 + margin/|Δ|)(1 − 3u) > 1 (u = 2⁻⁵³, |Δ| ≤ twice the largest
     coordinate), so t0 > 1 ≥ t1; a flat segment (Δ = 0) is outside exactly (q < 0).
-    NaN or infinite inputs make the margin NaN or infinite: then no pair is called far.
+    NaN or infinite inputs make the margin NaN or infinite: then no pair is far.
+
+    Consecutive segments (a polyline's) lie near each other: the boxes are first tested
+    against the bounding boxes of chunks of :data:`_CHUNK` segments, and only the
+    segments of the chunks not far from a box against that box. A chunk far from a box
+    has each of its segments far from it, so the pairs are those of testing every pair.
     """
+    n = len(seg)
     scale = max(1.0, float(np.abs(seg).max()), float(np.abs(box).max()),
-                float(np.abs(grow).max()) if len(grow) else 0.0)
-    reach = (float(grow.max()) if len(grow) else 0.0) + 1e-9 * scale
+                float(np.abs(grow).max()))
+    reach = float(grow.max()) + 1e-9 * scale
     lo_x = np.minimum(seg[:, 0], seg[:, 2])
     hi_x = np.maximum(seg[:, 0], seg[:, 2])
     lo_y = np.minimum(seg[:, 1], seg[:, 3])
     hi_y = np.maximum(seg[:, 1], seg[:, 3])
-    far = hi_x[None, :] < (box[:, 0] - reach)[:, None]
-    far |= lo_x[None, :] > (box[:, 2] + reach)[:, None]
-    far |= hi_y[None, :] < (box[:, 1] - reach)[:, None]
-    far |= lo_y[None, :] > (box[:, 3] + reach)[:, None]
-    return far
+    left, right = box[:, 0] - reach, box[:, 2] + reach
+    below, above = box[:, 1] - reach, box[:, 3] + reach
+    if n > 2 * _CHUNK:
+        pad = (0, -n % _CHUNK)
+
+        def chunks(v: FloatArray, how: Any) -> FloatArray:
+            return np.asarray(how(np.pad(v, pad, mode="edge").reshape(-1, _CHUNK), axis=1))
+
+        far = chunks(hi_x, np.max)[None, :] < left[:, None]
+        far |= chunks(lo_x, np.min)[None, :] > right[:, None]
+        far |= chunks(hi_y, np.max)[None, :] < below[:, None]
+        far |= chunks(lo_y, np.min)[None, :] > above[:, None]
+        kc, cc = np.nonzero(~far)
+        ki = np.repeat(kc, _CHUNK)
+        ni = (cc[:, None] * _CHUNK + np.arange(_CHUNK)[None, :]).ravel()
+        keep = ni < n
+        ki, ni = ki[keep], ni[keep]
+    else:
+        ki, ni = (v.ravel() for v in np.indices((len(box), n)))
+    near = ~((hi_x[ni] < left[ki]) | (lo_x[ni] > right[ki])
+             | (hi_y[ni] < below[ki]) | (lo_y[ni] > above[ki]))
+    return ki[near], ni[near]
 
 
 def _clip_hits(seg: FloatArray, box: FloatArray, grow: FloatArray) -> NDArray[np.bool_]:
