@@ -13,9 +13,10 @@ preferring the nearest such place and, among near ones, the place clear of the *
 obstacles (outlines and fills whose covering is tolerable). A label placed away from its
 point gets a thin leader line to it, and that line is an obstacle for the labels after it.
 
-Everything is computed in display pixels after the figure's layout has run
-(:meth:`matplotlib.figure.Figure.draw_without_rendering`); the labels are then kept out of
-the layout (``in_layout=False``) so that the layout they were placed in is the one drawn.
+Everything is computed in display pixels after the figure's layout has run (its layout
+engine, and the axes' aspect applied, :func:`railspectrum.render.drawing.machine_figure`);
+the labels are then kept out of the layout (``in_layout=False``) so that the layout they
+were placed in is the one drawn.
 Offsets are in points: the placement holds at any dpi. The same inputs give the same
 placement (no randomness, a fixed order of candidates).
 """
