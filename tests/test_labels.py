@@ -40,8 +40,11 @@ def reference_hits(segments: ArrayLike, boxes: ArrayLike, grow: ArrayLike = 0.0
 
 
 def _same(segments: Any, boxes: Any, grow: Any = 0.0) -> None:
-    got = segments_hit_boxes(segments, boxes, grow)
-    want = reference_hits(segments, boxes, grow)
+    # Subnormal and huge coordinates overflow in the clipping's divisions (in the plain
+    # test as much: the pruned one divides for a subset of its pairs); the answers agree.
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        got = segments_hit_boxes(segments, boxes, grow)
+        want = reference_hits(segments, boxes, grow)
     assert got.shape == want.shape and got.dtype == want.dtype
     assert np.array_equal(got, want), np.argwhere(got != want)[:5]
 
@@ -131,9 +134,22 @@ def test_pruned_test_on_empty_and_odd_input() -> None:
     _same(np.zeros((0, 4)), [(0.0, 0.0, 1.0, 1.0)])
     _same([(0.0, 0.0, 1.0, 1.0)], np.zeros((0, 4)))
     # NaN and infinite coordinates: no pair is left out, so the answers agree too.
-    with np.errstate(invalid="ignore", divide="ignore"):
-        _same([(np.nan, 0.0, 1.0, 1.0), (0.0, 0.0, np.inf, 0.0), (5.0, 5.0, 6.0, 6.0)],
-              [(0.0, 0.0, 1.0, 1.0), (-np.inf, -1.0, np.inf, 1.0)])
+    _same([(np.nan, 0.0, 1.0, 1.0), (0.0, 0.0, np.inf, 0.0), (5.0, 5.0, 6.0, 6.0)],
+          [(0.0, 0.0, 1.0, 1.0), (-np.inf, -1.0, np.inf, 1.0)])
+    _same([(0.0, 0.0, 1.0, 1.0), (50.0, 0.0, 60.0, 0.0)], [(0.0, 0.0, 1.0, 1.0)],
+          [0.5, np.nan])
+
+
+def test_pruned_test_warns_of_nothing_on_a_drawing() -> None:
+    """On finite pixels the pruned test divides only where the plain one would: no
+    RuntimeWarning (each is an error in the tests)."""
+    segs = [(0.0, 0.0, 100.0, 0.0), (3.0, -1e6, 3.0, 1e6), (7.0, 7.0, 7.0, 7.0)] * 20
+    hits = segments_hit_boxes(segs, [(0.0, 0.0, 2.0, 2.0), (500.0, 500.0, 510.0, 520.0)],
+                              1.5)
+    assert hits[0].tolist() == [True, True, False] * 20  # x = 3 within 1.5 of the box
+    assert not hits[1].any()
+    assert np.array_equal(hits, reference_hits(segs, [(0.0, 0.0, 2.0, 2.0),
+                                                      (500.0, 500.0, 510.0, 520.0)], 1.5))
 
 
 def test_pruned_test_on_a_drawing_sized_case() -> None:

@@ -109,7 +109,7 @@ def _near_pairs(seg: FloatArray, box: FloatArray, grow: FloatArray
     either negative (the segment runs away from the box, t1 < 0 ≤ t0) or, running toward
     it, at least (1 + margin/|Δ|)(1 − 3u) > 1 (u = 2⁻⁵³, |Δ| ≤ twice the largest
     coordinate), so t0 > 1 ≥ t1; a flat segment (Δ = 0) is outside exactly (q < 0).
-    NaN or infinite inputs make the margin NaN or infinite: then no pair is far.
+    With a NaN or an infinite input no pair is far.
 
     Consecutive segments (a polyline's) lie near each other: the boxes are first tested
     against the bounding boxes of chunks of :data:`_CHUNK` segments, and only the
@@ -117,9 +117,11 @@ def _near_pairs(seg: FloatArray, box: FloatArray, grow: FloatArray
     has each of its segments far from it, so the pairs are those of testing every pair.
     """
     n = len(seg)
-    scale = max(1.0, float(np.abs(seg).max()), float(np.abs(box).max()),
-                float(np.abs(grow).max()))
-    reach = float(grow.max()) + 1e-9 * scale
+    scale = float(np.max([np.abs(seg).max(), np.abs(box).max(), np.abs(grow).max()]))
+    if not np.isfinite(scale):
+        every = np.indices((len(box), n))
+        return every[0].ravel(), every[1].ravel()
+    reach = float(grow.max()) + 1e-9 * max(scale, 1.0)
     lo_x = np.minimum(seg[:, 0], seg[:, 2])
     hi_x = np.maximum(seg[:, 0], seg[:, 2])
     lo_y = np.minimum(seg[:, 1], seg[:, 3])
