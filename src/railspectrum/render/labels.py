@@ -13,9 +13,10 @@ preferring the nearest such place and, among near ones, the place clear of the *
 obstacles (outlines and fills whose covering is tolerable). A label placed away from its
 point gets a thin leader line to it, and that line is an obstacle for the labels after it.
 
-Everything is computed in display pixels after the figure's layout has run
-(:meth:`matplotlib.figure.Figure.draw_without_rendering`); the labels are then kept out of
-the layout (``in_layout=False``) so that the layout they were placed in is the one drawn.
+Everything is computed in display pixels after the figure's layout has run (its layout
+engine, and the axes' aspect applied, :func:`railspectrum.render.drawing.machine_figure`);
+the labels are then kept out of the layout (``in_layout=False``) so that the layout they
+were placed in is the one drawn.
 Offsets are in points: the placement holds at any dpi. The same inputs give the same
 placement (no randomness, a fixed order of candidates).
 """
@@ -74,27 +75,98 @@ def segments_hit_boxes(segments: ArrayLike, boxes: ArrayLike,
     Returns
     -------
     numpy.ndarray of bool, shape (K, N)
+
+    Notes
+    -----
+    Only the pairs whose segment's bounding box comes within a margin of the grown box
+    are clipped (:func:`_near_pairs`); the others cannot hit, whatever the rounding. The
+    clipping itself is done element by element with the same floating-point operations
+    for every pair kept, so the answer is the one of clipping every pair.
     """
-    seg = np.asarray(segments, dtype=float).reshape(1, -1, 4)
-    box = np.asarray(boxes, dtype=float).reshape(-1, 1, 4)
-    g = np.broadcast_to(np.asarray(grow, dtype=float), seg.shape[1:2])[None, :]
-    x0, y0 = seg[..., 0], seg[..., 1]
-    dx, dy = seg[..., 2] - x0, seg[..., 3] - y0
-    bx0, by0 = box[..., 0] - g, box[..., 1] - g
-    bx1, by1 = box[..., 2] + g, box[..., 3] + g
-    shape = np.broadcast_shapes(x0.shape, bx0.shape)
-    t0 = np.zeros(shape)
-    t1 = np.ones(shape)
-    inside = np.ones(shape, dtype=bool)
+    seg = np.asarray(segments, dtype=float).reshape(-1, 4)
+    box = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    g = np.broadcast_to(np.asarray(grow, dtype=float), seg.shape[:1])
+    hit = np.zeros((len(box), len(seg)), dtype=bool)
+    if hit.size == 0:
+        return hit
+    ki, ni = _near_pairs(seg, box, g)
+    hit[ki, ni] = _clip_hits(seg[ni], box[ki], g[ni])
+    return hit
+
+
+#: Segments per chunk of :func:`_near_pairs`' first, coarse pass.
+_CHUNK = 16
+
+
+def _near_pairs(seg: FloatArray, box: FloatArray, grow: FloatArray
+                ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """The pairs (box k, segment n) that are not *far*: those whose segment's bounding
+    box comes within the box grown by the largest ``grow`` and a margin of 1e-9 of the
+    largest coordinate (at least 1e-9), as indices (k, n).
+
+    A far pair is no hit in :func:`_clip_hits` despite rounding: the segment lies wholly
+    beyond one side of the box by at least the margin, so that side's clipping ratio is
+    either negative (the segment runs away from the box, t1 < 0 ≤ t0) or, running toward
+    it, at least (1 + margin/|Δ|)(1 − 3u) > 1 (u = 2⁻⁵³, |Δ| ≤ twice the largest
+    coordinate), so t0 > 1 ≥ t1; a flat segment (Δ = 0) is outside exactly (q < 0).
+    With a NaN or an infinite input no pair is far.
+
+    Consecutive segments (a polyline's) lie near each other: the boxes are first tested
+    against the bounding boxes of chunks of :data:`_CHUNK` segments, and only the
+    segments of the chunks not far from a box against that box. A chunk far from a box
+    has each of its segments far from it, so the pairs are those of testing every pair.
+    """
+    n = len(seg)
+    scale = float(np.max([np.abs(seg).max(), np.abs(box).max(), np.abs(grow).max()]))
+    if not np.isfinite(scale):
+        every = np.indices((len(box), n))
+        return every[0].ravel(), every[1].ravel()
+    reach = float(grow.max()) + 1e-9 * max(scale, 1.0)
+    lo_x = np.minimum(seg[:, 0], seg[:, 2])
+    hi_x = np.maximum(seg[:, 0], seg[:, 2])
+    lo_y = np.minimum(seg[:, 1], seg[:, 3])
+    hi_y = np.maximum(seg[:, 1], seg[:, 3])
+    left, right = box[:, 0] - reach, box[:, 2] + reach
+    below, above = box[:, 1] - reach, box[:, 3] + reach
+    if n > 2 * _CHUNK:
+        pad = (0, -n % _CHUNK)
+
+        def chunks(v: FloatArray, how: Any) -> FloatArray:
+            return np.asarray(how(np.pad(v, pad, mode="edge").reshape(-1, _CHUNK), axis=1))
+
+        far = chunks(hi_x, np.max)[None, :] < left[:, None]
+        far |= chunks(lo_x, np.min)[None, :] > right[:, None]
+        far |= chunks(hi_y, np.max)[None, :] < below[:, None]
+        far |= chunks(lo_y, np.min)[None, :] > above[:, None]
+        kc, cc = np.nonzero(~far)
+        ki = np.repeat(kc, _CHUNK)
+        ni = (cc[:, None] * _CHUNK + np.arange(_CHUNK)[None, :]).ravel()
+        keep = ni < n
+        ki, ni = ki[keep], ni[keep]
+    else:
+        ki, ni = (v.ravel() for v in np.indices((len(box), n)))
+    near = ~((hi_x[ni] < left[ki]) | (lo_x[ni] > right[ki])
+             | (hi_y[ni] < below[ki]) | (lo_y[ni] > above[ki]))
+    return ki[near], ni[near]
+
+
+def _clip_hits(seg: FloatArray, box: FloatArray, grow: FloatArray) -> NDArray[np.bool_]:
+    """Liang–Barsky for pairs: segment ``seg[i]`` (shape (M, 4)) against box ``box[i]``
+    (shape (M, 4)) grown by ``grow[i]``: whether they cross or touch, shape (M,)."""
+    x0, y0 = seg[:, 0], seg[:, 1]
+    dx, dy = seg[:, 2] - x0, seg[:, 3] - y0
+    bx0, by0 = box[:, 0] - grow, box[:, 1] - grow
+    bx1, by1 = box[:, 2] + grow, box[:, 3] + grow
+    t0 = np.zeros(len(seg))
+    t1 = np.ones(len(seg))
+    inside = np.ones(len(seg), dtype=bool)
     for p, q in ((-dx, x0 - bx0), (dx, bx1 - x0), (-dy, y0 - by0), (dy, by1 - y0)):
-        p = np.broadcast_to(p, shape)
         flat = p == 0.0
         inside &= ~(flat & (q < 0.0))
         r = q / np.where(flat, 1.0, p)
         t0 = np.where(~flat & (p < 0.0), np.maximum(t0, r), t0)
         t1 = np.where(~flat & (p > 0.0), np.minimum(t1, r), t1)
-    hit: NDArray[np.bool_] = np.asarray(inside & (t0 <= t1), dtype=bool)
-    return hit
+    return np.asarray(inside & (t0 <= t1), dtype=bool)
 
 
 def segments_hit_box(segments: ArrayLike, box: Sequence[float]) -> NDArray[np.bool_]:
