@@ -177,6 +177,81 @@ def _living_in_group(pgid: int) -> list[int]:
     return alive
 
 
+_PARENT = os.getpid()
+
+
+def _whose() -> int:
+    return os.getpid()
+
+
+def _fails_in_the_child(how: str) -> object:
+    """Fails in a child the way ``how`` says; in the parent, returns its pid."""
+    if os.getpid() == _PARENT:
+        return os.getpid()
+    if how == "raises":
+        raise RuntimeError("the child's error")
+    if how == "dies":
+        os._exit(3)
+    if how == "unpicklable":
+        return lambda: None
+    time.sleep(60)  # "hangs"
+    return None
+
+
+def _can_fork() -> bool:
+    return "fork" in multiprocessing.get_all_start_methods() and (os.cpu_count() or 1) >= 2
+
+
+@pytest.mark.skipif(not _can_fork(), reason="needs fork and two cores")
+def test_a_background_call_is_computed_by_a_child() -> None:
+    from railspectrum.render.workers import BackgroundCall
+
+    assert threading.active_count() == 1
+    with BackgroundCall(_whose) as call:
+        assert threading.active_count() == 1  # the figure workers can still fork
+        child = call.result()
+    assert isinstance(child, int) and child != os.getpid()
+
+
+@pytest.mark.skipif(not _can_fork(), reason="needs fork and two cores")
+@pytest.mark.parametrize("how", ["raises", "dies", "unpicklable"])
+def test_a_failed_background_call_is_computed_here(how: str,
+                                                   capfd: pytest.CaptureFixture[str]) -> None:
+    """Whatever goes wrong in the child, the value is computed in the calling process
+    (which raises what calling the function raises), and the child prints nothing."""
+    from railspectrum.render.workers import BackgroundCall
+
+    with BackgroundCall(partial(_fails_in_the_child, how)) as call:
+        assert call.result() == os.getpid()
+    assert capfd.readouterr() == ("", "")
+
+
+def test_a_background_call_with_threads_about_is_computed_here() -> None:
+    from railspectrum.render.workers import BackgroundCall
+
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        with BackgroundCall(_whose) as call:
+            assert call.result() == os.getpid()
+    finally:
+        stop.set()
+        other.join()
+
+
+@pytest.mark.skipif(not _can_fork(), reason="needs fork and two cores")
+def test_leaving_a_background_call_kills_its_child() -> None:
+    from railspectrum.render.workers import BackgroundCall
+
+    started = time.monotonic()
+    with BackgroundCall(partial(_fails_in_the_child, "hangs")) as call:
+        proc = call._proc
+        assert proc is not None and proc.is_alive()
+    assert not proc.is_alive() and proc.exitcode == -signal.SIGKILL
+    assert time.monotonic() - started < 30
+
+
 _INTERRUPTED = """
 import signal, sys
 signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started with it ignored

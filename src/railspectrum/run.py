@@ -13,7 +13,8 @@ sits above it.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
@@ -46,6 +47,8 @@ from railspectrum.sweep import (
 )
 
 if TYPE_CHECKING:
+    from railspectrum.chart import LiftChart
+    from railspectrum.render.workers import BackgroundCall
     from railspectrum.tools import Catalogue, ToolResult
 
 
@@ -153,7 +156,8 @@ def write_run(
     if not positions:
         needed -= PARQUET_CONFIGURATION_BYTES * len(settings.slew_deg) * settings.per_cylinder ** 3
     counting = collectives or CollectiveSettings()
-    with StagedOutput(out_dir, kind=RUN_FOLDER, needed_bytes=needed) as stage:
+    with _charts_in_background(machine, figures) as charts, \
+            StagedOutput(out_dir, kind=RUN_FOLDER, needed_bytes=needed) as stage:
         if positions:
             # Written by a thread of its own while the sweep goes on, and hashed as it is
             # written (the manifest does not read it again).
@@ -186,7 +190,8 @@ def write_run(
             tool_results = evaluate_tools(machine, tools, settings)
             stage.path("tools.csv").write_text(tools_csv_text(tool_results), encoding="utf-8")
         if figures:
-            _write_pictures(result, stage.stage, field_slew_deg, svg, tool_results)
+            assert charts is not None
+            _write_pictures(result, stage.stage, field_slew_deg, svg, charts, tool_results)
         stage.path("summary.json").write_text(
             json_text({**result.summary, "manifest": {"files": stage.manifest()}}),
             encoding="utf-8")
@@ -194,17 +199,41 @@ def write_run(
     return result, written
 
 
+@contextmanager
+def _charts_in_background(machine: Machine, figures: bool
+                          ) -> Iterator[BackgroundCall | None]:
+    """The lift charts of every duty (:func:`railspectrum.chart.lift_chart`), started in
+    a child process before the sweep (:class:`railspectrum.render.workers.BackgroundCall`),
+    where a run makes its pictures: they need only the machine, and the core the sweep and
+    the pictures' imports leave idle computes them. ``None`` without pictures."""
+    if not figures:
+        yield None
+        return
+    from railspectrum.render.workers import BackgroundCall
+
+    with BackgroundCall(partial(_lift_charts, machine)) as charts:
+        yield charts
+
+
+def _lift_charts(machine: Machine) -> list[LiftChart]:
+    """The lift chart of every duty of ``machine``, in the order of its duties."""
+    from railspectrum.chart import lift_chart
+
+    return [lift_chart(machine, duty=duty) for duty in machine.duties]
+
+
 def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | None,
-                    svg: bool, tool_results: list[ToolResult] | None = None) -> None:
+                    svg: bool, charts: BackgroundCall,
+                    tool_results: list[ToolResult] | None = None) -> None:
     """Figures, chart table, report and explorer of a sweep, into ``folder``.
 
     ``chart.csv`` holds the chart of every duty of the machine; the report shows them all
     and compares the duties: the sweep is repeated, without its positions, for each duty
-    other than its own, while the figure workers render the figures, compute the charts
-    and draw the machine. With ``tool_results`` the tools' figures are drawn too (in this
-    process, while the paper's figures render) and the report gains its Tools section.
+    other than its own, while the figure workers render the figures and draw the machine;
+    the charts come from ``charts``, computed since before the sweep. With
+    ``tool_results`` the tools' figures are drawn too (in this process, while the paper's
+    figures render) and the report gains its Tools section.
     """
-    from railspectrum.chart import lift_chart
     from railspectrum.machine import with_overrides
     from railspectrum.render.chart import chart_csv_text
     from railspectrum.render.collectives import write_collectives_figure
@@ -214,13 +243,10 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
 
     machine = result.machine
     own = result.engine.duty
-    # The charts and the drawing are made by the figure workers, beside the figures (the
-    # charts first: they take longest); this process meanwhile sweeps the other duties and
-    # level track and writes the explorer.
-    tasks: dict[str, Callable[[], Any]] = {
-        f"chart {k}": partial(lift_chart, machine, duty=duty)
-        for k, duty in enumerate(machine.duties)}
-    tasks["drawing"] = partial(drawing_html, result)
+    # The drawing is made by the figure workers, beside the figures (first: it takes
+    # longest; the charts have been computed since before the sweep, ``charts``); this
+    # process meanwhile sweeps the other duties and level track and writes the explorer.
+    tasks: dict[str, Callable[[], Any]] = {"drawing": partial(drawing_html, result)}
     with figures_in_background(result, folder, field_slew_deg, svg=svg,
                                tasks=tasks) as figures:
         headlines = [DutyHeadline(duty, result.summary if duty.name == own.name else run_sweep(
@@ -240,7 +266,8 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
             tool_files = write_tool_figures(tool_results, folder / "figures", svg=svg)
             tool_section = tools_html([r.row() for r in tool_results], tool_files)
         collectives = write_collectives_figure(result, folder, svg=svg)
-    charts = [figures.results[f"chart {k}"] for k in range(len(machine.duties))]
-    (folder / "chart.csv").write_text(chart_csv_text(charts), encoding="utf-8")
-    write_report(result, folder, [*figures.files, *collectives], charts, level_summary=level,
+    duty_charts: list[LiftChart] = charts.result()
+    (folder / "chart.csv").write_text(chart_csv_text(duty_charts), encoding="utf-8")
+    write_report(result, folder, [*figures.files, *collectives], duty_charts,
+                 level_summary=level,
                  drawing=figures.results["drawing"], duties=headlines, tools=tool_section)

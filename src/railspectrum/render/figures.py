@@ -41,8 +41,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-import signal
-import sys
 import threading
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor
@@ -65,6 +63,14 @@ from railspectrum._arrow import float64_values
 from railspectrum.field import CellGrid, cell_grid, working_field_outline
 from railspectrum.readable import num
 from railspectrum.render.stamp import PNG_KEY, SVG_KEY, add_stamp, one_line, readable_ticks
+from railspectrum.render.workers import (
+    MAX_WORKERS,
+    StartMethod,
+    _quiet_worker,
+    _sigint_held,
+    figure_start_method,
+    figure_workers,
+)
 from railspectrum.support import WHEELS
 from railspectrum.sweep import SweepResult
 
@@ -771,40 +777,6 @@ def _run_task(token: int, name: str) -> Any:
 _TASKS: dict[int, Mapping[str, Callable[[], Any]]] = {}
 
 
-#: How :func:`figures_in_background` renders: in worker processes started this way, or
-#: ``"serial"`` (in the calling process, after the block).
-StartMethod = Literal["fork", "spawn", "forkserver", "serial"]
-
-#: At most this many figure workers (fewer on fewer cores).
-MAX_WORKERS = 2
-
-#: ``PR_SET_PDEATHSIG`` of Linux ``prctl(2)``.
-_PR_SET_PDEATHSIG = 1
-
-
-def figure_workers() -> int:
-    """How many worker processes render the figures: ``min(MAX_WORKERS, os.cpu_count())``."""
-    return min(MAX_WORKERS, os.cpu_count() or 1)
-
-
-def figure_start_method() -> StartMethod:
-    """How :func:`figures_in_background` renders by default, now.
-
-    ``"fork"`` where the platform can fork, there are two cores and no other thread of the
-    process runs (``threading.active_count() == 1``): forking a process with threads can
-    copy a lock that another thread holds, and the child deadlocks on it. Otherwise
-    ``"serial"``. Not ``"spawn"`` or ``"forkserver"``: their workers import the caller's
-    main module again (a script without an ``if __name__ == "__main__":`` guard would run
-    once more in each), and each worker pays about a second of imports; with threads about
-    (a progress bar, a notebook's kernel) the figures are drawn in turn instead. A caller
-    that knows its main module is guarded can ask for ``"spawn"``.
-    """
-    if (figure_workers() >= 2 and "fork" in multiprocessing.get_all_start_methods()
-            and threading.active_count() == 1):
-        return "fork"
-    return "serial"
-
-
 def _caller_rc() -> dict[str, Any]:
     """The caller's matplotlib settings, as :func:`render_figure` takes them."""
     rc: dict[str, Any] = dict(cast(Any, matplotlib.rcParams.copy()))
@@ -812,63 +784,6 @@ def _caller_rc() -> dict[str, Any]:
     # placeholder object that a spawned worker could not match.
     rc.pop("backend", None)
     return rc
-
-
-def _die_with_parent(parent_pid: int) -> None:
-    """Have the kernel kill this process (SIGKILL) when its parent dies (Linux only).
-
-    ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: a worker whose parent was killed outright
-    (SIGKILL, the OOM killer) ends at once and silently, instead of drawing on and then
-    printing a ``BrokenPipeError`` traceback on a pipe nobody reads. If the parent died
-    before this ran, the worker leaves at once. Elsewhere nothing is done.
-    """
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        failed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) != 0
-    except (OSError, AttributeError):
-        return
-    if not failed and os.getppid() != parent_pid:
-        os._exit(0)
-
-
-def _quiet_worker(parent_pid: int | None = None) -> None:
-    """Initialiser of a figure worker: SIGINT is the parent's to handle, and the worker
-    dies with its parent.
-
-    On Ctrl-C the terminal signals the whole process group; the parent stops the pool and
-    lets the workers finish their figure and leave, so a worker ignores the signal (rather
-    than dying with a traceback on a pipe the parent still reads). With ``parent_pid`` (a
-    pool started from the parent's main thread: the death signal follows the thread that
-    started the worker) it is killed when the parent dies (:func:`_die_with_parent`).
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-    if parent_pid is not None:
-        _die_with_parent(parent_pid)
-
-
-@contextmanager
-def _sigint_held() -> Iterator[None]:
-    """Hold SIGINT back (blocked, not lost) while worker processes start.
-
-    A child inherits the blocked signal, so a Ctrl-C before its initialiser has run
-    (:func:`_quiet_worker`) does not interrupt its imports; the parent receives the signal
-    when the block ends. Only the main thread can do this; elsewhere nothing is held.
-    """
-    hold = (hasattr(signal, "pthread_sigmask")
-            and threading.current_thread() is threading.main_thread())
-    if hold:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        yield
-    finally:
-        if hold:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 @contextmanager
