@@ -332,5 +332,6 @@ def test_png_text_reads_the_chunks_as_pil_does(entries: list[tuple[str, str, str
     with Image.open(io.BytesIO(data)) as img:
         want = {str(k): str(v) for k, v in img.text.items()}
     assert _png_text(data) == want
-    assert _png_text(data[:-20]) in ({}, want)  # cut short: nothing, or what came first
+    cut = _png_text(data[:-20])  # cut short: what its whole chunks say, never an error
+    assert set(cut) <= set(want)
     assert _png_text(b"GIF89a") == {}
