@@ -76,8 +76,12 @@ __all__ = ["LIMITS", "Block", "Engine", "PointResult", "evaluate_point", "machin
 
 FloatArray = NDArray[np.float64]
 
-#: Configurations evaluated at once inside :meth:`Engine.evaluate` (sized for the cache).
-CHUNK_CONFIGURATIONS = 32_768
+#: Configurations evaluated at once inside :meth:`Engine.evaluate`. Measured (issue 11;
+#: benchmarks/sweep.py, 2 threads): at 32,768 the two threads gain nothing over one (each
+#: waits for Python's global lock between its many short numpy passes, 19 M/s); at 98,304
+#: they reach 24 M/s on the paper's, a middle and the fine sweep, with about 10 MB more
+#: peak memory; larger chunks fall out of the cache (at 524,288: 11 M/s).
+CHUNK_CONFIGURATIONS = 98_304
 
 
 def _chunks(n_s: int, n_p: int) -> list[tuple[slice, slice]]:
