@@ -724,7 +724,8 @@ class CollectiveAccumulator:
             return np.broadcast_to(self._position_weights[positions], (slews.size, n))
         return np.ones((slews.size, n))
 
-    def add(self, slews_deg: ArrayLike, wheel_n: ArrayLike, permitted: ArrayLike) -> None:
+    def add(self, slews_deg: ArrayLike, wheel_n: ArrayLike, permitted: ArrayLike | None
+            ) -> None:
         """Count a block of the sweep.
 
         Parameters
@@ -734,10 +735,11 @@ class CollectiveAccumulator:
         wheel_n
             Compressive wheel loads O11…O14, N, shape ``(4, S, P)`` (``Block.wheel_n``).
         permitted
-            Where the load is permitted, shape ``(S, P)`` (``Block.permitted``).
+            Where the load is permitted, shape ``(S, P)`` (``Block.permitted``); ``None``:
+            everywhere (a sweep at the allowable load m_t itself).
         """
         wheels = np.asarray(wheel_n, dtype=float)
-        allowed = np.asarray(permitted, dtype=bool)
+        allowed = None if permitted is None else np.asarray(permitted, dtype=bool)
         slews = np.atleast_1d(np.asarray(slews_deg, dtype=float))
         s, p = wheels.shape[1:]
         # In chunks of about _CHUNK configurations (whole slew angles, or parts of one), so
@@ -747,11 +749,14 @@ class CollectiveAccumulator:
             rows = slice(i, min(s, i + per))
             for j in range(0, p, _CHUNK):
                 cols = slice(j, min(p, j + _CHUNK))
-                self._add(slews[rows], wheels[:, rows, cols], allowed[rows, cols], cols)
+                self._add(slews[rows], wheels[:, rows, cols],
+                          None if allowed is None else allowed[rows, cols], cols)
 
-    def _add(self, slews: FloatArray, wheels: FloatArray, permitted: NDArray[np.bool_],
-             positions: slice) -> None:
-        counted = permitted & np.isfinite(wheels).all(axis=0)
+    def _add(self, slews: FloatArray, wheels: FloatArray,
+             permitted: NDArray[np.bool_] | None, positions: slice) -> None:
+        counted = np.isfinite(wheels).all(axis=0)
+        if permitted is not None:
+            counted &= permitted
         wc: FloatArray | None
         if self._table is None and self._position_weights is None:
             # ``positions``: every weight is 1, the weight sums are counts (exact).

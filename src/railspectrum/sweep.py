@@ -839,7 +839,9 @@ def run_sweep(
         cols = block_columns(engine, block, pose_tiles) if tabled else None
         reducer.add(block, cols)
         if collect is not None:
-            collect.add(block.slew_deg, block.wheel_n, block.permitted)
+            # At m_t itself every configuration is permitted: no mask to form.
+            collect.add(block.slew_deg, block.wheel_n,
+                        None if load is None else block.permitted)
         if cols is not None:
             table = columns_table(cols)
             if keep_positions:
