@@ -36,7 +36,7 @@ from railspectrum.collectives import (
 from railspectrum.errors import InputError
 from railspectrum.field import cell_grid
 from railspectrum.machine import Machine
-from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
+from railspectrum.sweep import SweepResult, SweepSettings, iter_blocks, run_sweep
 
 #: Which columns of positions.parquet make each item.
 ITEM_COLUMNS = {"O11": ("F11_kN",), "O12": ("F12_kN",), "O13": ("F13_kN",),
@@ -478,3 +478,28 @@ def test_bad_collectives_options_end_in_one_line(tmp_path: Path, run_cli: RunCli
     assert err.strip().splitlines()[-1] == message
     assert not (tmp_path / "out").exists()
 
+
+
+@pytest.mark.parametrize("kind", ["positions", "area"])
+def test_no_permitted_mask_is_permitted_everywhere(results: dict[str, SweepResult],
+                                                   kind: str) -> None:
+    """At the allowable load the sweep passes no mask (None); the counts, shares and power
+    sums are exactly those of an all-true mask, and of a mask that drops nothing of what
+    is finite; a mask that drops configurations changes them."""
+    result = results[kind]
+    assert result.collectives is not None
+    engine = result.engine
+    settings = result.collectives.settings
+    blocks = list(iter_blocks(engine, np.asarray(SMALL.slew_deg, dtype=float)))
+    out = []
+    for mask in ("none", "true", "half"):
+        acc = CollectiveAccumulator(settings, engine.pose, SMALL.slew_deg)
+        for b in blocks:
+            permitted = {"none": None, "true": np.ones(b.mt_kg.shape, dtype=bool),
+                         "half": np.arange(b.mt_kg.size).reshape(b.mt_kg.shape) % 2 == 0
+                         }[mask]
+            acc.add(b.slew_deg, b.wheel_n, permitted)
+        got = acc.result()
+        out.append((got.table_rows(), got.equivalent_rows()))
+    assert out[0] == out[1]
+    assert out[2] != out[0]
