@@ -101,32 +101,40 @@ def test_int64_array_refuses_what_is_not_a_whole_number(values: list[float]) -> 
     assert str(refused.value) == "int64_array of values that are not whole numbers"
 
 
+def _imported_by_a_run(out: Path, options: list[str], packages: tuple[str, ...]) -> list[str]:
+    """The modules of ``packages`` (a name, or its first part) in ``sys.modules`` after
+    ``railspectrum run --quiet --out OUT OPTIONS`` in a fresh process."""
+    code = ("import sys, railspectrum.cli.group\n"
+            "from railspectrum import cli\n"
+            f"assert cli.main(['run', '--quiet', '--out', {str(out)!r}, *{options!r}]) == 0\n"
+            f"print('\\n'.join(sorted(m for m in sys.modules if m in {packages!r} "
+            f"or m.split('.')[0] in {packages!r})))\n")
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, check=True)
+    return done.stdout.split()
+
+
 def test_a_run_without_figures_imports_neither_pyarrow_compute_nor_numpy_ma(
         tmp_path: Path) -> None:
     """``pyarrow.compute`` (a cast imports it: 0.07 s) and ``numpy.ma`` (``np.unique``:
     0.04 s) are not needed by a run without figures (issue 11)."""
-    code = ("import sys, railspectrum.cli.group\n"
-            "from railspectrum import cli\n"
-            f"assert cli.main(['run', '--no-figures', '--quiet', '--out', {str(tmp_path / 'o')!r}"
-            "]) == 0\n"
-            "print(sorted(m for m in sys.modules if m in ('pyarrow.compute', 'numpy.ma')))\n")
-    env = dict(os.environ, PYTHONPATH=str(SRC))
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True)
-    assert out.stdout.strip() == "[]", out.stdout
+    assert _imported_by_a_run(tmp_path / "o", ["--no-figures"],
+                              ("pyarrow.compute", "numpy.ma")) == []
 
 
 @pytest.mark.skipif(importlib.util.find_spec("pandas") is None, reason="pandas not installed")
 def test_a_run_without_figures_does_not_import_pandas(tmp_path: Path) -> None:
-    code = ("import sys, railspectrum.cli.group\n"
-            "from railspectrum import cli\n"
-            f"assert cli.main(['run', '--no-figures', '--quiet', '--out', {str(tmp_path / 'o')!r}"
-            "]) == 0\n"
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'pandas'))\n")
-    env = dict(os.environ, PYTHONPATH=str(SRC))
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True)
-    assert out.stdout.strip() == "[]", out.stdout
+    assert _imported_by_a_run(tmp_path / "o", ["--no-figures"], ("pandas",)) == []
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("pandas") is None, reason="pandas not installed")
+def test_a_run_with_its_pictures_does_not_import_pandas(tmp_path: Path) -> None:
+    """The figures and the explorer read the spectrum with float64_values: to_numpy of an
+    Arrow column imports pandas where it is installed (0.3–0.9 s before the figure workers
+    start, issue 11)."""
+    assert _imported_by_a_run(tmp_path / "o", [], ("pandas",)) == []
 
 
 @settings(max_examples=60, deadline=None)
@@ -149,17 +157,3 @@ def test_float64_values_equals_to_numpy(chunks: list[list[float | None]], type_:
         assert got.tobytes() == want.tobytes() or np.array_equal(got, want, equal_nan=True)
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(importlib.util.find_spec("pandas") is None, reason="pandas not installed")
-def test_a_run_with_its_pictures_does_not_import_pandas(tmp_path: Path) -> None:
-    """The figures and the explorer read the spectrum with float64_values: to_numpy of an
-    Arrow column imports pandas where it is installed (0.3–0.9 s before the figure workers
-    start, issue 11)."""
-    code = ("import sys, railspectrum.cli.group\n"
-            "from railspectrum import cli\n"
-            f"assert cli.main(['run', '--quiet', '--out', {str(tmp_path / 'o')!r}]) == 0\n"
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'pandas'))\n")
-    env = dict(os.environ, PYTHONPATH=str(SRC))
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True)
-    assert out.stdout.strip() == "[]", out.stdout
