@@ -79,6 +79,10 @@ def json_text(obj: Any) -> str:
 #: The zstd level of the Parquet files: -1, zstd's fastest ordinary level (issue 11: a
 #: tenth less of the writer's time than the default 3, for files 0.4 % larger).
 ZSTD_LEVEL = -1
+#: Values the Parquet writer encodes at a time (pyarrow's ``write_batch_size``; its default
+#: is 1,024): 65,536 takes 7 % less of the writer's time on a sweep's row groups, for the
+#: same size and the same values (issue 11).
+WRITE_BATCH_ROWS = 65_536
 #: Tables handed to the writer thread of :class:`write_parquet_stream` and not yet written
 #: in full, at most (the caller meanwhile forms the next one): the memory of a streamed
 #: sweep counts them (``railspectrum.sweep.BLOCK_CONFIGURATION_BYTES``).
@@ -151,7 +155,8 @@ class write_parquet_stream:
             self._writer = pq.ParquetWriter(self._sink, self.schema, compression="zstd",
                                             compression_level=ZSTD_LEVEL,
                                             use_dictionary=self.dictionary,
-                                            column_encoding=self.column_encoding or None)
+                                            column_encoding=self.column_encoding or None,
+                                            write_batch_size=WRITE_BATCH_ROWS)
         except BaseException:
             self._close(failed=True)
             raise
