@@ -165,3 +165,51 @@ def test_a_recorded_digest_stands_only_for_the_file_as_it_was(tmp_path: Path) ->
                                     "spectrum.csv": file_sha256(stage.path("spectrum.csv"))}
         stage.path("positions.parquet").write_bytes(b"abcd")  # changed since: read again
         assert stage.manifest()["positions.parquet"] == hashlib.sha256(b"abcd").hexdigest()
+
+
+def test_the_threads_start_with_the_signals_held(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """A pool starts its thread inside submit, and Thread.start waits for it: a signal's
+    interrupt raised there would leave a thread the pool does not know (not joined on
+    shutdown, writing on while the file closes). The submits of the writer and of the
+    hashing run with SIGINT, SIGTERM and SIGHUP held."""
+    import signal
+    from concurrent.futures import ThreadPoolExecutor
+
+    held: list[bool] = []
+    real = ThreadPoolExecutor.submit
+
+    def submit(self: ThreadPoolExecutor, fn: object, /, *args: object) -> object:
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+        held.append({signal.SIGINT, signal.SIGTERM, signal.SIGHUP} <= mask)
+        return real(self, fn, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(ThreadPoolExecutor, "submit", submit)
+    with write_parquet_stream(tmp_path / "t.parquet", SCHEMA) as write:
+        for table in _tables(3):
+            write(table)
+    assert len(held) >= 4 and all(held)
+    assert signal.SIGTERM not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+
+
+def test_after_an_error_the_file_closes_only_when_the_writer_is_done(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The block fails while a row group is being written: the stream waits for it before
+    the writer and the file are closed (and removes nothing: the stage does)."""
+    import time
+
+    real = tables_module.write_parquet_stream._write_table
+    finished: list[float] = []
+
+    def slow(self: object, table: pa.Table) -> None:
+        time.sleep(0.3)
+        real(self, table)  # type: ignore[arg-type]
+        finished.append(time.monotonic())
+
+    monkeypatch.setattr(tables_module.write_parquet_stream, "_write_table", slow)
+    with pytest.raises(RuntimeError, match=r"^the block failed$"), \
+            write_parquet_stream(tmp_path / "t.parquet", SCHEMA) as write:
+        write(_tables(1)[0])
+        raise RuntimeError("the block failed")
+    assert finished and finished[0] <= time.monotonic()
+    assert not _ours()

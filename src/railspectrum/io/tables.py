@@ -12,14 +12,14 @@ import json
 import math
 from collections import deque
 from collections.abc import Collection, Iterable, Mapping, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from railspectrum.io.files import FileDigest, leave_signals_to_main_thread
+from railspectrum.io.files import FileDigest, _signals_deferred, leave_signals_to_main_thread
 
 __all__ = ["WRITE_AHEAD_TABLES", "ZSTD_LEVEL", "format_number", "json_text", "rows_csv_text",
            "spectrum_csv_text", "write_parquet_stream"]
@@ -174,7 +174,20 @@ class write_parquet_stream:
         pending = self._pending
         while pending and (pending[0].done() or len(pending) >= WRITE_AHEAD_TABLES):
             pending.popleft().result()  # the writer's error, if any, raised here
-        pending.append(self._pools[0].submit(self._write_table, table))
+        pending.append(self._submit(0, self._write_table, table))
+
+    def _submit(self, pool: int, fun: Any, *args: Any) -> Future[None]:
+        """``fun(*args)`` on thread pool ``pool``, with the signals held meanwhile.
+
+        The pool starts its thread inside ``submit``: an interrupt raised there (the main
+        thread's signal handlers raise one wherever it waits, and ``Thread.start`` waits
+        for the thread) could leave a thread the pool does not know, and so does not join
+        on shutdown, writing on while the file is closed under it. Held, the signal is
+        delivered once ``submit`` has registered the thread; :meth:`_close` also waits for
+        every future that can no longer be cancelled.
+        """
+        with _signals_deferred():
+            return self._pools[pool].submit(fun, *args)
 
     def _write_table(self, table: pa.Table) -> None:
         """Write a row group, then have its bytes hashed (by the hashing thread)."""
@@ -185,7 +198,7 @@ class write_parquet_stream:
     def _hash_to(self, size: int) -> None:
         assert self._digest is not None
         if self._pools:
-            self._hashing.append(self._pools[1].submit(self._digest.update_to, size))
+            self._hashing.append(self._submit(1, self._digest.update_to, size))
         else:
             self._digest.update_to(size)
 
@@ -213,8 +226,8 @@ class write_parquet_stream:
     def _close(self, failed: bool) -> None:
         """End the threads (the writer's after the row group it is writing), then close the
         writer (after a failure, quietly) and the file."""
-        for future in (*self._pending, *self._hashing):
-            future.cancel()
+        running = [f for f in (*self._pending, *self._hashing) if not f.cancel()]
+        wait(running)  # the writer and the hashing are done with the file before it closes
         self._pending.clear()
         pools, self._pools = self._pools, []
         for pool in pools:
