@@ -91,23 +91,32 @@ def _quiet_worker(parent_pid: int | None = None) -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)
     if parent_pid is not None:
         _die_with_parent(parent_pid)
 
 
+#: The signals held while workers start (:func:`_sigint_held`): those that end a command.
+_HELD = frozenset(s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM", "SIGHUP"))
+                  if s is not None)
+
+
 @contextmanager
 def _sigint_held() -> Iterator[None]:
-    """Hold SIGINT back (blocked, not lost) while worker processes start.
+    """Hold SIGINT, SIGTERM and SIGHUP back (blocked, not lost) while worker processes
+    start.
 
-    A child inherits the blocked signal, so a Ctrl-C before its initialiser has run
-    (:func:`_quiet_worker`) does not interrupt its imports; the parent receives the signal
-    when the block ends. Only the main thread can do this; elsewhere nothing is held.
+    A child inherits the blocked signals, so a Ctrl-C before its initialiser has run
+    (:func:`_quiet_worker`, which unblocks them) does not interrupt its imports; the parent
+    receives the signal when the block ends, not inside the pool's start (where an
+    interrupt could leave a worker or the pool's own thread unknown to it, and the run
+    waiting for them at its end). Only the main thread can do this; elsewhere nothing is
+    held.
     """
     hold = (hasattr(signal, "pthread_sigmask")
             and threading.current_thread() is threading.main_thread())
     if hold:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
     try:
         yield
     finally:
