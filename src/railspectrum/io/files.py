@@ -55,6 +55,7 @@ except ImportError:  # pragma: no cover - not POSIX: no locking
 
 __all__ = [
     "CHART_FOLDER",
+    "HELD_SIGNALS",
     "RUN_FOLDER",
     "TOOLS_FOLDER",
     "FileDigest",
@@ -69,6 +70,7 @@ __all__ = [
     "forget_committed",
     "format_bytes",
     "leave_signals_to_main_thread",
+    "signals_held",
     "start_writeback",
 ]
 
@@ -81,9 +83,9 @@ _TREE = "tree"
 _OLD = "old"
 #: Longest folder name used as it is in the names of the staging folder and lock file.
 _MAX_TAG = 120
-#: Signals deferred while the folder is swapped (the swap is then never cut in two); SIGALRM
-#: too, by which the command line raises again an interrupt Python could not raise.
-_DEFERRED = frozenset(s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM",
+#: Signals held by :func:`signals_held`: those that end a command, and SIGALRM, by which the
+#: command line raises again an interrupt Python could not raise.
+HELD_SIGNALS = frozenset(s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM",
                                                                       "SIGHUP", "SIGALRM"))
                       if s is not None)
 #: The temporary name :func:`atomic_path` gives a file: ``.NAME.XXXXXXXX.part``.
@@ -215,12 +217,19 @@ def _umask() -> int:
 
 
 @contextlib.contextmanager
-def _signals_deferred() -> Iterator[None]:
-    """Hold SIGINT, SIGTERM and SIGHUP until the block is done (then they are delivered)."""
+def signals_held() -> Iterator[None]:
+    """Hold :data:`HELD_SIGNALS` (SIGINT, SIGTERM, SIGHUP, SIGALRM) in this thread until the
+    block is done; then they are delivered.
+
+    For what an interrupt must not cut in two: the swap of a run's folder, and the start
+    of a thread or a worker process (an interrupt raised while ``Thread.start`` waits for
+    the thread leaves one its pool does not know). A process forked inside the block
+    starts with them held too, and must unblock them itself.
+    """
     if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
     try:
         yield
     finally:
@@ -230,10 +239,10 @@ def _signals_deferred() -> Iterator[None]:
 def leave_signals_to_main_thread() -> None:
     """In a helper thread, as its first step: SIGINT, SIGTERM, SIGHUP and SIGALRM are never
     delivered to it, always to the main thread, whose handlers raise the interrupt there
-    and whose :func:`_signals_deferred` then holds them (the commit's swap is never cut in
+    and whose :func:`signals_held` then holds them (the commit's swap is never cut in
     two by a signal a helper thread received)."""
     if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
+        signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
 
 
 def _user_name(rel: str) -> str:
@@ -743,7 +752,7 @@ class StagedOutput:
         self._lock_fd = _lock(self._lock_path, self._shown)
         self._remove_leftovers()
         _check_replaceable(self.target, self._shown, self.kind)
-        with _signals_deferred():  # never a staging folder without its marker
+        with signals_held():  # never a staging folder without its marker
             self._root = Path(tempfile.mkdtemp(prefix=self._prefix, dir=parent))
             (self._root / MARKER_NAME).write_text(f"{_MARKER_TEXT}\nfor {self.target}\n"
                                                   f"pid {os.getpid()}\n", encoding="utf-8")
@@ -835,7 +844,7 @@ class StagedOutput:
         except FileNotFoundError:
             pass
         assert self._root is not None
-        with _signals_deferred():
+        with signals_held():
             try:
                 exchange(self.stage, self.target)
             except FileNotFoundError:  # no folder yet

@@ -19,7 +19,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from railspectrum.io.files import FileDigest, _signals_deferred, leave_signals_to_main_thread
+from railspectrum.io.files import FileDigest, leave_signals_to_main_thread, signals_held
 
 __all__ = ["WRITE_AHEAD_TABLES", "ZSTD_LEVEL", "format_number", "json_text", "rows_csv_text",
            "spectrum_csv_text", "write_parquet_stream"]
@@ -186,7 +186,7 @@ class write_parquet_stream:
         delivered once ``submit`` has registered the thread; :meth:`_close` also waits for
         every future that can no longer be cancelled.
         """
-        with _signals_deferred():
+        with signals_held():
             return self._pools[pool].submit(fun, *args)
 
     def _write_table(self, table: pa.Table) -> None:

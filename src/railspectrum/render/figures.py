@@ -61,13 +61,13 @@ from numpy.typing import NDArray
 
 from railspectrum._arrow import float64_values
 from railspectrum.field import CellGrid, cell_grid, working_field_outline
+from railspectrum.io.files import signals_held
 from railspectrum.readable import num
 from railspectrum.render.stamp import PNG_KEY, SVG_KEY, add_stamp, one_line, readable_ticks
 from railspectrum.render.workers import (
     MAX_WORKERS,
     StartMethod,
     _quiet_worker,
-    _sigint_held,
     figure_start_method,
     figure_workers,
 )
@@ -850,7 +850,7 @@ def figures_in_background(result: SweepResult, out_dir: Path,
                                initargs=(os.getpid() if main else None,))
     token = id(plan)
     try:
-        with _sigint_held():
+        with signals_held():
             if method == "fork":
                 _PLANS[token] = plan
                 _TASKS[token] = todo

@@ -5,8 +5,9 @@ from the run (:func:`railspectrum.render.figures.figures_in_background`), and th
 can be started before the sweep (:class:`BackgroundCall`). This module holds what every
 such process shares: whether forking is safe now (:func:`figure_start_method`), how many
 workers (:func:`figure_workers`), and how a worker leaves SIGINT to the run and dies with
-it. It imports only the standard library, so that a run can start a child before it
-imports matplotlib.
+it; the signals are held while workers start (:func:`railspectrum.io.files.signals_held`,
+the mechanism the folder's swap uses). It imports no matplotlib, so that a run can start a
+child before it imports it.
 """
 
 from __future__ import annotations
@@ -17,9 +18,10 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from typing import Any, Literal
+
+from railspectrum.io.files import HELD_SIGNALS, signals_held
 
 __all__ = ["MAX_WORKERS", "BackgroundCall", "StartMethod", "figure_start_method",
            "figure_workers"]
@@ -90,38 +92,10 @@ def _quiet_worker(parent_pid: int | None = None) -> None:
     started the worker) it is killed when the parent dies (:func:`_die_with_parent`).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)
+    if hasattr(signal, "pthread_sigmask"):  # held while it started (signals_held)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
     if parent_pid is not None:
         _die_with_parent(parent_pid)
-
-
-#: The signals held while workers start (:func:`_sigint_held`): those that end a command.
-_HELD = frozenset(s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM", "SIGHUP"))
-                  if s is not None)
-
-
-@contextmanager
-def _sigint_held() -> Iterator[None]:
-    """Hold SIGINT, SIGTERM and SIGHUP back (blocked, not lost) while worker processes
-    start.
-
-    A child inherits the blocked signals, so a Ctrl-C before its initialiser has run
-    (:func:`_quiet_worker`, which unblocks them) does not interrupt its imports; the parent
-    receives the signal when the block ends, not inside the pool's start (where an
-    interrupt could leave a worker or the pool's own thread unknown to it, and the run
-    waiting for them at its end). Only the main thread can do this; elsewhere nothing is
-    held.
-    """
-    hold = (hasattr(signal, "pthread_sigmask")
-            and threading.current_thread() is threading.main_thread())
-    if hold:
-        old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
-    try:
-        yield
-    finally:
-        if hold:
-            signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 class BackgroundCall:
@@ -154,7 +128,7 @@ class BackgroundCall:
         context = multiprocessing.get_context("fork")
         receive, send = context.Pipe(duplex=False)
         main = threading.current_thread() is threading.main_thread()
-        with _sigint_held():
+        with signals_held():
             proc = context.Process(target=_call_in_child,
                                    args=(fun, send, os.getpid() if main else None),
                                    daemon=True)
