@@ -163,8 +163,9 @@ def test_an_error_in_the_block_stops_the_workers(small_result: SweepResult,
     assert threading.active_count() == threads
 
 
-def _living_in_group(pgid: int) -> list[int]:
-    """Processes of process group ``pgid`` that are not zombies (Linux /proc)."""
+def _living(field: int, value: int) -> list[int]:
+    """Processes that are not zombies whose ``/proc/PID/stat`` field ``field`` (after the
+    state: 1 the parent, 2 the process group) is ``value`` (Linux /proc)."""
     alive = []
     for stat_file in Path("/proc").glob("[0-9]*/stat"):
         try:
@@ -172,9 +173,14 @@ def _living_in_group(pgid: int) -> list[int]:
         except OSError:
             continue
         fields = text[text.rindex(")") + 2:].split()
-        if int(fields[2]) == pgid and fields[0] != "Z":
+        if int(fields[field]) == value and fields[0] != "Z":
             alive.append(int(stat_file.parent.name))
     return alive
+
+
+def _living_in_group(pgid: int) -> list[int]:
+    """Processes of process group ``pgid`` that are not zombies (Linux /proc)."""
+    return _living(2, pgid)
 
 
 _PARENT = os.getpid()
@@ -302,16 +308,7 @@ def test_ctrl_c_during_the_figures_is_quiet(method: str, tmp_path: Path) -> None
 
 def _children(pid: int) -> list[int]:
     """Living processes whose parent is ``pid`` (Linux /proc)."""
-    found = []
-    for stat_file in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            text = stat_file.read_text()
-        except OSError:
-            continue
-        fields = text[text.rindex(")") + 2:].split()
-        if int(fields[1]) == pid and fields[0] != "Z":
-            found.append(int(stat_file.parent.name))
-    return found
+    return _living(1, pid)
 
 
 @pytest.mark.slow
