@@ -570,19 +570,32 @@ def _read_file(path: Path, name: str, builtins: dict[str, str]) -> bytes:
         raise refuse(f"cannot be read: {exc.strerror}") from None
     try:
         _require_regular(os.fstat(fd), refuse)  # the file opened is the one looked at
-        chunks, size = [], 0
-        while size <= MAX_FILE_BYTES:
-            chunk = os.read(fd, MAX_FILE_BYTES + 1 - size)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
+        data = _read_at_most(fd, MAX_FILE_BYTES)
     except OSError as exc:
         raise refuse(f"cannot be read: {exc.strerror}") from None
     finally:
         os.close(fd)
-    if size > MAX_FILE_BYTES:  # grew since it was looked at
-        raise refuse(_too_big(size, exact=False))
+    if len(data) > MAX_FILE_BYTES:  # grew since it was looked at
+        raise refuse(_too_big(len(data), exact=False))
+    return data
+
+
+def _read_at_most(fd: int, limit: int) -> bytes:
+    """The bytes of open file ``fd`` from where it stands, at most ``limit`` + 1 of them
+    (one more than ``limit`` says the file is larger than allowed, without reading it all).
+
+    Raises
+    ------
+    OSError
+        As :func:`os.read`.
+    """
+    chunks, size = [], 0
+    while size <= limit:
+        chunk = os.read(fd, limit + 1 - size)
+        if not chunk:
+            break
+        chunks.append(chunk)
+        size += len(chunk)
     return b"".join(chunks)
 
 

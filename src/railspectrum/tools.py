@@ -61,6 +61,7 @@ from railspectrum.machine import (
     _name_problem,
     _number,
     _problems,
+    _read_at_most,
     _short,
     require_machine,
 )
@@ -280,20 +281,14 @@ def load_catalogue(path: str | Path) -> Catalogue:
             raise refuse("is not a regular file (only regular files are read)")
         if st.st_size > MAX_FILE_BYTES:
             raise refuse(_too_big(st.st_size))
-        chunks, size = [], 0
-        while size <= MAX_FILE_BYTES:
-            chunk = os.read(fd, MAX_FILE_BYTES + 1 - size)
-            if not chunk:
-                break
-            chunks.append(chunk)
-            size += len(chunk)
+        data = _read_at_most(fd, MAX_FILE_BYTES)
     except OSError as exc:
         raise refuse(f"cannot be read: {exc.strerror}") from None
     finally:
         os.close(fd)
-    if size > MAX_FILE_BYTES:
+    if len(data) > MAX_FILE_BYTES:
         raise refuse(_too_big(None))
-    return parse_catalogue(b"".join(chunks), str(name))
+    return parse_catalogue(data, str(name))
 
 
 def example_catalogue_text() -> str:
