@@ -5,6 +5,7 @@ the digests a staged folder is given (io.files.StagedOutput.record_sha256)."""
 from __future__ import annotations
 
 import hashlib
+import os
 import threading
 from pathlib import Path
 
@@ -154,6 +155,39 @@ def test_file_digest_hashes_what_was_written_piece_by_piece(tmp_path: Path) -> N
             digest.update_to(cut)
     digest.close()
     assert digest.hexdigest() == hashlib.sha256(data).hexdigest()
+
+
+def test_file_digest_makes_each_piece_durable_as_it_goes(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each update waits for the file's bytes so far to be on disk (fdatasync) after
+    hashing them, so the commit's fsync has only the last piece left (issue 11); a disk
+    error there is raised, not passed over."""
+    from railspectrum.io import files
+
+    synced: list[tuple[int, int]] = []
+
+    def fdatasync(fd: int) -> None:
+        synced.append((digest.size, os.fstat(fd).st_size))
+
+    monkeypatch.setattr(files, "_fdatasync", fdatasync)
+    path = tmp_path / "f.bin"
+    with open(path, "wb") as f:
+        digest = FileDigest(path)
+        for cut in (3, 10, 10 << 20):
+            f.write(b"x" * (cut - digest.size))
+            f.flush()
+            digest.update_to(cut)
+        assert synced == [(3, 3), (10, 10), (10 << 20, 10 << 20)]
+
+        def failing(fd: int) -> None:
+            raise OSError(5, "Input/output error")
+
+        monkeypatch.setattr(files, "_fdatasync", failing)
+        f.write(b"y")
+        f.flush()
+        with pytest.raises(OSError, match="Input/output error"):
+            digest.update_to((10 << 20) + 1)
+    digest.close()
 
 
 def test_a_recorded_digest_stands_only_for_the_file_as_it_was(tmp_path: Path) -> None:

@@ -335,3 +335,52 @@ def test_positions_parquet_reads_back_as_with_the_default_encodings(
                encodings[c] for c in POSITIONS_PLAIN_COLUMNS)
     assert "BYTE_STREAM_SPLIT" in encodings["mt_kg"] and "RLE_DICTIONARY" not in \
         encodings["mt_kg"]
+
+
+def test_only_the_limits_and_flags_may_be_null(tmp_path: Path) -> None:
+    """``positions.parquet`` declares ``not null`` (required in Parquet) every column but
+    the limits and flags of NULLABLE_POSITION_COLUMNS; each of those is null somewhere
+    (unlimited, no wheel-load limit, not part of the duty), and a run of every duty of the
+    duty machine, at m_t and with a payload, writes its file (a null in a not-null column
+    fails the writer: ``declared non-nullable but contains nulls``)."""
+    import pyarrow.parquet as pq
+    from duty_machines import duty_machine
+
+    from railspectrum.engine import Engine
+    from railspectrum.io import write_parquet_stream
+    from railspectrum.run import POSITIONS_DICTIONARY_COLUMNS, POSITIONS_PLAIN_COLUMNS
+    from railspectrum.sweep import (
+        NULLABLE_POSITION_COLUMNS,
+        POSITIONS_SCHEMA,
+        block_columns,
+        columns_table,
+    )
+
+    assert [f.name for f in POSITIONS_SCHEMA if f.nullable] == list(NULLABLE_POSITION_COLUMNS)
+    machine, _ = duty_machine(tmp_path)
+    nulls = dict.fromkeys(POSITIONS_SCHEMA.names, 0)
+    for duty in machine.duties:
+        for payload in (None, 800.0):
+            settings = SweepSettings(slew_deg=(0.0, 45.0, 90.0, 180.0), per_cylinder=6,
+                                     payload_kg=payload, duty=duty.name)
+            path = tmp_path / "positions.parquet"
+            with write_parquet_stream(path, POSITIONS_SCHEMA, POSITIONS_DICTIONARY_COLUMNS,
+                                      plain_columns=POSITIONS_PLAIN_COLUMNS) as write:
+                run_sweep(machine, settings, keep_positions=False, on_table=write)
+            table = pq.read_table(path)
+            assert table.schema.equals(POSITIONS_SCHEMA)
+            for name in nulls:
+                nulls[name] += table[name].null_count
+    assert {name for name, n in nulls.items() if n} == set(NULLABLE_POSITION_COLUMNS) - {
+        "mt3_kg", "mt4_kg", "mt5_kg"}
+    # A cylinder sets no limit only where the load has no moment about its joint: rare on
+    # a grid, so made here. Its limit is then null in the table, the others not.
+    engine = Engine(machine, arm_pose(machine, stroke_grid(machine, 3)))
+    block = engine.evaluate([30.0])
+    cols = block_columns(engine, block)
+    for k, name in enumerate(("mt3_kg", "mt4_kg", "mt5_kg")):
+        cols[name] = cols[name].copy()
+        cols[name][0, k] = math.inf
+    table = columns_table(cols)
+    for k, name in enumerate(("mt3_kg", "mt4_kg", "mt5_kg")):
+        assert table[name].is_null().to_pylist() == [j == k for j in range(engine.size)]

@@ -51,6 +51,7 @@ __all__ = [
     "DEFAULT_SLEW_STEP_DEG",
     "DEFAULT_SLEW_STOP_DEG",
     "MAX_SLEW_ANGLES",
+    "NULLABLE_POSITION_COLUMNS",
     "POSITIONS_SCHEMA",
     "POSITION_COLUMNS",
     "POSITION_POSE_COLUMNS",
@@ -467,11 +468,18 @@ def block_columns(engine: Engine, block: Block,
 
 
 _LIMIT_DICTIONARY = string_array(LIMITS)
+#: The columns of ``positions.parquet`` that may hold nulls (no limit, no wheel-load limit
+#: given, not part of the duty: :func:`columns_table` gives them a validity mask). The
+#: others never do, and are declared so (``not null``: in the Parquet file, required
+#: columns without definition levels, which take the writer a fifth less time; issue 11).
+NULLABLE_POSITION_COLUMNS = ("mts_kg", "mt3_kg", "mt4_kg", "mt5_kg", "within_wheel_limit",
+                             "wheel_lift_kg", "min_wheel_load_kg")
 
 #: Arrow schema of ``positions.parquet``.
 POSITIONS_SCHEMA = pa.schema([
     pa.field(name, pa.dictionary(pa.int8(), pa.string()) if name == "limited_by"
-             else pa.bool_() if name in ("permitted", "within_wheel_limit") else pa.float64())
+             else pa.bool_() if name in ("permitted", "within_wheel_limit") else pa.float64(),
+             nullable=name in NULLABLE_POSITION_COLUMNS)
     for name in POSITION_COLUMNS
 ])
 
@@ -487,8 +495,7 @@ def columns_table(cols: dict[str, NDArray[Any]]) -> pa.Table:
             arrays.append(bool_array(a))
         elif name == "within_wheel_limit":
             arrays.append(bool_array(a == 1.0, valid=~np.isnan(a)))
-        elif name in ("mts_kg", "mt3_kg", "mt4_kg", "mt5_kg", "wheel_lift_kg",
-                      "min_wheel_load_kg"):
+        elif name in NULLABLE_POSITION_COLUMNS:  # the limits: null where unlimited
             arrays.append(float64_array(a, valid=np.isfinite(a)))
         else:
             arrays.append(float64_array(a))

@@ -71,7 +71,6 @@ __all__ = [
     "format_bytes",
     "leave_signals_to_main_thread",
     "signals_held",
-    "start_writeback",
 ]
 
 #: Marker file inside every staging folder (its first line is :data:`_MARKER_TEXT`).
@@ -135,32 +134,9 @@ def file_sha256(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def _libc_sync_file_range() -> Any:
-    try:
-        fn = ctypes.CDLL(None, use_errno=True).sync_file_range
-    except (OSError, AttributeError):
-        return None
-    fn.argtypes = [ctypes.c_int, ctypes.c_int64, ctypes.c_int64, ctypes.c_uint]
-    fn.restype = ctypes.c_int
-    return fn
-
-
-#: Linux ``sync_file_range`` (``None`` elsewhere) and its flag "start writing, do not wait"
-#: (linux/fs.h).
-_SYNC_FILE_RANGE = _libc_sync_file_range()
-_SYNC_FILE_RANGE_WRITE = 2
-
-
-def start_writeback(fd: int, offset: int, length: int) -> None:
-    """Ask the system to start writing bytes ``offset`` to ``offset + length`` of a file to
-    disk, and return at once (Linux ``sync_file_range(SYNC_FILE_RANGE_WRITE)``; elsewhere,
-    or where it fails, nothing).
-
-    A head start only: it makes nothing durable. The commit's ``fsync`` still does
-    (:meth:`StagedOutput.commit`), and then has less left to wait for.
-    """
-    if _SYNC_FILE_RANGE is not None and length > 0:
-        _SYNC_FILE_RANGE(fd, offset, length, _SYNC_FILE_RANGE_WRITE)
+#: ``fdatasync`` where the system has it (the file's data and size, not its times), else
+#: ``fsync``.
+_fdatasync = getattr(os, "fdatasync", os.fsync)
 
 
 class FileDigest:
@@ -170,8 +146,13 @@ class FileDigest:
     reads what has been written since the last call back (from the page cache: the bytes
     were just written) and hashes it, so that the digest of a large file is ready when the
     file is (:meth:`StagedOutput.record_sha256`), without reading it all again at the end.
-    Each piece hashed is then handed to the system to be written to disk
-    (:func:`start_writeback`), so that the commit's ``fsync`` has less left to wait for.
+    Each call then waits until the file's bytes written so far are on disk
+    (``fdatasync``, in the hashing thread: the writer goes on meanwhile), so that the
+    commit's ``fsync`` (:meth:`StagedOutput.commit`) has only the last piece left to wait
+    for. Measured on the project's machine (issue 11), the fine sweep's 550 MB file: that
+    ``fsync`` took 0.5–0.8 s at the end of the run when the pieces were only handed to the
+    disk as they were hashed (``sync_file_range``, which neither waits nor flushes the
+    disk's cache); with each piece made durable as it goes, 0.001 s.
 
     Not for use by two threads at once. The file must only grow while it is hashed.
     """
@@ -185,17 +166,17 @@ class FileDigest:
         self.size = 0
 
     def update_to(self, size: int) -> None:
-        """Hash the file's bytes from :attr:`size` to ``size``."""
+        """Hash the file's bytes from :attr:`size` to ``size``, then wait until they are on
+        disk."""
         view = memoryview(self._buffer)
-        start = self.size
-        self._file.seek(start)
+        self._file.seek(self.size)
         while self.size < size:
             n = self._file.readinto(view[:min(len(view), size - self.size)])
             if not n:
                 raise OSError(errno.EIO, f"{self.path} is shorter than {size} bytes")
             self._hash.update(view[:n])
             self.size += n
-        start_writeback(self._file.fileno(), start, self.size - start)
+        _fdatasync(self._file.fileno())
 
     def hexdigest(self) -> str:
         """The sha256 of the bytes hashed so far, hex."""
