@@ -337,6 +337,70 @@ def test_interrupted_run_leaves_nothing(tmp_path: Path, run_cli: RunCli, small_r
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
+def _swallowing_a_sigint(real: Callable[..., Any], *, after: bool = False
+                         ) -> Callable[..., Any]:
+    """``real``, before (or ``after``) a SIGINT to this process whose interrupt is caught
+    and dropped on the spot, as a library that catches every exception (or C code that
+    clears one) does."""
+    import signal
+    import time
+
+    def swallow() -> None:
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)  # the interrupt is raised here, at once
+        except BaseException:  # swallowed, on purpose
+            pass
+
+    def call(*args: Any, **kwargs: Any) -> Any:
+        if not after:
+            swallow()
+        value = real(*args, **kwargs)
+        if after:
+            swallow()
+        return value
+
+    return call
+
+
+def test_an_interrupt_swallowed_before_the_commit_still_stops_the_run(
+        tmp_path: Path, run_cli: RunCli, small_run: SmallRun,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C whose interrupt a library swallowed on its way: the run is not committed (the
+    check before the swap raises it again), the folder stays as it was, and the command says
+    so, with exit 130."""
+    import railspectrum.run as outputs
+
+    out = tmp_path / "out"
+    small_run(out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    monkeypatch.setattr(outputs, "spectrum_csv_text",
+                        _swallowing_a_sigint(outputs.spectrum_csv_text))
+    code, stdout, err = run_cli(["run", "--out", str(out), "--slew", "0:90:30", "--positions",
+                                 "343", "--no-figures", "--quiet"])
+    assert (code, stdout) == (ExitStatus.interrupted(), "") and code == 130
+    assert err.strip() == "railspectrum: error: interrupted (SIGINT); nothing was written"
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no staging left
+
+
+def test_an_interrupt_swallowed_after_the_commit_is_still_reported(
+        tmp_path: Path, run_cli: RunCli, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Swallowed once the folder is in place: the run is complete, and the command ends as
+    interrupted after writing it in full (exit 130), not as if nothing had happened."""
+    from railspectrum.io.files import StagedOutput
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(StagedOutput, "commit",
+                        _swallowing_a_sigint(StagedOutput.commit, after=True))
+    code, _, err = run_cli(["run", "--out", str(out), "--slew", "0:90:30", "--positions",
+                            "343", "--no-figures", "--quiet"])
+    assert code == 130
+    assert err.strip() == (f"railspectrum: error: interrupted (SIGINT); after writing {out} "
+                           f"in full")
+    assert json.loads((out / "summary.json").read_text(encoding="utf-8"))["manifest"]
+
+
 def test_unwritable_output_is_one_line(tmp_path: Path, run_cli: RunCli) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("x", encoding="utf-8")

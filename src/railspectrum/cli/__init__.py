@@ -87,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
             status = _run(argv)
         finally:
             signals.disarm()  # a signal before this is raised here; after it, none is
+        lost = signals.lost()
+        if lost is not None:  # received, and its interrupt swallowed on its way
+            raise lost
     except (signals.Interrupted, KeyboardInterrupt) as exc:  # while ending, or reporting
         status, line = signals.interrupted_line(exc)
         _write(line)
@@ -102,9 +105,11 @@ def _run(argv: list[str] | None) -> int:
     shown = os.environ.get(DEBUG_ENV) == "1"
     session: Any = None
     try:
-        from railspectrum.io.files import forget_committed
+        from railspectrum.io.files import COMMIT_CHECKS, forget_committed
 
         forget_committed()
+        if signals.raise_if_lost not in COMMIT_CHECKS:
+            COMMIT_CHECKS.append(signals.raise_if_lost)
         from railspectrum.cli.group import Session, cli
 
         session = Session(traceback=shown)

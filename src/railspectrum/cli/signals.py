@@ -15,6 +15,14 @@ ignored in …" with a traceback. Such an :class:`Interrupted` is not reported (
 :data:`sys.unraisablehook` catches it) but raised again a moment later (SIGALRM, 1 ms),
 until it is raised where the command can unwind.
 
+An interrupt can also be lost without a trace: C code that clears whatever exception a
+Python call it makes raised (``hasattr`` of an object whose ``__getattr__`` is Python, in
+CPython 3.11, and the like), or a library that catches every exception. The signal was
+received all the same: a run never replaces its output folder after one
+(:func:`raise_if_lost`, checked just before the swap: ``io.files.COMMIT_CHECKS``), and a
+command that ends after one, without having said so, ends with its line and status
+(:func:`lost`).
+
 Before :func:`install`, from railspectrum's first line, the program is guarded by
 :mod:`railspectrum._startup` (an interrupt then ends it at once with the same line: nothing
 has been written yet). This module imports only the standard library (and
@@ -36,7 +44,7 @@ from railspectrum import _startup
 from railspectrum.errors import ExitStatus
 
 __all__ = ["HANDLED", "Interrupted", "disarm", "finish", "install", "interrupted_line",
-           "restore"]
+           "lost", "raise_if_lost", "restore"]
 
 #: The signals handled (those of them this system has).
 HANDLED: tuple[signal.Signals, ...] = tuple(
@@ -66,7 +74,10 @@ class Interrupted(BaseException):
 
 def interrupted_line(exc: BaseException) -> tuple[int, str]:
     """The exit status and the line of an interrupt (:class:`Interrupted` or a
-    :class:`KeyboardInterrupt`): what it left written, if anything."""
+    :class:`KeyboardInterrupt`): what it left written, if anything. The interrupt counts as
+    reported (:func:`lost`)."""
+    global _reported
+    _reported = True
     signum = exc.signum if isinstance(exc, Interrupted) else int(signal.SIGINT)
     name = exc.name if isinstance(exc, Interrupted) else "SIGINT"
     files = sys.modules.get("railspectrum.io.files")
@@ -82,6 +93,8 @@ _main_pid: int | None = None
 _armed = False
 #: The first signal received (``None``: none yet).
 _received: int | None = None
+#: Whether an interrupt has been reported (:func:`interrupted_line`).
+_reported = False
 #: The hook :func:`install` replaced.
 _previous_hook: Any = None
 #: The SIGALRM handler :func:`install` replaced (``None``: not yet replaced).
@@ -122,6 +135,29 @@ def _unraisable(unraisable: Any) -> None:
     (_previous_hook or sys.__unraisablehook__)(unraisable)
 
 
+def raise_if_lost() -> None:
+    """Raise :class:`Interrupted` if a signal was received (armed, in this process) whose
+    interrupt has not been reported: it was lost on its way (module docstring).
+
+    The command line's check before a folder is swapped in (``io.files.COMMIT_CHECKS``):
+    where the interrupt went its way, the commit is never reached; where it was lost, the
+    commit is refused here and the run unwinds as from the signal itself.
+    """
+    if _armed and _received is not None and not _reported and os.getpid() == _main_pid:
+        raise Interrupted(_received)
+
+
+def lost() -> Interrupted | None:
+    """The interrupt of a signal received and never reported (lost on its way), if any.
+
+    For the command line as a command ends normally: it then ends as interrupted, with the
+    line of :func:`interrupted_line` (what was written, in full, before it).
+    """
+    if _received is not None and not _reported and os.getpid() == _main_pid:
+        return Interrupted(_received)
+    return None
+
+
 def install() -> dict[signal.Signals, Handler]:
     """Make SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted` in this process; one
     that is ignored (``nohup``) stays ignored.
@@ -132,9 +168,10 @@ def install() -> dict[signal.Signals, Handler]:
         The handlers they had (for :func:`restore`); empty where handlers cannot be set
         (not the main thread).
     """
-    global _main_pid, _received, _previous_hook, _previous_alarm, _armed
+    global _main_pid, _received, _reported, _previous_hook, _previous_alarm, _armed
     _main_pid = os.getpid()
     _received = None
+    _reported = False
     _armed = True
     _previous_alarm = None
     previous: dict[signal.Signals, Handler] = {}

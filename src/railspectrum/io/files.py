@@ -43,7 +43,7 @@ import shutil
 import signal
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,6 +55,7 @@ except ImportError:  # pragma: no cover - not POSIX: no locking
 
 __all__ = [
     "CHART_FOLDER",
+    "COMMIT_CHECKS",
     "HELD_SIGNALS",
     "RUN_FOLDER",
     "TOOLS_FOLDER",
@@ -637,6 +638,15 @@ def _fsync(path: Path, directory: bool = False) -> None:
         os.close(fd)
 
 
+#: Checks called by :meth:`StagedOutput.commit` just before the swap, with the signals
+#: held; one may raise to refuse the commit (the staging is then removed and the folder
+#: left as it was). The command line adds one that raises the interrupt of a signal it
+#: received whose exception a library swallowed on its way
+#: (:func:`railspectrum.cli.signals.raise_if_lost`): a run interrupted never replaces its
+#: folder as if it had not been.
+COMMIT_CHECKS: list[Callable[[], None]] = []
+
+
 class StagedOutput:
     """A new output folder built beside ``out_dir`` and swapped in by :meth:`commit`.
 
@@ -826,6 +836,8 @@ class StagedOutput:
             pass
         assert self._root is not None
         with signals_held():
+            for check in COMMIT_CHECKS:  # the last moment a commit can be refused
+                check()
             try:
                 exchange(self.stage, self.target)
             except FileNotFoundError:  # no folder yet
