@@ -176,6 +176,6 @@ def test_an_empty_working_field_is_an_error(tmp_path: Path, run_cli: RunCli) -> 
     assert code == 2
     assert err.splitlines() == [
         "railspectrum: error: built-in:default-22t (with command-line options): none of the "
-        "4913 positions of the stroke grid puts the arm tip inside the working field (see "
+        "4,913 positions of the stroke grid puts the arm tip inside the working field (see "
         "[working_field] and the --min-/--max-reach and -height options)"]
     assert not (tmp_path / "o").exists()

@@ -245,7 +245,7 @@ def _compare_table(machine: Machine, slews: tuple[float, ...], n: int, support: 
     settings = SweepSettings(slew_deg=slews, per_cylinder=n, support=support)  # type: ignore[arg-type]
     if not expected and not require_rows:
         # No position in the working field: the sweep refuses rather than writing nothing.
-        with pytest.raises(ValueError, match=r"none of the \d+ positions of the stroke grid"):
+        with pytest.raises(ValueError, match=r"none of the [0-9,]+ positions of the stroke grid"):
             run_sweep(machine, settings)
         return
     result = run_sweep(machine, settings)

@@ -15,7 +15,8 @@ validates it in two stages:
 
 Every problem is reported as ``FILE: KEY: REASON``; a file's problems are reported
 together, one line each, at most :data:`MAX_PROBLEMS` of them and then how many more
-(:class:`MachineFileError`). Only a regular file of at most :data:`MAX_FILE_BYTES` is read
+(:class:`MachineFileError`; the wording is :mod:`railspectrum.inputfile`'s, which the tool
+catalogue shares). Only a regular file of at most :data:`MAX_FILE_BYTES` is read
 as a machine (a FIFO or a device is refused without reading it); UTF-8, with or without a
 byte-order mark.
 
@@ -49,6 +50,16 @@ from pydantic_core import PydanticCustomError
 
 from railspectrum.errors import InputError, MachineFileError
 from railspectrum.gravity import DEFAULT_CANT_BASE_MM, MAX_GRADIENT_PERMILLE
+from railspectrum.inputfile import (
+    MAX_PROBLEMS,
+    describe,
+    key_name,
+    name_problem,
+    number_text,
+    problems_error,
+    read_at_most,
+    short,
+)
 
 __all__ = [
     "AXLE_STATES",
@@ -83,8 +94,6 @@ _DEAD_CENTRE_TOL_MM = 1e-3
 
 #: The largest machine file read, bytes (the default machine's file is 6 kB).
 MAX_FILE_BYTES = 1 << 20
-#: At most this many problems of a file are listed, then how many more there are.
-MAX_PROBLEMS = 20
 #: The deepest nesting of tables and lists a machine file may have (it needs 3).
 MAX_NESTING = 8
 #: The most parts a dotted key may have (``a.b.c`` has 3): Python's TOML reader takes a
@@ -570,7 +579,7 @@ def _read_file(path: Path, name: str, builtins: dict[str, str]) -> bytes:
         raise refuse(f"cannot be read: {exc.strerror}") from None
     try:
         _require_regular(os.fstat(fd), refuse)  # the file opened is the one looked at
-        data = _read_at_most(fd, MAX_FILE_BYTES)
+        data = read_at_most(fd, MAX_FILE_BYTES)
     except OSError as exc:
         raise refuse(f"cannot be read: {exc.strerror}") from None
     finally:
@@ -578,25 +587,6 @@ def _read_file(path: Path, name: str, builtins: dict[str, str]) -> bytes:
     if len(data) > MAX_FILE_BYTES:  # grew since it was looked at
         raise refuse(_too_big(len(data), exact=False))
     return data
-
-
-def _read_at_most(fd: int, limit: int) -> bytes:
-    """The bytes of open file ``fd`` from where it stands, at most ``limit`` + 1 of them
-    (one more than ``limit`` says the file is larger than allowed, without reading it all).
-
-    Raises
-    ------
-    OSError
-        As :func:`os.read`.
-    """
-    chunks, size = [], 0
-    while size <= limit:
-        chunk = os.read(fd, limit + 1 - size)
-        if not chunk:
-            break
-        chunks.append(chunk)
-        size += len(chunk)
-    return b"".join(chunks)
 
 
 def _too_big(size: int, exact: bool = True) -> str:
@@ -666,7 +656,7 @@ def parse_machine(data: bytes, source: str = "<memory>") -> Machine:
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise MachineFileError(source, (("", f"is not valid TOML: {_short(str(exc), 200)}"),)) \
+        raise MachineFileError(source, (("", f"is not valid TOML: {short(str(exc), 200)}"),)) \
             from None
     except RecursionError:
         raise MachineFileError(source, (("", f"is nested too deeply (a machine file nests "
@@ -681,22 +671,12 @@ def _too_deep(raw: Any) -> str | None:
     while stack:
         node, loc = stack.pop()
         if len(loc) > MAX_NESTING:
-            return _key(loc[:MAX_NESTING + 1])
+            return key_name(loc[:MAX_NESTING + 1])
         if isinstance(node, dict):
             stack.extend((v, (*loc, str(k))) for k, v in node.items())
         elif isinstance(node, list):
             stack.extend((v, (*loc, i)) for i, v in enumerate(node))
     return None
-
-
-def _problems(source: str, problems: list[tuple[str, str]] | tuple[tuple[str, str], ...]
-              ) -> MachineFileError:
-    """The error for a file's problems: at most :data:`MAX_PROBLEMS`, then how many more."""
-    listed = tuple(problems[:MAX_PROBLEMS])
-    if len(problems) > MAX_PROBLEMS:
-        more = len(problems) - MAX_PROBLEMS
-        listed += (("", f"and {more} more problem{'s' if more > 1 else ''}"),)
-    return MachineFileError(source, listed)
 
 
 def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str = "") -> Machine:
@@ -722,12 +702,12 @@ def validate_machine(raw: dict[str, Any], source: str = "<memory>", sha256: str 
     try:
         machine = Machine.model_validate(raw)
     except ValidationError as exc:
-        raise _problems(source, [_describe(err) for err in exc.errors()]) from None
+        raise problems_error(source, [describe(err) for err in exc.errors()]) from None
     problems = _plausibility_errors(machine)
     if not problems:  # relations compute with the values: only once they are plausible
         problems = _relation_errors(machine, raw) + _duty_errors(machine)
     if problems:
-        raise _problems(source, problems)
+        raise problems_error(source, problems)
     return machine.model_copy(update={"source_label": source, "sha256": sha256})
 
 
@@ -757,86 +737,6 @@ def with_overrides(machine: Machine, overrides: dict[str, Any]) -> Machine:
         raw.setdefault(section, {})[name] = value
     return validate_machine(raw, f"{machine.source_label} (with command-line options)",
                             machine.sha256)
-
-
-def _key(loc: tuple[int | str, ...]) -> str:
-    """pydantic location → ``cylinders[2].rod_mm`` (list indices counted from 1)."""
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part + 1}]"
-        else:
-            out += f".{part}" if out else part
-    return out
-
-
-def _short(text: str, limit: int = 60) -> str:
-    """``text`` cut to ``limit`` characters (``…`` where cut)."""
-    return text if len(text) <= limit else text[: limit - 1] + "…"
-
-
-def _number(value: float | int) -> str:
-    """A number for a message: ``%g``, or the digits of an integer too large for that."""
-    if isinstance(value, int) and abs(value) >= 10**15:
-        digits = str(abs(value))
-        sign = "-" if value < 0 else ""
-        return sign + digits if len(digits) <= 30 else f"{sign}{digits[:6]}… ({len(digits)} " \
-            f"digits)"
-    return f"{value:g}"
-
-
-def _shown(value: Any) -> str:
-    """A value for a message, short: tables and lists by what they are."""
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, list):
-        return f"a list of {len(value)} values"
-    if isinstance(value, bool):
-        return repr(value)
-    if isinstance(value, int | float):
-        return _number(value)
-    return _short(repr(value))
-
-
-def _describe(err: Any) -> tuple[str, str]:
-    """Turn one pydantic error into ``(key, reason)`` in an engineer's words."""
-    kind = err["type"]
-    loc = tuple(err["loc"])
-    ctx = err.get("ctx", {})
-    value = err.get("input")
-    if kind == "extra_forbidden":
-        return _key(loc), "unknown key (a typo? railspectrum keys lists the keys)"
-    if kind == "missing":
-        return _key(loc), "required key is missing"
-    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        op = {"greater_than": ">", "greater_than_equal": "≥", "less_than": "<",
-              "less_than_equal": "≤"}[kind]
-        bound = next(iter(ctx.values()))
-        return _key(loc), f"must be {op} {bound:g}, got {_number(value)}" if isinstance(
-            value, int | float) else f"must be {op} {bound:g}"
-    if kind in ("float_type", "int_type", "float_parsing", "int_parsing", "int_from_float"):
-        want = "a whole number" if kind.startswith("int") else "a number"
-        return _key(loc), f"must be {want}, got {_shown(value)}"
-    if kind == "finite_number":
-        return _key(loc), "must be a finite number"
-    if kind in ("too_short", "too_long"):
-        want = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
-        got = len(value) if isinstance(value, list | tuple) else "?"
-        if loc in (("links",), ("cylinders",)):
-            what = "[[links]] tables (L3, L4, L5)" if loc[0] == "links" else \
-                "[[cylinders]] tables (C3, C4, C5)"
-            return _key(loc), f"needs exactly 3 {what}, got {got}"
-        return _key(loc), f"must have {want} values, got {got}"
-    if kind == "literal_error":
-        return _key(loc), f"must be {ctx.get('expected')}, got {_shown(value)}"
-    if kind == "list_type" and loc == ("duties",):
-        return "duties", f"must be [[duties]] tables (double brackets), got {_shown(value)}"
-    if kind in ("list_type", "model_type", "dict_type"):
-        want = {"list_type": "a list", "model_type": "a table", "dict_type": "a table"}[kind]
-        return _key(loc), f"must be {want}, got {_shown(value)}"
-    if kind == "string_type":
-        return _key(loc), f"must be text, got {_shown(value)}"
-    return _key(loc), _short(str(err.get("msg", kind)), 200)
 
 
 def _has_key(raw: dict[str, Any], key: str) -> bool:
@@ -890,7 +790,7 @@ def _plausibility_errors(machine: Machine) -> list[tuple[str, str]]:
             for key, value in _values(machine, path):
                 if isinstance(value, int | float) and not lo <= value <= hi:
                     u = f" {unit}" if unit else ""
-                    problems.append((key, f"{_number(value)}{u} is outside the plausible "
+                    problems.append((key, f"{number_text(value)}{u} is outside the plausible "
                                           f"range {lo:g}…{hi:g}{u}"))
     order = {key: i for i, key in enumerate(_all_keys(machine))}
     problems.sort(key=lambda p: order.get(p[0], len(order)))
@@ -996,20 +896,6 @@ def _relation_errors(machine: Machine, raw: dict[str, Any]) -> list[tuple[str, s
     return problems
 
 
-def _name_problem(seen: dict[str, int], k: int, name: str, table: str, what: str
-                  ) -> tuple[str, str] | None:
-    """The problem of the ``k``-th name (from 1) of a list of tables (``[[duties]]``, a
-    catalogue's ``[[tools]]``): empty, or given before (``seen``: name → its first ``k``,
-    updated here); ``None`` if it has none."""
-    key = f"{table}[{k}].name"
-    if not name.strip():
-        return key, f"a {what} needs a name"
-    if name in seen:
-        return key, f"{what} {name!r} is named twice (also {table}[{seen[name]}])"
-    seen[name] = k
-    return None
-
-
 def _duty_errors(machine: Machine) -> list[tuple[str, str]]:
     """Problems of the ``[[duties]]`` tables and the oscillating axle (issue 8)."""
     problems: list[tuple[str, str]] = []
@@ -1022,7 +908,7 @@ def _duty_errors(machine: Machine) -> list[tuple[str, str]]:
     seen: dict[str, int] = {}
     for k, duty in enumerate(entries, start=1):
         key = f"duties[{k}]"
-        named = _name_problem(seen, k, duty.name, "duties", "duty")
+        named = name_problem(seen, k, duty.name, "duties", "duty")
         if named is not None:
             problems.append(named)
         if duty.axle == "free" and machine.track.oscillating_axle == "none":

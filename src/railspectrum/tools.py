@@ -50,6 +50,15 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from railspectrum.errors import InputError, MachineFileError
+from railspectrum.inputfile import (
+    describe,
+    name_problem,
+    number_text,
+    problems_error,
+    read_at_most,
+    short,
+    shown,
+)
 from railspectrum.machine import (
     MAX_FILE_BYTES,
     MAX_MASS_KG,
@@ -57,12 +66,6 @@ from railspectrum.machine import (
     Machine,
     NonNegative,
     Tool,
-    _describe,
-    _name_problem,
-    _number,
-    _problems,
-    _read_at_most,
-    _short,
     require_machine,
 )
 from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
@@ -149,10 +152,8 @@ def _catalogue_problem(err: Any) -> tuple[str, str]:
             return "tools", (f"at most {MAX_TOOLS} [[tools]] tables, got "
                              f"{len(value) if isinstance(value, list) else '?'}")
         if kind == "list_type":
-            from railspectrum.machine import _shown
-
-            return "tools", f"must be [[tools]] tables (double brackets), got {_shown(value)}"
-    key, reason = _describe(err)
+            return "tools", f"must be [[tools]] tables (double brackets), got {shown(value)}"
+    key, reason = describe(err)
     if kind == "extra_forbidden":
         keys = ("name, mass_kg, load_offset_mm, rated_payload_kg" if len(loc) == 3
                 else "tools")
@@ -166,13 +167,13 @@ def _value_problems(catalogue: Catalogue) -> list[tuple[str, str]]:
     seen: dict[str, int] = {}
     for k, tool in enumerate(catalogue.tools, start=1):
         key = f"tools[{k}]"
-        named = _name_problem(seen, k, tool.name, "tools", "tool")
+        named = name_problem(seen, k, tool.name, "tools", "tool")
         if named is not None:
             problems.append(named)
         for name, (lo, hi, unit) in _BOUNDS.items():
             value = getattr(tool, name)
             if not lo <= value <= hi:
-                problems.append((f"{key}.{name}", f"{_number(value)} {unit} is outside the "
+                problems.append((f"{key}.{name}", f"{number_text(value)} {unit} is outside the "
                                                   f"plausible range {lo:g}…{hi:g} {unit}"))
     return problems
 
@@ -196,10 +197,10 @@ def validate_catalogue(raw: Any, source: str = "<memory>", sha256: str = "") -> 
     try:
         catalogue = Catalogue.model_validate(raw)
     except ValidationError as exc:
-        raise _problems(source, [_catalogue_problem(e) for e in exc.errors()]) from None
+        raise problems_error(source, [_catalogue_problem(e) for e in exc.errors()]) from None
     problems = _value_problems(catalogue)
     if problems:
-        raise _problems(source, problems)
+        raise problems_error(source, problems)
     return catalogue.model_copy(update={"source_label": source, "sha256": sha256})
 
 
@@ -234,7 +235,7 @@ def parse_catalogue(data: bytes, source: str = "<memory>") -> Catalogue:
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise MachineFileError(source, (("", f"is not valid TOML: {_short(str(exc), 200)}"),)) \
+        raise MachineFileError(source, (("", f"is not valid TOML: {short(str(exc), 200)}"),)) \
             from None
     except RecursionError:
         raise MachineFileError(source, (("", "is nested too deeply (a catalogue is "
@@ -281,7 +282,7 @@ def load_catalogue(path: str | Path) -> Catalogue:
             raise refuse("is not a regular file (only regular files are read)")
         if st.st_size > MAX_FILE_BYTES:
             raise refuse(_too_big(st.st_size))
-        data = _read_at_most(fd, MAX_FILE_BYTES)
+        data = read_at_most(fd, MAX_FILE_BYTES)
     except OSError as exc:
         raise refuse(f"cannot be read: {exc.strerror}") from None
     finally:

@@ -1,0 +1,154 @@
+"""An input file in an engineer's words: a machine file, a tool catalogue.
+
+What :mod:`railspectrum.machine` and :mod:`railspectrum.tools` share to read a TOML file
+and report its problems: a bounded read (:func:`read_at_most`: a file larger than allowed
+is refused without reading it all), each pydantic error turned into ``(key, reason)``
+(:func:`describe`, keys as ``cylinders[2].rod_mm`` with list indices from 1), values shown
+short (:func:`shown`), and the one error that lists a file's problems, at most
+:data:`MAX_PROBLEMS` of them (:func:`problems_error`). Standard library and
+:mod:`railspectrum.errors` only.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from railspectrum.errors import MachineFileError
+
+__all__ = ["MAX_PROBLEMS", "describe", "key_name", "name_problem", "number_text",
+           "problems_error", "read_at_most", "short", "shown"]
+
+#: At most this many problems of a file are listed, then how many more there are.
+MAX_PROBLEMS = 20
+
+
+def read_at_most(fd: int, limit: int) -> bytes:
+    """The bytes of open file ``fd`` from where it stands, at most ``limit`` + 1 of them
+    (one more than ``limit`` says the file is larger than allowed, without reading it all).
+
+    Raises
+    ------
+    OSError
+        As :func:`os.read`.
+    """
+    chunks, size = [], 0
+    while size <= limit:
+        chunk = os.read(fd, limit + 1 - size)
+        if not chunk:
+            break
+        chunks.append(chunk)
+        size += len(chunk)
+    return b"".join(chunks)
+
+
+
+def problems_error(source: str,
+                   problems: list[tuple[str, str]] | tuple[tuple[str, str], ...]
+                   ) -> MachineFileError:
+    """The error for a file's problems: at most :data:`MAX_PROBLEMS`, then how many more."""
+    listed = tuple(problems[:MAX_PROBLEMS])
+    if len(problems) > MAX_PROBLEMS:
+        more = len(problems) - MAX_PROBLEMS
+        listed += (("", f"and {more} more problem{'s' if more > 1 else ''}"),)
+    return MachineFileError(source, listed)
+
+
+
+def key_name(loc: tuple[int | str, ...]) -> str:
+    """pydantic location → ``cylinders[2].rod_mm`` (list indices counted from 1)."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part + 1}]"
+        else:
+            out += f".{part}" if out else part
+    return out
+
+
+
+def short(text: str, limit: int = 60) -> str:
+    """``text`` cut to ``limit`` characters (``…`` where cut)."""
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+
+def number_text(value: float | int) -> str:
+    """A number for a message: ``%g``, or the digits of an integer too large for that."""
+    if isinstance(value, int) and abs(value) >= 10**15:
+        digits = str(abs(value))
+        sign = "-" if value < 0 else ""
+        return sign + digits if len(digits) <= 30 else f"{sign}{digits[:6]}… ({len(digits)} " \
+            f"digits)"
+    return f"{value:g}"
+
+
+
+def shown(value: Any) -> str:
+    """A value for a message, short: tables and lists by what they are."""
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"a list of {len(value)} values"
+    if isinstance(value, bool):
+        return repr(value)
+    if isinstance(value, int | float):
+        return number_text(value)
+    return short(repr(value))
+
+
+
+def describe(err: Any) -> tuple[str, str]:
+    """Turn one pydantic error into ``(key, reason)`` in an engineer's words."""
+    kind = err["type"]
+    loc = tuple(err["loc"])
+    ctx = err.get("ctx", {})
+    value = err.get("input")
+    if kind == "extra_forbidden":
+        return key_name(loc), "unknown key (a typo? railspectrum keys lists the keys)"
+    if kind == "missing":
+        return key_name(loc), "required key is missing"
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op = {"greater_than": ">", "greater_than_equal": "≥", "less_than": "<",
+              "less_than_equal": "≤"}[kind]
+        bound = next(iter(ctx.values()))
+        return key_name(loc), f"must be {op} {bound:g}, got {number_text(value)}" if isinstance(
+            value, int | float) else f"must be {op} {bound:g}"
+    if kind in ("float_type", "int_type", "float_parsing", "int_parsing", "int_from_float"):
+        want = "a whole number" if kind.startswith("int") else "a number"
+        return key_name(loc), f"must be {want}, got {shown(value)}"
+    if kind == "finite_number":
+        return key_name(loc), "must be a finite number"
+    if kind in ("too_short", "too_long"):
+        want = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
+        got = len(value) if isinstance(value, list | tuple) else "?"
+        if loc in (("links",), ("cylinders",)):
+            what = "[[links]] tables (L3, L4, L5)" if loc[0] == "links" else \
+                "[[cylinders]] tables (C3, C4, C5)"
+            return key_name(loc), f"needs exactly 3 {what}, got {got}"
+        return key_name(loc), f"must have {want} values, got {got}"
+    if kind == "literal_error":
+        return key_name(loc), f"must be {ctx.get('expected')}, got {shown(value)}"
+    if kind == "list_type" and loc == ("duties",):
+        return "duties", f"must be [[duties]] tables (double brackets), got {shown(value)}"
+    if kind in ("list_type", "model_type", "dict_type"):
+        want = {"list_type": "a list", "model_type": "a table", "dict_type": "a table"}[kind]
+        return key_name(loc), f"must be {want}, got {shown(value)}"
+    if kind == "string_type":
+        return key_name(loc), f"must be text, got {shown(value)}"
+    return key_name(loc), short(str(err.get("msg", kind)), 200)
+
+
+
+def name_problem(seen: dict[str, int], k: int, name: str, table: str, what: str
+                 ) -> tuple[str, str] | None:
+    """The problem of the ``k``-th name (from 1) of a list of tables (``[[duties]]``, a
+    catalogue's ``[[tools]]``): empty, or given before (``seen``: name → its first ``k``,
+    updated here); ``None`` if it has none."""
+    key = f"{table}[{k}].name"
+    if not name.strip():
+        return key, f"a {what} needs a name"
+    if name in seen:
+        return key, f"{what} {name!r} is named twice (also {table}[{seen[name]}])"
+    seen[name] = k
+    return None
