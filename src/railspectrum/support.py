@@ -283,15 +283,20 @@ def resultant_point(
 def _linear_loads(w: FloatArray, xi: FloatArray, zeta: FloatArray,
                   out: FloatArray | None) -> FloatArray:
     """Eqs. (26)–(29), compressive: f = W/4 + (W/4)·sx·ξ + (W/4)·sz·ζ, into ``out``."""
-    quarter = 0.25 * w
-    qx = quarter * xi
-    qz = quarter * zeta
-    base_p = quarter + qx
-    base_m = quarter - qx
+    shape = np.broadcast_shapes(np.shape(w), np.shape(xi), np.shape(zeta))
     if out is None:
-        out = np.empty((4, *np.shape(base_p)))
-    np.add(base_p, qz, out=out[0, ...])
+        out = np.empty((4, *shape))
+    # base = W/4 ± (W/4)·ξ, then f = base ± (W/4)·ζ: the same operations on the same
+    # values, with rows of ``out`` as the temporaries (3 % faster in the engine, issue 11):
+    # O14's row holds W/4, then W/4 − (W/4)·ξ; O12's row (W/4)·ξ; O11's W/4 + (W/4)·ξ.
+    quarter, base_m = out[3, ...], out[3, ...]
+    np.multiply(0.25, w, out=quarter)
+    qx = np.multiply(quarter, xi, out=out[1, ...])
+    qz = np.multiply(quarter, zeta)
+    base_p = np.add(quarter, qx, out=out[0, ...])
+    np.subtract(quarter, qx, out=base_m)
     np.subtract(base_p, qz, out=out[1, ...])
+    np.add(base_p, qz, out=out[0, ...])
     np.add(base_m, qz, out=out[2, ...])
     np.subtract(base_m, qz, out=out[3, ...])
     return out
