@@ -406,3 +406,63 @@ def test_a_lost_interrupt_is_raised_again() -> None:
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                           text=True, check=False, timeout=60)
     assert (proc.stdout, proc.stderr) == (f"raised {int(signal.SIGTERM)}\n", "")
+
+
+_HELD_WHILE_ANOTHER_THREAD_TAKES_IT = """
+import os, signal, sys, threading, time
+from railspectrum.cli import signals
+from railspectrum.io.files import signals_held
+signals.install()
+signal.signal(signal.SIGALRM, signals._again)  # as after a lost interrupt
+# A thread that does not block the signals (numpy's BLAS, Arrow's pool and jemalloc start
+# such threads): while this thread holds them, the system delivers them to it.
+threading.Thread(target=time.sleep, args=(30,), daemon=True).start()
+try:
+    with signals_held():
+        os.kill(os.getpid(), signal.{sig})
+        deadline = time.monotonic() + 0.3
+        while time.monotonic() < deadline:  # bytecode: where a handler would run
+            pass
+        print("held to the end of the block")
+    print("lost")
+except signals.Interrupted as exc:
+    print("raised", exc.signum)
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM", "SIGALRM"])
+def test_held_signals_wait_for_the_block_whichever_thread_takes_them(sig: str) -> None:
+    """A process-directed signal goes to any thread that does not block it, and Python
+    then runs its handler in the main thread, held or not: ``signals_held`` defers the
+    handler itself to the end of the block (the swap of a run's folder is never cut in
+    two), where the interrupt is raised. SIGALRM is the command line's retry of a lost
+    interrupt (installed as after a lost one; nothing was received, so it raises nothing)."""
+    code = _HELD_WHILE_ANOTHER_THREAD_TAKES_IT.replace("{sig}", sig)
+    env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parent.parent.parent)}
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, check=False, timeout=60)
+    raised = "lost\n" if sig == "SIGALRM" else f"raised {int(getattr(signal, sig))}\n"
+    assert (proc.stdout, proc.stderr) == ("held to the end of the block\n" + raised, "")
+
+
+def test_a_child_forked_while_held_has_the_handlers_of_before() -> None:
+    """A worker forked inside ``signals_held`` (the figure workers, the lift charts' child)
+    gets the Python handlers of before the block, not the block's note-taker: a forked
+    worker that gets SIGTERM must end (the command line's handler), not note it."""
+    code = (
+        "import os, signal, sys\n"
+        "from railspectrum.io.files import signals_held\n"
+        "def mine(signum, frame): pass\n"
+        "signal.signal(signal.SIGTERM, mine)\n"
+        "with signals_held():\n"
+        "    inside = signal.getsignal(signal.SIGTERM) is not mine\n"
+        "    pid = os.fork()\n"
+        "    if pid == 0:\n"
+        "        os._exit(0 if signal.getsignal(signal.SIGTERM) is mine else 3)\n"
+        "    _, status = os.waitpid(pid, 0)\n"
+        "after = signal.getsignal(signal.SIGTERM) is mine\n"
+        "print(inside, os.waitstatus_to_exitcode(status), after)\n")
+    env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parent.parent.parent)}
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, check=False, timeout=60)
+    assert (proc.stdout, proc.stderr) == ("True 0 True\n", "")

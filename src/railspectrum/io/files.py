@@ -43,6 +43,7 @@ import shutil
 import signal
 import stat
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -198,24 +199,87 @@ def _umask() -> int:
     return mask
 
 
+#: The Python handlers the outermost :func:`signals_held` of the main thread has replaced
+#: (signal → handler), while it runs; and the signals received meanwhile.
+_HELD_HANDLERS: dict[int, Any] = {}
+_HELD_RECEIVED: list[int] = []
+_HELD_DEPTH = [0]
+
+
+def _hold_for_later(signum: int, frame: object) -> None:
+    """The Python handler of a held signal: note it, for the end of the block; or, where
+    no block holds it any more (it ended while putting the handlers back), put the signal's
+    own handler back and deliver it to that one."""
+    if _HELD_DEPTH[0] > 0:
+        if signum not in _HELD_RECEIVED:
+            _HELD_RECEIVED.append(signum)
+        return
+    handler = _HELD_HANDLERS.pop(signum, None)
+    if handler is not None:
+        signal.signal(signum, handler)
+        signal.raise_signal(signum)
+
+
 @contextlib.contextmanager
 def signals_held() -> Iterator[None]:
-    """Hold :data:`HELD_SIGNALS` (SIGINT, SIGTERM, SIGHUP, SIGALRM) in this thread until the
-    block is done; then they are delivered.
+    """Hold :data:`HELD_SIGNALS` (SIGINT, SIGTERM, SIGHUP, SIGALRM) until the block is done;
+    then they are delivered.
 
     For what an interrupt must not cut in two: the swap of a run's folder, and the start
     of a thread or a worker process (an interrupt raised while ``Thread.start`` waits for
     the thread leaves one its pool does not know). A process forked inside the block
-    starts with them held too, and must unblock them itself.
+    starts with them blocked, and must unblock them itself; its Python handlers are those
+    from before the block.
+
+    Two things hold them. This thread blocks them (``pthread_sigmask``), so that none
+    interrupts it. But the system gives a signal sent to the process to any thread that
+    does not block it (numpy's BLAS, Arrow's thread pool and jemalloc start threads that
+    block none), and Python then runs its handler in the main thread, blocked or not: so
+    in the main thread the outermost block also replaces each handler that is a Python
+    function by one that notes the signal, and at its end puts the handlers back and
+    raises the noted signals again (``signal.raise_signal``), whose handlers then run as
+    just after the block. A handler that is not a Python function (``SIG_DFL``,
+    ``SIG_IGN``) is left as it is: the default action still ends the process at once.
     """
     if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
+    main = threading.current_thread() is threading.main_thread()
+    outermost = main and _HELD_DEPTH[0] == 0
+    # The mask as it is (nothing added): the end restores it, whichever step below an
+    # interrupt raised before the handlers are replaced cuts short.
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, ())
+    _HELD_DEPTH[0] += main
     try:
+        signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
+        if outermost:
+            for s in HELD_SIGNALS:
+                handler = signal.getsignal(s)
+                if callable(handler) and handler is not _hold_for_later:
+                    _HELD_HANDLERS[s] = signal.signal(s, _hold_for_later)
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _HELD_DEPTH[0] -= main
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)  # one pending here: now
+        if outermost:
+            received = list(_HELD_RECEIVED)
+            _HELD_RECEIVED.clear()
+            for s in list(_HELD_HANDLERS):
+                handler = _HELD_HANDLERS.pop(s, None)
+                if handler is not None and signal.getsignal(s) is _hold_for_later:
+                    signal.signal(s, handler)  # (else set anew in the block: kept)
+            for s in received:
+                signal.raise_signal(s)
+
+
+def _handlers_back_in_child() -> None:
+    """A process forked inside :func:`signals_held` gets the handlers of before it."""
+    for s, handler in _HELD_HANDLERS.items():
+        with contextlib.suppress(ValueError, OSError):
+            signal.signal(s, handler)
+    _HELD_HANDLERS.clear()
+    _HELD_RECEIVED.clear()
+    _HELD_DEPTH[0] = 0
 
 
 def leave_signals_to_main_thread() -> None:
@@ -540,6 +604,7 @@ def _close_locks_in_child() -> None:
 
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_close_locks_in_child)
+    os.register_at_fork(after_in_child=_handlers_back_in_child)
 
 
 def _lock(path: Path, shown: str) -> int | None:
