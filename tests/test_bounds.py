@@ -385,6 +385,13 @@ def test_runtime_warnings_are_errors_in_the_tests() -> None:
         np.log(np.zeros(1))
 
 
+def _python(code: str) -> subprocess.CompletedProcess[str]:
+    """``python -c CODE`` with this railspectrum first on the path: its output, as text."""
+    env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parent.parent.parent)}
+    return subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                          text=True, check=False, timeout=60)
+
+
 def test_a_lost_interrupt_is_raised_again() -> None:
     """An interrupt Python cannot raise where it arrives (a weak-reference callback) is not
     printed as "Exception ignored", but raised again a moment later."""
@@ -402,9 +409,7 @@ def test_a_lost_interrupt_is_raised_again() -> None:
         "    print('lost')\n"
         "except signals.Interrupted as exc:\n"
         "    print('raised', exc.signum)\n")
-    env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parent.parent.parent)}
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                          text=True, check=False, timeout=60)
+    proc = _python(code)
     assert (proc.stdout, proc.stderr) == (f"raised {int(signal.SIGTERM)}\n", "")
 
 
@@ -438,9 +443,7 @@ def test_held_signals_wait_for_the_block_whichever_thread_takes_them(sig: str) -
     two), where the interrupt is raised. SIGALRM is the command line's retry of a lost
     interrupt (installed as after a lost one; nothing was received, so it raises nothing)."""
     code = _HELD_WHILE_ANOTHER_THREAD_TAKES_IT.replace("{sig}", sig)
-    env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parent.parent.parent)}
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                          text=True, check=False, timeout=60)
+    proc = _python(code)
     raised = "lost\n" if sig == "SIGALRM" else f"raised {int(getattr(signal, sig))}\n"
     assert (proc.stdout, proc.stderr) == ("held to the end of the block\n" + raised, "")
 
@@ -462,7 +465,5 @@ def test_a_child_forked_while_held_has_the_handlers_of_before() -> None:
         "    _, status = os.waitpid(pid, 0)\n"
         "after = signal.getsignal(signal.SIGTERM) is mine\n"
         "print(inside, os.waitstatus_to_exitcode(status), after)\n")
-    env = {**os.environ, "PYTHONPATH": str(Path(cli.__file__).parent.parent.parent)}
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                          text=True, check=False, timeout=60)
+    proc = _python(code)
     assert (proc.stdout, proc.stderr) == ("True 0 True\n", "")
