@@ -467,3 +467,32 @@ def test_a_child_forked_while_held_has_the_handlers_of_before() -> None:
         "print(inside, os.waitstatus_to_exitcode(status), after)\n")
     proc = _python(code)
     assert (proc.stdout, proc.stderr) == ("True 0 True\n", "")
+
+
+def test_after_an_interrupt_the_debris_is_not_reported() -> None:
+    """An object whose construction an interrupt cut short fails in its finalizer (seen:
+    pyparsing's ``Forward.__del__``, Ctrl-C while Fig. 8 built its mathtext parser): once
+    a signal was received that is not reported ("Exception ignored in …" and a traceback
+    on a Ctrl-C). Before any signal it is, as Python does."""
+    code = (
+        "import gc, os, signal, sys\n"
+        "from railspectrum.cli import signals\n"
+        "signals.install()\n"
+        "class Before:\n"
+        "    def __del__(self):\n"
+        "        self.expr\n"
+        "class After(Before): pass\n"
+        "Before()\n"
+        "gc.collect()\n"
+        "try:\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    signal.pause()\n"
+        "except signals.Interrupted:\n"
+        "    pass\n"
+        "After()\n"
+        "gc.collect()\n"
+        "print('done')\n")
+    proc = _python(code)
+    assert proc.stdout == "done\n"
+    # One report: Before's, from before the signal (After's finalizer is Before's too).
+    assert proc.stderr.count("Exception ignored") == 1 and "Before.__del__" in proc.stderr

@@ -13,7 +13,10 @@ An exception raised by a signal handler is lost where Python cannot raise one â€
 weak-reference callback or a ``__del__`` method, which Python reports as "Exception
 ignored in â€¦" with a traceback. Such an :class:`Interrupted` is not reported (a
 :data:`sys.unraisablehook` catches it) but raised again a moment later (SIGALRM, 1 ms),
-until it is raised where the command can unwind.
+until it is raised where the command can unwind. Once a signal has been received, the
+other exceptions Python cannot raise are not reported either: the finalizers of objects
+whose construction the interrupt cut short fail on their missing parts, and a Ctrl-C
+ends in one line, with no traceback.
 
 An interrupt can also be lost without a trace: C code that clears whatever exception a
 Python call it makes raised (``hasattr`` of an object whose ``__getattr__`` is Python, in
@@ -123,7 +126,11 @@ def _again(signum: int, frame: FrameType | None) -> None:
 
 
 def _unraisable(unraisable: Any) -> None:
-    """An :class:`Interrupted` Python could not raise: raise it again in a moment."""
+    """An :class:`Interrupted` Python could not raise: raise it again in a moment. Once a
+    signal has been received, any other exception Python cannot raise is not reported:
+    it is the interrupt's debris (the finalizer of an object whose construction the
+    interrupt cut short: pyparsing's ``Forward.__del__`` on a grammar half built, seen
+    when Ctrl-C came while Fig. 8 built its mathtext parser)."""
     global _previous_alarm
     if isinstance(unraisable.exc_value, Interrupted) and hasattr(signal, "setitimer"):
         with contextlib.suppress(ValueError, OSError):
@@ -131,6 +138,8 @@ def _unraisable(unraisable: Any) -> None:
             if _previous_alarm is None:
                 _previous_alarm = previous
         signal.setitimer(signal.ITIMER_REAL, _RETRY_SECONDS)
+        return
+    if _received is not None and os.getpid() == _main_pid:
         return
     (_previous_hook or sys.__unraisablehook__)(unraisable)
 
