@@ -214,8 +214,10 @@ def test_report_chart_and_figures_write_thousands_one_way(run_cli: Any, tmp_path
                                                           ) -> None:
     monkeypatch.chdir(ROOT)
     out_dir = tmp_path / "run"
+    # 13³ grid positions, 1,000 or more of them in the working field: the figures'
+    # captions count them in four digits.
     code, _, err = run_cli(["run", PAPER, "--out", str(out_dir), "--slew", "0:90:45",
-                              "--positions", "1000", "--payload", "1200"])
+                              "--positions", "2197", "--payload", "1200"])
     assert code == 0, err
     report = _page_text((out_dir / "report.html").read_text(encoding="utf-8"))
     # File names, keys and digests are not numbers for people.

@@ -220,7 +220,7 @@ def figure_specs(result: SweepResult, field_slew_deg: float | None = None) -> li
         field_slew = float(wheel_slew) if wheel_slew is not None else transverse
     else:
         field_slew = float(field_slew_deg)
-    over = (f"over the {n_pos} positions of the working field at each slew angle φ2 "
+    over = (f"over the {num(n_pos)} positions of the working field at each slew angle φ2 "
             f"({slews.size} angles from {_fmt_angle(float(slews.min()))} to "
             f"{_fmt_angle(float(slews.max()))})" if slews.size else "")
     n_est = len(result.machine.estimated_keys)
