@@ -74,7 +74,7 @@ def edited(old: str, new: str) -> str:
      "limit of 4.0 GiB (--max-memory): give fewer --positions or slew angles (--slew), or "
      "--no-figures"),
     (["chart", "--heights", "0:9999:1", "--radii", "0:9999:1", "--max-memory", "4GiB"],
-     "this chart (10000 heights × 10000 radii, and 28 radii for the curves; all round by 2°; "
+     "this chart (10,000 heights × 10,000 radii, and 28 radii for the curves; all round by 2°; "
      "3 duties) needs about 115 TiB of memory, more than the limit of 4.0 GiB (--max-memory): "
      "give fewer --heights or --radii, a larger --all-round-step, or one --duty"),
     (["check", "--positions", "1000000000", "--max-memory", "4GiB"],

@@ -119,8 +119,9 @@ def chart(machine: str | None, out_dir: Path, heights_mm: Any, radii: RangeSpec 
     n_curves = math.floor(reach / DEFAULT_CURVE_STEP_MM) + 1  # the radii of curve_chart, at most
     n_cells = n_heights * max(n_radii, n_curves) * len(chosen)
     check_memory(chart_memory_bytes(n_cells, all_round_step), max_memory,
-                 f"this chart ({n_heights} heights × {n_radii} radii, and {n_curves} radii "
-                 f"for the curves; all round by {all_round_step:g}°; {len(chosen)} "
+                 f"this chart ({num(n_heights)} heights × {num(n_radii)} radii, and "
+                 f"{num(n_curves)} radii for the curves; all round by {all_round_step:g}°; "
+                 f"{len(chosen)} "
                  f"dut{'ies' if len(chosen) > 1 else 'y'})",
                  "give fewer --heights or --radii, a larger --all-round-step, or one --duty")
     radii_mm = None if radii is None else radii.values(reach if radii.needs_max else None)
