@@ -496,3 +496,31 @@ def test_after_an_interrupt_the_debris_is_not_reported() -> None:
     assert proc.stdout == "done\n"
     # One report: Before's, from before the signal (After's finalizer is Before's too).
     assert proc.stderr.count("Exception ignored") == 1 and "Before.__del__" in proc.stderr
+
+
+def test_held_signals_under_a_stream_of_them() -> None:
+    """Holds entered and left while SIGTERMs keep coming (another process sends 300, 2 ms
+    apart, and a thread of this one can take them): after every hold the handler is this
+    process's own again, none is lost for good (each is handled, or merged with the next as
+    the system merges a pending signal), and nothing of the holds is left over."""
+    code = (
+        "import os, signal, subprocess, sys, threading, time\n"
+        "from railspectrum.io import files\n"
+        "got = []\n"
+        "def mine(signum, frame): got.append(signum)\n"
+        "signal.signal(signal.SIGTERM, mine)\n"
+        "threading.Thread(target=time.sleep, args=(60,), daemon=True).start()\n"
+        "sender = subprocess.Popen([sys.executable, '-c', 'import os, signal, time\\n'\n"
+        "    f'for _ in range(300):\\n    os.kill({os.getpid()}, signal.SIGTERM); '\n"
+        "    'time.sleep(0.002)'])\n"
+        "holds = 0\n"
+        "while sender.poll() is None:\n"
+        "    with files.signals_held():\n"
+        "        sum(range(200))\n"
+        "    holds += 1\n"
+        "    assert signal.getsignal(signal.SIGTERM) is mine\n"
+        "time.sleep(0.2)\n"
+        "print(holds > 0, 0 < len(got) <= 300, files._HELD_HANDLERS, files._HELD_RECEIVED,\n"
+        "      files._HELD_DEPTH)\n")
+    proc = _python(code)
+    assert (proc.stdout, proc.stderr) == ("True True {} [] [0]\n", "")

@@ -265,9 +265,11 @@ def signals_held() -> Iterator[None]:
             received = list(_HELD_RECEIVED)
             _HELD_RECEIVED.clear()
             for s in list(_HELD_HANDLERS):
-                handler = _HELD_HANDLERS.pop(s, None)
+                handler = _HELD_HANDLERS.get(s)
+                # (Not if set anew in the block, or put back by _hold_for_later already.)
                 if handler is not None and signal.getsignal(s) is _hold_for_later:
-                    signal.signal(s, handler)  # (else set anew in the block: kept)
+                    signal.signal(s, handler)
+                _HELD_HANDLERS.pop(s, None)  # only once put back: see _hold_for_later
             for s in received:
                 signal.raise_signal(s)
 
