@@ -54,6 +54,7 @@ from railspectrum.render.stamp import (
     STAMP_GID,
     SVG_KEY,
     add_stamp,
+    keep_layout,
     one_line,
     stamp_parts,
 )
@@ -501,28 +502,12 @@ def machine_figure(
         # The labels are placed in the layout of everything else, which is then kept
         # (the constrained layout of equal-aspect axes moves a little on each run).
         renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
-        engine = fig.get_layout_engine()
-        if engine is not None:
-            engine.execute(fig)
+        keep_layout(fig)
         for ax in fig.axes:  # the equal aspect, as drawing the axes would apply it
             ax.apply_aspect()
-        _keep_layout(fig)
         for place in placers:
             place.place(renderer)
     return fig, res
-
-
-
-def _keep_layout(fig: Figure) -> None:
-    """Keep the layout ``fig`` has now: no layout engine at all.
-
-    Not matplotlib's ``"none"`` engine (a placeholder): with any engine, ``savefig`` draws
-    the whole figure once more without output before drawing it into the file; with none,
-    it draws it once. The placeholder lays nothing out, so the file is the same.
-    """
-    with matplotlib.rc_context({"figure.autolayout": False,
-                                "figure.constrained_layout.use": False}):
-        fig.set_layout_engine(None)
 
 
 def drawing_stamp(machine: Machine, res: PointResult) -> list[str]:

@@ -63,7 +63,14 @@ from railspectrum._arrow import float64_values
 from railspectrum.field import CellGrid, cell_grid, working_field_outline
 from railspectrum.io.files import signals_held
 from railspectrum.readable import num
-from railspectrum.render.stamp import PNG_KEY, SVG_KEY, add_stamp, one_line, readable_ticks
+from railspectrum.render.stamp import (
+    PNG_KEY,
+    SVG_KEY,
+    add_stamp,
+    keep_layout,
+    one_line,
+    readable_ticks,
+)
 from railspectrum.render.workers import (
     MAX_WORKERS,
     StartMethod,
@@ -681,23 +688,15 @@ Format = Literal["png", "svg"]
 
 
 def lay_out_once(fig: Figure, dpi: float) -> None:
-    """Lay ``fig`` out at ``dpi`` (its layout engine, without drawing it) and fix the layout.
+    """Lay ``fig`` out at ``dpi`` (its layout engine, without drawing it) and fix the layout
+    (:func:`railspectrum.render.stamp.keep_layout`).
 
     ``savefig`` of a figure with a layout engine draws the whole figure once without output
     to lay it out, then again for the file; laid out here, each file is one drawing pass,
     with the same bytes, from the same positions for every format. Save at ``dpi``.
-
-    The engine is removed, not set to ``"none"``: that leaves a placeholder engine, and
-    ``savefig`` makes its extra drawing pass for any engine, placeholder included (about
-    a tenth of each figure's time, issue 11).
     """
     fig.set_dpi(dpi)
-    engine = fig.get_layout_engine()
-    if engine is not None:
-        engine.execute(fig)
-    with matplotlib.rc_context({"figure.autolayout": False,
-                                "figure.constrained_layout.use": False}):
-        fig.set_layout_engine(None)
+    keep_layout(fig)
 
 
 def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any],

@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
+import matplotlib
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.ticker import FuncFormatter, ScalarFormatter
 
@@ -41,6 +42,7 @@ __all__ = [
     "BandLayout",
     "add_stamp",
     "band_height_in",
+    "keep_layout",
     "one_line",
     "readable_ticks",
     "stamp_parts",
@@ -260,6 +262,23 @@ def add_stamp(fig: Figure, stamp: str | Sequence[str], *, fontsize: float = 7.0,
                       fontsize=fontsize, color=STAMP_COLOUR, linespacing=LINE_SPACING,
                       gid=STAMP_GID)
     return artist
+
+
+def keep_layout(fig: Figure) -> None:
+    """Lay ``fig`` out once with its layout engine (the stamp's band included), then keep
+    that layout: the engine is removed.
+
+    Removed, not set to matplotlib's ``"none"``: that leaves a placeholder engine, and
+    ``savefig`` of a figure with any engine, placeholder included, draws the whole figure
+    once more without output before drawing it into the file (about a tenth of each
+    figure's time, issue 11); with none it draws it once, from the same positions.
+    """
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+    with matplotlib.rc_context({"figure.autolayout": False,
+                                "figure.constrained_layout.use": False}):
+        fig.set_layout_engine(None)
 
 
 def readable_ticks(fig: Figure) -> None:
