@@ -40,6 +40,7 @@ from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import MAX_MASS_KG, Machine, require_machine
 from railspectrum.ranges import RangeSpec, common_step, parse_range
+from railspectrum.readable import num
 from railspectrum.support import DEFAULT_SUPPORT_MODEL, SUPPORT_MODELS, WHEELS, SupportModel
 
 __all__ = [
@@ -822,7 +823,7 @@ def run_sweep(
     _check_kept_memory(settings, keep_positions, max_memory_bytes)
     pose, grid = working_positions(machine, settings.per_cylinder)
     if pose.size == 0:
-        raise InputError(f"{machine.source_label}: none of the {grid:,} positions of the stroke "
+        raise InputError(f"{machine.source_label}: none of the {num(grid)} positions of the stroke "
                          f"grid puts the arm tip inside the working field (see "
                          f"[working_field] and the --min-/--max-reach and -height options)")
     engine = Engine(machine, pose, support=settings.support, duty=settings.duty)
