@@ -74,9 +74,9 @@ from railspectrum.render.stamp import (
 from railspectrum.render.workers import (
     MAX_WORKERS,
     StartMethod,
-    _quiet_worker,
     figure_start_method,
     figure_workers,
+    quiet_worker,
 )
 from railspectrum.support import WHEELS
 from railspectrum.sweep import SweepResult
@@ -799,11 +799,11 @@ def figures_in_background(result: SweepResult, out_dir: Path,
     after the block in this process where forking is not safe
     (:func:`figure_start_method`). A forked worker builds its figures from the plan it
     inherited; a spawned one is sent the built figure (:func:`render_figure`). The workers
-    die with the caller (:func:`_die_with_parent`). The bytes are the same as rendering
-    them in turn, whichever way the workers start. On leaving the block the figures are
-    waited for; if the block (or the wait) raises, figures not yet started are cancelled,
-    the ones being drawn are finished, and the workers leave quietly before the exception
-    goes on (a worker ignores SIGINT: the parent handles it).
+    die with the caller (:func:`railspectrum.render.workers.quiet_worker`). The bytes are
+    the same as rendering them in turn, whichever way the workers start. On leaving the
+    block the figures are waited for; if the block (or the wait) raises, figures not yet
+    started are cancelled, the ones being drawn are finished, and the workers leave quietly
+    before the exception goes on (a worker ignores SIGINT: the parent handles it).
 
     Parameters
     ----------
@@ -845,7 +845,7 @@ def figures_in_background(result: SweepResult, out_dir: Path,
     main = threading.current_thread() is threading.main_thread()
     pool = ProcessPoolExecutor(max_workers=figure_workers(),
                                mp_context=multiprocessing.get_context(method),
-                               initializer=_quiet_worker,
+                               initializer=quiet_worker,
                                initargs=(os.getpid() if main else None,))
     token = id(plan)
     try:

@@ -24,7 +24,7 @@ from typing import Any, Literal
 from railspectrum.io.files import HELD_SIGNALS, signals_held
 
 __all__ = ["MAX_WORKERS", "BackgroundCall", "StartMethod", "figure_start_method",
-           "figure_workers"]
+           "figure_workers", "quiet_worker"]
 
 #: How :func:`figures_in_background` renders: in worker processes started this way, or
 #: ``"serial"`` (in the calling process, after the block).
@@ -81,7 +81,7 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(0)
 
 
-def _quiet_worker(parent_pid: int | None = None) -> None:
+def quiet_worker(parent_pid: int | None = None) -> None:
     """Initialiser of a figure worker: SIGINT is the parent's to handle, and the worker
     dies with its parent.
 
@@ -105,7 +105,7 @@ class BackgroundCall:
     machine): started before the sweep, it uses the core that the sweep and the imports
     of the pictures leave idle. The child is started as the figure workers are
     (:func:`figure_start_method`: only where forking is safe; SIGINT left to this process,
-    killed with it, :func:`_quiet_worker`) and sends its value back through a pipe; no
+    killed with it, :func:`quiet_worker`) and sends its value back through a pipe; no
     thread is left in this process, so the figure workers can still fork. Where forking
     is not safe, or the child fails in any way (an exception, a value that does not
     pickle, killed), :meth:`result` calls ``fun()`` here instead: the value, or the
@@ -172,7 +172,7 @@ def _call_in_child(fun: Callable[[], Any], send: Any, parent_pid: int | None) ->
     """The child of :class:`BackgroundCall`: ``(True, value)`` down the pipe, or
     ``(False, None)`` if anything failed (the parent then calls ``fun`` itself); never a
     traceback."""
-    _quiet_worker(parent_pid)
+    quiet_worker(parent_pid)
     try:
         try:
             message: tuple[bool, Any] = (True, fun())
