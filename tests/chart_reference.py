@@ -6,12 +6,16 @@ search per slew column, one bisection per kind of interval end, the engine built
 column and step. :func:`reference_capacity` returns the per (column, point) arrays of
 :class:`railspectrum.chart.LiftCapacity` (mass, limit, binding, governing slew, strokes),
 which the new search must reproduce bit for bit.
+
+What the vectorisation rewrote (the geometry, the feasible intervals, the objective, the
+best per cell, the search itself) is kept here as it was; what it left as it was (the
+cylinder law, the golden-section search and the bisection over lanes, the constants) is
+imported from :mod:`railspectrum.chart`, not copied.
 """
 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -20,58 +24,26 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from railspectrum.chart import (
+    _TOP_CANDIDATES,
     CHART_SUPPORT,
     FEASIBILITY_TOL_MM,
     TIE_RTOL,
+    BoolArray,
+    FloatArray,
+    IntArray,
     SectorSpec,
+    _bisect,
+    _Cells,
+    _Cyl,
+    _golden_max,
+    _Intervals,
     chart_sectors,
     duty_sectors,
 )
 from railspectrum.engine import LIMITS, Engine
 from railspectrum.field import field_mask
-from railspectrum.kinematics import ArmPose, arm_pose, cylinder_length, joint_angle, wrap_angle
+from railspectrum.kinematics import ArmPose, arm_pose, joint_angle, wrap_angle
 from railspectrum.machine import Cylinder, Duty, Machine
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
-
-_INVPHI = (math.sqrt(5.0) - 1.0) / 2.0
-_GOLDEN_STEPS = 40
-_BISECT_STEPS = 44
-_TOP_CANDIDATES = 3
-
-
-@dataclass(frozen=True)
-class _Cyl:
-    """Constants of one cylinder triangle for the stroke and its feasibility."""
-
-    cylinder: Cylinder
-    offset: float  # α − β: ψ = θ + α − β
-    c0: float  # |ra − rb|: the length at ψ = 0 (dead centre, folded)
-    cmin: float
-    cmax: float
-
-    @classmethod
-    def of(cls, cyl: Cylinder) -> _Cyl:
-        ra = math.hypot(*cyl.rod_pin_mm)
-        rb = math.hypot(*cyl.base_pin_mm)
-        alpha = math.atan2(cyl.rod_pin_mm[1], cyl.rod_pin_mm[0])
-        beta = math.atan2(cyl.base_pin_mm[1], cyl.base_pin_mm[0])
-        return cls(cyl, alpha - beta, abs(ra - rb), cyl.length_min_mm, cyl.length_max_mm)
-
-    def stroke(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Length (mm) at joint angle θ and how far outside the stroke it is (mm, ≤ 0 inside).
-
-        The cylinder law gives the same length for ψ and −ψ; only the side named by
-        ``assembly`` is the machine. On the other side the violation continues through
-        the dead centre (ψ = 0), so it stays continuous and positive there.
-        """
-        psi = self.cylinder.assembly * wrap_angle(theta + self.offset)
-        c = cylinder_length(self.cylinder, theta)
-        c_eff = np.where(psi >= 0, c, 2.0 * self.c0 - c)
-        violation: FloatArray = np.maximum(self.cmin - c_eff, c_eff - self.cmax)
-        return c, violation
 
 
 @dataclass(frozen=True)
@@ -150,62 +122,6 @@ class _Geometry:
         return ok & inside, strokes, violation
 
 
-def _golden_max(fun: Callable[[FloatArray], FloatArray], a: FloatArray, b: FloatArray,
-                steps: int = _GOLDEN_STEPS) -> tuple[FloatArray, FloatArray]:
-    """Vectorised golden-section search for the maximum of ``fun`` on each [a, b].
-
-    Returns the best point seen and its value (−inf where every probe failed). Not-a-number
-    values count as −inf.
-    """
-    a = a.astype(float).copy()
-    b = b.astype(float).copy()
-
-    def f(x: FloatArray) -> FloatArray:
-        y = fun(x)
-        return np.where(np.isnan(y), -np.inf, y)
-
-    c = b - _INVPHI * (b - a)
-    d = a + _INVPHI * (b - a)
-    fc, fd = f(c), f(d)
-    best_x = np.where(fc >= fd, c, d)
-    best_f = np.maximum(fc, fd)
-    for _ in range(steps):
-        left = fc > fd  # the maximum is in [a, d]
-        b = np.where(left, d, b)
-        a = np.where(left, a, c)
-        new = np.where(left, b - _INVPHI * (b - a), a + _INVPHI * (b - a))
-        fn = f(new)
-        d, fd, c, fc = (np.where(left, c, new), np.where(left, fc, fn),
-                        np.where(left, new, d), np.where(left, fn, fd))
-        better = fn > best_f
-        best_x = np.where(better, new, best_x)
-        best_f = np.where(better, fn, best_f)
-    return best_x, best_f
-
-
-def _bisect(pred: Callable[[FloatArray], BoolArray], good: FloatArray, bad: FloatArray,
-            steps: int = _BISECT_STEPS) -> FloatArray:
-    """Vectorised bisection: the point nearest ``bad`` still known to satisfy ``pred``."""
-    good = good.astype(float).copy()
-    bad = bad.astype(float).copy()
-    for _ in range(steps):
-        mid = 0.5 * (good + bad)
-        ok = pred(mid)
-        good = np.where(ok, mid, good)
-        bad = np.where(ok, bad, mid)
-    return good
-
-
-@dataclass(frozen=True)
-class _Intervals:
-    """Feasible intervals [lo, hi] of the redundancy, each of a cell and an elbow branch."""
-
-    cell: IntArray
-    branch: FloatArray
-    lo: FloatArray
-    hi: FloatArray
-
-
 def _feasible_intervals(geo: _Geometry, tip_u: FloatArray, tip_v: FloatArray,
                         samples: int) -> _Intervals:
     """Find every interval of c3 (per cell and branch) where the configuration is feasible."""
@@ -272,8 +188,6 @@ def _feasible_intervals(geo: _Geometry, tip_u: FloatArray, tip_v: FloatArray,
                       np.concatenate(hi_all))
 
 
-
-
 class _Objective:
     """m_t of configurations for one slew column: min over its angles (eq. 25)."""
 
@@ -317,25 +231,6 @@ class _Objective:
             slew[idx] = self.slew[worst]
         return (value.reshape(shape), limit.reshape(shape), slew.reshape(shape),
                 binding.reshape(shape))
-
-
-@dataclass(frozen=True)
-class _Cells:
-    """Per (mode, cell) results being filled in; NaN / −1 / 0 where empty."""
-
-    mass: FloatArray
-    limit: NDArray[np.int8]
-    binding: NDArray[np.int8]
-    slew: FloatArray
-    strokes: FloatArray
-
-    @classmethod
-    def empty(cls, n_modes: int, n_cells: int) -> _Cells:
-        return cls(np.full((n_modes, n_cells), np.nan),
-                   np.full((n_modes, n_cells), -1, dtype=np.int8),
-                   np.zeros((n_modes, n_cells), dtype=np.int8),
-                   np.full((n_modes, n_cells), np.nan),
-                   np.full((3, n_modes, n_cells), np.nan))
 
 
 def _best_per_cell(geo: _Geometry, objective: _Objective, iv: _Intervals, ts: FloatArray,
@@ -387,7 +282,6 @@ def _best_per_cell(geo: _Geometry, objective: _Objective, iv: _Intervals, ts: Fl
     cells.binding[mode, sel] = bind
     cells.slew[mode, sel] = sl
     cells.strokes[:, mode, sel] = np.where(ok, strokes, np.nan)
-
 
 
 def reference_capacity(machine: Machine, radius_mm: ArrayLike, height_mm: ArrayLike, *,
