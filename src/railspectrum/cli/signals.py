@@ -152,8 +152,9 @@ def raise_if_lost() -> None:
     where the interrupt went its way, the commit is never reached; where it was lost, the
     commit is refused here and the run unwinds as from the signal itself.
     """
-    if _armed and _received is not None and not _reported and os.getpid() == _main_pid:
-        raise Interrupted(_received)
+    interrupt = lost() if _armed else None
+    if interrupt is not None:
+        raise interrupt
 
 
 def lost() -> Interrupted | None:
