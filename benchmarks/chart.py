@@ -6,9 +6,9 @@ Prints, best and median of ``--repeat``: the greatest reach, ``lift_chart`` of e
 of the default machine (wall and CPU time; the CPU time is less inflated by a loaded
 machine), the capacity curves and writing ``chart.csv`` + PNG, then ``railspectrum chart``
 (every duty, its PNGs and curves) as a fresh process. With ``--baseline REV`` the same
-figures are measured for the package as it was at git revision ``REV`` (checked out into a
-temporary work tree), alternating with the current tree, so that both see the same load.
-Not a test: the timings depend on the computer.
+figures are measured for the package as it was at git revision ``REV`` (its ``src``
+exported into a temporary folder, ``benchmarks/baseline.py``), alternating with the current
+tree, so that both see the same load. Not a test: the timings depend on the computer.
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from baseline import baseline_src
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -106,12 +108,9 @@ def main() -> None:
         print(json.dumps(measure(args.repeat)))
         return
     trees = {"now": ROOT / "src"}
-    tmp = Path(tempfile.mkdtemp(prefix="railspectrum-bench-"))
-    try:
+    with tempfile.TemporaryDirectory(prefix="railspectrum-bench-") as tmp:
         if args.baseline:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach",
-                            str(tmp / "base"), args.baseline], check=True, capture_output=True)
-            trees = {f"at {args.baseline}": tmp / "base" / "src", **trees}
+            trees = {f"at {args.baseline}": baseline_src(args.baseline, Path(tmp)), **trees}
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; best of "
               f"{args.repeat}")
         figures = {label: _inner(src, args.repeat) for label, src in trees.items()}
@@ -131,10 +130,6 @@ def main() -> None:
                   f"{min(walls):7.2f} s   median {statistics.median(walls):7.2f} s   CPU "
                   f"{statistics.median(c for _, c in ts):6.2f} s")
         print(f"load average {os.getloadavg()[0]:.2f} at the end")
-    finally:
-        if args.baseline:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
-                            str(tmp / "base")], capture_output=True)
 
 
 if __name__ == "__main__":

@@ -22,10 +22,11 @@ import json
 import os
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
+
+from baseline import baseline_src
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -78,15 +79,6 @@ def _round(src: Path, repeat: int) -> dict[str, float]:
     return {k: float(v) for k, v in json.loads(out.splitlines()[-1]).items()}
 
 
-def _baseline_src(rev: str, into: Path) -> Path:
-    archive = into / "src.tar"
-    with archive.open("wb") as f:
-        subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src"], stdout=f, check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(into, filter="data")
-    return into / "src"
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="calls timed per round")
@@ -100,7 +92,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="railspectrum-bench-") as tmp:
         trees = {"now": ROOT / "src"}
         if args.baseline:
-            trees = {f"at {args.baseline}": _baseline_src(args.baseline, Path(tmp)), **trees}
+            trees = {f"at {args.baseline}": baseline_src(args.baseline, Path(tmp)), **trees}
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
               f"{args.rounds} rounds of {args.repeat} calls each, alternating")
         best: dict[str, dict[str, float]] = {k: {} for k in trees}

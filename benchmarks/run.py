@@ -11,10 +11,11 @@ Times ``railspectrum run`` as a fresh process, best and median of ``--repeat`` r
 and prints each figure against its target, with the median CPU time of the process and
 its figure workers (user + system: a loaded machine inflates it less than the wall time).
 With ``--baseline REV`` the same runs are timed for the package as it was at git revision
-``REV`` (checked out into a temporary work tree and put first on ``PYTHONPATH``),
-alternating with the current tree, so that both are measured under the same load. Wall
-time: run it on a quiet machine, and read the load average it prints. Each tree's byte
-code is compiled first, and the runs may cache it, as an installed package does.
+``REV`` (its ``src`` exported into a temporary folder, ``benchmarks/baseline.py``, and
+put first on ``PYTHONPATH``), alternating with the current tree, so that both are measured
+under the same load. Wall time: run it on a quiet machine, and read the load average it
+prints. Each tree's byte code is compiled first, and the runs may cache it, as an
+installed package does.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from baseline import baseline_src
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -71,12 +74,6 @@ def _warm_up(src: Path) -> None:
                    check=True, capture_output=True)
 
 
-def _baseline_tree(rev: str, into: Path) -> Path:
-    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(into), rev],
-                   check=True, capture_output=True)
-    return into / "src"
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=5)
@@ -85,11 +82,9 @@ def main() -> None:
                         help="time only this run (repeatable; default all three)")
     args = parser.parse_args()
     trees = {"now": ROOT / "src"}
-    tmp = Path(tempfile.mkdtemp(prefix="railspectrum-bench-"))
-    try:
+    with tempfile.TemporaryDirectory(prefix="railspectrum-bench-") as tmp:
         if args.baseline:
-            trees = {f"at {args.baseline}": _baseline_tree(args.baseline, tmp / "base"),
-                     **trees}
+            trees = {f"at {args.baseline}": baseline_src(args.baseline, Path(tmp)), **trees}
         for src in trees.values():
             _warm_up(src)
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
@@ -110,10 +105,6 @@ def main() -> None:
                       f"CPU {cpu:6.2f} s  (target ≤ {target:g} s wall: {verdict})",
                       flush=True)
         print(f"load average {os.getloadavg()[0]:.2f} at the end")
-    finally:
-        if args.baseline:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
-                            str(tmp / "base")], capture_output=True)
 
 
 if __name__ == "__main__":

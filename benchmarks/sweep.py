@@ -30,7 +30,6 @@ import os
 import resource
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 import tracemalloc
@@ -38,6 +37,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from baseline import baseline_src
 
 import railspectrum.engine as engine_module
 from railspectrum import load_machine
@@ -168,18 +168,6 @@ def _paper_keep_rate(repeat: int) -> float:
     return 46 * 4913 / best / 1e6  # the grid's configurations (an upper count)
 
 
-def _baseline_src(rev: str, into: Path) -> Path:
-    """The package's ``src`` at ``rev``, exported (git archive) into ``into``."""
-    root = Path(__file__).resolve().parents[1]
-    archive = subprocess.run(["git", "-C", str(root), "archive", "--format=tar", rev, "src"],
-                             check=True, capture_output=True).stdout
-    tar = into / "src.tar"
-    tar.write_bytes(archive)
-    with tarfile.open(tar) as t:
-        t.extractall(into, filter="data")
-    return into / "src"
-
-
 def _measure_in(src: Path, repeat: int, quick: bool) -> dict[str, float]:
     env = dict(os.environ, PYTHONPATH=str(src))
     out = subprocess.run([sys.executable, __file__, "--json", "--repeat", str(repeat),
@@ -204,7 +192,7 @@ def main() -> None:
     print(f"engine threads: {engine_module.THREADS}")
     if args.baseline:
         with tempfile.TemporaryDirectory() as tmp:
-            base_src = _baseline_src(args.baseline, Path(tmp))
+            base_src = baseline_src(args.baseline, Path(tmp))
             now_src = Path(__file__).resolve().parents[1] / "src"
             runs: dict[str, list[dict[str, float]]] = {"now": [], args.baseline: []}
             for _ in range(2):  # alternating, so that both see the same machine
