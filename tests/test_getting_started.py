@@ -454,8 +454,8 @@ def test_messages_point_to_railspectrum_keys(tmp_path: Path) -> None:
         load_machine(path)
     assert exc.value.problems == (
         ("tool.colour", "unknown key (a typo? railspectrum keys lists the keys)"),)
-    source = (Path(railspectrum.__file__).parent / "machine.py").read_text(encoding="utf-8")
-    assert "see docs/interfaces.md" not in source
+    sources = (Path(railspectrum.__file__).parent / "machine").glob("*.py")
+    assert all("see docs/interfaces.md" not in s.read_text(encoding="utf-8") for s in sources)
 
 
 def test_a_tool_too_heavy_everywhere_is_said(default_machine: Machine) -> None:
@@ -482,7 +482,7 @@ def test_field_descriptions_are_the_attribute_docstrings() -> None:
     description (an independent reading: pydantic's own extractor), for every field."""
     from pydantic._internal._docs_extraction import extract_docstrings_from_cls
 
-    import railspectrum.machine as machine_module
+    import railspectrum.machine.model as machine_module
 
     models = [m for m in vars(machine_module).values() if isinstance(m, type)
               and issubclass(m, BaseModel) and m.__module__ == machine_module.__name__]

@@ -65,10 +65,10 @@ from railspectrum.machine import (
     MAX_MASS_KG,
     PLAUSIBLE,
     Machine,
-    NonNegative,
     Tool,
     require_machine,
 )
+from railspectrum.machine.model import NonNegative
 from railspectrum.sweep import SweepResult, SweepSettings, run_sweep
 
 __all__ = [
