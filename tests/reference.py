@@ -814,3 +814,77 @@ def evaluate_duty(machine: Machine, slew_deg: float, strokes_mm: tuple[float, fl
             wheels = np.full(4, math.nan)
         wheels = np.maximum(wheels, 0.0)
     return DutyResult(limits, mt, limited_by, wheels)
+
+
+# --------------------------------------------------------------------------------------
+# Load cases (docs/model.md "Load cases"): external forces at points, one at a time
+
+
+def _wind_points(machine: Machine, geo: Geometry) -> list[tuple[float, np.ndarray, int]]:
+    """(effective area m², wind centre, member 1…5) of every part with a wind area."""
+    uc, pf = machine.undercarriage, machine.platform
+    out = [(uc.wind_area_m2, np.array(uc.wind_centre_mm if uc.wind_centre_mm is not None
+                                      else uc.com_mm, dtype=float), 1),
+           (pf.wind_area_m2, geo.r[2] + geo.A[2] @ _vec2(
+               pf.wind_centre_mm if pf.wind_centre_mm is not None else pf.com_mm), 2)]
+    for k, link in enumerate(machine.links):
+        centre = link.wind_centre_mm if link.wind_centre_mm is not None else link.com_mm
+        out.append((link.wind_area_m2, geo.r[k + 3] + geo.A[k + 3] @ _vec2(centre), k + 3))
+    return out
+
+
+def load_case_point_forces(machine: Machine, geo: Geometry, load_kg: float,
+                           gravity: np.ndarray, *, hoist: float = 1.0, wind_pa: float = 0.0,
+                           wind_dir: np.ndarray | None = None, omega: float = 0.0,
+                           alpha: float = 0.0, decel: float = 0.0
+                           ) -> list[tuple[np.ndarray, np.ndarray, int]]:
+    """Every force of a load case as (force N, point mm, member: 1 undercarriage, 2
+    platform, 3…5 the links and their cylinders' halves, 6 the load).
+
+    Gravity with braking (a·k added, the sense in ``decel``'s sign) on every mass; the
+    centrifugal m·ω²·ρ and the tangential m·α·(ρ × j) (ρ the distance vector from the slew
+    axis normal to it, in m; the sense in ``alpha``'s sign) on the slewing masses and the
+    load; the wind q·A·d on each wind area and q·a·m·d on the load; φ_h on the load's
+    weight. Written from the physics, point by point.
+    """
+    g = np.asarray(gravity, dtype=float) + decel * K_
+    axis = geo.r[2]
+    d = np.zeros(3) if wind_dir is None else np.asarray(wind_dir, dtype=float)
+
+    def inertia(m: float, p: np.ndarray) -> np.ndarray:
+        rho = p - axis
+        rho = rho - (rho @ J_) * J_
+        return m * (omega ** 2 * rho + alpha * cross(rho, J_)) / 1000.0
+
+    members = {"L1": 1, "L2": 2, "L3": 3, "L4": 4, "L5": 5, "B3": 2, "A3": 3, "B4": 3,
+               "A4": 4, "B5": 4, "A5": 5}
+    out = []
+    for m, p, label in machine_lumps(machine, geo):
+        f = m * g + (inertia(m, p) if label != "L1" else 0.0)
+        out.append((f, p, members[label]))
+    for area, p, member in _wind_points(machine, geo):
+        out.append((wind_pa * area * d, p, member))
+    a_load = machine.wind.load_area_m2_per_t / 1000.0
+    f_load = load_kg * (hoist * np.asarray(gravity, dtype=float) + decel * K_) \
+        + inertia(load_kg, geo.r_load) + wind_pa * a_load * load_kg * d
+    out.append((f_load, geo.r_load, 6))
+    return out
+
+
+def resultant(forces: list[tuple[np.ndarray, np.ndarray, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """Σ F and Σ r × F about the origin, N and N·mm."""
+    f = sum((x for x, _, _ in forces), start=np.zeros(3))
+    m = sum((cross(p, x) for x, p, _ in forces), start=np.zeros(3))
+    return f, m
+
+
+def joint_moment(forces: list[tuple[np.ndarray, np.ndarray, int]], geo: Geometry, i: int,
+                 load_factor: float = 1.0) -> float:
+    """The moment about joint axis e_i of the forces distal to O_i, N·mm; the load's
+    (member 6) times ``load_factor`` (k_h)."""
+    acc = 0.0
+    for f, p, member in forces:
+        if member >= i:
+            k = load_factor if member == 6 else 1.0
+            acc += k * float(cross(p - geo.r[i], f) @ geo.e[i])
+    return acc

@@ -76,7 +76,7 @@ def edited(old: str, new: str) -> str:
      "--no-figures"),
     (["chart", "--heights", "0:9999:1", "--radii", "0:9999:1", "--max-memory", "4GiB"],
      "this chart (10,000 heights × 10,000 radii, and 28 radii for the curves; all round by 2°; "
-     "3 duties) needs about 115 TiB of memory, more than the limit of 4.0 GiB (--max-memory): "
+     "4 duties) needs about 154 TiB of memory, more than the limit of 4.0 GiB (--max-memory): "
      "give fewer --heights or --radii, a larger --all-round-step, or one --duty"),
     (["check", "--positions", "1000000000", "--max-memory", "4GiB"],
      "checking 1,000,000,000 grid positions (1,000 strokes per cylinder) needs about 24.6 TiB of "

@@ -118,7 +118,8 @@ def test_check_gives_the_empty_machines_stability_per_support(run_cli: Any) -> N
     assert code == 0, err
     assert _item("empty machine stability", "centre of gravity (projected along g) at least "
                  "333 mm inside the support rectangle (closest: edge x-, φ2 = 180°); duties "
-                 "'paper', 'rail static, axle locked'") in out.splitlines()
+                 "'paper', 'rail static, axle locked', 'carry in wind, braking'"
+                 ) in out.splitlines()
     assert _item("empty machine, front axle free", "centre of gravity (projected along g) "
                  "outside the three-point support triangle in 0.2 % of the grid's "
                  "configurations, up to 28 mm (edge O14-pivot, φ2 = 172°): the empty machine "
@@ -128,7 +129,7 @@ def test_check_gives_the_empty_machines_stability_per_support(run_cli: Any) -> N
     assert (rectangle.free_axle, triangle.free_axle) == ("none", "front")
     assert rectangle.margin_mm == rep.stability_margin_mm
     assert triangle.edge == "O12-pivot" and 0 < triangle.margin_mm < rectangle.margin_mm
-    assert [d.margin for d in rep.duties] == [rectangle, rectangle, triangle]
+    assert [d.margin for d in rep.duties] == [rectangle, rectangle, triangle, rectangle]
     assert rep.ok and not rep.warnings
 
 

@@ -77,8 +77,11 @@ def test_builtin_machine_has_the_paper_duty_first_and_two_rail_duties() -> None:
     m = load_machine()
     assert m.track.oscillating_axle == "front"
     assert [d.name for d in m.duties] == ["paper", "rail static, axle locked",
-                                         "rail lift-and-carry, axle free"]
-    paper, static, carry = m.duties
+                                         "rail lift-and-carry, axle free",
+                                         "carry in wind, braking"]
+    paper, static, carry, windy = m.duties
+    assert (windy.hoist_factor, windy.wind_speed_m_s, windy.travel_deceleration_m_s2) == (
+        1.10, 15.0, 0.5)
     assert m.duty() == paper and m.duty("paper") == paper
     assert (paper.axle, paper.stability_factor, paper.hydraulic_factor) == (
         "locked", m.safety.stability_factor, m.safety.hydraulic_factor)
@@ -126,7 +129,7 @@ def test_unknown_duty_name_lists_the_duties() -> None:
         load_machine().duty("rail")
     assert str(info.value) == (
         "duty 'rail' is not a duty of built-in:default-22t (its duties: 'paper', "
-        "'rail static, axle locked', 'rail lift-and-carry, axle free')")
+        "'rail static, axle locked', 'rail lift-and-carry, axle free', 'carry in wind, braking')")
     with pytest.raises(InputError, match="its duties: 'paper'"):
         Engine(load_machine(PAPER_FILE), arm_pose(load_machine(PAPER_FILE),
                                                   np.array([[1200.0], [1500.0], [2000.0]])),
@@ -583,7 +586,7 @@ def test_unknown_duty_is_one_line(run_cli: Any, command: list[str], tmp_path: Pa
     assert code == 2 and out == ""
     assert err == ("railspectrum: error: --duty: duty 'nope' is not a duty of "
                    "built-in:default-22t (its duties: 'paper', 'rail static, axle locked', "
-                   "'rail lift-and-carry, axle free')\n")
+                   "'rail lift-and-carry, axle free', 'carry in wind, braking')\n")
     assert not list(tmp_path.iterdir())
 
 

@@ -159,9 +159,10 @@ def test_table1_marks_exactly_the_estimated_values(run_dir: Any) -> None:
             marked_keys.update(k for k in keys if k in machine.estimated_keys)
     # Every estimated key of the machine file has its row, and the paper's values are
     # unmarked: a1 = 717, b1 = 2400 (Table 1). The duties and the oscillating axle are
-    # beyond the paper's Table 1 (issue 8): their estimates are not rows of it.
+    # beyond the paper's Table 1, as are the wind areas: their estimates are not rows of it.
     beyond_table1 = {k for k in machine.estimated_keys
                      if k.startswith("duties[") or k == "track.oscillating_axle"
+                     or ".wind_" in k
                      or k.removeprefix("track.") in STRUCTURE_KEYS}
     assert marked_keys == set(machine.estimated_keys) - beyond_table1
     gauge = next(cells for cls, cells in table if cells[5] == "track.half_gauge_mm")

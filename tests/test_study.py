@@ -271,7 +271,7 @@ def test_impossible_variants_are_recorded_and_the_rest_run(tmp_path: Path,
       'variables."platform.com_mm": platform.com_mm is a list: name one of its entries, as '
       "platform.com_mm[1]",
       "variables.duty: 'dig' is not one of paper, rail static, axle locked, rail "
-      "lift-and-carry, axle free"]),
+      "lift-and-carry, axle free, carry in wind, braking"]),
     ('[sweep]\npositions = 0\n[design]\nkind = "grid"\nsamples = 3\n[variables]\n'
      '"track.cant_mm" = [0, 0]\n"support" = ["rigid"]\n',
      ["sweep.positions: must be a whole number ≥ 1, got 0",

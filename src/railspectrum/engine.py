@@ -56,9 +56,18 @@ from railspectrum.gravity import gravity_vector
 from railspectrum.hydraulics import JointStatics, boom_plane_gravity, joint_statics
 from railspectrum.inputfile import real_argument, shown
 from railspectrum.kinematics import ArmPose, arm_pose, lump_masses, to_absolute
+from railspectrum.loadcase import (
+    LOAD_CASE_KEYS,
+    LoadCase,
+    fixed_mass,
+    horizontal_basis,
+    largest_mass,
+    machine_loads,
+)
 from railspectrum.machine import CYLINDER_NAMES, Duty, Machine, require_machine
-from railspectrum.stability import EdgeStability, edge_stability
+from railspectrum.stability import EdgeStability, edge_stability, support_edges
 from railspectrum.support import (
+    WHEEL_SIGNS,
     WHEELS,
     FreeAxle,
     SupportModel,
@@ -226,6 +235,14 @@ class Block:
     """The masses up to which the track structure's quantities stay within their limits
     (:data:`TRACK_LIMITS`), kg, shape ``(3, S, P)``: +inf where a limit is not given;
     ``None`` where none is."""
+    load_case_force_n: FloatArray | None = None
+    """With a load case (docs/model.md "Load cases"): F_o of every force, gravity, wind and
+    inertia, at ``load_kg`` in the governing sense and wind direction, N, shape ``(3, S,
+    P)``; ``None`` for a static duty (F_o is then (M + m)·g)."""
+    wind_direction_deg: FloatArray | None = None
+    """With wind: the direction it blows toward in the governing limit's worst case,
+    degrees from h1 (+x) toward h2 (+z) (:func:`railspectrum.loadcase.horizontal_basis`);
+    ``None`` without wind."""
 
     @property
     def limits_kg(self) -> FloatArray:
@@ -246,7 +263,9 @@ class Block:
     @property
     def force_n(self) -> FloatArray:
         """F_o = (m + load)·g (eq. 14, :func:`railspectrum.support.reduced_force`), N,
-        shape ``(3, S, P)``."""
+        shape ``(3, S, P)``; with a load case, every force's sum (``load_case_force_n``)."""
+        if self.load_case_force_n is not None:
+            return self.load_case_force_n
         return reduced_force(self.machine_mass_kg + self.load_kg, self.gravity)
 
     @property
@@ -367,6 +386,17 @@ class Engine:
         _ = self.stability.never_tips  # formed once here, not in the threads
 
         self.statics: JointStatics = joint_statics(machine, pose, self.duty.hydraulic_factor)
+        #: The duty's load case (docs/model.md "Load cases"); ``None``: static, the model
+        #: of the paper and the duties as before, bit for bit.
+        case = LoadCase.of(self.duty, machine)
+        self.load_case: LoadCase | None = None if case.static else case
+        if self.load_case is not None:
+            self._loads = machine_loads(machine, pose)
+            self._basis = horizontal_basis(g)
+            self._edges = support_edges(self.a1, self.b1, self.free_axle)
+            ml = self._loads
+            self._windy = self.load_case.pressure_pa > 0.0 and (
+                ml.area_m2 > 0.0 or self.load_case.load_wind_n_per_kg > 0.0)
         # In-plane gravity: g_u = g·(cos φ2, 0, sin φ2), g_v = g·j. Level track: g_u = 0,
         # so the hydraulic limits do not depend on φ2 and are computed once here.
         self._level = bool(g[0] == 0.0 and g[2] == 0.0)
@@ -423,8 +453,12 @@ class Engine:
         slew = np.atleast_1d(np.asarray(slew_deg, dtype=float))
         rad = np.radians(slew)
         n_s, n_p = slew.size, self.size
-        mti = self.hydraulic_limits(rad)
-        if self._mti_level is not None:
+        mti = np.empty((3, n_s, n_p)) if self.load_case is not None \
+            else self.hydraulic_limits(rad)
+        if self.load_case is not None:
+            hyd_min = np.empty((0, 0))  # formed by the load case's kernel
+            hyd_code = np.empty((0, 0), dtype=np.int8)
+        elif self._mti_level is not None:
             hyd_min = np.broadcast_to(self._hyd_min_level, (n_s, n_p))
             hyd_code = np.broadcast_to(self._hyd_code_level, (n_s, n_p))
         else:
@@ -448,6 +482,7 @@ class Engine:
             max_wheel_load_kg=None if self._most_n is None else np.empty((n_s, n_p)),
             track_limits_kg=None if not self._track_lines
             else np.full((len(TRACK_LIMITS), n_s, n_p), np.inf),
+            **self._load_case_arrays((n_s, n_p)),
         )
         cos = np.cos(rad)[:, None]
         sin = np.sin(rad)[:, None]
@@ -456,7 +491,10 @@ class Engine:
         def run(chunk: tuple[slice, slice]) -> None:
             rows, sl = chunk
             with np.errstate(divide="ignore", invalid="ignore"):  # per thread
-                self._kernel(out, rows, sl, cos[rows], sin[rows], hyd_min, hyd_code)
+                if self.load_case is not None:
+                    self._kernel_load_case(out, rows, sl, cos[rows], sin[rows])
+                else:
+                    self._kernel(out, rows, sl, cos[rows], sin[rows], hyd_min, hyd_code)
 
         _run_chunks(run, chunks)
         return out
@@ -491,7 +529,11 @@ class Engine:
             if not np.all(np.isfinite(load) & (load >= 0.0)):
                 raise InputError("load_kg: every load must be a finite number ≥ 0 kg")
         rad = np.radians(slew)[None, :]
-        if self._mti_level is not None:
+        if self.load_case is not None:
+            mti = np.empty((3, 1, n_p))
+            hyd_min = np.empty((0, 0))  # formed by the load case's kernel
+            hyd_code = np.empty((0, 0), dtype=np.int8)
+        elif self._mti_level is not None:
             mti = self._mti_level[:, None, :]
             hyd_min = self._hyd_min_level[None, :]
             hyd_code = self._hyd_code_level[None, :]
@@ -511,6 +553,9 @@ class Engine:
             wheel_lift_kg=None if self._k1 is None else np.empty((1, n_p)),
             min_wheel_load_kg=None if self._least_n is None else np.empty((1, n_p)),
             max_wheel_load_kg=None if self._most_n is None else np.empty((1, n_p)),
+            track_limits_kg=None if not self._track_lines or self.load_case is None
+            else np.full((len(TRACK_LIMITS), 1, n_p), np.inf),
+            **self._load_case_arrays((1, n_p)),
         )
         cos = np.cos(rad)
         sin = np.sin(rad)
@@ -520,7 +565,10 @@ class Engine:
 
         def run(sl: slice) -> None:
             with np.errstate(divide="ignore", invalid="ignore"):
-                self._kernel(out, rows, sl, cos[:, sl], sin[:, sl], hyd_min, hyd_code)
+                if self.load_case is not None:
+                    self._kernel_load_case(out, rows, sl, cos[:, sl], sin[:, sl])
+                else:
+                    self._kernel(out, rows, sl, cos[:, sl], sin[:, sl], hyd_min, hyd_code)
 
         _run_chunks(run, chunks)
         return out
@@ -665,6 +713,324 @@ class Engine:
             three_point_loads(normal, ex, ez, self.a1, self.b1, self.free_axle,
                               out=out.wheel_n[:, rows, sl])
 
+    def _load_case_arrays(self, shape: tuple[int, int]) -> dict[str, FloatArray | None]:
+        """The :class:`Block` arrays only a load case fills (none for a static duty)."""
+        lc = self.load_case
+        if lc is None:
+            return {}
+        return {"load_case_force_n": np.empty((3, *shape)),
+                "wind_direction_deg": np.empty(shape) if lc.wind_speed_m_s > 0.0 else None}
+
+    def _case_sources(self, cos: FloatArray, sin: FloatArray, sl: slice
+                      ) -> tuple[list[_Case], list[tuple[_Source, _Source]]]:
+        """The force systems of a chunk with the duty's load case (docs/model.md "Load
+        cases"), as (F, M) pairs: F the force (N), M its moment about the origin (N·mm).
+
+        Returns one :class:`_Case` per sense (:attr:`railspectrum.loadcase.LoadCase.
+        senses`): the machine's system without wind, that of 1 kg at the load point and
+        the uniform fields they come from; and per horizontal basis vector h1, h2 the
+        wind's systems on the machine and on 1 kg of load — empty without wind, or with
+        its direction fixed (then folded into each case).
+        """
+        lc = self.load_case
+        assert lc is not None
+        ml = self._loads
+        U, V, ut, vt = self.U[sl], self.V[sl], self.ut[sl], self.vt[sl]
+        shape = np.broadcast_shapes(cos.shape, U.shape)
+        zero = np.zeros(shape)
+        ax = self.axis_x
+        rt = (ax + ut * cos, zero + vt, ut * sin)
+        first = (self.G0[0] + U * cos, zero + (self.G0[1] + V), self.G0[2] + U * sin)
+        uhat = (zero + cos, zero, zero + sin)
+        that = (zero - sin, zero, zero + cos)
+        # per kg and mm from the slew axis (u in mm), N/(kg·mm)
+        om2, alpha = lc.centrifugal_n_per_kg_mm, lc.tangential_n_per_kg_mm
+        dec, hoist = lc.travel_deceleration_m_s2, lc.hoist_factor
+        g = self.gravity
+        suu, suv = ml.suu[sl], ml.suv[sl]
+        # Centrifugal m·ω²·u·û and tangential m·α·u·t̂ of the slewing lumps: their force
+        # and moment about the origin from Σ m·u, Σ m·u², Σ m·u·v (docs/model.md).
+        cf_f = tuple(om2 * U * e for e in uhat)
+        cf_m = (om2 * suv * sin, -om2 * ax * U * sin, -om2 * suv * cos)
+        tg_f = tuple(alpha * U * e for e in that)
+        tg_m = (alpha * suv * cos, -alpha * (ax * U * cos + suu), alpha * suv * sin)
+
+        winds: list[tuple[_Source, _Source]] = []
+        if self._windy:
+            q, wl = lc.pressure_pa, lc.load_wind_n_per_kg
+            centre = (q * (ml.fixed_area_mm[0] + ml.slewing_area_m2 * ax + ml.area_u[sl] * cos),
+                      zero + q * (ml.fixed_area_mm[1] + ml.area_v[sl]),
+                      q * (ml.fixed_area_mm[2] + ml.area_u[sl] * sin))
+            for h in self._wind_basis():
+                hv = (zero + h[0], zero + h[1], zero + h[2])
+                wl_h = tuple(wl * e for e in hv)
+                winds.append(((tuple(q * ml.area_m2 * e for e in hv), _cross(centre, hv)),
+                              (wl_h, _cross(rt, wl_h))))
+
+        cases: list[_Case] = []
+        for brake, turn in lc.senses:
+            ge = (float(g[0]), float(g[1]), float(g[2] + brake * dec))
+            fm = _v3(self.mass * ge[i] + cf_f[i] + turn * tg_f[i] for i in range(3))
+            mg = _cross(first, [zero + e for e in ge])
+            mm = _v3(mg[i] + cf_m[i] + turn * tg_m[i] for i in range(3))
+            fl = _v3(zero + hoist * g[i] + (brake * dec if i == 2 else 0.0)
+                     + om2 * ut * uhat[i] + turn * alpha * ut * that[i] for i in range(3))
+            machine: _Source = (fm, mm)
+            load: _Source = (fl, _cross(rt, fl))
+            if winds and len(winds) == 1:  # a fixed direction: part of every case
+                machine = _add(machine, winds[0][0])
+                load = _add(load, winds[0][1])
+            cases.append(_Case(machine, load, ge, fl))
+        return cases, [] if len(winds) == 1 else winds
+
+    def _wind_basis(self) -> list[FloatArray]:
+        """h1, h2 (the worst direction sought), or the fixed direction alone."""
+        lc = self.load_case
+        assert lc is not None
+        h1, h2 = self._basis
+        if lc.wind_direction_deg is None:
+            return [h1, h2]
+        psi = math.radians(lc.wind_direction_deg)
+        return [math.cos(psi) * h1 + math.sin(psi) * h2]
+
+    def _kernel_load_case(self, out: Block, rows: slice, sl: slice, cos: FloatArray,
+                          sin: FloatArray) -> None:
+        """Evaluate the chunk ``rows`` × ``sl`` with the duty's load case, into ``out``.
+
+        docs/model.md "Load cases". Every limit of the static kernel is formed from the
+        force systems of :meth:`_case_sources` as conditions c0 + c1·m + (d0 + d1·m)·u ≥ 0
+        (:func:`railspectrum.loadcase.largest_mass`; :func:`railspectrum.loadcase.
+        fixed_mass` without wind or with its direction fixed), each at its worst wind
+        direction and the worse of each sense; the rated mass is their least (ties to the
+        earlier name of :data:`LIMITS`), and F_o, M_o and the wheel loads are those of
+        the governing limit's sense and direction.
+        """
+        lc = self.load_case
+        assert lc is not None
+        cases, winds = self._case_sources(cos, sin, sl)
+        free = self.free_axle != "none"
+        a1, b1 = self.a1, self.b1
+
+        def solve(lin: Callable[[_Source], FloatArray], machine: _Source, load: _Source,
+                  const: float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray]:
+            c0 = lin(machine) + const
+            c1 = lin(load)
+            if not winds:
+                m = fixed_mass(c0, c1)
+                return m, np.ones(m.shape), np.zeros(m.shape)
+            d0 = (lin(winds[0][0]), lin(winds[1][0]))
+            d1 = (lin(winds[0][1]), lin(winds[1][1]))
+            return largest_mass(c0, c1, d0, d1)
+
+        def least(parts: list[tuple[FloatArray, FloatArray, FloatArray]]
+                  ) -> tuple[FloatArray, FloatArray, FloatArray]:
+            m, ux, uy = (np.array(a, dtype=float) for a in parts[0])
+            for pm, px, py in parts[1:]:
+                lower = pm < m
+                np.copyto(m, pm, where=lower)
+                np.copyto(ux, px, where=lower)
+                np.copyto(uy, py, where=lower)
+            return m, ux, uy
+
+        edges = self._edges
+        wheel_lines = _three_point_lines(self.free_axle) if free else _FOUR_LINES
+
+        def support(src: _Source) -> tuple[FloatArray, FloatArray, FloatArray]:
+            f, m = src
+            return -f[1], -m[2] / a1, m[0] / b1  # W, W·ξ, W·ζ
+
+        def edge(k: int) -> Callable[[_Source], FloatArray]:
+            n, p = edges.normals[k], edges.points[k]
+            e = np.cross([0.0, 1.0, 0.0], n)
+
+            def moment(src: _Source) -> FloatArray:  # −T_k: restoring positive
+                f, m = src
+                pf = _cross([float(x) for x in p], f)
+                out_: FloatArray = -((m[0] - pf[0]) * e[0] + (m[1] - pf[1]) * e[1]
+                                     + (m[2] - pf[2]) * e[2])
+                return out_
+            return moment
+
+        def wheel(line: tuple[float, float, float], sign: float = 1.0
+                  ) -> Callable[[_Source], FloatArray]:
+            def value(src: _Source) -> FloatArray:
+                w, x, z = support(src)
+                out_: FloatArray = sign * (line[0] * w + line[1] * x + line[2] * z)
+                return out_
+            return value
+
+        n_lim = len(LIMITS)
+        per_case: list[dict[int, tuple[FloatArray, FloatArray, FloatArray]]] = []
+        for case in cases:
+            machine, load = case.machine, case.load
+            lim: dict[int, tuple[FloatArray, FloatArray, FloatArray]] = {}
+            tip = least([solve(edge(k), machine, load) for k in range(len(edges.names))])
+            lim[0] = (tip[0] / self.k_s, tip[1], tip[2])
+            if self._k1 is not None:
+                if free:
+                    lim[1] = (tip[0] / self._k1, tip[1], tip[2])
+                else:
+                    one = least([solve(wheel(line), machine, load) for line in wheel_lines])
+                    lim[1] = (one[0] / self._k1, one[1], one[2])
+            if self._least_n is not None:
+                lim[2] = least([solve(wheel(line), machine, load, -self._least_n)
+                                for line in wheel_lines])
+            for k, mass in enumerate(self._cylinder_limits(case, cos, sin, sl)):
+                lim[_C3 + k] = mass
+            # No-tension loads exist only up to tipping (the resultant inside the
+            # rectangle): there the wheel-load and track limits end, as in the static kernel.
+            most = not free and self.support == "no-tension"
+            if self._most_n is not None:
+                lines = _MOST_LINES if most else wheel_lines
+                lim[MAX_WHEEL_LOAD] = least([solve(wheel(line, -1.0), machine, load,
+                                                   self._most_n) for line in lines]
+                                            + ([tip] if most else []))
+            for code, (comb, limit) in self._track_lines.items():
+                parts = []
+                for i in range(4):
+                    j = RAIL_PARTNER[i]
+                    share = float(comb[i, j])
+                    row = (wheel_lines[i][0] + share * wheel_lines[j][0],
+                           wheel_lines[i][1] + share * wheel_lines[j][1],
+                           wheel_lines[i][2] + share * wheel_lines[j][2])
+                    parts.append(solve(wheel(row, -1.0), machine, load, float(limit[i])))
+                    if most:  # the no-tension loads' excess where a wheel has lifted
+                        for sx, sz in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                            k_ = abs(1.0 - share) / 4.0
+                            bound = (row[0] - k_, row[1] + k_ * sx, row[2] + k_ * sz)
+                            parts.append(solve(wheel(bound, -1.0), machine, load,
+                                               float(limit[i])))
+                lim[code] = least(parts + ([tip] if most else []))
+            per_case.append(lim)
+
+        # The worse sense, limit by limit, and the least limit.
+        shape = out.mt_kg[rows, sl].shape
+        inf = np.full(shape, np.inf)
+        limits = np.empty((n_lim, *shape))
+        ux = np.ones((n_lim, *shape))
+        uy = np.zeros((n_lim, *shape))
+        sense = np.zeros((n_lim, *shape), dtype=np.int8)
+        for code in range(n_lim):
+            limits[code] = inf
+            for c, lim in enumerate(per_case):
+                if code not in lim:
+                    continue
+                m, px, py = lim[code]
+                lower = m < limits[code] if c else np.ones(shape, dtype=bool)
+                np.copyto(limits[code], m, where=lower)
+                np.copyto(ux[code], px, where=lower)
+                np.copyto(uy[code], py, where=lower)
+                np.copyto(sense[code], c, where=lower)
+        out.mts_kg[rows, sl] = limits[0]
+        if out.wheel_lift_kg is not None:
+            out.wheel_lift_kg[rows, sl] = limits[1]
+        if out.min_wheel_load_kg is not None:
+            out.min_wheel_load_kg[rows, sl] = limits[2]
+        out.mti_kg[:, rows, sl] = limits[_C3:_C3 + 3]
+        if out.max_wheel_load_kg is not None:
+            out.max_wheel_load_kg[rows, sl] = limits[MAX_WHEEL_LOAD]
+        if out.track_limits_kg is not None:
+            out.track_limits_kg[:, rows, sl] = limits[MAX_WHEEL_LOAD + 1:]
+        code = np.argmin(limits, axis=0).astype(np.int8)  # ties: the first, as LIMITS
+        mt = np.take_along_axis(limits, code[None].astype(np.intp), 0)[0]
+        out.mt_kg[rows, sl] = mt
+        out.limited_by[rows, sl] = code
+
+        # F_o, M_o and the wheel loads at the load, in the governing sense and direction.
+        pick = code[None].astype(np.intp)
+        gx = np.take_along_axis(ux, pick, 0)[0]
+        gy = np.take_along_axis(uy, pick, 0)[0]
+        gs = np.take_along_axis(sense, pick, 0)[0]
+        load_kg = out.load_kg[rows, sl]
+        force = [np.zeros(shape) for _ in range(3)]
+        moment = [np.zeros(shape) for _ in range(3)]
+        for c, case in enumerate(cases):
+            here = gs == c
+            total = _add(case.machine, _scale(case.load, load_kg))
+            for (wm, wlo), u in zip(winds, (gx, gy), strict=False):
+                total = _add(total, _scale(_add(wm, _scale(wlo, load_kg)), u))
+            for i in range(3):
+                np.copyto(force[i], total[0][i], where=here)
+                np.copyto(moment[i], total[1][i], where=here)
+        assert out.load_case_force_n is not None
+        for i in range(3):
+            out.load_case_force_n[i, rows, sl] = force[i]
+            out.moment_nmm[i, rows, sl] = moment[i]
+        if out.wind_direction_deg is not None:
+            if winds:
+                out.wind_direction_deg[rows, sl] = np.degrees(np.arctan2(gy, gx))
+            else:
+                out.wind_direction_deg[rows, sl] = float(lc.wind_direction_deg or 0.0)
+        normal = -force[1]
+        mom = out.moment_nmm[:, rows, sl]
+        if not free:
+            moment_wheel_loads(normal, mom, a1, b1, self.support, out=out.wheel_n[:, rows, sl])
+        else:
+            ex, ez = resultant_xz(normal, mom)
+            three_point_loads(normal, ex, ez, a1, b1, "front" if self.free_axle == "front"
+                              else "rear", out=out.wheel_n[:, rows, sl])
+
+    def _cylinder_limits(self, case: _Case, cos: FloatArray, sin: FloatArray, sl: slice
+                         ) -> list[tuple[FloatArray, FloatArray, FloatArray]]:
+        """m_t3…m_t5 of a sense of the load case, each at its worst wind direction.
+
+        Eq. (22) with every force on the chain distal to the joint: the in-plane components
+        (f·û, f·j) of gravity with braking, the centrifugal m·ω²·u (its moment
+        −ω²·Σ m·u·Δv) and the wind on the links at their wind centres; the tangential
+        forces are normal to the boom plane and have no moment about the joint axes.
+        F(m) = −(τ_c + k_h·m·τ_l)/λ within −F_pull … F_push.
+        """
+        lc = self.load_case
+        assert lc is not None
+        ml, st = self._loads, self.statics
+        k_h = st.hydraulic_factor
+        lam = st.lever[:, sl]
+        om2 = lc.centrifugal_n_per_kg_mm  # N/(kg·mm)
+        ge, fl = case.field, case.load_field
+        ge_u = ge[0] * cos + ge[2] * sin  # (s, 1) or (1, p)
+        fl_u = fl[0] * cos + fl[2] * sin
+        du, dv = st.du[:, sl], st.dv[:, sl]
+        # (3, s, p): joints first.
+        tau_c = ge[1] * st.su[:, None, sl] - ge_u[None] * st.sv[:, None, sl] \
+            - om2 * ml.chain_suv[:, None, sl]
+        tau_l = du[:, None] * fl[1][None] - dv[:, None] * fl_u[None]
+        wind_c: list[FloatArray] = []
+        wind_l: list[FloatArray] = []
+        if self._windy:
+            q, wl = lc.pressure_pa, lc.load_wind_n_per_kg
+            for h in self._wind_basis():
+                hu = h[0] * cos + h[2] * sin
+                wc = q * (ml.chain_area_u[:, None, sl] * h[1] - ml.chain_area_v[:, None, sl]
+                          * hu[None])
+                wlo = wl * (du[:, None] * h[1] - dv[:, None] * hu[None])
+                wind_c.append(wc)
+                wind_l.append(wlo)
+            if lc.wind_direction_deg is not None:  # fixed: part of the forces
+                tau_c = tau_c + wind_c[0]
+                tau_l = tau_l + wind_l[0]
+                wind_c, wind_l = [], []
+        out: list[tuple[FloatArray, FloatArray, FloatArray]] = []
+        for k in range(3):
+            push, pull = float(st.push[k, 0]), float(st.pull[k, 0])
+            sides = []
+            for sign, limit in ((1.0, push), (-1.0, pull)):
+                c0 = limit + sign * tau_c[k] / lam[k]
+                c1 = sign * k_h * tau_l[k] / lam[k]
+                if not wind_c:
+                    m = fixed_mass(c0, c1)
+                    sides.append((m, np.ones(m.shape), np.zeros(m.shape)))
+                else:
+                    d0 = (sign * wind_c[0][k] / lam[k], sign * wind_c[1][k] / lam[k])
+                    d1 = (sign * k_h * wind_l[0][k] / lam[k], sign * k_h * wind_l[1][k] / lam[k])
+                    sides.append(largest_mass(c0, c1, d0, d1))
+            m, ux, uy = (np.array(a, dtype=float) for a in sides[0])
+            lower = sides[1][0] < m
+            np.copyto(m, sides[1][0], where=lower)
+            np.copyto(ux, sides[1][1], where=lower)
+            np.copyto(uy, sides[1][2], where=lower)
+            out.append((m, ux, uy))
+        return out
+
     def _max_wheel_mass(self, out: FloatArray, cos: FloatArray, sin: FloatArray, sl: slice
                         ) -> None:
         """The mass up to which no wheel exceeds the track's limit F, kg, into ``out``.
@@ -771,6 +1137,63 @@ class Engine:
                                        self.a1, self.b1, self.free_axle)
 
 
+# --------------------------------------------------------------------------------------
+# Force systems of the load cases: (F, M) with F (N) and M about the origin (N·mm), each a
+# triple of arrays.
+
+_Vec = tuple[FloatArray, FloatArray, FloatArray]
+_Source = tuple[_Vec, _Vec]
+
+
+@dataclass(frozen=True)
+class _Case:
+    """One sense (braking, tangential) of a load case: the machine's force system, that
+    of 1 kg at the load point, the uniform field on the machine (gravity with braking,
+    m/s²) and the force on 1 kg of load (N/kg, arrays)."""
+
+    machine: _Source
+    load: _Source
+    field: tuple[float, float, float]
+    load_field: _Vec
+#: The linear four-wheel loads f = W/4 + s_x·(W·ξ)/4 + s_z·(W·ζ)/4 of O11…O14 (eqs. 26–29)
+#: as coefficients of (W, W·ξ, W·ζ).
+_FOUR_LINES = tuple((0.25, 0.25 * sx, 0.25 * sz) for sx, sz in WHEEL_SIGNS)
+#: The largest no-tension wheel load is the greatest of W/4 + (±W·ξ ± W·ζ)/4 (no wheel
+#: lifted) and (±W·ξ ± W·ζ)/2 (one lifted: the nearest corner), docs/model.md "Load cases".
+_MOST_LINES = tuple((0.25, 0.25 * sx, 0.25 * sz) for sx, sz in WHEEL_SIGNS) + tuple(
+    (0.0, 0.5 * sx, 0.5 * sz) for sx, sz in WHEEL_SIGNS)
+
+
+def _three_point_lines(free_axle: FreeAxle) -> tuple[tuple[float, float, float], ...]:
+    """The three-point loads of O11…O14 as coefficients of (W, W·ξ, W·ζ) (docs/model.md
+    "Axle free: three points")."""
+    if free_axle == "front":
+        return ((0.25, 0.0, 0.25), (0.25, 0.5, -0.25), (0.25, 0.0, 0.25), (0.25, -0.5, -0.25))
+    return ((0.25, 0.5, 0.25), (0.25, 0.0, -0.25), (0.25, -0.5, 0.25), (0.25, 0.0, -0.25))
+
+
+def _v3(items: Any) -> _Vec:
+    """Three arrays as a triple (of a generator of three)."""
+    a = tuple(items)
+    return a[0], a[1], a[2]
+
+
+def _cross(a: Sequence[Any], b: Sequence[Any]) -> _Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _add(a: _Source, b: _Source) -> _Source:
+    return (_v3(a[0][i] + b[0][i] for i in range(3)), _v3(a[1][i] + b[1][i] for i in range(3)))
+
+
+def _scale(a: _Source, k: Any) -> _Source:
+    return (_v3(k * e for e in a[0]), _v3(k * e for e in a[1]))
+
+
+def _combine(a: _Source, b: _Source, ka: float, kb: float) -> _Source:
+    return _add(_scale(a, ka), _scale(b, kb))
+
+
 def machine_gravity(machine: Machine) -> FloatArray:
     """Gravity in the machine frame for the machine's ``[track]`` cant and gradient, m/s².
 
@@ -842,6 +1265,12 @@ class PointResult:
     track_limits: dict[str, tuple[float, float | None]] | None = None
     """The track structure's limits given: name of :data:`LIMITS` (``"max-rail-stress"``)
     → (the limit in its unit, the mass up to which it holds, kg, ``None``: unlimited)."""
+    load_case: dict[str, Any] | None = None
+    """The duty's load case at this configuration (docs/model.md "Load cases"): its keys
+    (:data:`railspectrum.loadcase.LOAD_CASE_KEYS`), ``wind_pressure_Pa``, the governing
+    ``wind_direction_deg`` (toward; ``None`` without wind), ``wind_force_kN`` and
+    ``inertia_force_kN`` (x, y, z on machine and load together, at ``load_kg``); ``None``
+    for a static duty."""
 
     @property
     def tool_permitted(self) -> bool:
@@ -877,7 +1306,9 @@ class PointResult:
             "duty_factors": {"stability_factor": duty.stability_factor,
                              "wheel_lift_factor": duty.wheel_lift_factor,
                              "hydraulic_factor": duty.hydraulic_factor,
-                             "min_wheel_load_kN": duty.min_wheel_load_kN},
+                             "min_wheel_load_kN": duty.min_wheel_load_kN,
+                             **({} if self.load_case is None else
+                                {k: getattr(duty, k) for k in LOAD_CASE_KEYS})},
             "slew_deg": self.slew_deg,
             "strokes_mm": list(self.strokes_mm),
             "joint_angles_deg": list(self.joint_angles_deg),
@@ -909,6 +1340,8 @@ class PointResult:
             doc["track_limits"] = {
                 _TRACK_LIMIT_KEYS[name]: limit
                 for name, (limit, _) in (self.track_limits or {}).items()}
+        if self.load_case is not None:
+            doc["load_case"] = self.load_case
         if not self.tool_permitted:
             doc["not_permitted"] = "the tool alone exceeds the rating"
         if self.given_payload_kg is not None:
@@ -1039,7 +1472,29 @@ def evaluate_point(
             name: (limit, None if b.track_limits_kg is None else _finite_or_none(
                 float(b.track_limits_kg[TRACK_LIMITS.index(name), 0, 0])))
             for name, (_, _, limit) in engine.structure.limits().items()},
+        load_case=_point_load_case(engine, b),
     )
+
+
+def _point_load_case(engine: Engine, b: Block) -> dict[str, Any] | None:
+    """:attr:`PointResult.load_case` of a one-configuration block."""
+    lc = engine.load_case
+    if lc is None:
+        return None
+    mass = float(b.load_kg[0, 0])
+    wind = np.zeros(3)
+    way = None
+    if b.wind_direction_deg is not None:
+        way = float(b.wind_direction_deg[0, 0])
+        h1, h2 = engine._basis
+        psi = math.radians(way)
+        area = engine._loads.area_m2 + lc.load_area_m2_per_t * mass / 1000.0
+        wind = lc.pressure_pa * area * (math.cos(psi) * h1 + math.sin(psi) * h2)
+    weight = (engine.mass + lc.hoist_factor * mass) * engine.gravity
+    inertia = b.force_n[:, 0, 0] - weight - wind
+    return {**lc.as_dict(), "wind_pressure_Pa": lc.pressure_pa, "wind_direction_deg": way,
+            "wind_force_kN": [float(x) / 1e3 for x in wind],
+            "inertia_force_kN": [float(x) / 1e3 for x in inertia]}
 
 
 #: The machine-file key of each track limit (the ``point --json`` ``track_limits`` keys).

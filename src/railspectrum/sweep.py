@@ -1253,7 +1253,8 @@ def sweep_summary_dict(machine: Machine, settings: SweepSettings, engine: Engine
                      "stability_factor": engine.duty.stability_factor,
                      "wheel_lift_factor": engine.duty.wheel_lift_factor,
                      "hydraulic_factor": engine.duty.hydraulic_factor,
-                     "min_wheel_load_kN": engine.duty.min_wheel_load_kN},
+                     "min_wheel_load_kN": engine.duty.min_wheel_load_kN,
+                     **({} if engine.load_case is None else engine.load_case.as_dict())},
         },
         "results": results,
     }

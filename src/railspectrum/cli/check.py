@@ -230,6 +230,16 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
                   f"{num(st.bearing_mm[1])} mm, φ_d {num(st.dynamic_factor)}, L = "
                   f"{num(st.length_mm, 0)} mm" +
                   (f"; limits {', '.join(limits_given)}" if limits_given else "")))
+    areas = [(n, a) for n, a in (("undercarriage", m.undercarriage.wind_area_m2),
+                                 ("platform", m.platform.wind_area_m2),
+                                 *((link.name, link.wind_area_m2) for link in m.links)) if a]
+    windy = [d.name for d in m.duties if d.wind_speed_m_s > 0.0]
+    if areas or windy:
+        t.append(("wind areas", ", ".join(f"{n} {num(a)} m²" for n, a in areas)
+                  + f"; load {num(m.wind.load_area_m2_per_t)} m²/t" if areas else
+                  "none: the machine file gives no wind_area_m2, so a duty's wind acts on "
+                  f"the load only ({num(m.wind.load_area_m2_per_t)} m²/t; duties "
+                  + ", ".join(repr(n) for n in windy) + ")"))
     for margin in rep.margins:
         names = [d.duty.name for d in rep.duties if d.margin == margin]
         t.append(_margin_item(margin, names))

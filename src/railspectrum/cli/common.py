@@ -270,6 +270,17 @@ OVERRIDES: dict[str, tuple[str, str]] = {
     "max_ballast_pressure": ("track.max_ballast_pressure_kPa",
                              "Rate for ballast pressures up to this, kPa (needs a track "
                              "structure)."),
+    "hoist_factor": ("duties.hoist_factor", "Load case of every duty: the hoisting factor "
+                     "φ_h on the load's weight (≥ 1)."),
+    "wind_speed": ("duties.wind_speed_m_s", "Load case of every duty: in-service wind speed, "
+                   "m/s (on the wind areas of the machine file and on the load)."),
+    "wind_direction": ("duties.wind_direction_deg", "Load case: the direction the wind blows "
+                       "toward, degrees from +x toward +z (default: the worst per limit)."),
+    "slew_speed": ("duties.slew_speed_rpm", "Load case: slew speed, rpm (centrifugal forces)."),
+    "slew_acceleration": ("duties.slew_acceleration_deg_s2", "Load case: slew acceleration, "
+                          "°/s² (tangential forces, the worse sense)."),
+    "travel_deceleration": ("duties.travel_deceleration_m_s2", "Load case: braking along the "
+                            "track, m/s² (toward the worse end)."),
     "min_reach": ("working_field.min_reach_mm", "Leave out tip reach below this, mm."),
     "max_reach": ("working_field.max_reach_mm", "Leave out tip reach above this, mm."),
     "min_height": ("working_field.min_height_mm", "Leave out tip height below this, mm."),
@@ -315,9 +326,16 @@ def load(machine: str | None, options: dict[str, Any] | None = None) -> Machine:
     except MachineFileError as exc:
         by_key = {OVERRIDES[k][0]: _option_name(k) for k, v in options.items()
                   if k in OVERRIDES and v is not None}
-        raise MachineFileError(exc.source, tuple(
-            (f"{by_key[key]} ({key})" if key in by_key else key, reason)
-            for key, reason in exc.problems)) from None
+        problems: list[tuple[str, str]] = []
+        for key, reason in exc.problems:
+            # A duty's key is set in every duty: one line for the option, not one per duty.
+            duty_key = re.sub(r"^duties\[\d+\]\.", "duties.", key)
+            if duty_key != key and duty_key in by_key:
+                key = duty_key
+            item = (f"{by_key[key]} ({key})" if key in by_key else key, reason)
+            if item not in problems:
+                problems.append(item)
+        raise MachineFileError(exc.source, tuple(problems)) from None
 
 
 def check_strokes(strokes: tuple[float, float, float], machine: Machine

@@ -119,6 +119,15 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
               f"{num(m.tool.mass_kg)} kg)" if res.payload_kg is not None else
               f"— not permitted: the tool alone exceeds the rating ({m.tool.name} "
               f"{num(m.tool.mass_kg)} kg)"))
+    if res.load_case is not None:
+        lc = res.load_case
+        if lc["wind_direction_deg"] is not None:
+            t.append(("wind (governing)", f"q {num(lc['wind_pressure_Pa'])} Pa toward "
+                      f"{num(lc['wind_direction_deg'], 1)}° (from +x toward +z): ("
+                      + ", ".join(num(x, 2) for x in lc["wind_force_kN"]) + ") kN"))
+        if any(lc["inertia_force_kN"]):
+            t.append(("inertia (slewing, braking)", "(" + ", ".join(
+                num(x, 2) for x in lc["inertia_force_kN"]) + ") kN, the worse senses"))
     t.append(("reduced force F_o", "(" + ", ".join(num(x, 2) for x in res.reduced_force_kn)
               + ") kN"))
     t.append(("reduced moment M_o", "(" + ", ".join(num(x, 2)

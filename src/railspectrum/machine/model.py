@@ -69,6 +69,17 @@ PLAUSIBLE: dict[tuple[str, ...], tuple[float, float, str]] = {
     ("track.dynamic_factor",): (1.0, 10.0, ""),
     ("track.max_rail_stress_MPa",): (0.0, 10_000.0, "MPa"),
     ("track.max_ballast_pressure_kPa",): (0.0, 100_000.0, "kPa"),
+    ("undercarriage.wind_area_m2", "platform.wind_area_m2", "links[*].wind_area_m2"):
+        (0.0, 1_000.0, "m²"),
+    ("undercarriage.wind_centre_mm[*]", "platform.wind_centre_mm[*]",
+     "links[*].wind_centre_mm[*]"): (-100_000.0, 100_000.0, "mm"),
+    ("wind.load_area_m2_per_t",): (0.0, 100.0, "m²/t"),
+    ("duties[*].hoist_factor",): (1.0, 10.0, ""),
+    ("duties[*].wind_speed_m_s",): (0.0, 100.0, "m/s"),
+    ("duties[*].wind_direction_deg",): (-360.0, 360.0, "°"),
+    ("duties[*].slew_speed_rpm",): (0.0, 60.0, "rpm"),
+    ("duties[*].slew_acceleration_deg_s2",): (0.0, 1_000.0, "°/s²"),
+    ("duties[*].travel_deceleration_m_s2",): (0.0, 20.0, "m/s²"),
 }
 #: The largest mass anything may have, kg (also the largest payload).
 MAX_MASS_KG = 1_000_000.0
@@ -198,6 +209,10 @@ class Undercarriage(_Section):
     """t1: centre of mass, absolute (x across, y up, z along the track), mm."""
     slew_joint_mm: Vec2
     """s1: the slew-ring centre O2, absolute (x, y), mm; the slew axis is vertical through it."""
+    wind_area_m2: NonNegative = 0.0
+    """Effective wind area (projected area × shape coefficient), m²; 0: no wind on it."""
+    wind_centre_mm: Vec3 | None = None
+    """Where the wind force on it acts, absolute as ``com_mm``, mm; default ``com_mm``."""
 
 
 class Platform(_Section):
@@ -209,6 +224,11 @@ class Platform(_Section):
     """t2: centre of mass in the platform frame (x along the boom plane, y up), mm."""
     boom_joint_mm: Vec2
     """s2: the boom foot O3 relative to O2 in the platform frame, mm."""
+    wind_area_m2: NonNegative = 0.0
+    """Effective wind area (projected area × shape coefficient), m²; 0: no wind on it."""
+    wind_centre_mm: Vec2 | None = None
+    """Where the wind force on it acts, in the platform frame as ``com_mm``, mm; default
+    ``com_mm``."""
 
 
 class Link(_Section):
@@ -223,6 +243,11 @@ class Link(_Section):
     """m_i: mass of the link, kg."""
     com_mm: Vec2
     """t_i: centre of mass in the link frame, mm."""
+    wind_area_m2: NonNegative = 0.0
+    """Effective wind area (projected area × shape coefficient), m²; 0: no wind on it."""
+    wind_centre_mm: Vec2 | None = None
+    """Where the wind force on it acts, in the link frame as ``com_mm``, mm; default
+    ``com_mm``."""
 
 
 class Cylinder(_Section):
@@ -371,6 +396,21 @@ class DutyEntry(_Section):
     """k_h ≥ 1 on the hydraulic capacity (eq. 22); default ``[safety]``'s."""
     min_wheel_load_kN: NonNegative | None = None
     """The least load any wheel must keep, kN (no factor); left out: not part of the duty."""
+    hoist_factor: Factor = 1.0
+    """φ_h ≥ 1: the suspended load's weight (payload and tool) is multiplied by it in every
+    limit and in the wheel loads (docs/model.md "Load cases")."""
+    wind_speed_m_s: NonNegative = 0.0
+    """In-service wind speed v, m/s: q = ½·ρ·v² on every wind area and on the load."""
+    wind_direction_deg: Finite | None = None
+    """The direction the wind blows toward, degrees from +x (across the track) toward +z
+    (along it), horizontal; left out: the worst direction for each limit."""
+    slew_speed_rpm: NonNegative = 0.0
+    """Slew speed ω, revolutions per minute: the centrifugal force m·ω²·r on every slewing
+    mass and the load."""
+    slew_acceleration_deg_s2: NonNegative = 0.0
+    """Slew acceleration α, °/s²: the tangential force m·α·r, in the worse sense."""
+    travel_deceleration_m_s2: NonNegative = 0.0
+    """Braking along the track a, m/s²: the force m·a on every mass, toward the worse end."""
     sectors: list[Sector] = Field(default_factory=list)
     """Named slew sectors for this duty's charts (``[{ name = "…", slew_deg = [80, 100] }]``)."""
 
@@ -397,8 +437,31 @@ class Duty(_Section):
     """k_h ≥ 1 on the hydraulic capacity (eq. 22)."""
     min_wheel_load_kN: NonNegative | None
     """Least load any wheel must keep, kN (no factor); ``None``: not part of the duty."""
+    hoist_factor: Factor = 1.0
+    """φ_h ≥ 1: the suspended load's weight (payload and tool) is multiplied by it in every
+    limit and in the wheel loads (docs/model.md "Load cases")."""
+    wind_speed_m_s: NonNegative = 0.0
+    """In-service wind speed v, m/s: q = ½·ρ·v² on every wind area and on the load."""
+    wind_direction_deg: Finite | None = None
+    """The direction the wind blows toward, degrees from +x (across the track) toward +z
+    (along it), horizontal; left out: the worst direction for each limit."""
+    slew_speed_rpm: NonNegative = 0.0
+    """Slew speed ω, revolutions per minute: the centrifugal force m·ω²·r on every slewing
+    mass and the load."""
+    slew_acceleration_deg_s2: NonNegative = 0.0
+    """Slew acceleration α, °/s²: the tangential force m·α·r, in the worse sense."""
+    travel_deceleration_m_s2: NonNegative = 0.0
+    """Braking along the track a, m/s²: the force m·a on every mass, toward the worse end."""
     sectors: tuple[Sector, ...] = ()
     """Named slew sectors for this duty's charts."""
+
+
+class Wind(_Section):
+    """Wind on the load (docs/model.md "Load cases"); the parts' areas are in their tables."""
+
+    load_area_m2_per_t: NonNegative = 1.2
+    """Effective wind area of the load per tonne, m²/t (the chart practice of crane makers);
+    a load of known area gives its own."""
 
 
 class Machine(_Section):
@@ -430,6 +493,8 @@ class Machine(_Section):
     """L6, the tool at the arm tip."""
     working_field: WorkingField = WorkingField()
     """Limits of the working field (optional)."""
+    wind: Wind = Wind()
+    """The wind on the load (optional; a duty's ``wind_speed_m_s`` sets the speed)."""
     duty_entries: list[DutyEntry] | None = Field(default=None, alias="duties")
     """The duties: ``[[duties]]`` tables, the first the default; without them one duty,
     ``"paper"`` (``[safety]``'s factors, axle locked)."""
@@ -462,6 +527,10 @@ class Machine(_Section):
             hydraulic_factor=safety.hydraulic_factor if e.hydraulic_factor is None
             else e.hydraulic_factor,
             min_wheel_load_kN=e.min_wheel_load_kN,
+            hoist_factor=e.hoist_factor, wind_speed_m_s=e.wind_speed_m_s,
+            wind_direction_deg=e.wind_direction_deg, slew_speed_rpm=e.slew_speed_rpm,
+            slew_acceleration_deg_s2=e.slew_acceleration_deg_s2,
+            travel_deceleration_m_s2=e.travel_deceleration_m_s2,
             sectors=tuple(e.sectors)) for e in entries)
 
     def duty(self, name: str | None = None) -> Duty:

@@ -320,7 +320,7 @@ def with_overrides(machine: Machine, overrides: dict[str, Any]) -> Machine:
         If a replaced value is impossible, as for a value read from a file.
     InputError
         If a key is not one that can be replaced (``track``, ``working_field``, ``safety``
-        and ``tool`` keys can).
+        and ``tool`` keys can, and ``duties.KEY``: that key of every duty).
     """
     given = {k: v for k, v in overrides.items() if v is not None}
     if not given:
@@ -328,6 +328,10 @@ def with_overrides(machine: Machine, overrides: dict[str, Any]) -> Machine:
     raw = machine.model_dump(exclude_unset=True)
     for key, value in given.items():
         section, _, name = key.partition(".")
+        if section == "duties" and name:  # a duty's key, in every duty (a what-if)
+            entries = raw.get("duties") or [{"name": "paper"}]
+            raw["duties"] = [{**entry, name: value} for entry in entries]
+            continue
         if section not in ("track", "working_field", "safety", "tool") or not name:
             raise InputError(f"cannot override {key!r}")
         raw.setdefault(section, {})[name] = value
