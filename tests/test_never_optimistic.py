@@ -491,3 +491,28 @@ def test_the_gate_finds_the_checks_problems(raw: dict[str, Any], cant: float,
     full = check_machine(m, 5)
     expected = [] if full.field_positions == 0 else list(full.problems)
     assert gate_problems(m, 5) == expected
+
+
+def test_the_duties_table_rates_each_duty_over_its_own_circle(machine: Machine) -> None:
+    """The report's duties table sweeps each duty over the slew angles that cover the circle
+    for it: the free axle (one mirror) over 90…270°, not over the run's quadrant, so that
+    its largest wheel load is the full circle's, not a quarter's."""
+    from railspectrum.run import duty_headlines
+
+    settings = SweepSettings(per_cylinder=7)
+    result = run_sweep(machine, settings, keep_positions=False)
+    rows = duty_headlines(result)
+    for row in rows:
+        circle = run_sweep(machine, SweepSettings(per_cylinder=7, duty=row.duty.name,
+                                                  slew_deg=parse_slew("0:358:2")),
+                           keep_positions=False).summary["results"]
+        r = row.summary["results"]
+        assert row.summary["settings"]["slew_deg"]["covers_circle"], row.duty.name
+        for key in ("largest_wheel_load_kN", "smallest_allowable_mass_kg"):
+            assert r[key]["value"] == pytest.approx(circle[key]["value"], rel=1e-12), (
+                row.duty.name, key)
+    windy = [row for row in rows if row.static_summary is not None]
+    assert [row.duty.name for row in windy] == ["carry in wind, braking"]
+    least = windy[0].summary["results"]["smallest_allowable_mass_kg"]["value"]
+    static = windy[0].static_summary["results"]["smallest_allowable_mass_kg"]["value"]
+    assert 0 < least < static

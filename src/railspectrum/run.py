@@ -49,6 +49,8 @@ from railspectrum.sweep import (
 
 if TYPE_CHECKING:
     from railspectrum.chart import LiftChart
+    from railspectrum.machine import Duty
+    from railspectrum.render.report import DutyHeadline
     from railspectrum.render.workers import BackgroundCall
     from railspectrum.tools import Catalogue, ToolResult
 
@@ -57,7 +59,7 @@ if TYPE_CHECKING:
 TOOL_FILES_BYTES = 2 << 20
 __all__ = ["BIG_POSITIONS_FILE_BYTES", "POSITIONS_DICTIONARY_COLUMNS",
            "POSITIONS_FILE_CONFIGURATION_BYTES", "POSITIONS_PLAIN_COLUMNS", "TOOL_FILES_BYTES",
-           "positions_file_bytes", "write_run"]
+           "duty_headlines", "positions_file_bytes", "write_run"]
 
 #: The expected size of ``positions.parquet`` per configuration (slew angle × position in
 #: the working field), bytes: 98–135 B measured (zstd; the default machine, 46 × 17³ to
@@ -251,19 +253,16 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
     from railspectrum.render.collectives import write_collectives_figure
     from railspectrum.render.explorer import write_explorer
     from railspectrum.render.figures import figures_in_background
-    from railspectrum.render.report import DutyHeadline, drawing_html, write_report
+    from railspectrum.render.report import drawing_html, write_report
 
     machine = result.machine
-    own = result.engine.duty
     # The drawing is made by the figure workers, beside the figures (first: it takes
     # longest; the charts have been computed since before the sweep, ``charts``); this
     # process meanwhile sweeps the other duties and level track and writes the explorer.
     tasks: dict[str, Callable[[], Any]] = {"drawing": partial(drawing_html, result)}
     with figures_in_background(result, folder, field_slew_deg, svg=svg,
                                tasks=tasks) as figures:
-        headlines = [DutyHeadline(duty, result.summary if duty.name == own.name else run_sweep(
-            machine, replace(result.settings, duty=duty.name), keep_positions=False).summary)
-            for duty in machine.duties]
+        headlines = duty_headlines(result)
         level = None
         if machine.track.cant_mm or machine.track.gradient_permille:
             flat = with_overrides(machine, {"track.cant_mm": 0.0,
@@ -283,3 +282,31 @@ def _write_pictures(result: SweepResult, folder: Path, field_slew_deg: float | N
     write_report(result, folder, [*figures.files, *collectives], duty_charts,
                  level_summary=level,
                  drawing=figures.results["drawing"], duties=headlines, tools=tool_section)
+
+
+def duty_headlines(result: SweepResult) -> list[DutyHeadline]:
+    """The report's duties table: the sweep rated for each duty of the machine.
+
+    The run's own duty is ``result``; every other duty is swept over the slew angles that
+    cover the circle for it (its own symmetry: a free axle has fewer mirrors than a locked
+    one, :func:`railspectrum.symmetry.default_slew_deg`) unless angles were asked for. A
+    duty with a load case is swept also without it, for the rating's reduction.
+    """
+    from railspectrum.loadcase import LoadCase
+    from railspectrum.render.report import DutyHeadline
+    from railspectrum.symmetry import default_slew_deg
+
+    machine, own = result.machine, result.engine.duty
+    defaulted = result.settings.slew_deg == default_slew_deg(
+        machine, own, result.settings.support).slew_deg
+
+    def rated(m: Machine, duty: Duty) -> dict[str, Any]:
+        settings = replace(result.settings, duty=duty.name,
+                           slew_deg=None if defaulted else result.settings.slew_deg)
+        return run_sweep(m, settings, keep_positions=False).summary
+
+    return [DutyHeadline(
+        duty, result.summary if duty.name == own.name else rated(machine, duty),
+        None if LoadCase.of(duty, machine).static
+        else rated(machine.without_load_case(duty.name), duty))
+        for duty in machine.duties]

@@ -568,6 +568,18 @@ class Machine(_Section):
         return self.model_copy(update={"duty_entries": [entries[k], *entries[:k],
                                                         *entries[k + 1:]]})
 
+    def without_load_case(self, name: str) -> Machine:
+        """The machine with the duty ``name``'s load case at zero (φ_h 1, no wind, no
+        slewing, no braking): the same duty, rated statically (docs/model.md "Load
+        cases"). Raises :class:`~railspectrum.errors.InputError` as :meth:`duty` does."""
+        chosen = self.duty(name)
+        static = {"hoist_factor": 1.0, "wind_speed_m_s": 0.0, "wind_direction_deg": None,
+                  "slew_speed_rpm": 0.0, "slew_acceleration_deg_s2": 0.0,
+                  "travel_deceleration_m_s2": 0.0}
+        entries = [e.model_copy(update=static) if e.name == chosen.name else e
+                   for e in self.duty_entries or [DutyEntry(name="paper")]]
+        return self.model_copy(update={"duty_entries": entries})
+
     @property
     def slewing_mass_kg(self) -> float:
         """Mass that slews with the platform: L2…L5 and all cylinders, kg."""

@@ -45,7 +45,7 @@ from railspectrum.machine import Duty, Machine
 from railspectrum.readable import num
 from railspectrum.render.assets import static_text
 from railspectrum.render.chart import chart_html
-from railspectrum.render.words import factor_words
+from railspectrum.render.words import factor_words, load_case_words
 
 if TYPE_CHECKING:
     from railspectrum.sweep import SweepResult
@@ -575,6 +575,30 @@ class DutyHeadline:
 
     duty: Duty
     summary: dict[str, Any]
+    static_summary: dict[str, Any] | None = None
+    """For a duty with a load case: the same sweep rated for the same duty without it (its
+    hoisting, wind, slewing and braking at zero), for the rating's reduction."""
+
+
+def _reduction(m: dict[str, Any], s: dict[str, Any]) -> str:
+    a, b = m.get("value"), s.get("value")
+    if a is None or b is None:
+        return "—"
+    share = f" ({num(100.0 * (a / b - 1.0), 1)} %)" if b else ""
+    return f"{_fixed(a, 0)} kg against {_fixed(b, 0)} kg{share}"
+
+
+def _load_case_cell(row: DutyHeadline) -> str:
+    words = load_case_words(row.duty)
+    if not words or row.static_summary is None:
+        return "—"
+    r, s = row.summary.get("results", {}), row.static_summary.get("results", {})
+    return (f"{', '.join(words)}: least rated "
+            + _reduction(r.get("smallest_allowable_mass_kg") or {},
+                         s.get("smallest_allowable_mass_kg") or {})
+            + ", greatest " + _reduction(r.get("largest_allowable_mass_kg") or {},
+                                         s.get("largest_allowable_mass_kg") or {})
+            + " without it")
 
 
 def _mass_cell(m: dict[str, Any]) -> str:
@@ -591,7 +615,8 @@ def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str
     rest of the report is for. All text is escaped."""
     head = ("<tr><th>duty</th><th>axle</th><th>factors</th><th>least rated mass</th>"
             "<th>greatest rated mass</th><th>governing limits (share of the working space)"
-            "</th><th>largest wheel load</th></tr>")
+            "</th><th>largest wheel load</th><th>load case (against the same duty without "
+            "it)</th></tr>")
     body = []
     for row in rows:
         d, r = row.duty, row.summary.get("results", {})
@@ -604,7 +629,8 @@ def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str
         name = d.name + (" (this report)" if d.name == current else "")
         cells = [name, d.axle, factor_words(d),
                  _mass_cell(r.get("smallest_allowable_mass_kg") or {}),
-                 _mass_cell(r.get("largest_allowable_mass_kg") or {}), shares, wheel]
+                 _mass_cell(r.get("largest_allowable_mass_kg") or {}), shares, wheel,
+                 _load_case_cell(row)]
         body.append("<tr>" + "".join(f"<td>{_E(c)}</td>" for c in cells) + "</tr>")
     return ("<p>The same sweep rated for each duty of the machine file: the rated total "
             "mass at the load point (tool included) over the working space, what governs "
