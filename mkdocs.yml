@@ -41,6 +41,7 @@ nav:
   - Outputs of run: outputs.md
   - Interfaces: interfaces.md
   - Choosing tools: tools.md
+  - Load cases: load-cases.md
   - The track: track.md
   - Studies: study.md
   - Calibration: calibration.md

@@ -30,7 +30,12 @@ TRACK = {"--cant": ["--cant", "150"], "--gradient": ["--gradient", "10"],
          "--slew-max": ["--slew-max", "20"], "--track": ["--track", "TRACKFILE"],
          "--max-rail-stress": ["--max-rail-stress", "60"],
          "--max-rail-seat-load": ["--max-rail-seat-load", "25"],
-         "--max-ballast-pressure": ["--max-ballast-pressure", "100"]}
+         "--max-ballast-pressure": ["--max-ballast-pressure", "100"],
+         "--hoist-factor": ["--hoist-factor", "1.2"], "--wind-speed": ["--wind-speed", "20"],
+         "--wind-direction": ["--wind-direction", "90", "--wind-speed", "20"],
+         "--slew-speed": ["--slew-speed", "5"],
+         "--slew-acceleration": ["--slew-acceleration", "30"],
+         "--travel-deceleration": ["--travel-deceleration", "1"]}
 
 #: command → (base arguments, {option: the arguments that add it}); ``OUT`` is replaced by
 #: the output path of the run, ``CAT`` by a tool catalogue, ``TABLE`` by a weight table,
