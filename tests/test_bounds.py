@@ -455,7 +455,7 @@ def test_a_lost_interrupt_is_raised_again() -> None:
     printed as "Exception ignored", but raised again a moment later."""
     code = (
         "import os, signal, sys, time, weakref\n"
-        "from railspectrum.cli import signals\n"
+        "from railspectrum import process as signals\n"
         "signals.install()\n"
         "class A: pass\n"
         "a = A()\n"
@@ -473,8 +473,8 @@ def test_a_lost_interrupt_is_raised_again() -> None:
 
 _HELD_WHILE_ANOTHER_THREAD_TAKES_IT = """
 import os, signal, sys, threading, time
-from railspectrum.cli import signals
-from railspectrum.io.files import signals_held
+from railspectrum import process as signals
+from railspectrum.process import signals_held
 signals.install()
 signal.signal(signal.SIGALRM, signals._again)  # as after a lost interrupt
 # A thread that does not block the signals (numpy's BLAS, Arrow's pool and jemalloc start
@@ -512,7 +512,7 @@ def test_a_child_forked_while_held_has_the_handlers_of_before() -> None:
     worker that gets SIGTERM must end (the command line's handler), not note it."""
     code = (
         "import os, signal, sys\n"
-        "from railspectrum.io.files import signals_held\n"
+        "from railspectrum.process import signals_held\n"
         "def mine(signum, frame): pass\n"
         "signal.signal(signal.SIGTERM, mine)\n"
         "with signals_held():\n"
@@ -534,7 +534,7 @@ def test_after_an_interrupt_the_debris_is_not_reported() -> None:
     on a Ctrl-C). Before any signal it is, as Python does."""
     code = (
         "import gc, os, signal, sys\n"
-        "from railspectrum.cli import signals\n"
+        "from railspectrum import process as signals\n"
         "signals.install()\n"
         "class Before:\n"
         "    def __del__(self):\n"
@@ -563,7 +563,7 @@ def test_held_signals_under_a_stream_of_them() -> None:
     the system merges a pending signal), and nothing of the holds is left over."""
     code = (
         "import os, signal, subprocess, sys, threading, time\n"
-        "from railspectrum.io import files\n"
+        "from railspectrum import process\n"
         "got = []\n"
         "def mine(signum, frame): got.append(signum)\n"
         "signal.signal(signal.SIGTERM, mine)\n"
@@ -573,12 +573,13 @@ def test_held_signals_under_a_stream_of_them() -> None:
         "    'time.sleep(0.002)'])\n"
         "holds = 0\n"
         "while sender.poll() is None:\n"
-        "    with files.signals_held():\n"
+        "    with process.signals_held():\n"
         "        sum(range(200))\n"
         "    holds += 1\n"
         "    assert signal.getsignal(signal.SIGTERM) is mine\n"
         "time.sleep(0.2)\n"
-        "print(holds > 0, 0 < len(got) <= 300, files._HELD_HANDLERS, files._HELD_RECEIVED,\n"
-        "      files._HELD_DEPTH)\n")
+        "state = process.STATE\n"
+        "print(holds > 0, 0 < len(got) <= 300, state.held_handlers, state.held_received,\n"
+        "      state.held_depth)\n")
     proc = _python(code)
-    assert (proc.stdout, proc.stderr) == ("True True {} [] [0]\n", "")
+    assert (proc.stdout, proc.stderr) == ("True True {} [] 0\n", "")

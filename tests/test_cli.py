@@ -780,7 +780,7 @@ def test_group_help_is_the_same_unloaded_and_loaded(tmp_path: Path,
     code = ("import sys\nfrom railspectrum import cli\n"
             "status = cli.main(['--help'])\n"
             "print(sorted(m for m in sys.modules if m.startswith('railspectrum.cli.') and m "
-            "not in ('railspectrum.cli.group', 'railspectrum.cli.signals')), file=sys.stderr)\n"
+            "!= 'railspectrum.cli.group'), file=sys.stderr)\n"
             "sys.exit(status)\n")
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"),
                COLUMNS="80")

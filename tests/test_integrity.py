@@ -475,7 +475,7 @@ def _stage_new(out: Path, new: Tree) -> None:
 @pytest.fixture(params=["exchange", "rename aside"])
 def swap(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> Iterator[str]:
     if request.param == "rename aside":  # a system or file system without the exchange
-        monkeypatch.setattr(files, "_RENAMEAT2", None)
+        monkeypatch.setattr(files, "_libc_renameat2", lambda: None)
     yield request.param
 
 
@@ -619,11 +619,12 @@ def test_a_file_put_into_the_folder_during_the_run_refuses_the_commit(
 #: removal starts, just after the swap.
 SIGNAL_AT_REMOVAL = """
 import os, shutil, signal, sys
-import railspectrum.io.files as f
+import railspectrum.process as p
 real = shutil.rmtree
+sent = []
 def rmtree(*args, **kwargs):
-    if f.committed_outputs() and not f.__dict__.get("_sent"):
-        f._sent = True
+    if p.committed_outputs() and not sent:
+        sent.append(True)
         os.kill(os.getpid(), getattr(signal, os.environ["SIGNAL"]))
     return real(*args, **kwargs)
 shutil.rmtree = rmtree
@@ -947,7 +948,7 @@ def test_signal_handlers_are_given_back(capsys: pytest.CaptureFixture[str]) -> N
 
 
 #: Installed as ``sitecustomize`` in the child (after the interpreter's own start-up): a
-#: finder that, from the first import lookup after ``railspectrum._startup`` (the package's
+#: finder that, from the first import lookup after ``railspectrum.process`` (the package's
 #: first line) on, sends the signal at the KILL_AT-th lookup; with KILL_AT = 0 it writes the
 #: names looked up (to LOOKUPS) instead.
 _KILLER = '''
@@ -957,11 +958,11 @@ class _Killer:
     def __init__(self):
         self.at = int(os.environ["KILL_AT"])
         self.signum = int(os.environ["KILL_SIGNAL"])
-        self.names = None  # counting starts after railspectrum._startup
+        self.names = None  # counting starts after railspectrum.process
 
     def find_spec(self, name, path=None, target=None):
         if self.names is None:
-            if name == "railspectrum._startup":
+            if name == "railspectrum.process":
                 self.names = []
             return None
         self.names.append(name)
@@ -1015,7 +1016,7 @@ def test_an_interrupt_in_the_first_moments_is_one_line(entry: str, tmp_path: Pat
     """SIGINT (and SIGTERM) at each of the first imports from railspectrum's first line on,
     and at moments spread over the imports before the command ends: never a traceback,
     the one line, 128 + the signal (issue 9). The moments before main() installs its
-    handlers are guarded by railspectrum._startup, the others by cli.signals."""
+    handlers are guarded by railspectrum.process.guard, the others by process.install."""
     hook = tmp_path / "hook"
     hook.mkdir()
     (hook / "sitecustomize.py").write_text(_KILLER, encoding="utf-8")
@@ -1024,8 +1025,8 @@ def test_an_interrupt_in_the_first_moments_is_one_line(entry: str, tmp_path: Pat
     assert counted.returncode == 0, counted.stderr
     names = (hook / "lookups.txt").read_text(encoding="utf-8").split("\n")
     assert names[0] in ("railspectrum._version", "typing")  # the package's next import
-    assert "railspectrum.cli.signals" in names and "click" in names
-    installed = names.index("click")  # main() has installed cli.signals' handlers by then
+    assert "railspectrum.cli" in names and "click" in names
+    installed = names.index("click")  # main() has installed process.install's handlers by then
     moments = sorted({*range(1, 9), *range(9, installed + 2, 3),
                       *(round(len(names) * f) for f in (0.1, 0.2, 0.3, 0.5))})
     for at in moments:
@@ -1069,7 +1070,7 @@ def test_the_program_is_recognised(argv: list[str], orig_argv: list[str],
                                    monkeypatch: pytest.MonkeyPatch) -> None:
     import types
 
-    from railspectrum import _startup
+    from railspectrum import process
 
     main = types.ModuleType("__main__")
     if main_file is not None:
@@ -1077,7 +1078,7 @@ def test_the_program_is_recognised(argv: list[str], orig_argv: list[str],
     monkeypatch.setattr(sys, "argv", argv)
     monkeypatch.setattr(sys, "orig_argv", orig_argv)
     monkeypatch.setitem(sys.modules, "__main__", main)
-    assert _startup.started_as_program() is expected
+    assert process.started_as_program() is expected
 
 
 def _catches(pid: int, sig: signal.Signals) -> bool:

@@ -4,7 +4,9 @@ Every ``import`` of a railspectrum module is read from the source (also those in
 functions), and the graph is checked:
 
 * no circle, through any number of modules;
-* ``io`` imports nothing of railspectrum's but itself;
+* ``process`` (the process's state: its signals, what a forked worker inherits) imports
+  nothing of railspectrum's, so that every layer may import it, ``io`` too;
+* ``io`` imports nothing of railspectrum's but itself and ``process``;
 * the computing modules never import ``io``, ``render``, ``run`` or ``cli``;
 * ``render`` never imports ``run``, ``study`` or ``cli``; ``run`` and ``study`` (a study
   across machines, at the level of a run) never import ``cli``.
@@ -50,6 +52,8 @@ def _layer(module: str) -> str:
         return "api"
     if parts[1] == "__main__":
         return "cli"
+    if parts[1] == "process":
+        return "process"
     return parts[1] if parts[1] in ("io", "render", "run", "study", "cli") else "compute"
 
 
@@ -77,13 +81,14 @@ def test_no_import_circle() -> None:
 
 def test_layers_import_one_way() -> None:
     allowed = {
-        "io": {"io"},
-        "compute": {"compute"},
-        "render": {"compute", "io", "render"},
-        "run": {"compute", "io", "render"},
-        "study": {"compute", "io", "render", "study"},
-        "cli": {"compute", "io", "render", "run", "study", "cli", "api"},
-        "api": {"compute"},
+        "process": set(),
+        "io": {"process", "io"},
+        "compute": {"process", "compute"},
+        "render": {"process", "compute", "io", "render"},
+        "run": {"process", "compute", "io", "render"},
+        "study": {"process", "compute", "io", "render", "study"},
+        "cli": {"process", "compute", "io", "render", "run", "study", "cli", "api"},
+        "api": {"process", "compute"},
     }
     wrong = [f"{a} ({_layer(a)}) imports {b} ({_layer(b)})"
              for a, targets in _graph().items() for b in sorted(targets)
@@ -99,6 +104,8 @@ def test_the_graph_is_read() -> None:
     assert _layer("railspectrum.collectives") == "compute"
     assert "railspectrum.render.figures" in graph["railspectrum.run"]  # inside a function
     assert "railspectrum.io.files" in graph["railspectrum.io"]
+    assert "railspectrum.process" in graph["railspectrum.io.files"]  # io may import it
+    assert _layer("railspectrum.process") == "process"
     # The tools (issue 13): computing beside the sweep, drawn by render, run by run and cli.
     assert _layer("railspectrum.tools") == "compute"
     assert "railspectrum.sweep" in graph["railspectrum.tools"]

@@ -3,8 +3,8 @@
 The model (frames, signs, equations, errata of the paper) is described in ``docs/model.md``.
 The package is built in layers, and imports go one way (``tests/test_layers.py``): the
 computing modules import none of ``io``, ``render``, ``run``, ``cli``; ``io`` imports nothing
-else of railspectrum's; ``render`` uses the computing modules and ``io``; ``run`` uses those;
-``cli`` sits on top.
+else of railspectrum's but :mod:`~railspectrum.process`; ``render`` uses the computing modules
+and ``io``; ``run`` uses those; ``cli`` sits on top.
 
 Computing modules (no files, no pictures), in the order the data flows:
 :mod:`~railspectrum.machine` (the machine file → a validated model) →
@@ -21,8 +21,9 @@ machine check).
 
 Around them:
 
-* :mod:`railspectrum.io` — files: atomic writes, staged output, the table writers (the
-  bottom layer);
+* :mod:`railspectrum.process` — the process's state: its signals, what is held when, what
+  a forked worker inherits (the lowest layer: it imports nothing of railspectrum's);
+* :mod:`railspectrum.io` — files: atomic writes, staged output, the table writers;
 * :mod:`railspectrum.render` — the figures, the machine drawing, the report, the explorer
   and the chart's table and picture (matplotlib and plotly live here only);
 * :mod:`railspectrum.run` — writes a run (what ``railspectrum run`` does);
@@ -37,10 +38,10 @@ start) imports neither numpy nor pyarrow.
 
 # First, before anything else is imported: when this process is the railspectrum program
 # (python -m railspectrum, the console script), an interrupt from now until the command
-# line installs its own handling ends it with one line, not a traceback (_startup).
-from railspectrum import _startup
+# line installs its own handling ends it with one line, not a traceback (process.guard).
+from railspectrum import process
 
-_startup.guard()
+process.guard()
 
 from typing import TYPE_CHECKING, Any  # noqa: E402
 

@@ -1131,7 +1131,9 @@ def _tip_pose(machine: Machine, strokes_mm: FloatArray) -> ArmPose:
 
 
 #: The last machines' greatest reach: (machine, mm), by the machine's identity (a machine
-#: is frozen; the entry holds it, so its id is not reused while cached).
+#: is frozen; the entry holds it, so its id is not reused while cached). Module-level: the
+#: callers that ask (the chart's default radii, its curves, ``railspectrum chart``) share
+#: no object but the machine, and a model is not hashable, so no functools cache.
 _REACH_CACHE: dict[int, tuple[Machine, float]] = {}
 _REACH_CACHE_SIZE = 8
 

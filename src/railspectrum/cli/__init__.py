@@ -1,10 +1,11 @@
 """The ``railspectrum`` command line: a thin layer over the Python API.
 
-This module holds :func:`main`, and imports only the standard library: :func:`main`
-installs the signal handling (:mod:`~railspectrum.cli.signals`) before anything heavy is
-imported, so that an interrupt at any moment — during the imports too — ends in one line.
-Until then, from the package's first line, :mod:`railspectrum._startup` guards the program
-(the console script and ``python -m railspectrum``) the same way.
+This module holds :func:`main`, and imports only the standard library and
+:mod:`railspectrum.process`: :func:`main` installs the signal handling
+(:func:`railspectrum.process.install`) before anything heavy is imported, so that an
+interrupt at any moment — during the imports too — ends in one line. Until then, from the
+package's first line, :func:`railspectrum.process.guard` guards the program (the console
+script and ``python -m railspectrum``) the same way.
 The command group and how each failure ends are in :mod:`~railspectrum.cli.group` (``cli``
 and ``failure`` are also reachable here, loaded when first used); the commands are in
 :mod:`~railspectrum.cli.run`, :mod:`~railspectrum.cli.point` (``point``, ``draw``),
@@ -35,7 +36,7 @@ import os
 import sys
 from typing import TYPE_CHECKING, Any
 
-from railspectrum.cli import signals
+from railspectrum import process
 
 if TYPE_CHECKING:
     from railspectrum.cli.group import Session, cli, failure
@@ -81,23 +82,23 @@ def main(argv: list[str] | None = None) -> int:
         :class:`~railspectrum.errors.ExitStatus`: 0, or as
         :func:`~railspectrum.cli.group.failure` says.
     """
-    previous = signals.install()
+    previous = process.install()
     try:
         try:
             status = _run(argv)
         finally:
-            signals.disarm()  # a signal before this is raised here; after it, none is
-        lost = signals.lost()
+            process.disarm()  # a signal before this is raised here; after it, none is
+        lost = process.lost()
         if lost is not None:  # received, and its interrupt swallowed on its way
             raise lost
-    except (signals.Interrupted, KeyboardInterrupt) as exc:  # while ending, or reporting
-        status, line = signals.interrupted_line(exc)
+    except (process.Interrupted, KeyboardInterrupt) as exc:  # while ending, or reporting
+        status, line = process.interrupted_line(exc)
         _write(line)
     # No signal raises from here on: disarmed, or (after one) left to its default action.
     if argv is None:
-        signals.finish()
+        process.finish()
     else:
-        signals.restore(previous)
+        process.restore(previous)
     return status
 
 
@@ -105,11 +106,6 @@ def _run(argv: list[str] | None) -> int:
     shown = os.environ.get(DEBUG_ENV) == "1"
     session: Any = None
     try:
-        from railspectrum.io.files import COMMIT_CHECKS, forget_committed
-
-        forget_committed()
-        if signals.raise_if_lost not in COMMIT_CHECKS:
-            COMMIT_CHECKS.append(signals.raise_if_lost)
         from railspectrum.cli.group import Session, cli
 
         session = Session(traceback=shown)
@@ -121,15 +117,15 @@ def _run(argv: list[str] | None) -> int:
             _write(f"railspectrum: error: {exc.code}")
             return int(ExitStatus.FAILED)
         return int(exc.code or ExitStatus.OK)
-    except (Exception, KeyboardInterrupt, signals.Interrupted) as exc:
+    except (Exception, KeyboardInterrupt, process.Interrupted) as exc:
         shown = session.traceback if session is not None else shown
         if shown:
             import traceback
 
             traceback.print_exception(exc, file=sys.stderr)
-        if isinstance(exc, signals.Interrupted | KeyboardInterrupt) or \
+        if isinstance(exc, process.Interrupted | KeyboardInterrupt) or \
                 _is_abort(exc):
-            status, line = signals.interrupted_line(_cause(exc))
+            status, line = process.interrupted_line(_cause(exc))
             _write(line)
             return status
         from railspectrum.cli.group import failure
@@ -139,10 +135,8 @@ def _run(argv: list[str] | None) -> int:
             _write(line)
         return int(code)
     from railspectrum.errors import ExitStatus
-    from railspectrum.io.files import left_behind, left_behind_line
-
-    for out, root in left_behind():
-        _write(f"railspectrum: warning: {left_behind_line(out, root)}")
+    for out, root in process.left_behind():
+        _write(f"railspectrum: warning: {process.left_behind_line(out, root)}")
     return rv if isinstance(rv, int) else int(ExitStatus.OK)
 
 
@@ -154,7 +148,7 @@ def _is_abort(exc: BaseException) -> bool:
 def _cause(exc: BaseException) -> BaseException:
     """The interrupt behind click's abort (click turns a KeyboardInterrupt into one)."""
     inner = exc.__cause__ or exc.__context__
-    return inner if isinstance(inner, signals.Interrupted | KeyboardInterrupt) else exc
+    return inner if isinstance(inner, process.Interrupted | KeyboardInterrupt) else exc
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -14,9 +14,9 @@ from types import ModuleType
 
 import click
 
-from railspectrum.cli.signals import Interrupted, interrupted_line
 from railspectrum.errors import CheckFailed, ExitStatus, InputError, MachineFileError
 from railspectrum.io.files import OutputBusy, OutputRefused
+from railspectrum.process import Interrupted, interrupted_line
 
 __all__ = ["Session", "cli", "failure"]
 

@@ -37,11 +37,11 @@ def _err(message: str) -> None:
 
 def _interrupted(exc: Any) -> None:
     """End an interrupted study with its one line: the signal, and what was kept."""
-    from railspectrum.cli import signals
+    from railspectrum.process import interrupted_line
     from railspectrum.readable import num
 
     cause = exc.cause if exc.cause is not None else exc
-    status, line = signals.interrupted_line(cause)  # the interrupt is reported here
+    status, line = interrupted_line(cause)  # the interrupt is reported here
     if exc.done and exc.parts.is_dir():
         kept = "all" if exc.done == exc.total else num(exc.done)
         line = line.split(";")[0] + (f"; {kept} of {num(exc.total)} variants done, kept in "

@@ -26,7 +26,8 @@ next run into that folder.
 Errors name the user's paths, never a temporary one; a full disk names the folder and the
 space the output needs.
 
-This module is the bottom layer of the house: it imports nothing of railspectrum's.
+This module imports nothing of railspectrum's but :mod:`railspectrum.process` (the process's
+signals, what it has written, its locks).
 """
 
 from __future__ import annotations
@@ -34,20 +35,21 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import functools
 import hashlib
 import json
 import math
 import os
 import re
 import shutil
-import signal
 import stat
 import tempfile
-import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from railspectrum.process import STATE, raise_if_lost, signals_held
 
 try:
     import fcntl
@@ -57,8 +59,6 @@ except ImportError:  # pragma: no cover - not POSIX: no locking
 __all__ = [
     "CALIBRATION_FOLDER",
     "CHART_FOLDER",
-    "COMMIT_CHECKS",
-    "HELD_SIGNALS",
     "REPLAY_FOLDER",
     "RUN_FOLDER",
     "STUDY_FOLDER",
@@ -70,15 +70,9 @@ __all__ = [
     "OutputRefused",
     "StagedOutput",
     "atomic_path",
-    "committed_outputs",
     "file_sha256",
     "folder_lock",
-    "forget_committed",
     "format_bytes",
-    "leave_signals_to_main_thread",
-    "left_behind",
-    "left_behind_line",
-    "signals_held",
 ]
 
 #: Marker file inside every staging folder (its first line is :data:`_MARKER_TEXT`).
@@ -90,11 +84,6 @@ _TREE = "tree"
 _OLD = "old"
 #: Longest folder name used as it is in the names of the staging folder and lock file.
 _MAX_TAG = 120
-#: Signals held by :func:`signals_held`: those that end a command, and SIGALRM, by which the
-#: command line raises again an interrupt Python could not raise.
-HELD_SIGNALS = frozenset(s for s in (getattr(signal, n, None) for n in ("SIGINT", "SIGTERM",
-                                                                      "SIGHUP", "SIGALRM"))
-                      if s is not None)
 #: The temporary name :func:`atomic_path` gives a file: ``.NAME.XXXXXXXX.part``.
 _PART = re.compile(r"^\.(?P<name>.+)\.[A-Za-z0-9_]{8}\.part$")
 
@@ -203,100 +192,6 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-#: The Python handlers the outermost :func:`signals_held` of the main thread has replaced
-#: (signal → handler), while it runs; and the signals received meanwhile.
-_HELD_HANDLERS: dict[int, Any] = {}
-_HELD_RECEIVED: list[int] = []
-_HELD_DEPTH = [0]
-
-
-def _hold_for_later(signum: int, frame: object) -> None:
-    """The Python handler of a held signal: note it, for the end of the block; or, where
-    no block holds it any more (it ended while putting the handlers back), put the signal's
-    own handler back and deliver it to that one."""
-    if _HELD_DEPTH[0] > 0:
-        if signum not in _HELD_RECEIVED:
-            _HELD_RECEIVED.append(signum)
-        return
-    handler = _HELD_HANDLERS.pop(signum, None)
-    if handler is not None:
-        signal.signal(signum, handler)
-        signal.raise_signal(signum)
-
-
-@contextlib.contextmanager
-def signals_held() -> Iterator[None]:
-    """Hold :data:`HELD_SIGNALS` (SIGINT, SIGTERM, SIGHUP, SIGALRM) until the block is done;
-    then they are delivered.
-
-    For what an interrupt must not cut in two: the swap of a run's folder, and the start
-    of a thread or a worker process (an interrupt raised while ``Thread.start`` waits for
-    the thread leaves one its pool does not know). A process forked inside the block
-    starts with them blocked, and must unblock them itself; its Python handlers are those
-    from before the block.
-
-    Two things hold them. This thread blocks them (``pthread_sigmask``), so that none
-    interrupts it. But the system gives a signal sent to the process to any thread that
-    does not block it (numpy's BLAS, Arrow's thread pool and jemalloc start threads that
-    block none), and Python then runs its handler in the main thread, blocked or not: so
-    in the main thread the outermost block also replaces each handler that is a Python
-    function by one that notes the signal, and at its end puts the handlers back and
-    raises the noted signals again (``signal.raise_signal``), whose handlers then run as
-    just after the block. A handler that is not a Python function (``SIG_DFL``,
-    ``SIG_IGN``) is left as it is: the default action still ends the process at once.
-    """
-    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
-        yield
-        return
-    main = threading.current_thread() is threading.main_thread()
-    outermost = main and _HELD_DEPTH[0] == 0
-    # The mask as it is (nothing added): the end restores it, whichever step below an
-    # interrupt raised before the handlers are replaced cuts short.
-    before = signal.pthread_sigmask(signal.SIG_BLOCK, ())
-    _HELD_DEPTH[0] += main
-    try:
-        signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
-        if outermost:
-            for s in HELD_SIGNALS:
-                handler = signal.getsignal(s)
-                if callable(handler) and handler is not _hold_for_later:
-                    _HELD_HANDLERS[s] = signal.signal(s, _hold_for_later)
-        yield
-    finally:
-        _HELD_DEPTH[0] -= main
-        signal.pthread_sigmask(signal.SIG_SETMASK, before)  # one pending here: now
-        if outermost:
-            received = list(_HELD_RECEIVED)
-            _HELD_RECEIVED.clear()
-            for s in list(_HELD_HANDLERS):
-                handler = _HELD_HANDLERS.get(s)
-                # (Not if set anew in the block, or put back by _hold_for_later already.)
-                if handler is not None and signal.getsignal(s) is _hold_for_later:
-                    signal.signal(s, handler)
-                _HELD_HANDLERS.pop(s, None)  # only once put back: see _hold_for_later
-            for s in received:
-                signal.raise_signal(s)
-
-
-def _handlers_back_in_child() -> None:
-    """A process forked inside :func:`signals_held` gets the handlers of before it."""
-    for s, handler in _HELD_HANDLERS.items():
-        with contextlib.suppress(ValueError, OSError):
-            signal.signal(s, handler)
-    _HELD_HANDLERS.clear()
-    _HELD_RECEIVED.clear()
-    _HELD_DEPTH[0] = 0
-
-
-def leave_signals_to_main_thread() -> None:
-    """In a helper thread, as its first step: SIGINT, SIGTERM, SIGHUP and SIGALRM are never
-    delivered to it, always to the main thread, whose handlers raise the interrupt there
-    and whose :func:`signals_held` then holds them (the commit's swap is never cut in
-    two by a signal a helper thread received)."""
-    if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
 
 
 def _user_name(rel: str) -> str:
@@ -553,9 +448,11 @@ def _check_replaceable(folder: Path, shown: str, kind: FolderKind) -> None:
 #: ``renameat2`` flags and the "current directory" descriptor (linux/fs.h, fcntl.h).
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
-_NO_EXCHANGE = {errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV}
+_NO_EXCHANGE = frozenset({errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP,
+                          errno.EXDEV})
 
 
+@functools.cache  # looked up once, when first needed
 def _libc_renameat2() -> Any:
     try:
         libc = ctypes.CDLL(None, use_errno=True)
@@ -565,9 +462,6 @@ def _libc_renameat2() -> Any:
     fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
     fn.restype = ctypes.c_int
     return fn
-
-
-_RENAMEAT2 = _libc_renameat2()
 
 
 class _ExchangeUnavailable(Exception):
@@ -584,9 +478,10 @@ def exchange(a: str | Path, b: str | Path) -> None:
     _ExchangeUnavailable
         If the system or the file system has no exchange rename.
     """
-    if _RENAMEAT2 is None:
+    renameat2 = _libc_renameat2()
+    if renameat2 is None:
         raise _ExchangeUnavailable
-    rc = _RENAMEAT2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
+    rc = renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
     if rc != 0:
         code = ctypes.get_errno()
         if code in _NO_EXCHANGE:
@@ -595,54 +490,7 @@ def exchange(a: str | Path, b: str | Path) -> None:
 
 
 # --------------------------------------------------------------------------------------
-# What this process has written (for the message of an interrupt)
-
-
-_COMMITTED: list[Path] = []
-_LEFT_BEHIND: list[tuple[Path, Path]] = []
-
-
-def committed_outputs() -> tuple[Path, ...]:
-    """The output folders this process has replaced since :func:`forget_committed`."""
-    return tuple(_COMMITTED)
-
-
-def left_behind() -> tuple[tuple[Path, Path], ...]:
-    """The previous outputs that could not be removed after their folder was replaced
-    (since :func:`forget_committed`): ``(output folder, staging folder left beside it)``."""
-    return tuple(_LEFT_BEHIND)
-
-
-def left_behind_line(out_dir: Path, root: Path) -> str:
-    """What the command line says of a previous output it could not remove."""
-    return (f"{out_dir}: the previous output could not all be removed; what is left of it is "
-            f"in {root} (the next run into {out_dir} removes it, or remove it yourself)")
-
-
-def forget_committed() -> None:
-    """Forget the folders replaced so far (the command line does this as it starts)."""
-    _COMMITTED.clear()
-    _LEFT_BEHIND.clear()
-
-
-# --------------------------------------------------------------------------------------
 # The lock
-
-
-_LOCK_FDS: set[int] = set()
-
-
-def _close_locks_in_child() -> None:
-    # A forked worker must not keep the folder locked after its parent is gone.
-    for fd in list(_LOCK_FDS):
-        with contextlib.suppress(OSError):
-            os.close(fd)
-    _LOCK_FDS.clear()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_close_locks_in_child)
-    os.register_at_fork(after_in_child=_handlers_back_in_child)
 
 
 def _lock(path: Path, shown: str) -> int | None:
@@ -671,7 +519,7 @@ def _lock(path: Path, shown: str) -> int | None:
             continue
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
-        _LOCK_FDS.add(fd)
+        STATE.lock_fds.add(fd)  # closed in a forked child (ProcessState.forked)
         return fd
 
 
@@ -705,7 +553,7 @@ def _unlock(path: Path, fd: int | None) -> None:
         return
     with contextlib.suppress(OSError):
         os.unlink(path)
-    _LOCK_FDS.discard(fd)
+    STATE.lock_fds.discard(fd)
     with contextlib.suppress(OSError):
         os.close(fd)
 
@@ -823,15 +671,6 @@ def _fsync(path: Path, directory: bool = False) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
-
-
-#: Checks called by :meth:`StagedOutput.commit` just before the swap, with the signals
-#: held; one may raise to refuse the commit (the staging is then removed and the folder
-#: left as it was). The command line adds one that raises the interrupt of a signal it
-#: received whose exception a library swallowed on its way
-#: (:func:`railspectrum.cli.signals.raise_if_lost`): a run interrupted never replaces its
-#: folder as if it had not been.
-COMMIT_CHECKS: list[Callable[[], None]] = []
 
 
 class StagedOutput:
@@ -1038,8 +877,10 @@ class StagedOutput:
             pass
         assert self._root is not None
         with signals_held():
-            for check in COMMIT_CHECKS:  # the last moment a commit can be refused
-                check()
+            # The last moment a commit can be refused: a signal received whose interrupt a
+            # library swallowed on its way (a run interrupted never replaces its folder as
+            # if it had not been).
+            raise_if_lost()
             try:
                 exchange(self.stage, self.target)
             except FileNotFoundError:  # no folder yet
@@ -1047,7 +888,7 @@ class StagedOutput:
             except _ExchangeUnavailable:
                 self._swap_aside()
             self.committed = True
-            _COMMITTED.append(self.out_dir)
+            STATE.committed.append(self.out_dir)
             self.written = [self.out_dir / rel for rel in rels]
             root, self._root = self._root, None
             with contextlib.suppress(OSError):
@@ -1055,7 +896,7 @@ class StagedOutput:
             # The old folder, removed before a signal held meanwhile ends the command; what
             # cannot be removed is said (left_behind) and removed by the next run.
             if not _remove_staging(root):
-                _LEFT_BEHIND.append((self.out_dir, root))
+                STATE.left_behind.append((self.out_dir, root))
         return self.written
 
     def _swap_aside(self) -> None:

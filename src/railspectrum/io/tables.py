@@ -19,7 +19,8 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from railspectrum.io.files import FileDigest, leave_signals_to_main_thread, signals_held
+from railspectrum.io.files import FileDigest
+from railspectrum.process import leave_signals_to_main_thread, signals_held
 
 __all__ = ["WRITE_AHEAD_TABLES", "ZSTD_LEVEL", "format_number", "json_text", "rows_csv_text",
            "spectrum_csv_text", "write_parquet_stream"]

@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 
 from railspectrum._arrow import float64_values
 from railspectrum.field import CellGrid, cell_grid, working_field_outline
-from railspectrum.io.files import signals_held
+from railspectrum.process import signals_held, start_worker
 from railspectrum.readable import num
 from railspectrum.render.stamp import (
     PNG_KEY,
@@ -76,7 +76,6 @@ from railspectrum.render.workers import (
     StartMethod,
     figure_start_method,
     figure_workers,
-    quiet_worker,
 )
 from railspectrum.support import WHEELS
 from railspectrum.sweep import SweepResult
@@ -837,20 +836,37 @@ def render_figure(spec: FigureSpec, fig: Figure, folder: Path, rc: dict[str, Any
     return paths
 
 
-def _render_planned(token: int, name: str, folder: Path, rc: dict[str, Any],
+#: What a forked figure worker was handed as it started (:func:`_start_forked`): the plan of
+#: its figures and the tasks beside them. Set in a worker process only, never in the caller.
+#: Module-level because the pool calls a worker's functions by name, with arguments it
+#: pickles: what was handed to the worker at its start (inherited with the fork, neither
+#: pickled nor built again) can be found there only.
+_HANDED: tuple[_Plan, Mapping[str, Callable[[], Any]]] | None = None
+
+
+def _start_forked(parent_pid: int | None, plan: _Plan,
+                  tasks: Mapping[str, Callable[[], Any]]) -> None:
+    """Initialiser of a forked figure worker: it starts as every worker does
+    (:func:`railspectrum.process.start_worker`) and keeps the plan and the tasks it was
+    handed, so that neither the building nor the pickling of figures costs the caller."""
+    global _HANDED
+    start_worker(parent_pid)
+    _HANDED = (plan, tasks)
+
+
+def _handed() -> tuple[_Plan, Mapping[str, Callable[[], Any]]]:
+    assert _HANDED is not None, "not a forked figure worker"
+    return _HANDED
+
+
+def _render_planned(name: str, folder: Path, rc: dict[str, Any],
                     formats: tuple[Format, ...]) -> list[Path]:
-    """Build figure ``name`` of the plan a forked worker inherited, and render it."""
-    plan = _PLANS[token]
+    """Build figure ``name`` of the plan this forked worker was handed, and render it."""
+    plan = _handed()[0]
     spec = plan.spec(name)
     with matplotlib.rc_context(cast(Any, rc)), figure_style():
         fig = _build(plan, spec)
     return render_figure(spec, fig, folder, rc, formats)
-
-
-#: Plans of the figures being rendered by forked workers (:func:`figures_in_background`),
-#: by token: a forked worker inherits them and builds its figures itself, so that neither
-#: the building nor the pickling of figures costs the calling process.
-_PLANS: dict[int, _Plan] = {}
 
 
 class FigureJob:
@@ -862,14 +878,9 @@ class FigureJob:
         self.results: dict[str, Any] = {}
 
 
-def _run_task(token: int, name: str) -> Any:
-    """Run task ``name`` of the plan a forked worker inherited."""
-    return _TASKS[token][name]()
-
-
-#: Tasks run by forked workers beside the figures (:func:`figures_in_background`), by the
-#: token of their plan: inherited, like the plans, not pickled.
-_TASKS: dict[int, Mapping[str, Callable[[], Any]]] = {}
+def _run_task(name: str) -> Any:
+    """Run task ``name`` of those this forked worker was handed."""
+    return _handed()[1][name]()
 
 
 def caller_rc() -> dict[str, Any]:
@@ -894,8 +905,9 @@ def figures_in_background(result: SweepResult, out_dir: Path,
     (:class:`concurrent.futures.ProcessPoolExecutor`) while the caller's block runs, or
     after the block in this process where forking is not safe
     (:func:`figure_start_method`). A forked worker builds its figures from the plan it
-    inherited; a spawned one is sent the built figure (:func:`render_figure`). The workers
-    die with the caller (:func:`railspectrum.render.workers.quiet_worker`). The bytes are
+    was handed as it started (inherited with the fork, not pickled); a spawned one is sent
+    the built figure (:func:`render_figure`). The workers die with the caller
+    (:func:`railspectrum.process.start_worker`). The bytes are
     the same as rendering them in turn, whichever way the workers start. On leaving the
     block the figures are waited for; if the block (or the wait) raises, figures not yet
     started are cancelled, the ones being drawn are finished, and the workers leave quietly
@@ -939,19 +951,20 @@ def figures_in_background(result: SweepResult, out_dir: Path,
                      for path in render_figure(spec, fig, folder, rc, formats)]
         return
     main = threading.current_thread() is threading.main_thread()
+    parent = os.getpid() if main else None
+    # A forked worker is handed the plan and the tasks as it starts (the pool forks its
+    # workers at the first submit, below, and a fork copies them: nothing is pickled).
+    start: tuple[Callable[..., None], tuple[Any, ...]] = (
+        (_start_forked, (parent, plan, todo)) if method == "fork" else (start_worker, (parent,)))
     pool = ProcessPoolExecutor(max_workers=figure_workers(),
                                mp_context=multiprocessing.get_context(method),
-                               initializer=quiet_worker,
-                               initargs=(os.getpid() if main else None,))
-    token = id(plan)
+                               initializer=start[0], initargs=start[1])
     try:
         with signals_held():
             if method == "fork":
-                _PLANS[token] = plan
-                _TASKS[token] = todo
-                started = {name: pool.submit(_run_task, token, name) for name in todo}
-                pending = [pool.submit(_render_planned, token, spec.name, folder, rc,
-                                       formats) for spec in plan.specs]
+                started = {name: pool.submit(_run_task, name) for name in todo}
+                pending = [pool.submit(_render_planned, spec.name, folder, rc, formats)
+                           for spec in plan.specs]
             else:
                 started = {name: pool.submit(fun) for name, fun in todo.items()}
                 with figure_style():
@@ -962,5 +975,3 @@ def figures_in_background(result: SweepResult, out_dir: Path,
         job.files = [path for done in pending for path in done.result()]
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
-        _PLANS.pop(token, None)
-        _TASKS.pop(token, None)

@@ -3,11 +3,12 @@
 The figures, the lift charts and the machine drawing are made in worker processes forked
 from the run (:func:`railspectrum.render.figures.figures_in_background`), and the charts
 can be started before the sweep (:class:`BackgroundCall`). This module holds what every
-such process shares: whether forking is safe now (:func:`figure_start_method`), how many
-workers (:func:`figure_workers`), and how a worker leaves SIGINT to the run and dies with
-it; the signals are held while workers start (:func:`railspectrum.io.files.signals_held`,
-the mechanism the folder's swap uses). It imports no matplotlib, so that a run can start a
-child before it imports it.
+such process shares: whether forking is safe now (:func:`figure_start_method`) and how many
+workers (:func:`figure_workers`). How a worker leaves SIGINT to the run and dies with it
+(:func:`railspectrum.process.start_worker`), and the signals held while workers start
+(:func:`railspectrum.process.signals_held`, the mechanism the folder's swap uses), are the
+process's (:mod:`railspectrum.process`). It imports no matplotlib, so that a run can start
+a child before it imports it.
 """
 
 from __future__ import annotations
@@ -15,16 +16,14 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
-import signal
-import sys
 import threading
 from collections.abc import Callable
 from typing import Any, Literal
 
-from railspectrum.io.files import HELD_SIGNALS, signals_held
+from railspectrum.process import signals_held, start_worker
 
 __all__ = ["MAX_WORKERS", "BackgroundCall", "StartMethod", "figure_start_method",
-           "figure_workers", "quiet_worker"]
+           "figure_workers"]
 
 #: How :func:`figures_in_background` renders: in worker processes started this way, or
 #: ``"serial"`` (in the calling process, after the block).
@@ -32,10 +31,6 @@ StartMethod = Literal["fork", "spawn", "forkserver", "serial"]
 
 #: At most this many figure workers (fewer on fewer cores).
 MAX_WORKERS = 2
-
-#: ``PR_SET_PDEATHSIG`` of Linux ``prctl(2)``.
-_PR_SET_PDEATHSIG = 1
-
 
 def figure_workers() -> int:
     """How many worker processes render the figures: ``min(MAX_WORKERS, os.cpu_count())``."""
@@ -60,44 +55,6 @@ def figure_start_method() -> StartMethod:
     return "serial"
 
 
-def _die_with_parent(parent_pid: int) -> None:
-    """Have the kernel kill this process (SIGKILL) when its parent dies (Linux only).
-
-    ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: a worker whose parent was killed outright
-    (SIGKILL, the OOM killer) ends at once and silently, instead of drawing on and then
-    printing a ``BrokenPipeError`` traceback on a pipe nobody reads. If the parent died
-    before this ran, the worker leaves at once. Elsewhere nothing is done.
-    """
-    if not sys.platform.startswith("linux"):
-        return
-    import ctypes
-
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        failed = libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) != 0
-    except (OSError, AttributeError):
-        return
-    if not failed and os.getppid() != parent_pid:
-        os._exit(0)
-
-
-def quiet_worker(parent_pid: int | None = None) -> None:
-    """Initialiser of a figure worker: SIGINT is the parent's to handle, and the worker
-    dies with its parent.
-
-    On Ctrl-C the terminal signals the whole process group; the parent stops the pool and
-    lets the workers finish their figure and leave, so a worker ignores the signal (rather
-    than dying with a traceback on a pipe the parent still reads). With ``parent_pid`` (a
-    pool started from the parent's main thread: the death signal follows the thread that
-    started the worker) it is killed when the parent dies (:func:`_die_with_parent`).
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if hasattr(signal, "pthread_sigmask"):  # held while it started (signals_held)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, HELD_SIGNALS)
-    if parent_pid is not None:
-        _die_with_parent(parent_pid)
-
-
 class BackgroundCall:
     """``fun()`` computed by a forked child process while this one goes on.
 
@@ -105,8 +62,9 @@ class BackgroundCall:
     machine): started before the sweep, it uses the core that the sweep and the imports
     of the pictures leave idle. The child is started as the figure workers are
     (:func:`figure_start_method`: only where forking is safe; SIGINT left to this process,
-    killed with it, :func:`quiet_worker`) and sends its value back through a pipe; no
-    thread is left in this process, so the figure workers can still fork. Where forking
+    killed with it, :func:`railspectrum.process.start_worker`) and sends its value back
+    through a pipe; no thread is left in this process, so the figure workers can still
+    fork. Where forking
     is not safe, or the child fails in any way (an exception, a value that does not
     pickle, killed), :meth:`result` calls ``fun()`` here instead: the value, or the
     exception, is what calling it here gives. Use it as a context manager: on leaving,
@@ -172,7 +130,7 @@ def _call_in_child(fun: Callable[[], Any], send: Any, parent_pid: int | None) ->
     """The child of :class:`BackgroundCall`: ``(True, value)`` down the pipe, or
     ``(False, None)`` if anything failed (the parent then calls ``fun`` itself); never a
     traceback."""
-    quiet_worker(parent_pid)
+    start_worker(parent_pid)
     try:
         try:
             message: tuple[bool, Any] = (True, fun())

@@ -17,6 +17,7 @@ for bit, as the summary of ``run_sweep`` on its machine alone.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -82,24 +83,26 @@ RESULT_COLUMNS: dict[str, str] = {
 #: Poses kept per worker process (distinct geometries); each is about 1 MB for 4,913
 #: positions.
 POSE_CACHE_SIZE = 8
+#: The poses of the latest geometries, with the lock of the threads that share them.
+#: Module-level because they are the worker process's: a Dask worker runs the batches of
+#: a study one task after another, each unpickled afresh, and the process is what they
+#: share (a key is the geometry, not a hashable machine, so no functools cache).
 _POSES: OrderedDict[tuple[Any, ...], tuple[ArmPose, int]] = OrderedDict()
 _POSES_LOCK = threading.Lock()
-_CODE: list[str] = []
 
 
+@functools.cache
 def code_fingerprint() -> str:
     """sha256 over the source of the modules that compute a variant, and numpy's version.
 
     Two processes with the same fingerprint compute the same bytes; a study refuses
     workers with another one, and a resumed study parts computed by another one.
     """
-    if not _CODE:
-        root = Path(__file__).resolve().parent.parent
-        digest = hashlib.sha256(f"railspectrum {__version__}; numpy {np.__version__}".encode())
-        for path in sorted(root.glob("*.py")) + sorted((root / "study").glob("*.py")):
-            digest.update(path.name.encode() + b"\0" + path.read_bytes())
-        _CODE.append(digest.hexdigest())
-    return _CODE[0]
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256(f"railspectrum {__version__}; numpy {np.__version__}".encode())
+    for path in sorted(root.glob("*.py")) + sorted((root / "study").glob("*.py")):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -311,9 +314,9 @@ def compute_batch(task: StudyTask, variants: list[int], values: list[tuple[Any, 
 #: from the heap, which is trimmed only when 64 MiB lie free at its top.
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 _TRIM_BYTES, _MMAP_BYTES = 64 << 20, 32 << 20
-_TUNED: list[bool] = []
 
 
+@functools.cache  # once per process
 def _tune_malloc() -> None:
     """Undo, in a Dask worker, the allocator setting that makes the engine slow.
 
@@ -325,9 +328,6 @@ def _tune_malloc() -> None:
     :data:`_TRIM_BYTES`); a worker then keeps at most that much freed memory. Elsewhere
     (this process, a worker without a nanny) nothing is changed.
     """
-    if _TUNED:
-        return
-    _TUNED.append(True)
     if "MALLOC_TRIM_THRESHOLD_" not in os.environ or not sys.platform.startswith("linux"):
         return
     try:

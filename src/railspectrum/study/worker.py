@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import contextlib
 import os
-import signal
 from pathlib import Path
 from typing import Any
+
+from railspectrum.process import leave_signals_to_parent
 
 __all__ = ["dask_setup"]
 
@@ -20,11 +21,7 @@ __all__ = ["dask_setup"]
 def dask_setup(worker: Any) -> None:
     """Ignore SIGINT and SIGHUP; send standard output and error to ``worker.log`` in the
     worker's local directory."""
-    for name in ("SIGINT", "SIGHUP"):
-        s = getattr(signal, name, None)
-        if s is not None:
-            with contextlib.suppress(ValueError, OSError):
-                signal.signal(s, signal.SIG_IGN)
+    leave_signals_to_parent("SIGINT", "SIGHUP")
     folder = getattr(worker, "local_directory", None)
     if not folder:
         return
