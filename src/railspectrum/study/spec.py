@@ -17,26 +17,50 @@ kind = "grid"                           # "grid" (full factorial), "lhs", "table
 "payload_kg" = [0, 1000]
 ```
 
-:func:`load_study` reads and checks one; every problem is a ``FILE: KEY: REASON`` line
-(:class:`railspectrum.errors.MachineFileError`), all of a file's problems together. Only
-the study file is checked here: whether a variant's machine is possible is found for each
-variant when it is computed (an impossible one is recorded with its reason).
+:func:`load_study` reads and checks one, through the pipeline of the machine file and the
+tool catalogue (:mod:`railspectrum.inputfile`): a bounded read of the TOML
+(:func:`railspectrum.machine.toml_tables`), the tables validated by pydantic models
+(:class:`StudyFile`: :class:`SweepTable`, and the design by its kind, :class:`GridDesign`,
+:class:`LhsDesign`, :class:`TableDesign`; :func:`validate_study_file`), each pydantic
+error worded as ``(key, reason)`` (the study file's own words, else
+:func:`railspectrum.inputfile.describe`), then the variables against the machine. Every
+problem is a ``FILE: KEY: REASON`` line (:class:`railspectrum.errors.MachineFileError`),
+all of a file's problems together. Only the study file is checked here: whether a
+variant's machine is possible is found for each variant when it is computed (an
+impossible one is recorded with its reason).
 """
 
 from __future__ import annotations
 
 import hashlib
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import PydanticCustomError
 
 from railspectrum.errors import MachineFileError
-from railspectrum.inputfile import nested_too_deep, problems_error, read_regular_file, short
+from railspectrum.inputfile import (
+    describe,
+    nested_too_deep,
+    problems_error,
+    read_regular_file,
+    short,
+)
 from railspectrum.machine import (
     MAX_MASS_KG,
     MAX_NESTING,
@@ -57,12 +81,12 @@ from railspectrum.sweep import (
     sweep_memory_bytes,
 )
 
-__all__ = ["DESIGN_KINDS", "Study", "load_study"]
+__all__ = ["DESIGN_KINDS", "GridDesign", "LhsDesign", "Study", "StudyFile", "SweepTable",
+           "TableDesign", "load_study", "validate_study_file"]
 
 #: The kinds of design.
 DESIGN_KINDS = ("grid", "lhs", "table")
 
-_TOP_KEYS = ("machine", "sweep", "design", "variables")
 #: ``[sweep] slew`` left out: each variant sweeps the slew angles that cover the circle
 #: for its machine, track and duty (:func:`railspectrum.symmetry.default_slew_deg`).
 DEFAULT_SLEW_TEXT = "the circle each variant needs (0:90:2 where symmetric)"
@@ -135,12 +159,238 @@ class Study:
                      else col[variant] for col in self.columns)
 
 
-def _is_int(x: Any) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
-
-
 def _is_number(x: Any) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _reason(key: str, reason: str, last: bool = False) -> PydanticCustomError:
+    """A problem found by a validator of the study file, worded here: ``KEY: REASON``
+    (``last``: listed after the other problems of its table)."""
+    return PydanticCustomError("study", "{reason}", {"key": key, "reason": reason,
+                                                     "last": last})
+
+
+def _slew_angles(value: Any) -> tuple[str, tuple[float, ...]]:
+    """``[sweep] slew`` as written and its angles, deg (:func:`railspectrum.sweep.parse_slew`)."""
+    text = str(value) if _is_number(value) else value
+    if not isinstance(text, str):
+        raise _reason("sweep.slew", f"must be START:STOP:STEP or one ANGLE, in degrees, got "
+                                    f"{value!r}")
+    try:
+        return text, tuple(float(a) for a in parse_slew(text))
+    except ValueError as exc:
+        raise _reason("sweep.slew", str(exc)) from None
+
+
+class SweepTable(BaseModel):
+    """``[sweep]`` of a study file: the sweep every variant runs, as on the command line."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    slew: Annotated[tuple[str, tuple[float, ...]], BeforeValidator(_slew_angles)] | None = None
+    """The slew angles as written (``START:STOP:STEP`` or one angle) and their values, deg;
+    ``None``: the circle each variant needs (:data:`DEFAULT_SLEW_TEXT`)."""
+    support: Literal[SUPPORT_MODELS] = DEFAULT_SUPPORT_MODEL  # type: ignore[valid-type]
+    """The support model."""
+    positions: Annotated[int, Field(ge=1, validate_default=True)] = DEFAULT_POSITIONS
+    """Grid positions asked for (rounded up to a cube, :func:`railspectrum.sweep.per_cylinder`)."""
+    payload: Annotated[float, Field(ge=0, le=MAX_MASS_KG, allow_inf_nan=False)] | None = None
+    """Kg on the tool (the condition ``payload_kg``)."""
+
+    @field_validator("positions")
+    @classmethod
+    def _fits_in_memory(cls, positions: int, info: ValidationInfo) -> int:
+        """A variant's sweep needs at most half of this computer's memory (checked where the
+        slew angles and the support are valid: they are validated before)."""
+        if "slew" not in info.data or "support" not in info.data:
+            return positions
+        slew = info.data["slew"]
+        n = per_cylinder(positions)
+        count = (len(slew[1]) if slew is not None else 0) or FULL_CIRCLE_SLEWS
+        needed = sweep_memory_bytes(count, n)
+        total = physical_memory_bytes()
+        if total is not None and needed > total * DEFAULT_MEMORY_FRACTION:
+            raise _reason("sweep.positions", (
+                f"a variant's sweep ({count:,} slew angle{'s' if count > 1 else ''} × "
+                f"{n ** 3:,} grid positions) needs about {format_bytes(needed)} of memory, "
+                f"more than half of the {format_bytes(total)} this computer has: give fewer "
+                f"positions or slew angles"), last=True)
+        return positions
+
+    @property
+    def slew_text(self) -> str:
+        """The slew angles as written (:data:`DEFAULT_SLEW_TEXT` where left out)."""
+        return DEFAULT_SLEW_TEXT if self.slew is None else self.slew[0]
+
+    def settings(self) -> SweepSettings:
+        """The sweep as :func:`railspectrum.sweep.run_sweep` takes it."""
+        return SweepSettings((self.slew[1] or None) if self.slew is not None else None,
+                             per_cylinder(self.positions), self.support, self.payload)
+
+
+class GridDesign(BaseModel):
+    """``[design]`` of a full-factorial study: every combination of the variables' levels."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    kind: Literal["grid"]
+
+
+class LhsDesign(BaseModel):
+    """``[design]`` of a Latin hypercube: ``samples`` variants drawn with ``seed``."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    kind: Literal["lhs"]
+    samples: Annotated[int, Field(ge=1, le=MAX_VARIANTS)]
+    """The number of variants."""
+    seed: Annotated[int, Field(ge=0)] = 0
+    """The seed of the draw."""
+
+
+class TableDesign(BaseModel):
+    """``[design]`` of variants read from a CSV file (one column per variable)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    kind: Literal["table"]
+    table: Annotated[str, Field(min_length=1)]
+    """The CSV file, relative to the study file."""
+    _path: Path = PrivateAttr()
+    _data: bytes = PrivateAttr()
+
+    @model_validator(mode="after")
+    def _read(self, info: ValidationInfo) -> TableDesign:
+        table = Path((info.context or {}).get("base", ".")) / self.table
+        if not os.path.lexists(table):
+            raise _reason("design.table", f"no such file: {table}")
+        try:
+            self._data = read_regular_file(table, str(table), "a table (CSV) file",
+                                           MAX_TABLE_BYTES,
+                                           "32 MiB; a million variants of a few variables")
+        except MachineFileError as exc:
+            raise _reason("design.table", f"{table}: {exc.problems[0][1]}") from None
+        self._path = table
+        return self
+
+    @property
+    def path(self) -> Path:
+        """The CSV file (relative to the study file's folder)."""
+        return self._path
+
+    @property
+    def data(self) -> bytes:
+        """The CSV file's bytes, as read."""
+        return self._data
+
+
+class StudyFile(BaseModel):
+    """A study file's tables, validated (what :func:`load_study` reads before the machine)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    machine: Annotated[str, Field(min_length=1)] | None = None
+    """A built-in machine's name, or a machine file (relative to the study file)."""
+    sweep: SweepTable = SweepTable()
+    """The sweep every variant runs."""
+    design: Annotated[GridDesign | LhsDesign | TableDesign, Field(discriminator="kind")]
+    """How the variants are chosen."""
+    variables: dict[str, Any] = {}
+    """The variables, by key, with their levels (grid) or ranges (lhs), as written (checked
+    against the machine by :func:`load_study`)."""
+
+
+def _variables_fit_the_design(raw: dict[str, Any]) -> tuple[str, str] | None:
+    """``[variables]`` as the design's kind needs it (whatever else is wrong with the design):
+    at least one variable for a grid or a Latin hypercube, none beside a table."""
+    design, variables = raw.get("design"), raw.get("variables", {})
+    kind = design.get("kind") if isinstance(design, dict) else None
+    if not isinstance(variables, dict) or not isinstance(kind, str):
+        return None  # said as a problem of their own
+    if kind in ("grid", "lhs") and not variables:
+        return "variables", (f"a \"{kind}\" design needs at least one variable ([variables] "
+                             f"with \"key\" = [values])")
+    if kind == "table" and variables:
+        return "variables", ("a \"table\" design takes its variables from the columns of "
+                             "design.table; leave [variables] out")
+    return None
+
+
+#: The sections of a study file in the order its problems are listed (a key outside them
+#: first: an unknown key of the file).
+_SECTIONS = ("machine", "sweep", "design", "variables")
+
+
+def _study_problem(err: Any) -> tuple[tuple[int, int], str, str]:
+    """One pydantic error of a study file: its place in the list (section, unknown keys
+    first), its key and its reason, in the words of :func:`railspectrum.inputfile.describe`
+    where the study file has none of its own."""
+    kind = err["type"]
+    loc = tuple(err["loc"])
+    value = err.get("input")
+    section = loc[0] if loc and loc[0] in _SECTIONS else ""
+    design_kind = ""
+    if section == "design" and len(loc) > 1:
+        design_kind = str(loc[1])
+        loc = (loc[0], *loc[2:])  # ("design", "lhs", "samples"): the union's tag dropped
+    field = str(loc[1]) if len(loc) > 1 else ""
+    # In the order of the file's sections, then: unknown keys, the keys in their order, the
+    # checks of a table as a whole.
+    order = _SWEEP_KEYS if section == "sweep" else _DESIGN_KEYS["lhs"] + ("table",)
+    rank = (_SECTIONS.index(section) + 1 if section else 0,
+            0 if kind == "extra_forbidden" else
+            len(order) + 1 if kind == "study" and err["ctx"]["last"] else
+            order.index(field) + 1 if field in order else len(order))
+    if kind == "study":
+        return rank, err["ctx"]["key"], err["ctx"]["reason"]
+    if kind == "extra_forbidden":
+        return rank, *_unknown_key(loc, design_kind)
+    if kind == "union_tag_not_found":
+        return rank, "design.kind", "required key is missing (\"grid\", \"lhs\" or \"table\")"
+    if kind in ("union_tag_invalid", "union_tag_invalid_type") or loc == ("design", "kind"):
+        tag = value.get("kind") if isinstance(value, dict) else value
+        return rank, "design.kind", (f"must be \"grid\" (full factorial), \"lhs\" (Latin "
+                                     f"hypercube) or \"table\", got {tag!r}")
+    if len(loc) == 1 and section in ("sweep", "design", "variables"):
+        if kind == "missing":
+            return rank, "design", (f"required table is missing ([design] with kind = "
+                                    f"{', '.join(repr(k) for k in DESIGN_KINDS)})")
+        return rank, section, f"must be a table ([{section}]), got {value!r}"
+    reason = {
+        ("machine", ""): f"must be a built-in machine's name or a path, got {value!r}",
+        ("sweep", "positions"): f"must be a whole number ≥ 1, got {value!r}",
+        ("sweep", "support"): f"must be one of {', '.join(SUPPORT_MODELS)}, got {value!r}",
+        ("sweep", "payload"): f"must be a finite number ≥ 0 kg, got {value!r}",
+        ("design", "samples"): (
+            "required for kind = \"lhs\" (the number of variants)" if kind == "missing" else
+            f"must be a whole number from 1 to {MAX_VARIANTS}, got {value!r}"),
+        ("design", "seed"): f"must be a whole number ≥ 0, got {value!r}",
+        ("design", "table"): (
+            "required for kind = \"table\" (a CSV file with one column per variable)"
+            if kind == "missing" else f"must be the name of a CSV file, got {value!r}"),
+    }.get((section, field))
+    if (section, field) == ("sweep", "payload") and kind == "less_than_equal":
+        reason = f"must be at most {MAX_MASS_KG:,.0f} kg, got {value:g}"
+    if reason is None:
+        key, reason = describe(err)
+        return rank, key, reason
+    return rank, ".".join(str(part) for part in loc), reason
+
+
+def _unknown_key(loc: tuple[Any, ...], design_kind: str) -> tuple[str, str]:
+    """A key the study file does not have, and what the table it stands in has."""
+    if len(loc) == 1:
+        return (short(quote_key(str(loc[0])), 80),
+                "unknown key (a study file has machine, [sweep], [design] and [variables])")
+    key = str(loc[-1])
+    if loc[0] == "sweep":
+        return (f"sweep.{short(quote_key(key), 80)}",
+                f"unknown key ([sweep] has {', '.join(_SWEEP_KEYS)})")
+    if key in ("samples", "seed", "table"):
+        needs = "table" if key == "table" else "lhs"
+        return f"design.{key}", f"only for kind = \"{needs}\", not \"{design_kind}\""
+    return (f"design.{quote_key(key)}", f"unknown key (a \"{design_kind}\" design has "
+                                        f"{', '.join(_DESIGN_KEYS[design_kind])})")
 
 
 def _read_toml(path: Path, label: str) -> tuple[bytes, dict[str, Any]]:
@@ -157,151 +407,41 @@ def _read_toml(path: Path, label: str) -> tuple[bytes, dict[str, Any]]:
     return data, raw
 
 
-def _unknown(raw: dict[str, Any], allowed: tuple[str, ...], prefix: str, where: str
-             ) -> list[tuple[str, str]]:
-    return [(f"{prefix}{short(quote_key(k), 80)}", f"unknown key ({where} has "
-             f"{', '.join(allowed)})") for k in raw if k not in allowed]
+def validate_study_file(raw: Any, label: str, base: Path) -> StudyFile:
+    """Validate the tables of a study file (its machine is not read yet).
+
+    Parameters
+    ----------
+    raw
+        The tables, as its TOML gives them.
+    label
+        How messages name the file.
+    base
+        The study file's folder (``design.table`` is relative to it).
+
+    Raises
+    ------
+    MachineFileError
+        With every problem, each ``FILE: KEY: REASON`` (at most
+        :data:`railspectrum.inputfile.MAX_PROBLEMS` of them).
+    """
+    found: list[tuple[tuple[int, int], str, str]] = []
+    try:
+        read = StudyFile.model_validate(raw, context={"base": base})
+    except ValidationError as exc:
+        found = [_study_problem(e) for e in exc.errors()]
+    fit = _variables_fit_the_design(raw)
+    if fit is not None:
+        found.append(((len(_SECTIONS), 0), *fit))
+    if found:
+        found.sort(key=lambda p: p[0])
+        raise problems_error(label, [(key, reason) for _, key, reason in found])
+    return read
 
 
-def _table(raw: dict[str, Any], key: str, problems: list[tuple[str, str]]) -> dict[str, Any]:
-    value = raw.get(key, {})
-    if not isinstance(value, dict):
-        problems.append((key, f"must be a table ([{key}]), got {value!r}"))
-        return {}
-    return value
-
-
-def _sweep(raw: dict[str, Any], problems: list[tuple[str, str]]
-           ) -> tuple[SweepSettings | None, str, int]:
-    sweep = _table(raw, "sweep", problems)
-    problems += _unknown(sweep, _SWEEP_KEYS, "sweep.", "[sweep]")
-    slew_value = sweep.get("slew")
-    slew_text = str(slew_value) if _is_number(slew_value) else slew_value
-    slews: Any = None
-    if slew_value is None:  # the circle each variant needs (railspectrum.symmetry)
-        slew_text = DEFAULT_SLEW_TEXT
-        slews = ()
-    elif not isinstance(slew_text, str):
-        problems.append(("sweep.slew", f"must be START:STOP:STEP or one ANGLE, in degrees, "
-                         f"got {slew_value!r}"))
-    else:
-        try:
-            slews = parse_slew(slew_text)
-        except ValueError as exc:
-            problems.append(("sweep.slew", str(exc)))
-    positions = sweep.get("positions", DEFAULT_POSITIONS)
-    if not _is_int(positions) or positions < 1:
-        problems.append(("sweep.positions", f"must be a whole number ≥ 1, got {positions!r}"))
-        positions = 0
-    support = sweep.get("support", DEFAULT_SUPPORT_MODEL)
-    if support not in SUPPORT_MODELS:
-        problems.append(("sweep.support", f"must be one of {', '.join(SUPPORT_MODELS)}, "
-                         f"got {support!r}"))
-    payload = sweep.get("payload")
-    if payload is not None and not (_is_number(payload) and math.isfinite(payload)
-                                    and payload >= 0):
-        problems.append(("sweep.payload", f"must be a finite number ≥ 0 kg, got {payload!r}"))
-        payload = None
-    elif payload is not None and payload > MAX_MASS_KG:
-        problems.append(("sweep.payload", f"must be at most {MAX_MASS_KG:,.0f} kg, got "
-                         f"{payload:g}"))
-        payload = None
-    if slews is None or not positions or support not in SUPPORT_MODELS:
-        return None, str(slew_text), int(positions)
-    n = per_cylinder(positions)
-    count = len(slews) or FULL_CIRCLE_SLEWS  # at most the full circle where left out
-    needed = sweep_memory_bytes(count, n)
-    total = physical_memory_bytes()
-    if total is not None and needed > total * DEFAULT_MEMORY_FRACTION:
-        problems.append(("sweep.positions", f"a variant's sweep ({count:,} slew angle"
-                         f"{'s' if count > 1 else ''} × {n ** 3:,} grid positions) needs "
-                         f"about {format_bytes(needed)} of memory, more than half of the "
-                         f"{format_bytes(total)} this computer has: give fewer positions or "
-                         f"slew angles"))
-        return None, str(slew_text), int(positions)
-    settings = SweepSettings(tuple(float(s) for s in slews) if len(slews) else None,
-                             per_cylinder(positions), support,
-                             None if payload is None else float(payload))
-    return settings, str(slew_text), int(positions)
-
-
-def _design(raw: dict[str, Any], base: Path, problems: list[tuple[str, str]],
-            table_data: list[bytes],
-            ) -> tuple[str | None, int | None, int | None, Path | None, str | None]:
-    if "design" not in raw:
-        problems.append(("design", f"required table is missing ([design] with kind = "
-                         f"{', '.join(repr(k) for k in DESIGN_KINDS)})"))
-        return None, None, None, None, None
-    design = _table(raw, "design", problems)
-    kind = design.get("kind")
-    if kind is None:
-        problems.append(("design.kind", "required key is missing (\"grid\", \"lhs\" or "
-                         "\"table\")"))
-        return None, None, None, None, None
-    if kind not in DESIGN_KINDS:
-        problems.append(("design.kind", f"must be \"grid\" (full factorial), \"lhs\" (Latin "
-                         f"hypercube) or \"table\", got {kind!r}"))
-        return None, None, None, None, None
-    for key in design:
-        if key not in _DESIGN_KEYS[kind]:
-            if key in ("samples", "seed", "table"):
-                needs = "table" if key == "table" else "lhs"
-                problems.append((f"design.{key}", f"only for kind = \"{needs}\", not "
-                                 f"\"{kind}\""))
-            else:
-                problems.append((f"design.{quote_key(key)}",
-                                 f"unknown key (a \"{kind}\" design has "
-                                 f"{', '.join(_DESIGN_KEYS[kind])})"))
-    samples = seed = None
-    table = None
-    digest = None
-    if kind == "lhs":
-        samples = design.get("samples")
-        if samples is None:
-            problems.append(("design.samples", "required for kind = \"lhs\" (the number of "
-                             "variants)"))
-        elif not _is_int(samples) or not 1 <= samples <= MAX_VARIANTS:
-            problems.append(("design.samples", f"must be a whole number from 1 to "
-                             f"{MAX_VARIANTS}, got {samples!r}"))
-            samples = None
-        seed = design.get("seed", 0)
-        if not _is_int(seed) or seed < 0:
-            problems.append(("design.seed", f"must be a whole number ≥ 0, got {seed!r}"))
-            seed = None
-    elif kind == "table":
-        name = design.get("table")
-        if name is None:
-            problems.append(("design.table", "required for kind = \"table\" (a CSV file with "
-                             "one column per variable)"))
-        elif not isinstance(name, str) or not name:
-            problems.append(("design.table", f"must be the name of a CSV file, got {name!r}"))
-        else:
-            table = base / name
-            if not os.path.lexists(table):
-                problems.append(("design.table", f"no such file: {table}"))
-                table = None
-            else:
-                try:
-                    table_bytes = read_regular_file(
-                        table, str(table), "a table (CSV) file", MAX_TABLE_BYTES,
-                        "32 MiB; a million variants of a few variables")
-                except MachineFileError as exc:
-                    problems.append(("design.table", f"{table}: {exc.problems[0][1]}"))
-                    table = None
-                else:
-                    digest = hashlib.sha256(table_bytes).hexdigest()
-                    table_data.append(table_bytes)
-    return kind, samples, seed, table, digest
-
-
-def _machine(raw: dict[str, Any], base: Path, problems: list[tuple[str, str]]
-             ) -> str | Path | None:
-    name = raw.get("machine")
+def _machine_ref(name: str | None, base: Path) -> str | Path | None:
+    """The study's machine: a built-in name as it is, a file relative to the study file."""
     if name is None:
-        return None
-    if not isinstance(name, str) or not name:
-        problems.append(("machine", f"must be a built-in machine's name or a path, got "
-                         f"{name!r}"))
         return None
     candidate = base / name
     if candidate.exists() or "/" in name or name.endswith(".toml"):
@@ -382,43 +522,30 @@ def load_study(path: str | Path) -> Study:
     study_path = Path(path)
     data, raw = _read_toml(study_path, label)
     base = study_path.parent
-    problems: list[tuple[str, str]] = [
-        (short(quote_key(k), 80), "unknown key (a study file has machine, [sweep], [design] and "
-         "[variables])") for k in raw if k not in _TOP_KEYS]
-    machine_ref = _machine(raw, base, problems)
-    settings, slew_text, positions = _sweep(raw, problems)
-    table_data: list[bytes] = []
-    kind, samples, seed, table, table_digest = _design(raw, base, problems, table_data)
-    variables_raw = _table(raw, "variables", problems)
-    if kind in ("grid", "lhs") and not variables_raw:
-        problems.append(("variables", f"a \"{kind}\" design needs at least one variable "
-                         f"([variables] with \"key\" = [values])"))
-    if kind == "table" and variables_raw:
-        problems.append(("variables", "a \"table\" design takes its variables from the "
-                         "columns of design.table; leave [variables] out"))
-    if problems:
-        raise problems_error(label, problems)
-    machine = load_machine(machine_ref)
-    assert settings is not None and kind is not None
-
-    sweep = raw.get("sweep", {})
+    read = validate_study_file(raw, label, base)
+    machine = load_machine(_machine_ref(read.machine, base))
+    design = read.design
+    kind = design.kind
+    samples = design.samples if isinstance(design, LhsDesign) else None
+    seed = design.seed if isinstance(design, LhsDesign) else None
+    table = design.path if isinstance(design, TableDesign) else None
+    problems: list[tuple[str, str]] = []
 
     def resolve(key: str) -> Variable:
         var = resolve_variable(machine, key)
         for option, condition in _SWEEP_CONDITIONS.items():
-            if key == condition and option in sweep:
+            if key == condition and option in read.sweep.model_fields_set:
                 raise KeyProblem(f"also given as sweep.{option}: give it in one place")
         return var
 
     variables: list[Variable] = []
     columns: list[NDArray[Any]] = []
     levels: list[tuple[Any, ...]] | None = None
-    if kind == "table":
-        assert table is not None
-        variables, columns = read_table(table, str(table), resolve, table_data[0])
+    if isinstance(design, TableDesign):
+        variables, columns = read_table(design.path, str(design.path), resolve, design.data)
     else:
         specs: list[Any] = []
-        for key, values in variables_raw.items():
+        for key, values in read.variables.items():
             name = f"variables.{short(quote_key(key), 80)}"
             try:
                 var = resolve(key)
@@ -448,14 +575,15 @@ def load_study(path: str | Path) -> Study:
         sha256=hashlib.sha256(data).hexdigest(),
         text=data.decode("utf-8-sig"),
         machine=machine,
-        settings=settings,
-        slew_text=slew_text,
-        positions=positions,
+        settings=read.sweep.settings(),
+        slew_text=read.sweep.slew_text,
+        positions=read.sweep.positions,
         kind=kind,
         samples=samples,
         seed=seed,
         table=table,
-        table_sha256=table_digest,
+        table_sha256=hashlib.sha256(design.data).hexdigest()
+        if isinstance(design, TableDesign) else None,
         variables=tuple(variables),
         columns=tuple(columns),
         levels=None if levels is None else tuple(levels),
