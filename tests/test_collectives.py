@@ -30,7 +30,7 @@ from railspectrum.collectives import (
     CollectiveSettings,
     WeightTable,
     equivalent_load,
-    item_loads_kn,
+    item_loads_kN,
     load_weight_table,
     parse_weight_table,
 )
@@ -289,12 +289,12 @@ def test_rail_and_axle_are_the_sums_of_their_wheels(results: dict[str, SweepResu
     block = result.engine.evaluate(np.asarray(SMALL.slew_deg))
     for item, (a, b) in (("rail +x", ("O11", "O12")), ("rail -x", ("O13", "O14")),
                          ("axle front", ("O11", "O13")), ("axle rear", ("O12", "O14"))):
-        total = item_loads_kn(block.wheel_n, item)
-        np.testing.assert_allclose(total, item_loads_kn(block.wheel_n, a)
-                                   + item_loads_kn(block.wheel_n, b), rtol=1e-13)
+        total = item_loads_kN(block.wheel_n, item)
+        np.testing.assert_allclose(total, item_loads_kN(block.wheel_n, a)
+                                   + item_loads_kN(block.wheel_n, b), rtol=1e-13)
         np.testing.assert_allclose(total.ravel(), _item_loads(result, item), rtol=1e-13)
     # The rails carry the whole normal load on level track: W = (m + m_t)·g.
-    rails = item_loads_kn(block.wheel_n, "rail +x") + item_loads_kn(block.wheel_n, "rail -x")
+    rails = item_loads_kN(block.wheel_n, "rail +x") + item_loads_kN(block.wheel_n, "rail -x")
     weight = (block.machine_mass_kg + block.load_kg) * 9.80665 / 1e3
     np.testing.assert_allclose(rails, weight, rtol=1e-9)
 

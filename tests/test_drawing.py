@@ -70,7 +70,7 @@ def test_plan_view_shows_the_engines_wheel_loads(default_machine: Machine, suppo
     texts = [t.get_text() for t in plan.texts]
     a1, b1 = default_machine.track.half_gauge_mm, default_machine.track.half_wheelbase_mm
     for name, (sx, sz) in zip(WHEELS, WHEEL_SIGNS, strict=True):
-        load = expected.wheel_loads_kn[name]
+        load = expected.wheel_loads_kN[name]
         label = [t for t in texts if t.startswith(name + "\n")]
         assert len(label) == 1
         if load > 0:
@@ -447,7 +447,7 @@ def test_a_free_axle_duty_is_drawn_on_its_triangle(default_machine: Machine, fre
     # The wheel loads are the three-point statics'.
     texts = [t.get_text() for t in plan.texts]
     for name in WHEELS:
-        load = res.wheel_loads_kn[name]
+        load = res.wheel_loads_kN[name]
         assert f"{name}\n{load:.1f} kN" in texts if load > 0 else any(
             t.startswith(f"{name}\nlifts") for t in texts)
     assert_labels_clear(fig)

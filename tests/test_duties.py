@@ -248,7 +248,7 @@ def _compare(machine: Machine, slew: float, strokes: tuple[float, float, float],
     where = f"{machine.name}, {duty.name}, slew {slew!r}, strokes {strokes!r}"
     got = {"stability": e.mts_kg, "wheel-lift": e.wheel_lift_kg,
            "min-wheel-load": e.min_wheel_load_kg, **e.mti_kg,
-           "max-wheel-load": None if e.max_wheel_load_kn is None else e.max_wheel_load_kg,
+           "max-wheel-load": None if e.max_wheel_load_kN is None else e.max_wheel_load_kg,
            **{name: None for name in TRACK_LIMITS},
            **{name: mass for name, (_, mass) in (e.track_limits or {}).items()}}
     for name in LIMITS:
@@ -261,8 +261,8 @@ def _compare(machine: Machine, slew: float, strokes: tuple[float, float, float],
     ref.assert_close(_cap(e.mt_kg), _cap(r.mt_kg), scale=1.0, what=f"m_t: {where}")
     if e.limited_by != r.limited_by:  # a tie within rounding: both limits equal m_t
         assert _cap(got[r.limited_by]) == pytest.approx(_cap(e.mt_kg), rel=REL), where
-    weight = abs(e.reduced_force_kn[1]) * 1e3
-    wheels = np.array([e.wheel_loads_kn[w] for w in ref.WHEEL_NAMES]) * 1e3
+    weight = abs(e.reduced_force_kN[1]) * 1e3
+    wheels = np.array([e.wheel_loads_kN[w] for w in ref.WHEEL_NAMES]) * 1e3
     ref.assert_close(wheels, r.wheels_n, scale=weight, what=f"wheels: {where}")
     assert e.duty == duty
 

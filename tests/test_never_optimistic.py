@@ -421,14 +421,14 @@ def test_max_wheel_load_acts_in_point_chart_run_and_tools(machine: Machine, tmp_
     m = _with_limit(machine, 130.0)
     p = evaluate_point(m, 38.0, [1200.0, 1500.0, 2000.0])
     assert p.limited_by == "max-wheel-load"
-    assert max(p.wheel_loads_kn.values()) == pytest.approx(130.0, rel=1e-9)
+    assert max(p.wheel_loads_kN.values()) == pytest.approx(130.0, rel=1e-9)
     doc = p.to_json_dict()
     assert doc["max_wheel_load_kN"] == 130.0 and doc["wheel_load_limit_exceeded"] is False
     assert doc["allowable_mass_kg"]["max_wheel_load"] == pytest.approx(p.mt_kg)
     plain = lift_chart(machine, [-1500.0, 0.0], [3000.0, 4500.0], duty="paper")
     at = evaluate_point(machine, float(plain.governing_slew_deg[0, 1, 0]),
                         plain.strokes_mm[:, 0, 1, 0])
-    cap = 0.9 * max(at.wheel_loads_kn.values())  # below that cell's largest wheel load
+    cap = 0.9 * max(at.wheel_loads_kN.values())  # below that cell's largest wheel load
     mc = _with_limit(machine, cap)
     ch = lift_chart(mc, [-1500.0, 0.0], [3000.0, 4500.0], duty="paper")
     assert "max-wheel-load" in ch.table.column("limit").to_pylist()
@@ -440,7 +440,7 @@ def test_max_wheel_load_acts_in_point_chart_run_and_tools(machine: Machine, tmp_
                     governed += 1
                     q = evaluate_point(mc, float(ch.governing_slew_deg[k, h, r]),
                                        ch.strokes_mm[:, k, h, r])
-                    assert max(q.wheel_loads_kn.values()) == pytest.approx(cap, rel=1e-9)
+                    assert max(q.wheel_loads_kN.values()) == pytest.approx(cap, rel=1e-9)
     assert governed
     assert np.all(np.nan_to_num(ch.mass_kg) <= np.nan_to_num(plain.mass_kg) * (1 + 1e-12))
     s = run_sweep(m, SweepSettings(None, 5)).summary["results"]

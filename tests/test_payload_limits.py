@@ -27,10 +27,10 @@ def test_payload_equal_to_the_allowable_reproduces_the_allowable_loads() -> None
         real = evaluate_point(MACHINE, slew, strokes, payload_kg=allowable.mt_kg - TOOL)
         assert real.permitted
         assert real.load_kg == pytest.approx(allowable.mt_kg, rel=1e-15)
-        for k in allowable.wheel_loads_kn:
-            assert real.wheel_loads_kn[k] == pytest.approx(allowable.wheel_loads_kn[k],
+        for k in allowable.wheel_loads_kN:
+            assert real.wheel_loads_kN[k] == pytest.approx(allowable.wheel_loads_kN[k],
                                                            rel=1e-12)
-        assert real.reduced_moment_knm == pytest.approx(allowable.reduced_moment_knm, rel=1e-12)
+        assert real.reduced_moment_kNm == pytest.approx(allowable.reduced_moment_kNm, rel=1e-12)
         over = evaluate_point(MACHINE, slew, strokes, payload_kg=allowable.mt_kg - TOOL + 1.0)
         assert not over.permitted
         assert over.to_json_dict()["load"]["forbidden_by"] == allowable.limited_by

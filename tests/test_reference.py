@@ -112,11 +112,11 @@ def _compare_point(machine: Machine, slew: float, strokes: tuple[float, float, f
     else:  # not permitted: the tool alone exceeds the rating, never a negative payload
         assert not e.tool_permitted, where
     weight = abs(r.force_n[1])
-    ref.assert_close(np.array(e.reduced_force_kn) * 1e3, r.force_n, scale=weight,
+    ref.assert_close(np.array(e.reduced_force_kN) * 1e3, r.force_n, scale=weight,
                      what=f"F_o: {where}")
-    ref.assert_close(np.array(e.reduced_moment_knm) * 1e6, r.moment_nmm,
+    ref.assert_close(np.array(e.reduced_moment_kNm) * 1e6, r.moment_nmm,
                      scale=float(np.linalg.norm(r.moment_nmm)), what=f"M_o: {where}")
-    wheels = np.array([e.wheel_loads_kn[w] for w in ref.WHEEL_NAMES]) * 1e3
+    wheels = np.array([e.wheel_loads_kN[w] for w in ref.WHEEL_NAMES]) * 1e3
     ref.assert_close(wheels, r.wheels_n(support), scale=weight, what=f"wheels: {where}")
     assert e.support_model == support
 

@@ -56,11 +56,11 @@ def test_rows_with_strokes_equal_point(machine: Any) -> None:
                                machine.track.cant_base_mm)
             p = evaluate_point(machine, log.slew_deg[i], log.strokes_mm[:, i], support,  # type: ignore[arg-type]
                                gravity=g, payload_kg=log.load_kg[i], duty=log.duty[i])
-            for name, v in p.wheel_loads_kn.items():
+            for name, v in p.wheel_loads_kN.items():
                 got = res.columns[f"{name}_kN"][i]
                 assert (np.isnan(v) and np.isnan(got)) or abs(got - v) <= 1e-12 * max(1, abs(v))
             assert abs(res.columns["rated_kg"][i] - p.mt_kg) <= 1e-12 * p.mt_kg
-            w = p.wheel_loads_kn
+            w = p.wheel_loads_kN
             assert res.columns["rail_+x_kN"][i] == pytest.approx(w["O11"] + w["O12"],
                                                                   rel=1e-12, nan_ok=True)
             assert res.columns["axle_rear_kN"][i] == pytest.approx(w["O12"] + w["O14"],
@@ -95,7 +95,7 @@ def test_rows_without_strokes_take_the_chart_configuration(machine: Any) -> None
         p = evaluate_point(machine, log.slew_deg[i], chosen, payload_kg=800.0)
         for name in ("O11", "O12", "O13", "O14"):
             v = res.columns[f"{name}_kN"][i]
-            assert v == pytest.approx(p.wheel_loads_kn[name], rel=1e-12)
+            assert v == pytest.approx(p.wheel_loads_kN[name], rel=1e-12)
             assert res.columns[f"{name}_min_kN"][i] <= v <= res.columns[f"{name}_max_kN"][i]
             assert res.columns[f"{name}_max_kN"][i] > res.columns[f"{name}_min_kN"][i]
 

@@ -198,14 +198,28 @@ def test_the_hand_pose_over_the_side(default_machine: Machine) -> None:
     ex = (su + mts * x_t) / (HP.MACHINE_KG + mts)
     xi = ex / HP.A1
     assert p.resultant_mm == pytest.approx((ex, 0.0), rel=1e-11, abs=1e-9)
-    assert p.reduced_force_kn == pytest.approx((0.0, -w / 1e3, 0.0), rel=1e-11)
+    assert p.reduced_force_kN == pytest.approx((0.0, -w / 1e3, 0.0), rel=1e-11)
     # M_oz = −g·Σ m·x with the load: −W·e_x.
-    assert p.reduced_moment_knm[2] == pytest.approx(-w * ex / 1e6, rel=1e-11)  # N·mm → kNm
+    assert p.reduced_moment_kNm[2] == pytest.approx(-w * ex / 1e6, rel=1e-11)  # N·mm → kNm
     expected = {"O11": w / 4 * (1 + xi), "O12": w / 4 * (1 + xi), "O13": w / 4 * (1 - xi),
                 "O14": w / 4 * (1 - xi)}
     for name, load in expected.items():
-        assert p.wheel_loads_kn[name] == pytest.approx(load / 1e3, rel=1e-10), name
-    assert [round(p.wheel_loads_kn[k], 2) for k in expected] == [106.11, 106.11, 9.53, 9.53]
+        assert p.wheel_loads_kN[name] == pytest.approx(load / 1e3, rel=1e-10), name
+    assert [round(p.wheel_loads_kN[k], 2) for k in expected] == [106.11, 106.11, 9.53, 9.53]
+
+
+def test_the_old_unit_names_are_deprecated_aliases(default_machine: Machine) -> None:
+    """PointResult's attributes before the JSON's unit style (``wheel_loads_kn``, …): the
+    same values, with a DeprecationWarning that names the new attribute."""
+    p = evaluate_point(default_machine, 0.0, HP.STROKES_MM)
+    for old, new in [("wheel_loads_kn", "wheel_loads_kN"),
+                     ("reduced_force_kn", "reduced_force_kN"),
+                     ("reduced_moment_knm", "reduced_moment_kNm"),
+                     ("max_wheel_load_kn", "max_wheel_load_kN"),
+                     ("track_force_kn", "track_force_kN")]:
+        with pytest.warns(DeprecationWarning, match=rf"PointResult\.{old} is deprecated; use "
+                                                    rf"PointResult\.{new}$"):
+            assert getattr(p, old) == getattr(p, new)
 
 
 def test_the_hand_pose_over_the_end(default_machine: Machine) -> None:
@@ -224,8 +238,8 @@ def test_the_hand_pose_over_the_end(default_machine: Machine) -> None:
                 "O13": w / 4 * (1 + zeta), "O14": w / 4 * (1 - zeta)}
     for name, load in expected.items():
         # x = u·cos 90° is 6e-17·u, not 0: a few 1e-13 mm of e_x.
-        assert p.wheel_loads_kn[name] == pytest.approx(load / 1e3, rel=1e-10), name
-    assert [round(p.wheel_loads_kn[k], 2) for k in expected] == [88.23, 40.07, 88.23, 40.07]
+        assert p.wheel_loads_kN[name] == pytest.approx(load / 1e3, rel=1e-10), name
+    assert [round(p.wheel_loads_kN[k], 2) for k in expected] == [88.23, 40.07, 88.23, 40.07]
 
 
 # --------------------------------------------------------------------------------------

@@ -286,9 +286,9 @@ def test_tilted_gravity_on_random_machines(machine, cant: float, gradient: float
         total = sum(mass for mass, _ in lumps) + res.mt_kg
         first = sum(mass * r for mass, r in lumps) + res.mt_kg * load_point
         moment = np.cross(first, g) / 1e6  # kNm
-        np.testing.assert_allclose(res.reduced_moment_knm, moment, rtol=1e-9,
+        np.testing.assert_allclose(res.reduced_moment_kNm, moment, rtol=1e-9,
                                    atol=1e-9 * total * 9.81 * (a1 + b1) / 1e6)
-        loads = res.wheel_loads_kn
+        loads = res.wheel_loads_kN
         if all(math.isfinite(v) for v in loads.values()):
             w = -total * g[1] / 1e3
             assert sum(loads.values()) == pytest.approx(w, rel=1e-9)
@@ -297,7 +297,7 @@ def test_tilted_gravity_on_random_machines(machine, cant: float, gradient: float
             assert sum(loads[k] * corners[k][0] for k in loads) == pytest.approx(
                 -moment[2] * 1e3, rel=1e-7, abs=1e-6 * w * a1)
             assert min(loads.values()) >= -1e-9 * w
-        assert res.track_force_kn == pytest.approx((total * g[0] / 1e3, total * g[2] / 1e3),
+        assert res.track_force_kN == pytest.approx((total * g[0] / 1e3, total * g[2] / 1e3),
                                                    rel=1e-12)
 
 
@@ -378,7 +378,7 @@ def test_public_per_model_functions_match_the_engine() -> None:
     np.testing.assert_allclose(force, b.force_n, rtol=1e-12)
     np.testing.assert_allclose(moment, b.moment_nmm, rtol=1e-9, atol=1e-3)
     res = evaluate_point(m, 100.0, POSE.strokes_mm[:, 7])
-    w, ex, ez = resultant_point(np.asarray(res.reduced_force_kn) * 1e3,
-                                np.asarray(res.reduced_moment_knm) * 1e6)
+    w, ex, ez = resultant_point(np.asarray(res.reduced_force_kN) * 1e3,
+                                np.asarray(res.reduced_moment_kNm) * 1e6)
     assert (float(ex), float(ez)) == pytest.approx(res.resultant_mm, rel=1e-12)
-    assert float(w) == pytest.approx(sum(res.wheel_loads_kn.values()) * 1e3, rel=1e-12)
+    assert float(w) == pytest.approx(sum(res.wheel_loads_kN.values()) * 1e3, rel=1e-12)

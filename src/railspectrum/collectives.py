@@ -79,7 +79,7 @@ __all__ = [
     "WeightTable",
     "area_weights",
     "equivalent_load",
-    "item_loads_kn",
+    "item_loads_kN",
     "load_weight_table",
     "parse_weight_table",
 ]
@@ -376,7 +376,7 @@ class CollectiveSettings:
 # Loads and weights
 
 
-def item_loads_kn(wheel_n: ArrayLike, item: str, out: FloatArray | None = None) -> FloatArray:
+def item_loads_kN(wheel_n: ArrayLike, item: str, out: FloatArray | None = None) -> FloatArray:
     """The load of an item (:data:`ITEMS`), kN, from the wheel loads O11…O14 in N.
 
     Parameters
@@ -414,12 +414,12 @@ def area_weights(x6_mm: ArrayLike, y6_mm: ArrayLike, cell_mm: float | None = Non
     return weights, grid.cell_mm
 
 
-def equivalent_load(loads_kn: ArrayLike, weights: ArrayLike, exponent: float) -> float:
+def equivalent_load(loads_kN: ArrayLike, weights: ArrayLike, exponent: float) -> float:
     """The damage-equivalent load F_eq(m) = (Σ w·F^m / Σ w)^(1/m), kN.
 
     Loads below 0 count as 0. NaN where the weights sum to 0.
     """
-    f = np.maximum(np.asarray(loads_kn, dtype=float), 0.0)
+    f = np.maximum(np.asarray(loads_kN, dtype=float), 0.0)
     w = np.asarray(weights, dtype=float)
     total = float(np.sum(w))
     if not total > 0:
@@ -607,9 +607,9 @@ class _ItemSums:
     smallest: float = math.inf
     largest: float = -math.inf
 
-    def add(self, loads: FloatArray, width_kn: float, w: FloatArray | None,
+    def add(self, loads: FloatArray, width_kN: float, w: FloatArray | None,
             exponents: tuple[int, ...], scratch: _Scratch) -> None:
-        """Count loads ``loads`` (kN, finite, 1-D) in classes ``floor(load / width_kn)``
+        """Count loads ``loads`` (kN, finite, 1-D) in classes ``floor(load / width_kN)``
         with weights ``w`` (``None``: every weight is 1, as for the ``positions``
         weighting); the temporaries are ``scratch``'s buffers.
 
@@ -622,9 +622,9 @@ class _ItemSums:
         if loads.size == 0:
             return
         smallest, largest = float(loads.min()), float(loads.max())
-        lo, hi = math.floor(smallest / width_kn), math.floor(largest / width_kn)
+        lo, hi = math.floor(smallest / width_kN), math.floor(largest / width_kN)
         n = loads.size
-        quotient = np.divide(loads, width_kn, out=scratch.get("quotient", n))
+        quotient = np.divide(loads, width_kN, out=scratch.get("quotient", n))
         np.floor(quotient, out=quotient)
         classes = scratch.get("classes", n, np.int64)
         np.copyto(classes, quotient, casting="unsafe")  # astype(np.int64)'s cast
@@ -811,7 +811,7 @@ class CollectiveAccumulator:
         every = n_counted == counted.size  # then loads[counted] is loads itself
         scratch = self._scratch
         for item in ITEMS:
-            loads = item_loads_kn(wheels, item,
+            loads = item_loads_kN(wheels, item,
                                   out=scratch.get("loads", counted.size).reshape(counted.shape))
             self._sums[item].add(loads.ravel() if every else loads[counted], width, wc,
                                  self.settings.exponents, scratch)

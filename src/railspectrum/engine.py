@@ -817,10 +817,10 @@ class PointResult:
     load_kg: float
     given_payload_kg: float | None
     permitted: bool
-    reduced_force_kn: tuple[float, float, float]
-    reduced_moment_knm: tuple[float, float, float]
+    reduced_force_kN: tuple[float, float, float]
+    reduced_moment_kNm: tuple[float, float, float]
     resultant_mm: tuple[float, float]
-    wheel_loads_kn: dict[str, float]
+    wheel_loads_kN: dict[str, float]
     support_model: str
     cant_mm: float
     gradient_permille: float
@@ -833,7 +833,7 @@ class PointResult:
     max_wheel_load_kg: float | None = None
     """The mass up to which no wheel exceeds the track's wheel-load limit; ``None`` where
     unlimited or the track has no limit."""
-    max_wheel_load_kn: float | None = None
+    max_wheel_load_kN: float | None = None
     """The track's wheel-load limit, kN (``track.max_wheel_load_kN``); ``None``: none."""
     rail_response: dict[str, dict[str, float]] | None = None
     """The track's response at the loads of the wheels (docs/model.md "The track"): rail
@@ -850,13 +850,13 @@ class PointResult:
         return self.payload_kg is not None
 
     @property
-    def track_force_kn(self) -> tuple[float, float]:
+    def track_force_kN(self) -> tuple[float, float]:
         """Force of the machine on the track in the track's plane, (across, along), kN.
 
         The components of F_o in the support plane: zero on level track; on cant or a
         gradient the flanges and brakes carry it.
         """
-        return self.reduced_force_kn[0], self.reduced_force_kn[2]
+        return self.reduced_force_kN[0], self.reduced_force_kN[2]
 
     def to_json_dict(self) -> dict[str, Any]:
         """The ``point --json`` document of docs/interfaces.md (plus compatible extras)."""
@@ -864,7 +864,7 @@ class PointResult:
                                               "wheel_lift": self.wheel_lift_kg,
                                               "min_wheel_load": self.min_wheel_load_kg}
         allowable.update(self.mti_kg)
-        if self.max_wheel_load_kn is not None:
+        if self.max_wheel_load_kN is not None:
             allowable["max_wheel_load"] = self.max_wheel_load_kg
         for name, (_, mass) in (self.track_limits or {}).items():
             allowable[name.replace("-", "_")] = mass
@@ -888,21 +888,21 @@ class PointResult:
             "limited_by": self.limited_by,
             "payload_kg": self.payload_kg,
             "permitted": self.tool_permitted,
-            "reduced_force_kN": list(self.reduced_force_kn),
-            "reduced_moment_kNm": list(self.reduced_moment_knm),
+            "reduced_force_kN": list(self.reduced_force_kN),
+            "reduced_moment_kNm": list(self.reduced_moment_kNm),
             "resultant_mm": {"x": self.resultant_mm[0], "z": self.resultant_mm[1]},
-            "wheel_loads_kN": {k: _finite_or_none(v) for k, v in self.wheel_loads_kn.items()},
+            "wheel_loads_kN": {k: _finite_or_none(v) for k, v in self.wheel_loads_kN.items()},
             "support_model": self.support_model,
             "track": {"cant_mm": self.cant_mm, "gradient_permille": self.gradient_permille},
-            "track_force_kN": {"across": self.track_force_kn[0],
-                               "along": self.track_force_kn[1]},
-            "twist_moment_kNm": self.reduced_moment_knm[1],
+            "track_force_kN": {"across": self.track_force_kN[0],
+                               "along": self.track_force_kN[1]},
+            "twist_moment_kNm": self.reduced_moment_kNm[1],
         }
-        if self.max_wheel_load_kn is not None:
-            doc["max_wheel_load_kN"] = self.max_wheel_load_kn
-            worst = max((v for v in self.wheel_loads_kn.values() if math.isfinite(v)),
+        if self.max_wheel_load_kN is not None:
+            doc["max_wheel_load_kN"] = self.max_wheel_load_kN
+            worst = max((v for v in self.wheel_loads_kN.values() if math.isfinite(v)),
                         default=math.nan)
-            doc["wheel_load_limit_exceeded"] = bool(worst > self.max_wheel_load_kn * (1 + 1e-12))
+            doc["wheel_load_limit_exceeded"] = bool(worst > self.max_wheel_load_kN * (1 + 1e-12))
         if self.rail_response is not None:
             doc["rail_response"] = {rail: {q: _finite_or_none(v) for q, v in values.items()}
                                     for rail, values in self.rail_response.items()}
@@ -916,6 +916,32 @@ class PointResult:
                            "permitted": self.permitted,
                            "forbidden_by": None if self.permitted else self.limited_by}
         return doc
+
+
+
+#: PointResult's names before they took the unit style of its JSON (``_kN``, ``_kNm``): old
+#: name → new name, each kept as a deprecated alias that says the new one.
+_DEPRECATED_NAMES = {"wheel_loads_kn": "wheel_loads_kN", "reduced_force_kn": "reduced_force_kN",
+                     "reduced_moment_knm": "reduced_moment_kNm",
+                     "max_wheel_load_kn": "max_wheel_load_kN",
+                     "track_force_kn": "track_force_kN"}
+
+
+def _deprecated_alias(old: str, new: str) -> property:
+    def alias(self: PointResult) -> Any:
+        import warnings
+
+        warnings.warn(f"PointResult.{old} is deprecated; use PointResult.{new}",
+                      DeprecationWarning, stacklevel=2)
+        return getattr(self, new)
+
+    alias.__doc__ = f"Deprecated: :attr:`{new}` (the same value)."
+    return property(alias)
+
+
+for _old, _new in _DEPRECATED_NAMES.items():
+    setattr(PointResult, _old, _deprecated_alias(_old, _new))
+del _old, _new
 
 
 def evaluate_point(
@@ -1018,10 +1044,10 @@ def evaluate_point(
         load_kg=float(b.load_kg[0, 0]),
         given_payload_kg=payload_kg,
         permitted=bool(b.permitted[0, 0]),
-        reduced_force_kn=_triple(force / 1e3),
-        reduced_moment_knm=_triple(moment / 1e6),
+        reduced_force_kN=_triple(force / 1e3),
+        reduced_moment_kNm=_triple(moment / 1e6),
         resultant_mm=(float(ex), float(ez)),
-        wheel_loads_kn={name: float(b.wheel_n[k, 0, 0]) / 1e3 for k, name in enumerate(WHEELS)},
+        wheel_loads_kN={name: float(b.wheel_n[k, 0, 0]) / 1e3 for k, name in enumerate(WHEELS)},
         support_model="three-point" if engine.free_axle != "none" else support,
         cant_mm=machine.track.cant_mm,
         gradient_permille=machine.track.gradient_permille,
@@ -1032,7 +1058,7 @@ def evaluate_point(
         else _finite_or_none(float(b.min_wheel_load_kg[0, 0])),
         max_wheel_load_kg=None if b.max_wheel_load_kg is None
         else _finite_or_none(float(b.max_wheel_load_kg[0, 0])),
-        max_wheel_load_kn=machine.track.max_wheel_load_kN,
+        max_wheel_load_kN=machine.track.max_wheel_load_kN,
         rail_response=None if engine.structure is None else _rail_response(
             engine.structure, b.wheel_n[:, 0, 0]),
         track_limits=None if engine.structure is None else {

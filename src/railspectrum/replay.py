@@ -328,7 +328,7 @@ class Replay:
     log: Log
     columns: dict[str, NDArray[Any]]
     tool_mass_kg: float
-    max_wheel_load_kn: float | None
+    max_wheel_load_kN: float | None
 
     def item(self, name: str) -> FloatArray:
         out: FloatArray = self.columns[name]

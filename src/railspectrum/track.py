@@ -43,7 +43,7 @@ __all__ = [
     "TRACK_QUANTITIES",
     "RailProfile",
     "TrackStructure",
-    "ballast_pressure_kpa",
+    "ballast_pressure_kPa",
     "characteristic_length_mm",
     "eta",
     "mu",
@@ -221,7 +221,7 @@ def seat_load_n(w_mm: ArrayLike, modulus_n_mm2: float, spacing_mm: float) -> Flo
     return out
 
 
-def ballast_pressure_kpa(seat_n: ArrayLike, bearing_mm: tuple[float, float]) -> FloatArray:
+def ballast_pressure_kPa(seat_n: ArrayLike, bearing_mm: tuple[float, float]) -> FloatArray:
     """The mean ballast pressure under one rail seat, p = F_s/(b·l), kPa.
 
     ``bearing_mm``: (b, l), the effective width and length of the sleeper's bearing area

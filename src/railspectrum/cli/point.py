@@ -106,8 +106,8 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
     for name, value in res.mti_kg.items():
         t.append((f"allowable mass, {name}",
                   "unlimited" if value is None else f"{num(value, 0)} kg"))
-    if res.max_wheel_load_kn is not None:
-        t.append((f"allowable mass, wheel load ≤ {num(res.max_wheel_load_kn)} kN", "unlimited"
+    if res.max_wheel_load_kN is not None:
+        t.append((f"allowable mass, wheel load ≤ {num(res.max_wheel_load_kN)} kN", "unlimited"
                   if res.max_wheel_load_kg is None else f"{num(res.max_wheel_load_kg, 0)} kg"))
     for name, (bound, mass) in (res.track_limits or {}).items():
         t.append((f"allowable mass, {TRACK_LIMIT_WORDS[name]} ≤ {num(bound)} "
@@ -119,32 +119,32 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
               f"{num(m.tool.mass_kg)} kg)" if res.payload_kg is not None else
               f"— not permitted: the tool alone exceeds the rating ({m.tool.name} "
               f"{num(m.tool.mass_kg)} kg)"))
-    t.append(("reduced force F_o", "(" + ", ".join(num(x, 2) for x in res.reduced_force_kn)
+    t.append(("reduced force F_o", "(" + ", ".join(num(x, 2) for x in res.reduced_force_kN)
               + ") kN"))
     t.append(("reduced moment M_o", "(" + ", ".join(num(x, 2)
-                                                    for x in res.reduced_moment_knm) + ") kNm"))
+                                                    for x in res.reduced_moment_kNm) + ") kNm"))
     if res.given_payload_kg is not None:
         verdict = "permitted" if res.permitted else f"NOT permitted (limited by {res.limited_by})"
         t.append(("loads evaluated with", f"payload {num(res.given_payload_kg)} kg + tool = "
                   f"{num(res.load_kg)} kg: {verdict}"))
     else:
         t.append(("loads evaluated with", f"the allowable total mass {num(res.mt_kg, 0)} kg"))
-    loads = ", ".join(f"{k} {num(v, 1)}" for k, v in res.wheel_loads_kn.items())
+    loads = ", ".join(f"{k} {num(v, 1)}" for k, v in res.wheel_loads_kN.items())
     t.append((f"wheel loads ({res.support_model})", f"{loads} kN (compressive)"))
     limit = m.track.max_wheel_load_kN
     if limit is not None:
-        worst = max(res.wheel_loads_kn.values())
+        worst = max(res.wheel_loads_kN.values())
         t.append(("wheel-load limit", f"{num(limit)} kN: " + (
             "within" if worst <= limit * (1 + 1e-12) else f"EXCEEDED ({num(worst, 1)} kN)")))
     if res.rail_response is not None:
         t.extend(rail_items(res.rail_response, res.track_limits or {}))
     if res.cant_mm or res.gradient_permille:
-        across, along = res.track_force_kn
+        across, along = res.track_force_kN
         t.append(("track", f"cant {num(res.cant_mm)} mm, gradient "
                   f"{num(res.gradient_permille)} ‰"))
         t.append(("force on the track, in its plane",
                   f"{num(across, 2)} kN across, {num(along, 2)} kN along; twist "
-                  f"{num(res.reduced_moment_knm[1], 2)} kNm"))
+                  f"{num(res.reduced_moment_kNm[1], 2)} kNm"))
     print_items(t)
 
 

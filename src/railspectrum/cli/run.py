@@ -204,7 +204,7 @@ def load_catalogue(path: Path) -> Catalogue:
     return read(path)
 
 
-def _collective_settings(width_kn: float, weighting: str, table: str | None
+def _collective_settings(width_kN: float, weighting: str, table: str | None
                          ) -> CollectiveSettings:
     """The collectives' settings of the options (the weight table read now).
 
@@ -224,8 +224,8 @@ def _collective_settings(width_kn: float, weighting: str, table: str | None
         raise InputError(f"--collectives-table is read only with --collectives-weighting "
                          f"table, not {weighting}")
     if table is None:
-        return CollectiveSettings(weighting, width_kn)  # type: ignore[arg-type]
-    return CollectiveSettings("table", width_kn, load_weight_table(table))
+        return CollectiveSettings(weighting, width_kN)  # type: ignore[arg-type]
+    return CollectiveSettings("table", width_kN, load_weight_table(table))
 
 
 #: The fewest strokes per cylinder a sweep may have.

@@ -460,10 +460,10 @@ def _plan_view(ax: Axes, machine: Machine, res: PointResult) -> LabelPlacer:
         place.polygon(diamond, 1.0, hard=False)
     else:
         _three_point_support(ax, place, a1, b1, free)
-    finite = [v for v in res.wheel_loads_kn.values() if math.isfinite(v)]
+    finite = [v for v in res.wheel_loads_kN.values() if math.isfinite(v)]
     biggest = max([abs(v) for v in finite] + [1.0])
     for name, (sx, sz) in zip(WHEELS, WHEEL_SIGNS, strict=True):
-        load = res.wheel_loads_kn[name]
+        load = res.wheel_loads_kN[name]
         size = 6.0 + 14.0 * (abs(load) / biggest if math.isfinite(load) else 0.0)
         colour = "#1565c0" if math.isfinite(load) and load > 0 else "#bdbdbd"
         ax.plot(sz * b1, sx * a1, marker="o", markersize=size, color=colour,
@@ -488,13 +488,13 @@ def _plan_view(ax: Axes, machine: Machine, res: PointResult) -> LabelPlacer:
     if math.isfinite(ex) and math.isfinite(ez):
         ax.plot(ez, ex, marker="X", markersize=9, color="#6a1b9a", zorder=9,
                 linestyle="none",
-                label=f"resultant W = {num(-res.reduced_force_kn[1], 1)} kN at "
+                label=f"resultant W = {num(-res.reduced_force_kN[1], 1)} kN at "
                       f"(x {num(ex, 0)}, z {num(ez, 0)}) mm")
         place.disc((ez, ex), 5.0)
     # The wheels' loads, outward from each wheel; above the track's limit, flagged.
-    limit = res.max_wheel_load_kn
+    limit = res.max_wheel_load_kN
     for name, (sx, sz) in zip(WHEELS, WHEEL_SIGNS, strict=True):
-        load = res.wheel_loads_kn[name]
+        load = res.wheel_loads_kN[name]
         if not math.isfinite(load):
             text = f"{name}\nno static solution"
         elif limit is not None and load > limit * (1 + 1e-12):

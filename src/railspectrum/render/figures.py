@@ -400,7 +400,7 @@ def _rail_lines_figure(result: SweepResult, spec: FigureSpec) -> Figure:
     z = np.union1d(np.linspace(-b1 - 4 * length, b1 + 4 * length, 801), [-b1, b1])
     fig = Figure(figsize=(_SPECTRUM_SIZE[0], 5.0), layout="constrained")
     ax_w, ax_m = fig.subplots(2, 1, sharex=True)
-    wheels = res.wheel_loads_kn
+    wheels = res.wheel_loads_kN
     for rail, names, colour in (("+x", ("O11", "O12"), "#1f77b4"),
                                 ("−x", ("O13", "O14"), "#d62728")):
         q = [structure.dynamic_factor * wheels[n] * 1e3 for n in names]

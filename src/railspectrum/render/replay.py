@@ -124,8 +124,8 @@ def _time_history(result: Replay, title: str) -> Figure:
             ax1.fill_between(t, result.columns[f"{name}_min_kN"],
                              result.columns[f"{name}_max_kN"], color=f"C{k}", alpha=0.15,
                              linewidth=0)
-    if result.max_wheel_load_kn is not None:
-        ax1.axhline(result.max_wheel_load_kn, color="black", linestyle="--", linewidth=0.8)
+    if result.max_wheel_load_kN is not None:
+        ax1.axhline(result.max_wheel_load_kN, color="black", linestyle="--", linewidth=0.8)
     ax1.set_ylabel("wheel load, kN")
     ax1.legend(fontsize=8, ncol=4)
     ax1.grid(alpha=0.3)
