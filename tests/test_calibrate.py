@@ -89,6 +89,7 @@ def test_rounded_chart_lies_within_three_sigma() -> None:
             assert abs(cal.fitted[j] - truth[f.key]) <= 3 * cal.sigma[j], (f.key, shares)
 
 
+@pytest.mark.slow
 def test_an_inseparable_pair_is_not_determined() -> None:
     # The boom cylinders' pressure and the hydraulic factor both scale the force of C3,
     # which governs the hydraulic cells of this chart.
@@ -102,6 +103,7 @@ def test_an_inseparable_pair_is_not_determined() -> None:
     assert cal.determined[keys.index("platform.com_mm[1]")]
 
 
+@pytest.mark.slow
 def test_bounds_are_respected() -> None:
     _, truth = _truth()
     settings = FitSettings(starts=0, **FAST)
@@ -115,6 +117,7 @@ def test_bounds_are_respected() -> None:
     assert cal.at_bound[0]
 
 
+@pytest.mark.slow
 def test_fitted_kg_is_the_fitted_machines_own_chart(tmp_path: Path) -> None:
     cal, _ = _fit({"platform.com_mm[1]": 1.2, "tool.mass_kg": 1.1}, round_kg=10.0)
     machine = parse_machine(cal.toml.encode(), "calibrated.toml")
@@ -155,6 +158,7 @@ def _chart_file(tmp: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_command_writes_its_folder(tmp_path: Path, run_cli: Any) -> None:
     chart = _chart_file(tmp_path)
     out = tmp_path / "out"

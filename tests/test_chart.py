@@ -240,6 +240,7 @@ def test_chart_is_never_below_the_sweep(machine: Machine) -> None:
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.tuples(*[st.floats(0.0, 1.0) for _ in range(3)]), st.integers(0, 179))
+@pytest.mark.slow
 def test_chart_is_never_below_any_configuration(fractions: tuple[float, float, float],
                                                  ring_index: int) -> None:
     machine = load_machine()
@@ -718,6 +719,7 @@ def test_chart_csv_columns(machine: Machine, chart: LiftChart) -> None:
     assert {(r["cant_mm"], r["gradient_permille"]) for r in rows} == {("", "")}
 
 
+@pytest.mark.slow
 def test_chart_csv_of_every_duty(duties: Machine, tmp_path: Path) -> None:
     charts = [lift_chart(duties, [0.0, 6000.0], [4500.0], all_round_step_deg=45.0, duty=d)
               for d in duties.duties]

@@ -24,6 +24,7 @@ def _rows(folder: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow
 def test_a_chart_per_duty(machine_file: Path, tmp_path: Path, run_cli: RunCli) -> None:
     code, out, err = run_cli(["chart", str(machine_file), "--out", str(tmp_path), *SMALL,
                               "--cant", "150"])
@@ -72,6 +73,7 @@ def test_one_duty(machine_file: Path, tmp_path: Path, run_cli: RunCli) -> None:
         assert "support three-point" in meta.text["Comment"]
 
 
+@pytest.mark.slow
 def test_sectors(machine_file: Path, tmp_path: Path, run_cli: RunCli) -> None:
     code, out, err = run_cli(["chart", str(machine_file), "--out", str(tmp_path), *SMALL,
                               "--sector", "±10° over the side:-10:10",

@@ -86,6 +86,7 @@ def test_run_writes_the_five_files(tmp_path: Path, small_run: SmallRun) -> None:
     assert not list(out.glob(".*"))
 
 
+@pytest.mark.slow
 def test_same_inputs_same_bytes(tmp_path: Path, run_cli: RunCli) -> None:
     """Every file of a full run, figures and report included, byte for byte."""
     for name in ("a", "b"):
@@ -102,6 +103,7 @@ def test_same_inputs_same_bytes(tmp_path: Path, run_cli: RunCli) -> None:
             assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
 
 
+@pytest.mark.slow
 def test_svg_is_opt_in(tmp_path: Path, run_cli: RunCli) -> None:
     """PNG only by default, and a report that links no SVG; ``--svg`` adds an SVG of each
     figure, linked from the report, and leaves every PNG's bytes as they were."""
@@ -421,6 +423,7 @@ def test_installed_command_runs_without_traceback(tmp_path: Path) -> None:
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_chart_command(tmp_path: Path, run_cli: RunCli) -> None:
     code, out, err = run_cli(["chart", "--out", str(tmp_path), "--heights", "0",
                               "--radii", "3000,4500", "--all-round-step", "10"])

@@ -506,6 +506,7 @@ def test_an_error_at_any_step_of_the_commit_leaves_old_or_new(
     assert seen["old"] > 5 and seen["new"] >= 1, seen
 
 
+@pytest.mark.slow
 def test_a_kill_at_any_step_of_the_commit_leaves_old_or_new(
         swap: str, tmp_path: Path, runs: dict[str, Tree],
         monkeypatch: pytest.MonkeyPatch) -> None:

@@ -92,6 +92,7 @@ def _segments(draw: st.DrawFn, boxes: list[tuple[float, float, float, float]]
 
 @settings(max_examples=400, deadline=None)
 @given(data=st.data())
+@pytest.mark.slow
 def test_pruned_test_is_the_plain_one(data: st.DataObject) -> None:
     boxes = data.draw(_boxes())
     segs = data.draw(_segments(boxes))

@@ -302,7 +302,7 @@ def _tonnes_file(tmp_path: Any) -> Any:
 
 @pytest.mark.parametrize("command", [
     ["run", "--no-figures", "--positions", "27"],
-    ["chart", "--radii", "3000", "--heights", "0"],
+    pytest.param(["chart", "--radii", "3000", "--heights", "0"], marks=pytest.mark.slow),
     ["tools", "CATALOGUE", "--no-figures", "--positions", "27"],
 ])
 def test_commands_refuse_a_machine_that_fails_check(command: list[str], tmp_path: Any,
@@ -334,6 +334,7 @@ def test_commands_refuse_a_machine_that_fails_check(command: list[str], tmp_path
         assert "(machine failed check)" in json.dumps(manifest)
 
 
+@pytest.mark.slow
 def test_a_study_sweeps_the_circle_each_variant_needs(tmp_path: Any, run_cli: Any) -> None:
     import pyarrow.parquet as pq
 

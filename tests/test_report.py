@@ -88,6 +88,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResult
     return out, result, figures
 
 
+@pytest.mark.slow
 def test_report_names_the_machine_files_hash(run_dir: Any) -> None:
     out, _, _ = run_dir
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
@@ -97,6 +98,7 @@ def test_report_names_the_machine_files_hash(run_dir: Any) -> None:
     assert summary["machine"]["file"] in text
 
 
+@pytest.mark.slow
 def test_report_is_self_contained(run_dir: Any) -> None:
     out, _, figures = run_dir
     text = (out / "report.html").read_text(encoding="utf-8")
@@ -122,6 +124,7 @@ def test_report_is_self_contained(run_dir: Any) -> None:
             assert img.width > 0
 
 
+@pytest.mark.slow
 def test_report_has_every_caption_and_the_headline_results(run_dir: Any) -> None:
     out, result, _ = run_dir
     text = (out / "report.html").read_text(encoding="utf-8")
@@ -140,6 +143,7 @@ def test_report_has_every_caption_and_the_headline_results(run_dir: Any) -> None
     assert "Lift-capacity chart" not in text
 
 
+@pytest.mark.slow
 def test_table1_marks_exactly_the_estimated_values(run_dir: Any) -> None:
     out, result, _ = run_dir
     machine = result.machine
@@ -214,6 +218,7 @@ def test_the_chart_section_is_the_charts_own_html() -> None:
     assert "<h2>Lift-capacity chart" not in report_html(result, [], with_drawing=False)
 
 
+@pytest.mark.slow
 def test_report_is_deterministic(run_dir: Any, tmp_path: Path) -> None:
     out, result, figures = run_dir
     again = write_report(result, tmp_path, figures)
@@ -236,6 +241,7 @@ def duty_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, SweepResul
     return folder / "out", result
 
 
+@pytest.mark.slow
 def test_report_compares_the_duties(duty_run: Any) -> None:
     out, result = duty_run
     machine = result.machine
@@ -265,6 +271,7 @@ def test_report_compares_the_duties(duty_run: Any) -> None:
                           f"φ2 = {wheel['slew_deg']:g}°")
 
 
+@pytest.mark.slow
 def test_report_shows_the_chart_of_every_duty(duty_run: Any) -> None:
     out, result = duty_run
     text = (out / "report.html").read_text(encoding="utf-8")
@@ -280,6 +287,7 @@ def test_report_shows_the_chart_of_every_duty(duty_run: Any) -> None:
         d.name for d in result.machine.duties]
 
 
+@pytest.mark.slow
 def test_report_of_one_duty_has_a_one_row_duties_table(run_dir: Any, tmp_path: Path) -> None:
     _, result, figures = run_dir
     text = report_html(result, figures, with_drawing=False,
@@ -343,6 +351,7 @@ def test_png_text_reads_the_chunks_as_pil_does(entries: list[tuple[str, str, str
 # A wheel fully unloaded at the rated load
 
 
+@pytest.mark.slow
 def test_the_report_says_where_a_wheel_is_fully_unloaded(run_dir: Any) -> None:
     from railspectrum.render.report import unloaded_wheel_share
 

@@ -125,6 +125,7 @@ def test_figure_stamp_is_clear_of_the_rest(result: SweepResult, name: str) -> No
     _clear_of_everything(fig)
 
 
+@pytest.mark.slow
 def test_figure_files_carry_the_stamp(result: SweepResult, tmp_path: Path) -> None:
     files = write_figures(result, tmp_path, svg=True)
     assert {p.suffix for p in files} == {".png", ".svg"}

@@ -394,6 +394,7 @@ def test_outputs_netcdf_and_report(tmp_path: Path, run_cli: Any) -> None:
     assert "the rod (70 mm) must be thinner than the bore (60 mm)" in page
 
 
+@pytest.mark.slow
 def test_study_imports_stay_in_their_layer() -> None:
     """study uses compute, io and render (never cli); nothing else imports dask & co."""
     package = Path(railspectrum.__file__).parent

@@ -409,6 +409,7 @@ MIXED = ('"platform.mass_kg" = [7000, 7400, 7800, 8200]\n"track.cant_mm" = [0, 5
 MIXED_SWEEP = 'slew = "0:90:1"\npositions = 1000'
 
 
+@pytest.mark.slow
 def test_two_studies_into_one_folder(tmp_path: Path) -> None:
     x = write(tmp_path, MIXED.format(last=1000), name="x.toml", sweep=MIXED_SWEEP)
     y = write(tmp_path, MIXED.format(last=1500), name="y.toml", sweep=MIXED_SWEEP)
@@ -488,6 +489,7 @@ def test_no_memory_estimate_no_study(tmp_path: Path, run_cli: Any,
                    f"slew angles\n")
 
 
+@pytest.mark.slow
 def test_special_files_are_not_read(tmp_path: Path) -> None:
     fifo = tmp_path / "fifo.toml"
     os.mkfifo(fifo)

@@ -129,6 +129,7 @@ def test_a_bad_catalogue_ends_the_command_in_its_line(run_cli: RunCli, tmp_path:
     assert not (tmp_path / "o").exists() and not (tmp_path / "r").exists()
 
 
+@pytest.mark.slow
 def test_a_name_the_fonts_lack_is_drawn_without_a_warning(tmp_path: Path) -> None:
     """A tool named with characters the figures' fonts lack (an emoji, CJK) is drawn, and
     matplotlib's "Glyph missing" warning never reaches the user (even with every warning
