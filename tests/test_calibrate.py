@@ -216,7 +216,8 @@ def test_bad_options_one_line(tmp_path: Path, run_cli: Any, args: list[str],
      "over the side, over the end, all round; or give NAME:FROM:TO in degrees)"),
     ("sector,height_mm,radius_mm,rated_kg,duty\nover the side,0,3000,100,nope\n",
      "C.csv: row 2: duty: duty 'nope' is not a duty of built-in:default-22t (its duties: "
-     "'paper', 'rail static, axle locked', 'rail lift-and-carry, axle free', 'carry in wind, braking')"),
+     "'paper', 'rail static, axle locked', 'rail lift-and-carry, axle free', "
+     "'carry in wind, braking')"),
     ("sector,height_mm,radius_mm\nover the side,0,3000\n",
      "C.csv: row 1: the header must name the columns sector, height_mm, radius_mm, "
      "rated_kg (and optionally duty, hydraulic): no column rated_kg"),

@@ -611,12 +611,15 @@ def _mass_cell(m: dict[str, Any]) -> str:
 def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str:
     """The report's duties table: for each duty its axle and factors, the least and the
     greatest rated total mass (with what limits it and where), the share of the working
-    space each limit governs, and the largest wheel load. ``current`` names the duty the
+    space each limit governs, the largest wheel load, and where a duty has a load case its
+    reduction against the same duty without it. ``current`` names the duty the
     rest of the report is for. All text is escaped."""
+    cases = any(row.static_summary is not None for row in rows)
     head = ("<tr><th>duty</th><th>axle</th><th>factors</th><th>least rated mass</th>"
             "<th>greatest rated mass</th><th>governing limits (share of the working space)"
-            "</th><th>largest wheel load</th><th>load case (against the same duty without "
-            "it)</th></tr>")
+            "</th><th>largest wheel load</th>"
+            + ("<th>load case (against the same duty without it)</th>" if cases else "")
+            + "</tr>")
     body = []
     for row in rows:
         d, r = row.duty, row.summary.get("results", {})
@@ -630,7 +633,7 @@ def duties_html(rows: Sequence[DutyHeadline], current: str | None = None) -> str
         cells = [name, d.axle, factor_words(d),
                  _mass_cell(r.get("smallest_allowable_mass_kg") or {}),
                  _mass_cell(r.get("largest_allowable_mass_kg") or {}), shares, wheel,
-                 _load_case_cell(row)]
+                 *([_load_case_cell(row)] if cases else [])]
         body.append("<tr>" + "".join(f"<td>{_E(c)}</td>" for c in cells) + "</tr>")
     return ("<p>The same sweep rated for each duty of the machine file: the rated total "
             "mass at the load point (tool included) over the working space, what governs "
