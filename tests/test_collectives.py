@@ -443,7 +443,9 @@ def test_a_row_without_configurations_is_reported(default_machine: Machine) -> N
 
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"weighting": "time"}, "CollectiveSettings: weighting must be one of positions, area, "
-                            "table, got 'time'"),
+                            "table, log, got 'time'"),
+    ({"weighting": "log"}, "CollectiveSettings: a log is given with, and only with, "
+                           "weighting='log'"),
     ({"class_width_kN": 0.0}, "CollectiveSettings: class_width_kN must be a number from 0.01 "
                               "to 1000 kN, got 0.0"),
     ({"weighting": "table"}, "CollectiveSettings: a weight table is given with, and only "

@@ -23,7 +23,19 @@ Weighting (:data:`WEIGHTINGS`) of the configurations (slew angle, position):
   at each slew angle, divided equally over the configurations whose tip lies in it;
 * ``table`` — a duty cycle (:class:`WeightTable`): each row's weight (its share of the
   working time) is divided equally over the configurations of the sweep whose slew angle
-  lies in its sector and whose tip height Y6 lies in its band.
+  lies in its sector and whose tip height Y6 lies in its band;
+* ``log`` — a rated-capacity indicator's log (:class:`LogTime`, docs/replay.md): each
+  row's time (its dwell, s) goes to the sweep's slew angle nearest its own (within half
+  the sweep's step) and is divided equally over the configurations at that angle whose
+  load point lies in the row's cell of the (radius, height) field (the cells of the
+  ``area`` weighting, over the load points): the ``area`` weighting with the time the log
+  spent in each cell in place of 1.
+
+**Rows of a log.** :meth:`CollectiveAccumulator.add_rows` counts loads that come one per
+weighted row (``railspectrum replay``: each row of a log at its own configuration, slew
+angle and load, weighted by its dwell in seconds) through the same class sums as a
+sweep's blocks: one implementation of the shares, the exceedance and F_eq, whatever the
+weights.
 
 **What is counted.** The weights belong to the working space; a configuration is counted
 where its load is permitted (always at the allowable load m_t; with a payload, where tool
@@ -76,6 +88,7 @@ __all__ = [
     "CollectiveSettings",
     "Collectives",
     "ItemCollective",
+    "LogTime",
     "WeightTable",
     "area_weights",
     "equivalent_load",
@@ -85,10 +98,10 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-Weighting = Literal["positions", "area", "table"]
+Weighting = Literal["positions", "area", "table", "log"]
 
 #: The weightings of the configurations.
-WEIGHTINGS: tuple[Weighting, ...] = ("positions", "area", "table")
+WEIGHTINGS: tuple[Weighting, ...] = ("positions", "area", "table", "log")
 #: The items counted, in the order of the tables.
 ITEMS = ("O11", "O12", "O13", "O14", "rail +x", "rail -x", "axle front", "axle rear")
 #: The wheels (indices into :data:`railspectrum.support.WHEELS`) whose loads make each item.
@@ -309,6 +322,42 @@ def _table_number(text: str, column: str, source: str, line: int) -> float:
 
 
 # --------------------------------------------------------------------------------------
+# The time of a log
+
+
+@dataclass(frozen=True)
+class LogTime:
+    """Where a log's rows stood and for how long (``log`` weighting, docs/replay.md).
+
+    Attributes
+    ----------
+    slew_deg
+        φ2 of each row, degrees (any turn: compared modulo 360°).
+    radius_mm, height_mm
+        The load point of each row: its radius from the slew axis and its height above
+        the support plane, mm (as the chart's).
+    dwell_s
+        The time each row stands for, s (:attr:`railspectrum.replay.Log.dwell_s`).
+    source
+        The log's name (for messages and ``summary.json``).
+    sha256
+        sha256 of the log file's bytes ("" for a log not read from a file).
+    """
+
+    slew_deg: FloatArray
+    radius_mm: FloatArray
+    height_mm: FloatArray
+    dwell_s: FloatArray
+    source: str = "<memory>"
+    sha256: str = ""
+
+    @property
+    def rows(self) -> int:
+        """The number of rows."""
+        return int(self.dwell_s.size)
+
+
+# --------------------------------------------------------------------------------------
 # Settings
 
 
@@ -325,6 +374,8 @@ class CollectiveSettings:
         :data:`MAX_CLASS_WIDTH_KN`).
     table
         The weight table, for ``weighting="table"`` (and only then).
+    log
+        The log's rows, for ``weighting="log"`` (and only then).
     exponents
         Wöhler exponents of the equivalent loads (whole numbers ≥ 1).
 
@@ -338,6 +389,7 @@ class CollectiveSettings:
     class_width_kN: float = DEFAULT_CLASS_WIDTH_KN
     table: WeightTable | None = None
     exponents: tuple[int, ...] = EXPONENTS
+    log: LogTime | None = None
 
     def __post_init__(self) -> None:
         if self.weighting not in WEIGHTINGS:
@@ -357,6 +409,12 @@ class CollectiveSettings:
         if self.table is not None and not isinstance(self.table, WeightTable):
             raise InputError("CollectiveSettings: table must be a WeightTable "
                              "(railspectrum.collectives.load_weight_table)")
+        if (self.weighting == "log") != (self.log is not None):
+            raise InputError("CollectiveSettings: a log is given with, and only with, "
+                             "weighting='log'")
+        if self.log is not None and not isinstance(self.log, LogTime):
+            raise InputError("CollectiveSettings: log must be a LogTime "
+                             "(railspectrum.replay.log_time)")
         exps = tuple(self.exponents)
         if not exps or any(isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1
                            for m in exps):
@@ -368,8 +426,13 @@ class CollectiveSettings:
         """``settings.collectives`` of ``summary.json`` (without the cell size)."""
         table = None if self.table is None else {
             "file": self.table.source, "sha256": self.table.sha256, "rows": self.table.rows}
-        return {"weighting": self.weighting, "class_width_kN": self.class_width_kN,
-                "wohler_exponents": list(self.exponents), "table": table}
+        out: dict[str, Any] = {"weighting": self.weighting,
+                               "class_width_kN": self.class_width_kN,
+                               "wohler_exponents": list(self.exponents), "table": table}
+        if self.log is not None:  # only then: the other weightings' keys are as before
+            out["log"] = {"file": self.log.source, "sha256": self.log.sha256,
+                          "rows": self.log.rows}
+        return out
 
 
 # --------------------------------------------------------------------------------------
@@ -487,6 +550,80 @@ class _TableWeights:
         return out
 
 
+class _LogWeights:
+    """Weights of the ``log`` weighting per configuration (see :class:`LogTime`).
+
+    Each row goes to the sweep's slew angle nearest its own on the circle, where that is
+    within half the sweep's step (the least spacing of its angles; one angle: within
+    :data:`_LOG_SLEW_TOLERANCE_DEG`), and to the cell of the load-point field it lies in
+    (:func:`railspectrum.field.cell_grid` over the sweep's load points, its default cell:
+    the ``area`` weighting's). T(s, c), the time of the rows at angle s in cell c, is
+    divided equally over the positions in c: w(s, p) = T(s, c(p)) / n(c(p)), s. A row at
+    no angle of the sweep, or in a cell no position reaches, is not counted (:attr:`lost`).
+    """
+
+    def __init__(self, log: LogTime, slews_deg: FloatArray, radius_mm: FloatArray,
+                 height_mm: FloatArray) -> None:
+        self.slews = np.asarray(slews_deg, dtype=float)
+        grid = cell_grid(radius_mm, height_mm)
+        self.cell_mm = grid.cell_mm
+        columns = grid.shape[1]
+        self.cell = grid.iy * columns + grid.ix  # of each position
+        n_cells = grid.shape[0] * grid.shape[1]
+        self.count = np.bincount(self.cell, minlength=n_cells)
+        angle = _nearest_angle(self.slews, np.asarray(log.slew_deg, dtype=float))
+        ix = np.floor((log.radius_mm - grid.x_edges[0]) / grid.cell_mm)
+        iy = np.floor((log.height_mm - grid.y_edges[0]) / grid.cell_mm)
+        inside = (ix >= 0) & (ix < columns) & (iy >= 0) & (iy < grid.shape[0])
+        flat = np.where(inside, iy * columns + ix, 0).astype(np.intp)
+        placed = inside & (angle >= 0) & (self.count[flat] > 0)
+        dwell = np.asarray(log.dwell_s, dtype=float)
+        self.time = np.bincount(angle[placed] * n_cells + flat[placed],
+                                weights=dwell[placed],
+                                minlength=self.slews.size * n_cells
+                                ).reshape(self.slews.size, n_cells)
+        #: The rows not counted, and their time, s.
+        self.lost = (int(np.count_nonzero(~placed)), float(np.sum(dwell[~placed])))
+        self.index = {float(a): k for k, a in enumerate(self.slews)}
+
+    def weights(self, slews_deg: FloatArray, positions: slice) -> FloatArray:
+        """Weights of the configurations (slew angles × the positions ``positions``), s,
+        shape ``(S, n)``."""
+        cell = self.cell[positions]
+        per = self.time[[self.index[float(a)] for a in slews_deg]][:, cell]
+        out: FloatArray = per / self.count[cell]
+        return out
+
+
+#: The sweep's angle a log's row goes to lies within this of the row's own where the sweep
+#: has one slew angle, degrees (half the default step, 2°).
+_LOG_SLEW_TOLERANCE_DEG = 1.0
+
+
+def _nearest_angle(angles: FloatArray, slew_deg: FloatArray) -> NDArray[np.intp]:
+    """The index of the angle of ``angles`` nearest each of ``slew_deg`` on the circle,
+    −1 where that is farther than half their least spacing (one angle:
+    :data:`_LOG_SLEW_TOLERANCE_DEG`); ties go to the earlier angle."""
+    ring = np.mod(angles, 360.0)
+    order = np.argsort(ring, kind="stable")
+    sorted_ring = ring[order]
+    gaps = np.diff(np.concatenate([sorted_ring, sorted_ring[:1] + 360.0]))
+    gaps = gaps[gaps > _SLEW_TOLERANCE_DEG]
+    half = 0.5 * float(gaps.min()) if angles.size > 1 and gaps.size else \
+        _LOG_SLEW_TOLERANCE_DEG
+    x = np.mod(slew_deg, 360.0)
+    # Circular distance to every angle, in chunks of rows (angles are at most a few hundred).
+    out = np.full(x.size, -1, dtype=np.intp)
+    step = max(1, (1 << 20) // max(angles.size, 1))
+    for a in range(0, x.size, step):
+        d = np.abs(x[a:a + step, None] - ring[None, :])
+        d = np.minimum(d, 360.0 - d)
+        k = np.argmin(d, axis=1)
+        near = d[np.arange(k.size), k] <= half + _SLEW_TOLERANCE_DEG
+        out[a:a + step] = np.where(near, k, -1)
+    return out
+
+
 # --------------------------------------------------------------------------------------
 # Results
 
@@ -544,6 +681,9 @@ class Collectives:
     table_rows_without_configurations
         For ``table``: the rows (counted from 1) that hold no configuration of the sweep
         (their weight is lost); empty otherwise.
+    log_without_configurations
+        For ``log`` over a sweep: the rows of the log at no configuration of the sweep
+        and their time, s (:class:`_LogWeights`); ``None`` otherwise.
     """
 
     settings: CollectiveSettings
@@ -553,6 +693,7 @@ class Collectives:
     counted_share: float
     cell_mm: float | None = None
     table_rows_without_configurations: tuple[int, ...] = ()
+    log_without_configurations: tuple[int, float] | None = None
 
     def item(self, name: str) -> ItemCollective:
         """The collective of one item, by name."""
@@ -579,7 +720,7 @@ class Collectives:
 
     def summary_results(self) -> dict[str, Any]:
         """``results.collectives`` of ``summary.json``."""
-        return {
+        out: dict[str, Any] = {
             "counted_configurations": self.counted_configurations,
             "counted_share": self.counted_share,
             "table_rows_without_configurations": list(self.table_rows_without_configurations),
@@ -587,6 +728,11 @@ class Collectives:
                                             for m in self.settings.exponents}
                                    for c in self.items},
         }
+        if self.log_without_configurations is not None:  # only then: as before otherwise
+            rows, time_s = self.log_without_configurations
+            out["log_rows_without_configurations"] = rows
+            out["log_time_without_configurations_s"] = time_s
+        return out
 
 
 def _num(x: float) -> float | None:
@@ -686,36 +832,67 @@ def _powers(f: FloatArray, exponents: tuple[int, ...], scratch: _Scratch | None 
 
 
 class CollectiveAccumulator:
-    """Load collectives of a sweep, fed block by block (:meth:`add`).
+    """Load collectives of a sweep, fed block by block (:meth:`add`), or of a log's rows,
+    fed with their weights (:meth:`add_rows`).
 
     Parameters
     ----------
     settings
         Weighting and class width.
     pose
-        The arm poses of the working field (the sweep's positions; ``engine.pose``).
+        The arm poses of the working field (the sweep's positions; ``engine.pose``);
+        ``None`` for an accumulator fed only by :meth:`add_rows`.
     slews_deg
         Every slew angle of the sweep, degrees (the ``table`` weighting divides each row's
-        weight over all of the sweep's configurations in it).
+        weight over all of the sweep's configurations in it); ``None`` with ``pose``.
+    structure
+        The track structure whose response is counted too (:data:`TRACK_ITEMS`).
 
     Raises
     ------
     InputError
-        For ``table``, if no configuration of the sweep lies in a row of positive weight.
+        For ``table``, if no configuration of the sweep lies in a row of positive weight;
+        for ``log``, if no row of the log lies at a configuration of the sweep.
     """
 
-    def __init__(self, settings: CollectiveSettings, pose: ArmPose,
-                 slews_deg: ArrayLike, structure: TrackStructure | None = None) -> None:
+    def __init__(self, settings: CollectiveSettings, pose: ArmPose | None = None,
+                 slews_deg: ArrayLike | None = None,
+                 structure: TrackStructure | None = None) -> None:
         self.settings = settings
         #: The track structure whose response is counted too (:data:`TRACK_ITEMS`).
         self.structure = structure
         self.items = ITEMS if structure is None else (*ITEMS, *TRACK_ITEMS)
-        slews = np.asarray(slews_deg, dtype=float)
         self._position_weights: FloatArray | None = None
         self._table: _TableWeights | None = None
+        self._log: _LogWeights | None = None
         self.cell_mm: float | None = None
         self._empty_rows: tuple[int, ...] = ()
-        if settings.weighting == "area":
+        self._sums = {item: _ItemSums() for item in self.items}
+        self._scratch = _Scratch()
+        self.configurations = 0
+        self.counted = 0
+        self._weight_all = 0.0
+        self._weight_counted = 0.0
+        #: Whether the accumulator weighs a sweep's configurations (:meth:`add`).
+        self.sweeps = pose is not None
+        if pose is None:
+            return
+        slews = np.asarray(slews_deg, dtype=float)
+        if settings.weighting == "log":
+            assert settings.log is not None
+            log = settings.log
+            self._log = _LogWeights(log, slews, np.asarray(pose.u["load"], dtype=float),
+                                    np.asarray(pose.v["load"], dtype=float))
+            self.cell_mm = self._log.cell_mm
+            if not (self._log.time > 0).any():
+                radii = np.asarray(pose.u["load"], dtype=float)
+                span = (f"load-point radii {radii.min():.0f} to {radii.max():.0f} mm"
+                        if radii.size else "no positions")
+                raise InputError(f"{log.source}: no row of the log lies at a configuration "
+                                 f"of the sweep (slew angles {slews.min():g} to "
+                                 f"{slews.max():g}°, {span}): the log is of other slew "
+                                 f"angles or load points")
+        elif settings.weighting == "area":
             self._position_weights, self.cell_mm = area_weights(pose.u["O6"], pose.v["O6"])
         elif settings.weighting == "table":
             assert settings.table is not None
@@ -729,12 +906,6 @@ class CollectiveAccumulator:
                                  f"of positive weight (slew angles {slews.min():g} to "
                                  f"{slews.max():g}°, {span})")
             self._empty_rows = tuple(int(r) + 1 for r in np.flatnonzero(self._table.counts == 0))
-        self._sums = {item: _ItemSums() for item in self.items}
-        self._scratch = _Scratch()
-        self.configurations = 0
-        self.counted = 0
-        self._weight_all = 0.0
-        self._weight_counted = 0.0
 
     def weights(self, slews_deg: ArrayLike, positions: int) -> FloatArray:
         """The weight of each configuration of a block, shape ``(S, P)`` (relative: those
@@ -746,6 +917,8 @@ class CollectiveAccumulator:
         n = positions.stop - positions.start
         if self._table is not None:
             return self._table.weights(slews, positions)
+        if self._log is not None:
+            return self._log.weights(slews, positions)
         if self._position_weights is not None:
             return np.broadcast_to(self._position_weights[positions], (slews.size, n))
         return np.ones((slews.size, n))
@@ -768,6 +941,9 @@ class CollectiveAccumulator:
             quantity (:func:`railspectrum.track.rail_response` of its wheels), if formed;
             else formed here where the accumulator has a track structure.
         """
+        if not self.sweeps:
+            raise ValueError("this accumulator was made without the sweep's positions: "
+                             "feed it with add_rows")
         wheels = np.asarray(wheel_n, dtype=float)
         allowed = None if permitted is None else np.asarray(permitted, dtype=bool)
         slews = np.atleast_1d(np.asarray(slews_deg, dtype=float))
@@ -785,6 +961,43 @@ class CollectiveAccumulator:
                 self._add(slews[rows], wheels[:, rows, cols],
                           None if allowed is None else allowed[rows, cols], cols, part)
 
+    def add_rows(self, wheel_n: ArrayLike, weights: ArrayLike,
+                 response: dict[str, dict[str, FloatArray]] | None = None) -> None:
+        """Count rows, each with its own weight (a log's rows weighted by their dwell, s).
+
+        The same class sums as :meth:`add`: a row of weight 2 counts as two rows of weight
+        1, and rows of weight 1 count as the configurations of the ``positions``
+        weighting. A row is counted where its four wheel loads are finite and its weight
+        is positive; every row happened, so none is left out for its load.
+
+        Parameters
+        ----------
+        wheel_n
+            Compressive wheel loads O11…O14, N, shape ``(4, N)``.
+        weights
+            The weight of each row, shape ``(N,)``, finite and ≥ 0 (seconds for a log).
+        response
+            The track's response per rail and quantity to these wheel loads
+            (``railspectrum.sweep.rail_responses``), if formed; else formed here where the
+            accumulator has a track structure.
+        """
+        wheels = np.asarray(wheel_n, dtype=float)
+        w = np.asarray(weights, dtype=float).reshape(-1)
+        if wheels.ndim != 2 or wheels.shape != (4, w.size):
+            raise ValueError(f"add_rows: wheel_n must have the shape (4, {w.size}) of the "
+                             f"weights, got {wheels.shape}")
+        if not np.all(np.isfinite(w) & (w >= 0.0)):
+            raise ValueError("add_rows: every weight must be finite and ≥ 0")
+        for a in range(0, w.size, _CHUNK):
+            rows = slice(a, min(w.size, a + _CHUNK))
+            part = None if response is None else {
+                rail: {q: v[rows] for q, v in values.items()}
+                for rail, values in response.items()}
+            wheels_part = wheels[:, rows]
+            counted = np.isfinite(wheels_part).all(axis=0) & (w[rows] > 0)
+            self._weight_all += float(np.sum(w[rows]))
+            self._count(wheels_part, counted, w[rows][counted], part)
+
     def _add(self, slews: FloatArray, wheels: FloatArray,
              permitted: NDArray[np.bool_] | None, positions: slice,
              response: dict[str, dict[str, FloatArray]] | None = None) -> None:
@@ -792,19 +1005,23 @@ class CollectiveAccumulator:
         if permitted is not None:
             counted &= permitted
         wc: FloatArray | None
-        if self._table is None and self._position_weights is None:
+        if self._table is None and self._position_weights is None and self._log is None:
             # ``positions``: every weight is 1, the weight sums are counts (exact).
             wc = None
-            n_counted = int(counted.sum())
             self._weight_all += float(counted.size)
-            self._weight_counted += float(n_counted)
         else:
             w = self._weights(slews, positions)
             counted &= w > 0
-            n_counted = int(counted.sum())
             self._weight_all += float(np.sum(w))
             wc = w[counted]
-            self._weight_counted += float(np.sum(wc))
+        self._count(wheels, counted, wc, response)
+
+    def _count(self, wheels: FloatArray, counted: NDArray[np.bool_], wc: FloatArray | None,
+               response: dict[str, dict[str, FloatArray]] | None) -> None:
+        """Count the loads of ``wheels`` (4, …) where ``counted`` (the shape of one wheel's
+        loads), with the weights ``wc`` of the counted ones (``None``: each 1)."""
+        n_counted = int(counted.sum())
+        self._weight_counted += float(n_counted) if wc is None else float(np.sum(wc))
         self.configurations += counted.size
         self.counted += n_counted
         width = self.settings.class_width_kN
@@ -851,5 +1068,6 @@ class CollectiveAccumulator:
         return Collectives(
             self.settings, tuple(items), self.configurations, self.counted,
             self._weight_counted / self._weight_all if self._weight_all > 0 else 0.0,
-            self.cell_mm, self._empty_rows)
+            self.cell_mm, self._empty_rows,
+            None if self._log is None else self._log.lost)
 

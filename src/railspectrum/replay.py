@@ -16,6 +16,14 @@ row with the model:
   reach the point (``_min``/``_max``), sampled at :data:`FAMILY_SAMPLES` lengths of C3 over
   each feasible interval of the redundancy, both elbow branches, and the chart's own.
 
+Where the track has a structure (the machine file's ``[track]`` or ``--track FILE``),
+each row also gets the track's response to its wheel loads
+(:func:`railspectrum.sweep.track_columns`: rail bending, rail-seat load and ballast
+pressure per rail, as ``positions.parquet`` has them). The rows' load collectives are
+counted weighted by their time (:meth:`railspectrum.collectives.CollectiveAccumulator.
+add_rows`, ``Replay.collectives``), and :func:`geometric_collectives` gives those of
+``run``'s sweep beside them.
+
 :func:`rainflow_cycles` counts a history by ASTM E1049-85 (the ``rainflow`` package) and
 :func:`equivalent_range` gives ΔF_eq = (Σ nᵢ·ΔFᵢ^m / N_ref)^(1/m).
 """
@@ -23,10 +31,11 @@ row with the model:
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import UTC
 from pathlib import Path
 from typing import Any
@@ -34,10 +43,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from railspectrum.collectives import (
+    DEFAULT_CLASS_WIDTH_KN,
+    CollectiveAccumulator,
+    Collectives,
+    CollectiveSettings,
+    LogTime,
+)
 from railspectrum.errors import InputError
 from railspectrum.gravity import gravity_vector
 from railspectrum.machine import Machine
 from railspectrum.support import SupportModel
+from railspectrum.track import TrackStructure
 
 __all__ = [
     "EXPONENTS",
@@ -49,6 +66,8 @@ __all__ = [
     "Replay",
     "equivalent_range",
     "example_log",
+    "geometric_collectives",
+    "log_time",
     "parse_log",
     "rainflow_cycles",
     "read_log",
@@ -103,6 +122,9 @@ class Log:
     skipped: int = 0
     synthetic: bool = False
     columns: tuple[str, ...] = field(default=())
+    sha256: str = ""
+    """sha256 of the log file's bytes (of the text as UTF-8 for a log not read from a
+    file)."""
 
     @property
     def size(self) -> int:
@@ -143,12 +165,23 @@ def read_log(path: str | Path, machine: Machine, *, duty: str | None = None,
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise InputError(f"{p.name}: not UTF-8 text") from None
+        data = p.read_bytes()
     except OSError as exc:
         raise InputError(f"{p.name}: {exc.strerror or exc}") from None
-    return parse_log(text, p.name, machine, duty=duty, skip_bad_rows=skip_bad_rows)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InputError(f"{p.name}: not UTF-8 text") from None
+    log = parse_log(text, p.name, machine, duty=duty, skip_bad_rows=skip_bad_rows)
+    return replace(log, sha256=hashlib.sha256(data).hexdigest())
+
+
+def log_time(log: Log) -> LogTime:
+    """Where the log's rows stood and for how long: the ``log`` weighting of the
+    collectives (:class:`railspectrum.collectives.LogTime`), from the logged slew angle,
+    radius and height of each row and its dwell (:attr:`Log.dwell_s`)."""
+    return LogTime(log.slew_deg, log.radius_mm, log.height_mm, log.dwell_s, log.source,
+                   log.sha256)
 
 
 def _number(text: str, column: str) -> float:
@@ -313,7 +346,7 @@ def parse_log(text: str, source: str, machine: Machine, *, duty: str | None = No
                np.array(out["h"], dtype=float), np.array(out["s"], dtype=float),
                out["duty"], np.array(out["cant"], dtype=float),
                np.array(out["grad"], dtype=float), strokes, skipped, synthetic,
-               tuple(header))
+               tuple(header), hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
 # --------------------------------------------------------------------------------------
@@ -323,12 +356,16 @@ def parse_log(text: str, source: str, machine: Machine, *, duty: str | None = No
 @dataclass(frozen=True)
 class Replay:
     """Every row of a log evaluated (:func:`replay`): ``columns`` holds replay.parquet's
-    computed columns, one value per row."""
+    computed columns, one value per row; ``collectives`` the rows' load collectives
+    weighted by their time; ``structure`` the track structure whose response is in the
+    columns (``None``: no structure, no such columns)."""
 
     log: Log
     columns: dict[str, NDArray[Any]]
     tool_mass_kg: float
     max_wheel_load_kn: float | None
+    collectives: Collectives | None = None
+    structure: TrackStructure | None = None
 
     def item(self, name: str) -> FloatArray:
         out: FloatArray = self.columns[name]
@@ -356,8 +393,22 @@ def _evaluate(machine: Machine, strokes: FloatArray, slew: FloatArray, load: Flo
     return b.wheel_n[:, 0, :], b.mt_kg[0], pose
 
 
-def replay(machine: Machine, log: Log, support: SupportModel = "no-tension") -> Replay:
-    """Evaluate every row of ``log`` (module docstring)."""
+def replay(machine: Machine, log: Log, support: SupportModel = "no-tension", *,
+           class_width_kN: float = DEFAULT_CLASS_WIDTH_KN) -> Replay:
+    """Evaluate every row of ``log`` (module docstring).
+
+    Parameters
+    ----------
+    machine
+        The machine, on its track (a track structure adds the track's columns).
+    log
+        The log (:func:`read_log`).
+    support
+        The support model of the wheel loads with the axle locked.
+    class_width_kN
+        The width of the load classes of ``Replay.collectives``, kN (in the unit of each
+        track item for those).
+    """
     n = log.size
     tool = machine.tool.mass_kg
     total = log.load_kg + tool
@@ -413,7 +464,40 @@ def replay(machine: Machine, log: Log, support: SupportModel = "no-tension") -> 
     cols["pose_error_mm"] = pose_err
     cols["pose_mismatch"] = np.isfinite(pose_err) & (pose_err > POSE_TOLERANCE_MM)
     cols["reached"] = np.all(np.isfinite(used), axis=0)
-    return Replay(log, cols, tool, most)
+    structure = machine.track.structure
+    response = None
+    if structure is not None:
+        from railspectrum.sweep import rail_responses, track_columns
+
+        response = rail_responses(structure, wheels)
+        cols.update(track_columns(structure, wheels, response))
+    # The collectives by time: each row at its own configuration, slew angle and load,
+    # weighted by its dwell (rows without a static solution or out of reach: not counted).
+    acc = CollectiveAccumulator(CollectiveSettings("log", class_width_kN, log=log_time(log)),
+                                structure=structure)
+    acc.add_rows(wheels, log.dwell_s, response)
+    return Replay(log, cols, tool, most, acc.result(), structure)
+
+
+def geometric_collectives(machine: Machine, duty: str | None = None,
+                          support: SupportModel = "no-tension",
+                          class_width_kN: float = DEFAULT_CLASS_WIDTH_KN) -> Collectives:
+    """The load collectives of ``run``'s sweep of the machine, beside a replay's: every
+    configuration of the working field counted once (weighting ``positions``) at the
+    allowable load m_t, at the default positions, over the whole circle by 2° (or the
+    working field's slew range): what ``railspectrum run MACHINE --slew 0:358:2 --duty
+    DUTY --support SUPPORT --class-width W`` writes as collectives.csv. The whole circle,
+    not the angles a symmetry would allow: a log's slew angles are the whole circle, and
+    an angle folded by a mirror exchanges the wheels."""
+    from railspectrum.sweep import SweepSettings, run_sweep
+    from railspectrum.symmetry import default_slew_deg
+
+    slews = default_slew_deg(machine, duty, support, symmetric=False).slew_deg
+    result = run_sweep(machine, SweepSettings(slews, support=support, duty=duty),
+                       keep_positions=False,
+                       collectives=CollectiveSettings("positions", class_width_kN))
+    assert result.collectives is not None
+    return result.collectives
 
 
 def _family_rows(machine: Machine, log: Log, idx: NDArray[np.intp], total: FloatArray,

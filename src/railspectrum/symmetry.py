@@ -214,13 +214,17 @@ def _same(a: object, b: object, wheels: tuple[int, ...]) -> bool:
 
 
 def default_slew_deg(machine: Machine, duty: Duty | str | None = None,
-                     support: str = "no-tension", step_deg: float = 2.0) -> SlewChoice:
+                     support: str = "no-tension", step_deg: float = 2.0, *,
+                     symmetric: bool = True) -> SlewChoice:
     """The slew angles that cover the circle for this case at ``step_deg``, degrees.
 
     By :func:`slew_symmetry`: 0°…90° (both axes), 0°…180° (x axis), 90°…270° (z axis) or
     0°…(360° − step) (none). A machine whose working field limits the slew
     (``slew_min_deg``/``slew_max_deg``) sweeps that range whole, at the step, both ends
     included (a missing end: 0° or 360° − step), with no symmetry taken.
+    ``symmetric=False`` takes no symmetry at all: the whole circle (or the slew range),
+    each direction at its own angle, as the collectives weighted by a log's slew angles
+    need (a mirror exchanges the wheels).
     """
     wf = machine.working_field
     lo, hi = wf.slew_min_deg, wf.slew_max_deg
@@ -232,7 +236,7 @@ def default_slew_deg(machine: Machine, duty: Duty | str | None = None,
         if lo is not None and hi is None:
             stop = max(start, 360.0 - step_deg) if start < 360.0 else start
         return SlewChoice(inclusive_angles(start, stop, step_deg), "none")
-    symmetry = slew_symmetry(machine, duty, support)
+    symmetry = slew_symmetry(machine, duty, support) if symmetric else "none"
     if symmetry == "none":
         return SlewChoice(inclusive_angles(0.0, 360.0 - step_deg, step_deg), "none")
     start, stop = _HALVES[symmetry]

@@ -2,8 +2,11 @@
 histories, rainflow cycles and damage-equivalent loads (docs/replay.md).
 
 The folder (default ``railspectrum-replay``) holds ``replay.parquet``, ``rainflow.csv``,
-``equivalent_loads.csv``, ``summary.json`` (with the manifest), the figures and
-``report.html``, replaced as a whole (:class:`railspectrum.io.StagedOutput`).
+``equivalent_loads.csv``, ``collectives.csv`` (by time), ``summary.json`` (with the
+manifest), the figures and ``report.html``, replaced as a whole
+(:class:`railspectrum.io.StagedOutput`). ``--track FILE`` puts the machine on that track
+structure (as ``run --track``): the track's response per row in replay.parquet and its
+items in collectives.csv.
 ``--example`` writes a synthetic shift log (``synthetic-log.csv``, marked synthetic) and
 replays it.
 """
@@ -23,7 +26,7 @@ from railspectrum.cli.common import (
     print_table,
     print_text,
 )
-from railspectrum.cli.params import FiniteFloat
+from railspectrum.cli.params import CLASS_WIDTH_KN, FiniteFloat
 
 __all__ = ["replay"]
 
@@ -44,12 +47,18 @@ CYCLES = FiniteFloat("a number of cycles > 0", minimum=1.0, metavar="N")
                    "the first.")
 @click.option("--reference-cycles", type=CYCLES, default=2e6, show_default=True,
               help="N_ref of the damage-equivalent load ranges.")
+@click.option("--track", "track_file", type=str, default=None, metavar="FILE",
+              help="The track structure (rail, sleepers, bed) from this TOML file's [track] "
+                   "table, in place of the machine file's: rail bending, rail-seat load and "
+                   "ballast pressure per row.")
+@click.option("--class-width", type=CLASS_WIDTH_KN, default=5.0, show_default=True,
+              help="Width of the load classes of collectives.csv, kN.")
 @click.option("--example", is_flag=True,
               help="Write a synthetic shift log (synthetic-log.csv, marked synthetic) and "
                    "replay it.")
 def replay(log_file: str | None, machine: str | None, out_dir: Path, duty: str | None,
            support: str, skip_bad_rows: bool, reference_cycles: float,
-           example: bool) -> None:
+           track_file: str | None, class_width: float, example: bool) -> None:
     """Replay a rated-capacity indicator's log: wheel loads, rainflow cycles, equivalent
     loads."""
     import time
@@ -57,7 +66,13 @@ def replay(log_file: str | None, machine: str | None, out_dir: Path, duty: str |
     from railspectrum._version import __version__
     from railspectrum.io import REPLAY_FOLDER, StagedOutput, json_text
     from railspectrum.render.replay import SYNTHETIC, write_replay
-    from railspectrum.replay import count_items, example_log, parse_log, read_log
+    from railspectrum.replay import (
+        count_items,
+        example_log,
+        geometric_collectives,
+        parse_log,
+        read_log,
+    )
     from railspectrum.replay import replay as run_replay
     from railspectrum.support import check_support_model
 
@@ -67,7 +82,7 @@ def replay(log_file: str | None, machine: str | None, out_dir: Path, duty: str |
         log_file, machine = None, log_file  # replay --example [MACHINE]
     if not example and log_file is None:
         raise click.UsageError("give LOG.csv (or --example)")
-    m = load(machine)
+    m = load(machine, None if track_file is None else {"track_file": track_file})
     check_duty(duty, m)
     model = check_support_model(support, "--support")
     text = None
@@ -78,17 +93,23 @@ def replay(log_file: str | None, machine: str | None, out_dir: Path, duty: str |
         assert log_file is not None
         log = read_log(log_file, m, duty=duty, skip_bad_rows=skip_bad_rows)
     began = time.monotonic()
-    result = run_replay(m, log, model)
+    result = run_replay(m, log, model, class_width_kN=class_width)
     cycles = count_items(result, reference_cycles)
     seconds = time.monotonic() - began
+    geometric = geometric_collectives(m, duty, model, class_width)
     program = f"railspectrum {__version__}"
+    structure = m.track.structure
     settings = {"machine": {"name": m.name, "file": m.source_label, "sha256": m.sha256},
                 "support": model, "default_duty": m.duty(duty).name,
-                "reference_cycles": reference_cycles, "skip_bad_rows": skip_bad_rows}
+                "reference_cycles": reference_cycles, "skip_bad_rows": skip_bad_rows,
+                "track": {"file": track_file,
+                          "structure": None if structure is None else
+                          {"rail": m.track.rail, **structure.to_json_dict()}}}
     with StagedOutput(out_dir, kind=REPLAY_FOLDER, needed_bytes=16 << 20) as stage:
         if text is not None:
             stage.path("synthetic-log.csv").write_text(text, encoding="utf-8")
-        doc = write_replay(result, cycles, stage.stage, program, settings)
+        doc = write_replay(result, cycles, stage.stage, program, settings,
+                           geometric=geometric)
         doc["manifest"] = {"files": stage.manifest()}
         stage.path("summary.json").write_text(json_text(doc), encoding="utf-8")
         written = stage.commit()

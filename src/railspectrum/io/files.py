@@ -415,12 +415,14 @@ STUDY_FOLDER = FolderKind("study", "railspectrum study", "manifest.json",
 #: holds the manifest. It had no previous version.
 CALIBRATION_FOLDER = FolderKind("calibration", "railspectrum calibrate", "manifest.json",
                                 frozenset(), tag="calibration")
-#: A folder of ``railspectrum replay``: ``manifest.json`` (``"kind": "replay"``) holds the
+#: A folder of ``railspectrum replay``: ``summary.json`` (``"kind": "replay"``) holds the
 #: manifest. It had no previous version.
-REPLAY_FOLDER = FolderKind("replay", "railspectrum replay", "manifest.json", frozenset(),
+REPLAY_FOLDER = FolderKind("replay", "railspectrum replay", "summary.json", frozenset(),
                            tag="replay")
-_KINDS = (RUN_FOLDER, CHART_FOLDER, TOOLS_FOLDER, STUDY_FOLDER, CALIBRATION_FOLDER,
-          REPLAY_FOLDER)
+#: In the order they are recognised: a replay's summary.json before a run's (whose kind
+#: takes any summary.json with a manifest).
+_KINDS = (REPLAY_FOLDER, RUN_FOLDER, CHART_FOLDER, TOOLS_FOLDER, STUDY_FOLDER,
+          CALIBRATION_FOLDER)
 #: Staging folders of the previous version, inside its output folder.
 _OLD_STAGING = re.compile(r"^\.railspectrum-[A-Za-z0-9_]{8}$")
 #: The largest manifest file read, bytes.

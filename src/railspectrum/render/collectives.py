@@ -30,8 +30,9 @@ from railspectrum.render.figures import (
 from railspectrum.render.stamp import add_stamp
 from railspectrum.sweep import SweepResult
 
-__all__ = ["COLLECTIVES_FIGURE", "build_collectives_figure", "collectives_caption",
-           "collectives_spec", "write_collectives_figure"]
+__all__ = ["COLLECTIVES_FIGURE", "EXCEEDANCE_PANELS", "Layer", "build_collectives_figure",
+           "collectives_caption", "collectives_spec", "draw_exceedance",
+           "write_collectives_figure"]
 
 #: The figure's name (``figures/fig8.png``, ``.svg``).
 COLLECTIVES_FIGURE = "fig8"
@@ -40,6 +41,8 @@ _SIZE = (6.3, 4.0)
 _COLOURS = {"O11": "#1f77b4", "O12": "#ff7f0e", "O13": "#2ca02c", "O14": "#d62728",
             "rail +x": "#1f77b4", "rail -x": "#d62728"}
 _STYLES = {"rail +x": "-", "rail -x": "--"}
+#: The panels of an exceedance figure: the wheels (left), the rails (right).
+EXCEEDANCE_PANELS = (("wheels", ("O11", "O12", "O13", "O14")), ("rails", ("rail +x", "rail -x")))
 _WEIGHTING_TEXT = {
     "positions": "every configuration of the sweep counts once (weighting positions, as the "
                  "paper's sweep samples them)",
@@ -49,6 +52,9 @@ _WEIGHTING_TEXT = {
     "table": "the configurations are weighted by the duty cycle of {file} (weighting table: "
              "each row's weight divided over the configurations in its slew sector and "
              "tip-height band)",
+    "log": "the configurations are weighted by the time of the log {log} (weighting log: "
+           "each row's time at the sweep's nearest slew angle, divided over the "
+           "configurations whose load point is in its {cell} mm × {cell} mm cell)",
 }
 
 
@@ -57,7 +63,8 @@ def collectives_caption(result: SweepResult, collectives: Collectives) -> str:
     s = collectives.settings
     weighting = _WEIGHTING_TEXT[s.weighting].format(
         cell=num(collectives.cell_mm) if collectives.cell_mm is not None else "",
-        file=s.table.source if s.table is not None else "")
+        file=s.table.source if s.table is not None else "",
+        log=s.log.source if s.log is not None else "")
     load = result.load_kg
     mode = ("at the allowable load m_t of each configuration, as the spectra" if load is None
             else f"with the tool and a payload of {num(load - result.machine.tool.mass_kg)} kg "
@@ -90,15 +97,46 @@ def collectives_spec(result: SweepResult, collectives: Collectives) -> FigureSpe
                       collectives_caption(result, collectives), figure_stamp(result))
 
 
-def _curve(ax: Axes, c: ItemCollective, lowest: float) -> None:
+def _curve(ax: Axes, c: ItemCollective, lowest: float, label: str,
+           linestyle: str | None, colour: str | None) -> None:
     if c.share.size == 0:
         return
     x = np.append(c.class_low_kN, c.class_high_kN[-1])
     y = np.append(c.exceedance_share, c.exceedance_share[-1])
     (line,) = ax.plot(x, np.maximum(y, lowest), drawstyle="steps-post",
-                      color=_COLOURS.get(c.item, "#333333"),
-                      linestyle=_STYLES.get(c.item, "-"), label=c.item)
-    line.set_gid(c.item)
+                      color=colour or _COLOURS.get(c.item, "#333333"),
+                      linestyle=linestyle or _STYLES.get(c.item, "-"), label=label)
+    line.set_gid(label)
+
+
+#: A layer of an exceedance figure: the collectives, the suffix of its curves' labels, and
+#: their line style and colour (``None``: each item's own).
+Layer = tuple[Collectives, str, str | None, str | None]
+
+
+def draw_exceedance(axes: Any, layers: list[Layer], ylabel: str) -> None:
+    """Draw the exceedance curves of :data:`EXCEEDANCE_PANELS` on two axes, a
+    :data:`Layer` after another, on a log share axis down to half the least positive
+    share of any layer.
+    Fig. 8 has one layer; ``railspectrum replay`` the log's beside ``run``'s."""
+    positive = [float(e[e > 0].min()) for collectives, *_ in layers
+                for c in collectives.items
+                for e in (c.exceedance_share,) if (e > 0).any()]
+    lowest = 0.5 * min(positive) if positive else 1e-6
+    for ax, (what, names) in zip(axes, EXCEEDANCE_PANELS, strict=True):
+        for collectives, suffix, style, colour in layers:
+            for name in names:
+                _curve(ax, collectives.item(name), lowest, name + suffix, style, colour)
+        ax.set_yscale("log")
+        ax.set_ylim(lowest, 1.5)
+        ax.set_xlabel(f"{'wheel' if what == 'wheels' else 'rail'} load (kN, compressive)")
+        ax.grid(True, which="both", color="#e6e6e6", linewidth=0.6)
+        if not layers[0][0].counted_configurations:
+            ax.text(0.5, 0.5, "nothing counted", transform=ax.transAxes, ha="center")
+        else:
+            ax.legend(loc="lower left", framealpha=0.9)
+        ax.set_title(what, fontsize=9.0)
+    axes[0].set_ylabel(ylabel)
 
 
 def build_collectives_figure(result: SweepResult) -> tuple[FigureSpec, Figure]:
@@ -117,23 +155,8 @@ def build_collectives_figure(result: SweepResult) -> tuple[FigureSpec, Figure]:
     with matplotlib.rc_context(cast(Any, rc_params())):
         fig = Figure(figsize=_SIZE, layout="constrained")
         axes = fig.subplots(1, 2, sharey=True)
-        positive = [float(e[e > 0].min()) for c in collectives.items
-                    for e in (c.exceedance_share,) if (e > 0).any()]
-        lowest = 0.5 * min(positive) if positive else 1e-6
-        groups = (("wheels", ("O11", "O12", "O13", "O14")), ("rails", ("rail +x", "rail -x")))
-        for ax, (what, names) in zip(axes, groups, strict=True):
-            for name in names:
-                _curve(ax, collectives.item(name), lowest)
-            ax.set_yscale("log")
-            ax.set_ylim(lowest, 1.5)
-            ax.set_xlabel(f"{'wheel' if what == 'wheels' else 'rail'} load (kN, compressive)")
-            ax.grid(True, which="both", color="#e6e6e6", linewidth=0.6)
-            if not collectives.counted_configurations:
-                ax.text(0.5, 0.5, "nothing counted", transform=ax.transAxes, ha="center")
-            else:
-                ax.legend(loc="lower left", framealpha=0.9)
-            ax.set_title(what, fontsize=9.0)
-        axes[0].set_ylabel("share of the working space at or above the load")
+        draw_exceedance(axes, [(collectives, "", None, None)],
+                        "share of the working space at or above the load")
         fig.suptitle(spec.title, fontsize=10.0)
         add_stamp(fig, spec.stamp, fontsize=STAMP_FONTSIZE)
     return spec, fig

@@ -1,6 +1,8 @@
-"""A replay, written: replay.parquet, rainflow.csv, equivalent_loads.csv, the figures
-(the time history of the wheel loads and the utilisation, the rainflow matrix per rail)
-and report.html with the shift's summary.
+"""A replay, written: replay.parquet, rainflow.csv, equivalent_loads.csv, collectives.csv
+(the rows' load collectives weighted by time, in the format of ``run``'s), the figures
+(the time history of the wheel loads and the utilisation, the rainflow matrix per rail,
+the exceedance curves of the log beside the geometric spectrum of ``run``) and
+report.html with the shift's summary.
 
 The computing is :mod:`railspectrum.replay`; this module only renders its results.
 """
@@ -15,7 +17,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from railspectrum.collectives import COLLECTIVES_COLUMNS, Collectives
 from railspectrum.io import atomic_path, rows_csv_text
+from railspectrum.readable import num
+from railspectrum.render.collectives import Layer, draw_exceedance
 from railspectrum.render.stamp import PNG_KEY, one_line
 from railspectrum.replay import Cycles, Replay
 
@@ -108,7 +113,9 @@ def summary_document(result: Replay, cycles: Cycles, program: str,
         "largest": largest,
         "cycles": cycles.total_cycles,
         "equivalent_loads": cycles.equivalent_rows,
-    }
+    } | ({} if result.collectives is None else {"collectives": {
+        "settings": result.collectives.summary_settings(),
+        "results": result.collectives.summary_results()}})
 
 
 def _time_history(result: Replay, title: str) -> Figure:
@@ -159,6 +166,22 @@ def _matrix(cycles: Cycles, title: str) -> Figure:
     return fig
 
 
+def _exceedance(log: Collectives, run: Collectives | None, title: str) -> Figure:
+    """The log's exceedance curves (by time) beside the geometric spectrum of ``run``
+    (every configuration of the working field once, at the allowable load)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11.0, 4.6), dpi=100, layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    layers: list[Layer] = [(log, " (log, by time)", None, None)]
+    if run is not None:
+        layers.append((run, " (run, at m_t)", ":", "#555555"))
+    draw_exceedance(axes, layers, "share of the time (log), of the configurations (run)")
+    fig.suptitle(f"{title}: exceedance, {num(log.settings.class_width_kN)} kN classes",
+                 fontsize=11)
+    return fig
+
+
 def _png(fig: Figure, stamp: str) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None, PNG_KEY: one_line(stamp)})
@@ -203,6 +226,21 @@ def _html(doc: dict[str, Any], pngs: dict[str, bytes]) -> str:
         parts.append(f"<tr><th>{e(r['item'])}</th><td>{doc['cycles'][r['item']]:g}</td>"
                      f"<td>{r['exponent']}</td><td>{r['equivalent_range_kN']:.2f}</td></tr>")
     parts.append("</table>")
+    if "collectives" in doc:
+        c = doc["collectives"]
+        eq = c["results"]["equivalent_load_kN"]
+        parts.append("<h2>Collectives by time</h2><p>collectives.csv: the rows' loads in "
+                     f"classes of {num(c['settings']['class_width_kN'])} kN, each row "
+                     f"weighted by its time; {num(c['results']['counted_share'] * 100, 1)} % "
+                     "of the log's time counted (rows with a static solution). F_eq(m) = "
+                     "(Σ t·F^m / Σ t)^(1/m):</p><table><tr><th>item</th>"
+                     + "".join(f"<th>m = {m}</th>" for m in c["settings"]["wohler_exponents"])
+                     + "</tr>")
+        for item, values in eq.items():
+            parts.append(f"<tr><th>{e(item)}</th>" + "".join(
+                f"<td>{'' if v is None else f'{v:.1f}'}</td>" for v in values.values())
+                + "</tr>")
+        parts.append("</table>")
     for name, png in pngs.items():
         parts.append(f"<h2>{e(name)}</h2><img style='max-width:100%' alt='{e(name)}' "
                      f"src='data:image/png;base64,{base64.b64encode(png).decode()}'>")
@@ -211,16 +249,22 @@ def _html(doc: dict[str, Any], pngs: dict[str, bytes]) -> str:
 
 
 def write_replay(result: Replay, cycles: Cycles, folder: Path, program: str,
-                 settings: dict[str, Any], *, figures: bool = True) -> dict[str, Any]:
+                 settings: dict[str, Any], *, figures: bool = True,
+                 geometric: Collectives | None = None) -> dict[str, Any]:
     """Write every file of a replay into ``folder`` but the manifest; returns the
-    ``summary.json`` document to which the caller adds it."""
+    ``summary.json`` document to which the caller adds it. ``geometric``: the collectives
+    of ``run``'s sweep (:func:`railspectrum.replay.geometric_collectives`), drawn beside
+    the log's in ``figures/exceedance.png``."""
     import pyarrow.parquet as pq
 
     with atomic_path(folder / "replay.parquet") as tmp:
         pq.write_table(_table(result), tmp, compression="zstd")
-    for name, columns, rows in (("rainflow.csv", RAINFLOW_COLUMNS, cycles.rainflow_rows),
-                                ("equivalent_loads.csv", EQUIVALENT_COLUMNS,
-                                 cycles.equivalent_rows)):
+    tables = [("rainflow.csv", RAINFLOW_COLUMNS, cycles.rainflow_rows),
+              ("equivalent_loads.csv", EQUIVALENT_COLUMNS, cycles.equivalent_rows)]
+    if result.collectives is not None:
+        tables.append(("collectives.csv", COLLECTIVES_COLUMNS,
+                       result.collectives.table_rows()))
+    for name, columns, rows in tables:
         with atomic_path(folder / name) as tmp:
             tmp.write_text(rows_csv_text(columns, rows), encoding="utf-8")
     doc = summary_document(result, cycles, program, settings)
@@ -230,6 +274,9 @@ def write_replay(result: Replay, cycles: Cycles, folder: Path, program: str,
         stamp = f"{program}; {title}"
         pngs = {"time history": _png(_time_history(result, title), stamp),
                 "rainflow matrix": _png(_matrix(cycles, title), stamp)}
+        if result.collectives is not None:
+            pngs["exceedance"] = _png(_exceedance(result.collectives, geometric, title),
+                                      stamp)
         (folder / "figures").mkdir(exist_ok=True)
         for name, png in pngs.items():
             with atomic_path(folder / "figures" / f"{name.replace(' ', '_')}.png") as tmp:
