@@ -47,6 +47,7 @@ CASES: dict[str, tuple[list[str], dict[str, list[str]]]] = {
         "--tools": ["--tools", "CAT"], "--class-width": ["--class-width", "20"],
         "--collectives-weighting": ["--collectives-weighting", "area"],
         "--collectives-table": ["--collectives-table", "TABLE"],
+        "--collectives-log": ["--collectives-log", "LOG"],
         "--no-check": ["--no-check", "MACHINE:TONNES"], "--quiet": ["--quiet"],
         "--max-memory": ["--max-memory", "1MB"]}),
     "chart": (["--out", "OUT", "--radii", "3000,4500", "--heights", "0,1500"], {
@@ -90,6 +91,7 @@ CASES: dict[str, tuple[list[str], dict[str, list[str]]]] = {
         "--support": ["--support", "linear"],
         "--skip-bad-rows": ["REPLACE:LOG:BADLOG", "--skip-bad-rows"],
         "--reference-cycles": ["--reference-cycles", "1000"],
+        "--track": ["--track", "TRACKFILE"], "--class-width": ["--class-width", "20"],
         "--example": ["REMOVE:LOG", "--example"]}),
     "machines": ([], {"--export": ["--export", "default-22t", "OUT.toml"],
                       "--force": ["--force"]}),

@@ -1001,7 +1001,7 @@ class CollectiveAccumulator:
     def _add(self, slews: FloatArray, wheels: FloatArray,
              permitted: NDArray[np.bool_] | None, positions: slice,
              response: dict[str, dict[str, FloatArray]] | None = None) -> None:
-        counted = np.isfinite(wheels).all(axis=0)
+        counted: NDArray[np.bool_] = np.asarray(np.isfinite(wheels).all(axis=0))
         if permitted is not None:
             counted &= permitted
         wc: FloatArray | None

@@ -45,6 +45,7 @@ from railspectrum.sweep import (
     resolve_settings,
     run_output_bytes,
     run_sweep,
+    weighs_by_log,
 )
 
 if TYPE_CHECKING:
@@ -160,7 +161,7 @@ def write_run(
     railspectrum.io.OutputBusy
         If another railspectrum process is writing ``out_dir``.
     """
-    settings = resolve_settings(machine, settings)
+    settings = resolve_settings(machine, settings, symmetric=not weighs_by_log(collectives))
     assert settings.slew_deg is not None
     needed = run_output_bytes(settings, figures=figures) + (
         0 if tools is None else TOOL_FILES_BYTES * len(tools.tools))

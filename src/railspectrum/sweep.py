@@ -95,6 +95,7 @@ __all__ = [
     "stroke_grid",
     "sweep_memory_bytes",
     "track_columns",
+    "weighs_by_log",
     "working_positions",
 ]
 
@@ -1002,7 +1003,10 @@ def run_sweep(
     if settings is not None and not isinstance(settings, SweepSettings):
         raise InputError(f"run_sweep: settings must be a SweepSettings, got "
                          f"{type(settings).__name__}")
-    settings = resolve_settings(machine, settings or SweepSettings())
+    # Collectives weighted by a log take its slew angles as they are: the whole circle
+    # (an angle folded by a mirror would exchange the wheels).
+    settings = resolve_settings(machine, settings or SweepSettings(),
+                                symmetric=not weighs_by_log(collectives))
     _check_kept_memory(settings, keep_positions, max_memory_bytes)
     pose, grid = working_positions(machine, settings.per_cylinder)
     if pose.size == 0:
@@ -1059,12 +1063,20 @@ def run_sweep(
     return SweepResult(machine, settings, engine, grid, spectrum, summary, positions, counted)
 
 
-def resolve_settings(machine: Machine, settings: SweepSettings) -> SweepSettings:
+def weighs_by_log(collectives: CollectiveSettings | None) -> bool:
+    """Whether collectives are weighted by a log (then a sweep's default slew angles are
+    the whole circle: :func:`resolve_settings` with ``symmetric=False``)."""
+    return collectives is not None and collectives.weighting == "log"
+
+
+def resolve_settings(machine: Machine, settings: SweepSettings, *,
+                     symmetric: bool = True) -> SweepSettings:
     """``settings`` with its slew angles chosen for ``machine`` where it leaves them open.
 
     ``slew_deg = None`` becomes the angles that cover the whole circle for the machine, its
     track and the settings' duty and support (:func:`railspectrum.symmetry.
-    default_slew_deg`); settings with angles are returned as they are.
+    default_slew_deg`; with ``symmetric=False`` the whole circle itself, whatever the
+    symmetry); settings with angles are returned as they are.
 
     Raises
     ------
@@ -1074,7 +1086,7 @@ def resolve_settings(machine: Machine, settings: SweepSettings) -> SweepSettings
     duty = machine.duty(settings.duty)  # an unknown duty fails before any work
     if settings.slew_deg is not None:
         return settings
-    choice = default_slew_deg(machine, duty, settings.support)
+    choice = default_slew_deg(machine, duty, settings.support, symmetric=symmetric)
     return replace(settings, slew_deg=choice.slew_deg)
 
 

@@ -78,23 +78,30 @@ PROGRESS_CONFIGURATIONS = 1_000_000
                    "report.")
 @click.option("--class-width", type=CLASS_WIDTH_KN, default=5.0, show_default=True,
               help="Width of the load classes of collectives.csv, kN.")
-@click.option("--collectives-weighting", type=click.Choice(("positions", "area", "table")),
+@click.option("--collectives-weighting",
+              type=click.Choice(("positions", "area", "table", "log")),
               default="positions", show_default=True,
               help="How collectives.csv and equivalent_loads.csv weight the configurations: "
-                   "each once, by reached area of the (X6, Y6) field, or by a duty-cycle "
-                   "table (--collectives-table).")
+                   "each once, by reached area of the (X6, Y6) field, by a duty-cycle "
+                   "table (--collectives-table) or by the time of a rated-capacity "
+                   "indicator's log (--collectives-log).")
 @click.option("--collectives-table", type=str, default=None, metavar="CSV",
               help="Weights by slew sector and tip-height band (columns slew_from_deg, "
                    "slew_to_deg, height_from_mm, height_to_mm, weight); implies "
                    "--collectives-weighting table.")
+@click.option("--collectives-log", type=str, default=None, metavar="LOG.csv",
+              help="Weights by the time a log (as railspectrum replay reads it) spent at "
+                   "each slew angle and load-point cell; implies --collectives-weighting "
+                   "log and, without --slew, the whole circle.")
 @NO_CHECK_OPT
 @QUIET_OPT
 @MAX_MEMORY_OPT
 def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support: str,
         duty: str | None, payload: float | None, no_figures: bool, svg: bool,
         no_positions: bool, field_slew: float | None, tools: Path | None, class_width: float,
-        collectives_weighting: str, collectives_table: str | None, no_check: bool,
-        quiet: bool, max_memory: int | None, **options: Any) -> None:
+        collectives_weighting: str, collectives_table: str | None,
+        collectives_log: str | None, no_check: bool, quiet: bool, max_memory: int | None,
+        **options: Any) -> None:
     """Sweep the whole working space: tables, figures, lift chart, report and explorer.
 
     Writes spectrum.csv, positions.parquet (unless --no-positions), summary.json,
@@ -113,10 +120,11 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
     m = m.with_default_duty(check_duty(duty, m))
     m = checked(m, no_check, machine)
     catalogue = None if tools is None else load_catalogue(tools)
-    collectives = _collective_settings(class_width, collectives_weighting, collectives_table)
+    collectives = _collective_settings(class_width, collectives_weighting, collectives_table,
+                                       collectives_log, m, duty)
     settings = sweep_settings(m, slews, positions, support, payload, duty,
                               figures=not no_figures, quiet=quiet, max_memory=max_memory,
-                              level_sweep=True)
+                              level_sweep=True, symmetric=collectives.weighting != "log")
     if not (quiet or no_positions):
         _say_positions_size(m, settings)
     configurations = len(settings.slew_deg or ()) * settings.per_cylinder ** 3
@@ -153,7 +161,8 @@ def run(machine: str | None, out_dir: Path, slews: Any, positions: int, support:
 
 def sweep_settings(m: Machine, slews: Any, positions: int, support: str,
                    payload: float | None, duty: str | None, *, figures: bool, quiet: bool,
-                   max_memory: int | None, level_sweep: bool) -> SweepSettings:
+                   max_memory: int | None, level_sweep: bool,
+                   symmetric: bool = True) -> SweepSettings:
     """The sweep of ``run`` (and ``tools``) from the options, checked before any work.
 
     Without ``--slew``: the angles that cover the circle for the machine, its track and
@@ -165,6 +174,8 @@ def sweep_settings(m: Machine, slews: Any, positions: int, support: str,
     field stays the sweep's error (exit 2). Work estimated beyond the memory limit is
     refused. The ``--positions`` rounding line is said last, once the sweep is accepted.
     ``level_sweep``: the pictures of a run on cant or a gradient sweep level track too.
+    ``symmetric=False``: without ``--slew`` the whole circle whatever the symmetry (the
+    collectives weighted by a log: a folded angle would exchange the wheels).
 
     Raises
     ------
@@ -178,7 +189,7 @@ def sweep_settings(m: Machine, slews: Any, positions: int, support: str,
 
     ctx = click.get_current_context()
     if slews is None:
-        slews = default_slew_deg(m, duty, support).slew_deg
+        slews = default_slew_deg(m, duty, support, symmetric=symmetric).slew_deg
     given = ctx.get_parameter_source("positions") is not click.core.ParameterSource.DEFAULT
     n = _strokes_per_cylinder(positions)
     settings = SweepSettings(tuple(float(s) for s in slews), n,
@@ -204,28 +215,42 @@ def load_catalogue(path: Path) -> Catalogue:
     return read(path)
 
 
-def _collective_settings(width_kn: float, weighting: str, table: str | None
+def _collective_settings(width_kn: float, weighting: str, table: str | None,
+                         log: str | None, machine: Machine, duty: str | None
                          ) -> CollectiveSettings:
-    """The collectives' settings of the options (the weight table read now).
+    """The collectives' settings of the options (the weight table or the log read now).
 
     Raises
     ------
     railspectrum.errors.InputError
-        A table weighting without a table, a table with another weighting, a bad table.
+        A table or log weighting without its file, a file with another weighting, both
+        files, a bad table, a bad log (one for another machine's duties among them).
     """
     from railspectrum.collectives import CollectiveSettings, load_weight_table
 
     source = click.get_current_context().get_parameter_source("collectives_weighting")
     given = source is not click.core.ParameterSource.DEFAULT
-    if table is None and weighting == "table":
-        raise InputError("--collectives-weighting table needs --collectives-table CSV (weights "
-                         "by slew sector and tip-height band)")
-    if table is not None and given and weighting != "table":
-        raise InputError(f"--collectives-table is read only with --collectives-weighting "
-                         f"table, not {weighting}")
-    if table is None:
-        return CollectiveSettings(weighting, width_kn)  # type: ignore[arg-type]
-    return CollectiveSettings("table", width_kn, load_weight_table(table))
+    if table is not None and log is not None:
+        raise InputError("give --collectives-table or --collectives-log, not both (one "
+                         "weighting of the collectives)")
+    for kind, path, what in (("table", table, "CSV (weights by slew sector and tip-height "
+                                              "band)"),
+                             ("log", log, "LOG.csv (a rated-capacity indicator's log, as "
+                                          "railspectrum replay reads it)")):
+        if path is None and weighting == kind:
+            raise InputError(f"--collectives-weighting {kind} needs --collectives-{kind} "
+                             f"{what}")
+        if path is not None and given and weighting != kind:
+            raise InputError(f"--collectives-{kind} is read only with --collectives-weighting "
+                             f"{kind}, not {weighting}")
+    if table is not None:
+        return CollectiveSettings("table", width_kn, load_weight_table(table))
+    if log is not None:
+        from railspectrum.replay import log_time, read_log
+
+        return CollectiveSettings("log", width_kn,
+                                  log=log_time(read_log(log, machine, duty=duty)))
+    return CollectiveSettings(weighting, width_kn)  # type: ignore[arg-type]
 
 
 #: The fewest strokes per cylinder a sweep may have.
@@ -427,9 +452,14 @@ def _print_summary(summary: dict[str, Any], angles: tuple[float, ...], out_dir: 
             rails = ", ".join(f"{item} {num(eq[item]['m3'], 1)} kN"
                               for item in ("rail +x", "rail -x")
                               if eq.get(item, {}).get("m3") is not None)
+            lost = ""
+            if c.get("log_rows_without_configurations"):
+                lost = (f"; {num(c['log_rows_without_configurations'])} rows of "
+                        f"{cs['log']['file']} ({num(c['log_time_without_configurations_s'])} s)"
+                        f" at no configuration of the sweep, not counted")
             t.append(("load collectives", f"{num(cs['class_width_kN'])} kN classes, weighting "
                       f"{cs['weighting']}; {_percent(c['counted_share'])} of the working "
-                      f"space counted" + (f"; F_eq(m = 3) {rails}" if rails else "")))
+                      f"space counted" + (f"; F_eq(m = 3) {rails}" if rails else "") + lost))
         if "wheel_load_limit" in r:
             lim = r["wheel_load_limit"]
             t.append(("wheel-load limit", f"{num(lim['max_wheel_load_kN'])} kN: "
