@@ -216,3 +216,70 @@ def test_example_writes_the_folder(tmp_path: Path, run_cli: Any) -> None:
                  "over_rated", "over_max_wheel_load", "under_min_wheel_load"):
         assert name in table.column_names
     assert table.num_rows == len(example_log(rs.load_machine(None)).splitlines()) - 1
+
+
+@pytest.mark.slow
+def test_rows_without_strokes_on_the_chart_grid_against_the_exact_search(machine: Any) -> None:
+    """A log with more distinct load points than the grid has nodes around them takes the
+    chart's configuration interpolated on the grid (docs/replay.md "Speed"): each row's
+    configuration still puts the load exactly at its point, inside the family's spread,
+    and near the exact search's (the bounds docs/replay.md states)."""
+    from railspectrum.kinematics import arm_pose
+    from railspectrum.replay import CHART_GRID_MM
+
+    rng = np.random.default_rng(11)
+    radius = np.round(rng.uniform(3050.0, 3650.0, 400))
+    height = np.round(rng.uniform(-450.0, 150.0, 400))
+    assert len({(r // CHART_GRID_MM, h // CHART_GRID_MM) for r, h in
+                zip(radius, height, strict=True)}) < 400  # the grid is taken
+    rows = [[k, rng.uniform(0, 2000), radius[k], height[k], rng.uniform(0, 360)]
+            for k in range(radius.size)]
+    log = parse_log(_log(rows, ["time_s", "load_kg", "radius_mm", "height_mm", "slew_deg"]),
+                    "log.csv", machine)
+    grid = replay(machine, log)
+    exact = replay(machine, log, chart_grid_mm=None)
+    used = np.stack([grid.columns[f"used_c{k}_mm"] for k in (3, 4, 5)])
+    reached = np.all(np.isfinite(used), axis=0)
+    assert reached.all() and np.all(exact.columns["reached"])
+    pose = arm_pose(machine, used)
+    assert np.max(np.hypot(pose.u["load"] - radius, pose.v["load"] - height)) < 1e-6
+    assert np.max(np.abs(used[0] - exact.columns["used_c3_mm"])) <= 60.0
+    rel = grid.columns["rated_kg"] / exact.columns["rated_kg"] - 1.0
+    assert -0.03 <= rel.min() and rel.max() <= 0.03
+    for name in ("O11", "O12", "O13", "O14"):
+        v = grid.columns[f"{name}_kN"]
+        assert np.max(np.abs(v - exact.columns[f"{name}_kN"])) <= 1.0
+        assert np.all(grid.columns[f"{name}_min_kN"] <= v)
+        assert np.all(v <= grid.columns[f"{name}_max_kN"])
+
+
+def test_a_good_log_read_by_columns_equals_it_read_row_by_row(machine: Any) -> None:
+    """A log all of whose rows are good is read by columns (faster); a bad row anywhere
+    makes it read row by row. The two readings give the same log: here the same rows, once
+    alone and once with a bad row after them (skipped)."""
+    import dataclasses
+
+    rows = [["2024-05-02T07:00:00", 0, 4000, 0, 0, "rail static, axle locked", "", "",
+             1200, 1500, 2000],
+            ["2024-05-02T07:00:01Z", 250.5, 4100, 100, 10.5, "", 60, 12, "", "", ""],
+            ["2024-05-02T07:00:03+00:00", 1e3, 4200.25, -50, -720, "paper", -30, "", 1250,
+             1550, 2100]]
+    header = ["time", "load_kg", "radius_mm", "height_mm", "slew_deg", "duty", "cant_mm",
+              "gradient_permille", "c3_mm", "c4_mm", "c5_mm"]
+    text = _log(rows, header)
+    by_columns = parse_log(text, "log.csv", machine, duty="paper")
+    by_rows = parse_log(text + "2024-05-02T07:00:04,x,1,1,1,,,,,,\n", "log.csv", machine,
+                        duty="paper", skip_bad_rows=True)
+    assert by_rows.skipped == 1 and by_columns.skipped == 0
+    for f in dataclasses.fields(by_columns):
+        a, b = getattr(by_columns, f.name), getattr(by_rows, f.name)
+        if f.name in ("skipped", "sha256"):
+            continue
+        if isinstance(a, np.ndarray):
+            assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True), f.name
+        else:
+            assert a == b, f.name
+    assert by_columns.duty == ["rail static, axle locked", "paper", "paper"]
+    assert by_columns.time_s.tolist() == [0.0, 1.0, 3.0]
+    assert by_columns.rows.tolist() == [2, 3, 4]
+    assert np.isnan(by_columns.strokes_mm[:, 1]).all()

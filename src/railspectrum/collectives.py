@@ -403,18 +403,17 @@ class CollectiveSettings:
                              f"{MIN_CLASS_WIDTH_KN:g} to {MAX_CLASS_WIDTH_KN:g} kN, got "
                              f"{width!r}")
         object.__setattr__(self, "class_width_kN", float(width))
-        if (self.weighting == "table") != (self.table is not None):
-            raise InputError("CollectiveSettings: a weight table is given with, and only "
-                             "with, weighting='table'")
-        if self.table is not None and not isinstance(self.table, WeightTable):
-            raise InputError("CollectiveSettings: table must be a WeightTable "
-                             "(railspectrum.collectives.load_weight_table)")
-        if (self.weighting == "log") != (self.log is not None):
-            raise InputError("CollectiveSettings: a log is given with, and only with, "
-                             "weighting='log'")
-        if self.log is not None and not isinstance(self.log, LogTime):
-            raise InputError("CollectiveSettings: log must be a LogTime "
-                             "(railspectrum.replay.log_time)")
+        # The weightings that need their data: the data with, and only with, them.
+        for name, what, value, kind, made_by in (
+                ("table", "a weight table", self.table, WeightTable,
+                 "railspectrum.collectives.load_weight_table"),
+                ("log", "a log", self.log, LogTime, "railspectrum.replay.log_time")):
+            if (self.weighting == name) != (value is not None):
+                raise InputError(f"CollectiveSettings: {what} is given with, and only with, "
+                                 f"weighting='{name}'")
+            if value is not None and not isinstance(value, kind):
+                raise InputError(f"CollectiveSettings: {name} must be a {kind.__name__} "
+                                 f"({made_by})")
         exps = tuple(self.exponents)
         if not exps or any(isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1
                            for m in exps):

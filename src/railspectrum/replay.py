@@ -31,10 +31,12 @@ add_rows`, ``Replay.collectives``), and :func:`geometric_collectives` gives thos
 from __future__ import annotations
 
 import csv
+import gc
 import hashlib
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from datetime import UTC
 from pathlib import Path
@@ -57,6 +59,7 @@ from railspectrum.support import SupportModel
 from railspectrum.track import TrackStructure
 
 __all__ = [
+    "CHART_GRID_MM",
     "EXPONENTS",
     "FAMILY_SAMPLES",
     "ITEMS",
@@ -93,6 +96,10 @@ REFERENCE_CYCLES = 2e6
 #: The items counted: the four wheels, the two rails, the two axles.
 ITEMS = ("O11_kN", "O12_kN", "O13_kN", "O14_kN", "rail_+x_kN", "rail_-x_kN",
          "axle_front_kN", "axle_rear_kN")
+#: The side of the grid of load points from which rows without strokes take the chart's
+#: configuration and the family's intervals where the log has more distinct points than
+#: the grid has nodes around them, mm (docs/replay.md "Speed").
+CHART_GRID_MM = 100.0
 #: Rows evaluated at once without strokes (each with its whole sampled family).
 _FAMILY_ROWS = 4096
 #: The largest slope of gradient accepted, ‰.
@@ -245,6 +252,35 @@ def parse_log(text: str, source: str, machine: Machine, *, duty: str | None = No
                          f"none)")
     names = {d.name for d in machine.duties}
     default_duty = machine.duty(duty).name
+    with _no_cyclic_gc():  # millions of small lists: nothing cyclic to collect
+        fast = _all_good_log(text, source, header, machine, default_duty, synthetic)
+        if fast is not None:
+            return fast
+        return _rows_log(reader, text, source, header, machine, default_duty, names,
+                         skip_bad_rows, synthetic)
+
+
+@contextmanager
+def _no_cyclic_gc() -> Iterator[None]:
+    """Python's cyclic garbage collector off for a while (reading a log makes millions of
+    lists and strings, none in a cycle; the collector would walk them again and again: a
+    million rows read in a fifth of the time without it)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _rows_log(reader: Any, text: str, source: str, header: list[str], machine: Machine,
+              default_duty: str, names: set[str], skip_bad_rows: bool, synthetic: bool
+              ) -> Log:
+    """:func:`parse_log` row by row: the first bad row said (or skipped and counted)."""
+    where = {name: k for k, name in enumerate(header)}
+    time_col = "time" if "time" in where else "time_s"
+    some = [c for c in STROKES if c in where]
     base_cant, base_grad = machine.track.cant_mm, machine.track.gradient_permille
     cant_base = machine.track.cant_base_mm
     cyls = machine.cylinders
@@ -349,6 +385,93 @@ def parse_log(text: str, source: str, machine: Machine, *, duty: str | None = No
                tuple(header), hashlib.sha256(text.encode("utf-8")).hexdigest())
 
 
+def _all_good_log(text: str, source: str, header: list[str], machine: Machine,
+                  default_duty: str, synthetic: bool) -> Log | None:
+    """The log of a text all of whose rows are good, read by columns (numpy converts a
+    column of numbers at once, as ``float`` converts each), or ``None`` where anything is
+    not plain: a quote or a lone carriage return in the text, a row of another width, a
+    cell that is not a number, any check of :func:`parse_log`'s that fails. Then
+    :func:`parse_log` reads the text row by row, and says (or skips) the first bad row
+    itself: this reading only makes a good log faster, with the same values."""
+    if "\r" in text.replace("\r\n", ""):
+        return None
+    where = {name: k for k, name in enumerate(header)}
+    body = text.replace("\r\n", "\n")
+    if '"' in body:  # quoted cells: csv's reading, where a row is a line
+        split = list(csv.reader(io.StringIO(body)))[1:]
+        if len(split) != body.count("\n") - (1 if body.endswith("\n") else 0):
+            return None  # a cell spans lines
+    else:
+        split = [ln.split(",") for ln in body.split("\n")[1:]]
+    # split[k] is the file's line k + 2
+    keep = [k for k, cells in enumerate(split)
+            if cells and (cells[0].strip() or any(c.strip() for c in cells))]
+    width = len(header)
+    rows = [split[k] for k in keep]
+    if not rows or any(len(r) != width for r in rows):
+        return None
+    cols = list(zip(*rows, strict=True))
+
+    def given(name: str) -> tuple[str, ...] | None:
+        return cols[where[name]] if name in where else None
+
+    def numbers(cells: tuple[str, ...] | list[str]) -> FloatArray:
+        out: FloatArray = np.array(cells, dtype=float)
+        if not np.all(np.isfinite(out)):
+            raise ValueError("not finite")
+        return out
+
+    def optional(name: str, base: float) -> FloatArray:
+        cells = given(name)
+        if cells is None:
+            return np.full(len(rows), base)
+        stripped = [c.strip() for c in cells]
+        if all(stripped):
+            return numbers(stripped)
+        return np.array([float(c) if c else base for c in stripped], dtype=float)
+
+    track = machine.track
+    try:
+        time_text = given("time")
+        if time_text is not None:
+            times = np.array([_iso_seconds(c) for c in time_text], dtype=float)
+        else:
+            times = numbers(cols[where["time_s"]])
+        load, radius = numbers(cols[where["load_kg"]]), numbers(cols[where["radius_mm"]])
+        height, slew = numbers(cols[where["height_mm"]]), numbers(cols[where["slew_deg"]])
+        cant = optional("cant_mm", track.cant_mm)
+        grad = optional("gradient_permille", track.gradient_permille)
+        duty_cells = given("duty")
+        duties = [default_duty] * len(rows) if duty_cells is None else \
+            [c.strip() or default_duty for c in duty_cells]
+        strokes = np.full((3, len(rows)), math.nan)
+        if "c3_mm" in where:
+            cells3 = [[c.strip() for c in cols[where[k]]] for k in STROKES]
+            if all(all(c) for c in cells3):  # every row has its strokes
+                strokes = np.stack([numbers(c) for c in cells3])
+            else:
+                logged = [bool(a or b or c) for a, b, c in zip(*cells3, strict=True)]
+                rows_with = np.flatnonzero(logged)
+                for k in range(3):
+                    strokes[k, rows_with] = numbers([cells3[k][i] for i in rows_with])
+    except (ValueError, _Bad):
+        return None
+    names = {d.name for d in machine.duties}
+    if not (np.all(np.diff(times) > 0) and np.all(load >= 0) and np.all(radius >= 0)
+            and np.all(np.abs(slew) <= 3600.0) and np.all(np.isfinite(cant))
+            and np.all(np.abs(cant) < track.cant_base_mm) and np.all(np.isfinite(grad))
+            and np.all(np.abs(grad) <= _MAX_GRADIENT) and set(duties) <= names):
+        return None
+    for k, cyl in enumerate(machine.cylinders):
+        c = strokes[k][np.isfinite(strokes[k])]
+        if not np.all((cyl.length_min_mm <= c) & (c <= cyl.length_max_mm)):
+            return None
+    return Log(source, np.array(keep, dtype=np.int64) + 2, times - times[0],
+               [c.strip() for c in time_text] if time_text is not None else None,
+               load, radius, height, slew, duties, cant, grad, strokes, 0, synthetic,
+               tuple(header), hashlib.sha256(text.encode("utf-8")).hexdigest())
+
+
 # --------------------------------------------------------------------------------------
 # Evaluation
 
@@ -394,7 +517,8 @@ def _evaluate(machine: Machine, strokes: FloatArray, slew: FloatArray, load: Flo
 
 
 def replay(machine: Machine, log: Log, support: SupportModel = "no-tension", *,
-           class_width_kN: float = DEFAULT_CLASS_WIDTH_KN) -> Replay:
+           class_width_kN: float = DEFAULT_CLASS_WIDTH_KN,
+           chart_grid_mm: float | None = CHART_GRID_MM) -> Replay:
     """Evaluate every row of ``log`` (module docstring).
 
     Parameters
@@ -408,6 +532,11 @@ def replay(machine: Machine, log: Log, support: SupportModel = "no-tension", *,
     class_width_kN
         The width of the load classes of ``Replay.collectives``, kN (in the unit of each
         track item for those).
+    chart_grid_mm
+        Rows without strokes: the side of the grid of load points on which the chart's
+        configuration and the family's intervals are searched and interpolated, mm
+        (:data:`CHART_GRID_MM`; docs/replay.md "Speed"); ``None``: searched at every
+        distinct point of the log.
     """
     n = log.size
     tool = machine.tool.mass_kg
@@ -431,7 +560,8 @@ def replay(machine: Machine, log: Log, support: SupportModel = "no-tension", *,
                                  pose.v["load"] - log.height_mm[idx])
     for (duty, cant, grad), idx in _groups(log, ~exact).items():
         g = gravity_vector(cant, grad, base)
-        _family_rows(machine, log, idx, total, g, support, duty, wheels, lo, hi, rated, used)
+        _family_rows(machine, log, idx, total, g, support, duty, wheels, lo, hi, rated, used,
+                     chart_grid_mm)
     cols: dict[str, NDArray[Any]] = {}
     names = ("O11", "O12", "O13", "O14")
     for k, name in enumerate(names):
@@ -502,35 +632,15 @@ def geometric_collectives(machine: Machine, duty: str | None = None,
 
 def _family_rows(machine: Machine, log: Log, idx: NDArray[np.intp], total: FloatArray,
                  gravity: FloatArray, support: SupportModel, duty: str, wheels: FloatArray,
-                 lo: FloatArray, hi: FloatArray, rated: FloatArray, used: FloatArray) -> None:
+                 lo: FloatArray, hi: FloatArray, rated: FloatArray, used: FloatArray,
+                 grid_mm: float | None) -> None:
     """Rows without strokes (one duty and gravity): the chart's configuration and the
     family's spread, into the arrays."""
-    from railspectrum.chart import ALL_ROUND, ChartGeometry, feasible_intervals, lift_capacity
-
     keys = np.stack([log.radius_mm[idx], log.height_mm[idx]])
     points, inverse = np.unique(keys, axis=1, return_inverse=True)
     inverse = inverse.reshape(-1)
-    cap = lift_capacity(machine, points[0], points[1], gravity=gravity, duty=duty)
-    mode = next(k for k, m in enumerate(cap.modes) if m.name == ALL_ROUND)
-    chosen = cap.strokes_mm[:, mode, :]  # (3, P)
-    # The family: FAMILY_SAMPLES lengths of C3 over each feasible interval, per branch.
-    geo = ChartGeometry.of(machine)
-    tip_u = points[0].astype(float).copy()
-    tip_v = points[1] + machine.tool.load_offset_mm
-    iv = feasible_intervals(geo, tip_u, tip_v, 256)
-    frac = np.linspace(0.0, 1.0, FAMILY_SAMPLES)
-    ts = iv.lo[:, None] + (iv.hi - iv.lo)[:, None] * frac[None, :]
-    ok, strokes, _ = geo.feasible(ts, tip_u[iv.cell][:, None], tip_v[iv.cell][:, None],
-                                  iv.branch[:, None])
-    cell = np.broadcast_to(iv.cell[:, None], ts.shape)[ok]
-    fam = strokes[:, ok]
+    chosen, fam, start, count = _point_families(machine, points, gravity, duty, grid_mm)
     have = np.all(np.isfinite(chosen), axis=0)
-    cell = np.concatenate([cell, np.flatnonzero(have)])
-    fam = np.concatenate([fam, chosen[:, have]], axis=1)
-    order = np.argsort(cell, kind="stable")
-    cell, fam = cell[order], fam[:, order]
-    start = np.searchsorted(cell, np.arange(points.shape[1]))
-    count = np.searchsorted(cell, np.arange(points.shape[1]), side="right") - start
     # The chart's configuration at each row.
     rows_ok = have[inverse]
     sel = idx[rows_ok]
@@ -554,6 +664,187 @@ def _family_rows(machine: Machine, log: Log, idx: NDArray[np.intp], total: Float
         for k in range(4):
             lo[k, part] = np.fmin.reduceat(w[k], bounds)
             hi[k, part] = np.fmax.reduceat(w[k], bounds)
+
+
+def _point_families(machine: Machine, points: FloatArray, gravity: FloatArray, duty: str,
+                    grid_mm: float | None
+                    ) -> tuple[FloatArray, FloatArray, NDArray[np.intp], NDArray[np.intp]]:
+    """The chart's configuration at each load point (3, P) (NaN: out of reach) and its
+    family: the configurations ``fam`` (3, M), those of point p at ``start[p]`` …
+    ``start[p] + count[p]``, the chart's own among them.
+
+    Exact (:func:`_exact_families`) where ``grid_mm`` is ``None`` or the grid would need
+    as many chart searches as the points themselves; else interpolated on the grid
+    (:func:`_grid_families`) where that is bounded, exact elsewhere.
+    """
+    if grid_mm is None:
+        return _exact_families(machine, points, gravity, duty)
+    corners = _corners(points, grid_mm)
+    nodes, node_of = np.unique(corners[0].reshape(2, -1), axis=1, return_inverse=True)
+    if nodes.shape[1] >= points.shape[1]:
+        return _exact_families(machine, points, gravity, duty)
+    chosen, fam, start, count, regular = _grid_families(
+        machine, points, corners, nodes, node_of.reshape(corners[1].shape), gravity, duty,
+        grid_mm)
+    rest = np.flatnonzero(~regular)
+    if rest.size:
+        c2, f2, s2, n2 = _exact_families(machine, points[:, rest], gravity, duty)
+        chosen[:, rest] = c2
+        start[rest] = s2 + fam.shape[1]
+        count[rest] = n2
+        fam = np.concatenate([fam, f2], axis=1)
+    return chosen, fam, start, count
+
+
+def _exact_families(machine: Machine, points: FloatArray, gravity: FloatArray, duty: str
+                    ) -> tuple[FloatArray, FloatArray, NDArray[np.intp], NDArray[np.intp]]:
+    """:func:`_point_families` searched at each point: the chart's search
+    (:func:`railspectrum.chart.lift_capacity`, all round) and FAMILY_SAMPLES lengths of C3
+    over each feasible interval of the redundancy, per branch."""
+    from railspectrum.chart import ALL_ROUND, ChartGeometry, feasible_intervals, lift_capacity
+
+    cap = lift_capacity(machine, points[0], points[1], gravity=gravity, duty=duty)
+    mode = next(k for k, m in enumerate(cap.modes) if m.name == ALL_ROUND)
+    chosen = cap.strokes_mm[:, mode, :].copy()  # (3, P)
+    geo = ChartGeometry.of(machine)
+    tip_u = points[0].astype(float).copy()
+    tip_v = points[1] + machine.tool.load_offset_mm
+    iv = feasible_intervals(geo, tip_u, tip_v, 256)
+    frac = np.linspace(0.0, 1.0, FAMILY_SAMPLES)
+    ts = iv.lo[:, None] + (iv.hi - iv.lo)[:, None] * frac[None, :]
+    ok, strokes, _ = geo.feasible(ts, tip_u[iv.cell][:, None], tip_v[iv.cell][:, None],
+                                  iv.branch[:, None])
+    cell = np.broadcast_to(iv.cell[:, None], ts.shape)[ok]
+    return (chosen, *_gathered(chosen, cell, strokes[:, ok]))
+
+
+def _gathered(chosen: FloatArray, cell: NDArray[np.intp], fam: FloatArray
+              ) -> tuple[FloatArray, NDArray[np.intp], NDArray[np.intp]]:
+    """The family's configurations ``fam`` of the points ``cell`` with each point's chosen
+    one added, ordered by point: (fam, start, count)."""
+    have = np.all(np.isfinite(chosen), axis=0)
+    cell = np.concatenate([cell, np.flatnonzero(have)])
+    fam = np.concatenate([fam, chosen[:, have]], axis=1)
+    order = np.argsort(cell, kind="stable")
+    cell, fam = cell[order], fam[:, order]
+    n = chosen.shape[1]
+    start = np.searchsorted(cell, np.arange(n))
+    count = np.searchsorted(cell, np.arange(n), side="right") - start
+    return fam, start.astype(np.intp), count.astype(np.intp)
+
+
+def _corners(points: FloatArray, grid_mm: float) -> tuple[FloatArray, FloatArray]:
+    """The four grid nodes around each load point, (2, 4, P) mm, and their bilinear
+    weights (4, P): the nodes at (i, j), (i + 1, j), (i, j + 1), (i + 1, j + 1) of the cell
+    the point lies in, nodes at multiples of ``grid_mm``."""
+    cell = np.floor(points / grid_mm)
+    f = points / grid_mm - cell
+    di = np.array([0.0, 1.0, 0.0, 1.0])[:, None]
+    dj = np.array([0.0, 0.0, 1.0, 1.0])[:, None]
+    nodes = np.stack([(cell[0] + di) * grid_mm, (cell[1] + dj) * grid_mm])
+    wu = np.where(di == 1.0, f[0], 1.0 - f[0])
+    wv = np.where(dj == 1.0, f[1], 1.0 - f[1])
+    return nodes, wu * wv
+
+
+def _grid_families(machine: Machine, points: FloatArray,
+                   corners: tuple[FloatArray, FloatArray], nodes: FloatArray,
+                   node_of: NDArray[np.intp], gravity: FloatArray, duty: str, grid_mm: float
+                   ) -> tuple[FloatArray, FloatArray, NDArray[np.intp], NDArray[np.intp],
+                              BoolArray]:
+    """:func:`_point_families` from the chart's search at the grid's nodes.
+
+    A point is *regular* where the nodes of its cell that carry weight (all four inside a
+    cell, two on an edge, one on a node) are reached, rate by the same limits (the same
+    ``binding``) on the same elbow branch, and have the same feasible intervals (count and
+    branches). There the chart's C3 length is interpolated bilinearly between them, and so
+    are the ends of each feasible interval; the strokes then follow from the point itself
+    (:meth:`railspectrum.chart.ChartGeometry.solve`): every configuration puts the load
+    exactly at the point, and is kept only where it is feasible there. Elsewhere (and
+    where the interpolated choice is not feasible) the point is not regular and is searched
+    exactly by the caller.
+    """
+    from railspectrum.chart import ALL_ROUND, ChartGeometry, feasible_intervals, lift_capacity
+
+    _, weights = corners
+    n_points = points.shape[1]
+    cap = lift_capacity(machine, nodes[0], nodes[1], gravity=gravity, duty=duty)
+    mode = next(k for k, m in enumerate(cap.modes) if m.name == ALL_ROUND)
+    node_strokes = cap.strokes_mm[:, mode, :]
+    geo = ChartGeometry.of(machine)
+    offset = machine.tool.load_offset_mm
+    node_u, node_v = nodes[0].astype(float), nodes[1] + offset
+    reached = np.all(np.isfinite(node_strokes), axis=0)
+    # The branch of the chart's configuration: the one whose solution is its strokes.
+    node_branch = np.zeros(nodes.shape[1])
+    t_node = np.where(reached, node_strokes[0], 0.0)
+    for side in (1.0, -1.0):
+        s, _ = geo.solve(t_node, node_u, node_v, np.full(nodes.shape[1], side))
+        near = reached & (np.max(np.abs(s - np.where(reached, node_strokes, 0.0)), axis=0)
+                          <= 1e-6) & (node_branch == 0.0)
+        node_branch[near] = side
+    # The nodes' feasible intervals, by node and branch: at most two a branch are kept
+    # (more: not regular).
+    iv = feasible_intervals(geo, node_u, node_v, 256)
+    order = np.lexsort((iv.lo, -iv.branch, iv.cell))
+    iv_cell, iv_branch = iv.cell[order], iv.branch[order]
+    iv_lo, iv_hi = iv.lo[order], iv.hi[order]
+    slots = 4
+    first = np.searchsorted(iv_cell, np.arange(nodes.shape[1]))
+    n_iv = np.searchsorted(iv_cell, np.arange(nodes.shape[1]), side="right") - first
+    rank = np.arange(iv_cell.size) - first[iv_cell]
+    keep = rank < slots
+    lo_tab = np.full((slots, nodes.shape[1]), np.nan)
+    hi_tab = np.full((slots, nodes.shape[1]), np.nan)
+    br_tab = np.zeros((slots, nodes.shape[1]))
+    lo_tab[rank[keep], iv_cell[keep]] = iv_lo[keep]
+    hi_tab[rank[keep], iv_cell[keep]] = iv_hi[keep]
+    br_tab[rank[keep], iv_cell[keep]] = iv_branch[keep]
+    # Regular points: every weighted node alike.
+    weighted = weights > 0.0  # (4, P)
+    lead = node_of[np.argmax(weighted, axis=0), np.arange(n_points)]  # a weighted node
+    regular = np.ones(n_points, dtype=bool)
+    for c in range(4):
+        k = node_of[c]
+        same = (reached[k] & (node_branch[k] != 0.0) & (node_branch[k] == node_branch[lead])
+                & (n_iv[k] == n_iv[lead])
+                & (n_iv[k] <= slots) & np.all(br_tab[:, k] == br_tab[:, lead], axis=0))
+        regular &= ~weighted[c] | same
+
+    def blend(values: FloatArray) -> FloatArray:
+        """Σ w·value over the weighted nodes of each point (a node's own value on it)."""
+        out: FloatArray = np.zeros(n_points)
+        for c in range(4):
+            v = values[..., node_of[c]]
+            out = out + np.where(weighted[c], weights[c] * np.where(weighted[c], v, 0.0), 0.0)
+        return out
+
+    tip_u = points[0].astype(float).copy()
+    tip_v = points[1] + offset
+    branch = node_branch[lead]
+    t = blend(np.where(reached, node_strokes[0], 0.0))
+    ok, chosen, _ = geo.feasible(t, tip_u, tip_v, branch)
+    regular &= ok
+    chosen = np.where(regular, chosen, np.nan)
+    frac = np.linspace(0.0, 1.0, FAMILY_SAMPLES)
+    cells: list[NDArray[np.intp]] = []
+    members: list[FloatArray] = []
+    for k in range(slots):
+        has = regular & (k < n_iv[lead])
+        if not has.any():
+            continue
+        p = np.flatnonzero(has)
+        a = blend(np.where(np.isfinite(lo_tab[k]), lo_tab[k], 0.0))[p]
+        b = blend(np.where(np.isfinite(hi_tab[k]), hi_tab[k], 0.0))[p]
+        ts = a[:, None] + (b - a)[:, None] * frac[None, :]
+        fine, strokes, _ = geo.feasible(ts, tip_u[p][:, None], tip_v[p][:, None],
+                                        br_tab[k, lead[p]][:, None])
+        cells.append(np.broadcast_to(p[:, None], ts.shape)[fine])
+        members.append(strokes[:, fine])
+    cell = np.concatenate(cells) if cells else np.zeros(0, dtype=np.intp)
+    fam = np.concatenate(members, axis=1) if members else np.zeros((3, 0))
+    fam, start, count = _gathered(chosen, cell, fam)
+    return chosen, fam, start, count, regular
 
 
 # --------------------------------------------------------------------------------------

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from railspectrum.collectives import COLLECTIVES_COLUMNS, Collectives
 from railspectrum.io import atomic_path, rows_csv_text
@@ -118,25 +119,54 @@ def summary_document(result: Replay, cycles: Cycles, program: str,
         "results": result.collectives.summary_results()}})
 
 
+#: A time history longer than this is drawn as its envelope: the least and the largest
+#: value of each of :data:`ENVELOPE_BINS` equal spans of rows (a figure 1,100 px wide
+#: shows no more; every peak and trough is kept).
+ENVELOPE_ROWS = 20_000
+ENVELOPE_BINS = 4_000
+
+
+def _envelope(t: NDArray[np.float64], *series: NDArray[np.float64]
+              ) -> tuple[NDArray[np.float64], list[NDArray[np.float64]]]:
+    """The time axis and the series as drawn: as they are up to :data:`ENVELOPE_ROWS`
+    rows, else each span's least then largest value (NaN ignored; a span of NaN only
+    stays NaN), at the span's first and last time."""
+    if t.size <= ENVELOPE_ROWS:
+        return t, list(series)
+    edges = np.linspace(0, t.size, ENVELOPE_BINS + 1).astype(np.intp)[:-1]
+    last = np.append(edges[1:], t.size) - 1
+    times = np.stack([t[edges], t[last]], axis=1).ravel()
+    out = []
+    for y in series:
+        with np.errstate(invalid="ignore"):
+            lo = np.fmin.reduceat(y, edges)
+            hi = np.fmax.reduceat(y, edges)
+        out.append(np.stack([lo, hi], axis=1).ravel())
+    return times, out
+
+
 def _time_history(result: Replay, title: str) -> Figure:
     from matplotlib.figure import Figure
 
     log = result.log
-    t = log.time_s / 3600.0
     fig = Figure(figsize=(11.0, 6.5), dpi=100, layout="constrained")
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     for k, name in enumerate(("O11", "O12", "O13", "O14")):
-        ax1.plot(t, result.columns[f"{name}_kN"], linewidth=0.6, color=f"C{k}", label=name)
+        t, (y,) = _envelope(log.time_s / 3600.0, result.columns[f"{name}_kN"])
+        ax1.plot(t, y, linewidth=0.6, color=f"C{k}", label=name)
         if f"{name}_min_kN" in result.columns:
-            ax1.fill_between(t, result.columns[f"{name}_min_kN"],
-                             result.columns[f"{name}_max_kN"], color=f"C{k}", alpha=0.15,
-                             linewidth=0)
+            tb, (lo, hi) = _envelope(log.time_s / 3600.0, result.columns[f"{name}_min_kN"],
+                                     result.columns[f"{name}_max_kN"])
+            if tb.size != log.size:  # the band's envelope: its least and largest per span
+                lo, hi = np.repeat(lo[0::2], 2), np.repeat(hi[1::2], 2)
+            ax1.fill_between(tb, lo, hi, color=f"C{k}", alpha=0.15, linewidth=0)
     if result.max_wheel_load_kn is not None:
         ax1.axhline(result.max_wheel_load_kn, color="black", linestyle="--", linewidth=0.8)
     ax1.set_ylabel("wheel load, kN")
-    ax1.legend(fontsize=8, ncol=4)
+    ax1.legend(fontsize=8, ncol=4, loc="upper right")
     ax1.grid(alpha=0.3)
-    ax2.plot(t, result.columns["utilisation"], linewidth=0.6, color="C3")
+    t, (u,) = _envelope(log.time_s / 3600.0, result.columns["utilisation"])
+    ax2.plot(t, u, linewidth=0.6, color="C3")
     ax2.axhline(1.0, color="black", linewidth=0.8)
     ax2.set_ylabel("utilisation (load and tool / rated)")
     ax2.set_xlabel("time, h")
