@@ -830,6 +830,14 @@ def _powers(f: FloatArray, exponents: tuple[int, ...], scratch: _Scratch | None 
     return {m: power(m) for m in exponents}
 
 
+def _extent(slews_deg: FloatArray, values_mm: ArrayLike, what: str) -> str:
+    """The sweep's slew angles and a coordinate's span, for a message: ``slew angles 0 to
+    90°, tip heights -3383 to 7385 mm``."""
+    v = np.asarray(values_mm, dtype=float)
+    span = f"{what} {v.min():.0f} to {v.max():.0f} mm" if v.size else "no positions"
+    return f"slew angles {slews_deg.min():g} to {slews_deg.max():g}°, {span}"
+
+
 class CollectiveAccumulator:
     """Load collectives of a sweep, fed block by block (:meth:`add`), or of a log's rows,
     fed with their weights (:meth:`add_rows`).
@@ -884,13 +892,10 @@ class CollectiveAccumulator:
                                     np.asarray(pose.v["load"], dtype=float))
             self.cell_mm = self._log.cell_mm
             if not (self._log.time > 0).any():
-                radii = np.asarray(pose.u["load"], dtype=float)
-                span = (f"load-point radii {radii.min():.0f} to {radii.max():.0f} mm"
-                        if radii.size else "no positions")
+                extent = _extent(slews, pose.u["load"], "load-point radii")
                 raise InputError(f"{log.source}: no row of the log lies at a configuration "
-                                 f"of the sweep (slew angles {slews.min():g} to "
-                                 f"{slews.max():g}°, {span}): the log is of other slew "
-                                 f"angles or load points")
+                                 f"of the sweep ({extent}): the log is of other slew angles "
+                                 f"or load points")
         elif settings.weighting == "area":
             self._position_weights, self.cell_mm = area_weights(pose.u["O6"], pose.v["O6"])
         elif settings.weighting == "table":
@@ -898,12 +903,9 @@ class CollectiveAccumulator:
             table = settings.table
             self._table = _TableWeights(table, slews, np.asarray(pose.v["O6"], dtype=float))
             if not (self._table.per_configuration > 0).any():
-                heights = np.asarray(pose.v["O6"], dtype=float)
-                span = (f"tip heights {heights.min():.0f} to {heights.max():.0f} mm"
-                        if heights.size else "no positions")
+                extent = _extent(slews, pose.v["O6"], "tip heights")
                 raise InputError(f"{table.source}: no configuration of the sweep lies in a row "
-                                 f"of positive weight (slew angles {slews.min():g} to "
-                                 f"{slews.max():g}°, {span})")
+                                 f"of positive weight ({extent})")
             self._empty_rows = tuple(int(r) + 1 for r in np.flatnonzero(self._table.counts == 0))
 
     def weights(self, slews_deg: ArrayLike, positions: int) -> FloatArray:
