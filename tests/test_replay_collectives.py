@@ -177,8 +177,7 @@ def test_run_collectives_weighting_log(tmp_path: Path, run_cli: Any) -> None:
      "give --collectives-table or --collectives-log, not both (one weighting of the "
      "collectives)"),
     (["--collectives-log", "OTHER"], "OTHER.csv: row 2: duty: not a duty of the machine: "
-     "'lifting' (its duties: 'paper', 'rail lift-and-carry, axle free', 'rail static, axle "
-     "locked')"),
+     "'lifting' (its duties: DUTIES)"),
     (["--collectives-log", "FAR"], "FAR.csv: no row of the log lies at a configuration of "
      "the sweep (slew angles 0 to 358°, load-point radii 1516 to 6842 mm): the log is of "
      "other slew angles or load points"),
@@ -191,6 +190,8 @@ def test_run_collectives_log_bad_combinations(tmp_path: Path, run_cli: Any,
     for name, text in files.items():
         (tmp_path / f"{name}.csv").write_text(text, encoding="utf-8")
     args = [str(tmp_path / f"{a}.csv") if a in files else a for a in args]
+    line = line.replace("DUTIES", ", ".join(
+        repr(n) for n in sorted(d.name for d in rs.load_machine(None).duties)))
     out = tmp_path / "run"
     code, _, err = run_cli(["run", "--out", str(out), *RUN, *args])
     assert code == 2
