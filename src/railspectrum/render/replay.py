@@ -1,6 +1,8 @@
-"""A replay, written: replay.parquet, rainflow.csv, equivalent_loads.csv, the figures
-(the time history of the wheel loads and the utilisation, the rainflow matrix per rail)
-and report.html with the shift's summary.
+"""A replay, written: replay.parquet, rainflow.csv, equivalent_loads.csv, collectives.csv
+(the rows' load collectives weighted by time, in the format of ``run``'s), the figures
+(the time history of the wheel loads and the utilisation, the rainflow matrix per rail,
+the exceedance curves of the log beside the geometric spectrum of ``run``) and
+report.html with the shift's summary.
 
 The computing is :mod:`railspectrum.replay`; this module only renders its results.
 """
@@ -14,8 +16,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
+from railspectrum.collectives import COLLECTIVES_COLUMNS, Collectives
 from railspectrum.io import atomic_path, rows_csv_text
+from railspectrum.readable import num
+from railspectrum.render.collectives import Layer, draw_exceedance
 from railspectrum.render.stamp import PNG_KEY, one_line
 from railspectrum.replay import Cycles, Replay
 
@@ -108,28 +114,59 @@ def summary_document(result: Replay, cycles: Cycles, program: str,
         "largest": largest,
         "cycles": cycles.total_cycles,
         "equivalent_loads": cycles.equivalent_rows,
-    }
+    } | ({} if result.collectives is None else {"collectives": {
+        "settings": result.collectives.summary_settings(),
+        "results": result.collectives.summary_results()}})
+
+
+#: A time history longer than this is drawn as its envelope: the least and the largest
+#: value of each of :data:`ENVELOPE_BINS` equal spans of rows (a figure 1,100 px wide
+#: shows no more; every peak and trough is kept).
+ENVELOPE_ROWS = 20_000
+ENVELOPE_BINS = 4_000
+
+
+def _envelope(t: NDArray[np.float64], *series: NDArray[np.float64]
+              ) -> tuple[NDArray[np.float64], list[NDArray[np.float64]]]:
+    """The time axis and the series as drawn: as they are up to :data:`ENVELOPE_ROWS`
+    rows, else each span's least then largest value (NaN ignored; a span of NaN only
+    stays NaN), at the span's first and last time."""
+    if t.size <= ENVELOPE_ROWS:
+        return t, list(series)
+    edges = np.linspace(0, t.size, ENVELOPE_BINS + 1).astype(np.intp)[:-1]
+    last = np.append(edges[1:], t.size) - 1
+    times = np.stack([t[edges], t[last]], axis=1).ravel()
+    out = []
+    for y in series:
+        with np.errstate(invalid="ignore"):
+            lo = np.fmin.reduceat(y, edges)
+            hi = np.fmax.reduceat(y, edges)
+        out.append(np.stack([lo, hi], axis=1).ravel())
+    return times, out
 
 
 def _time_history(result: Replay, title: str) -> Figure:
     from matplotlib.figure import Figure
 
     log = result.log
-    t = log.time_s / 3600.0
     fig = Figure(figsize=(11.0, 6.5), dpi=100, layout="constrained")
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     for k, name in enumerate(("O11", "O12", "O13", "O14")):
-        ax1.plot(t, result.columns[f"{name}_kN"], linewidth=0.6, color=f"C{k}", label=name)
+        t, (y,) = _envelope(log.time_s / 3600.0, result.columns[f"{name}_kN"])
+        ax1.plot(t, y, linewidth=0.6, color=f"C{k}", label=name)
         if f"{name}_min_kN" in result.columns:
-            ax1.fill_between(t, result.columns[f"{name}_min_kN"],
-                             result.columns[f"{name}_max_kN"], color=f"C{k}", alpha=0.15,
-                             linewidth=0)
+            tb, (lo, hi) = _envelope(log.time_s / 3600.0, result.columns[f"{name}_min_kN"],
+                                     result.columns[f"{name}_max_kN"])
+            if tb.size != log.size:  # the band's envelope: its least and largest per span
+                lo, hi = np.repeat(lo[0::2], 2), np.repeat(hi[1::2], 2)
+            ax1.fill_between(tb, lo, hi, color=f"C{k}", alpha=0.15, linewidth=0)
     if result.max_wheel_load_kN is not None:
         ax1.axhline(result.max_wheel_load_kN, color="black", linestyle="--", linewidth=0.8)
     ax1.set_ylabel("wheel load, kN")
-    ax1.legend(fontsize=8, ncol=4)
+    ax1.legend(fontsize=8, ncol=4, loc="upper right")
     ax1.grid(alpha=0.3)
-    ax2.plot(t, result.columns["utilisation"], linewidth=0.6, color="C3")
+    t, (u,) = _envelope(log.time_s / 3600.0, result.columns["utilisation"])
+    ax2.plot(t, u, linewidth=0.6, color="C3")
     ax2.axhline(1.0, color="black", linewidth=0.8)
     ax2.set_ylabel("utilisation (load and tool / rated)")
     ax2.set_xlabel("time, h")
@@ -156,6 +193,22 @@ def _matrix(cycles: Cycles, title: str) -> Figure:
         ax.set_xlabel("mean, kN")
         ax.set_ylabel("range, kN")
     fig.suptitle(title, fontsize=11)
+    return fig
+
+
+def _exceedance(log: Collectives, run: Collectives | None, title: str) -> Figure:
+    """The log's exceedance curves (by time) beside the geometric spectrum of ``run``
+    (every configuration of the working field once, at the allowable load)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11.0, 4.6), dpi=100, layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    layers: list[Layer] = [(log, " (log, by time)", None, None)]
+    if run is not None:
+        layers.append((run, " (run, at m_t)", ":", "#555555"))
+    draw_exceedance(axes, layers, "share of the time (log), of the configurations (run)")
+    fig.suptitle(f"{title}: exceedance, {num(log.settings.class_width_kN)} kN classes",
+                 fontsize=11)
     return fig
 
 
@@ -203,6 +256,21 @@ def _html(doc: dict[str, Any], pngs: dict[str, bytes]) -> str:
         parts.append(f"<tr><th>{e(r['item'])}</th><td>{doc['cycles'][r['item']]:g}</td>"
                      f"<td>{r['exponent']}</td><td>{r['equivalent_range_kN']:.2f}</td></tr>")
     parts.append("</table>")
+    if "collectives" in doc:
+        c = doc["collectives"]
+        eq = c["results"]["equivalent_load_kN"]
+        parts.append("<h2>Collectives by time</h2><p>collectives.csv: the rows' loads in "
+                     f"classes of {num(c['settings']['class_width_kN'])} kN, each row "
+                     f"weighted by its time; {num(c['results']['counted_share'] * 100, 1)} % "
+                     "of the log's time counted (rows with a static solution). F_eq(m) = "
+                     "(Σ t·F^m / Σ t)^(1/m):</p><table><tr><th>item</th>"
+                     + "".join(f"<th>m = {m}</th>" for m in c["settings"]["wohler_exponents"])
+                     + "</tr>")
+        for item, values in eq.items():
+            parts.append(f"<tr><th>{e(item)}</th>" + "".join(
+                f"<td>{'' if v is None else f'{v:.1f}'}</td>" for v in values.values())
+                + "</tr>")
+        parts.append("</table>")
     for name, png in pngs.items():
         parts.append(f"<h2>{e(name)}</h2><img style='max-width:100%' alt='{e(name)}' "
                      f"src='data:image/png;base64,{base64.b64encode(png).decode()}'>")
@@ -211,16 +279,22 @@ def _html(doc: dict[str, Any], pngs: dict[str, bytes]) -> str:
 
 
 def write_replay(result: Replay, cycles: Cycles, folder: Path, program: str,
-                 settings: dict[str, Any], *, figures: bool = True) -> dict[str, Any]:
+                 settings: dict[str, Any], *, figures: bool = True,
+                 geometric: Collectives | None = None) -> dict[str, Any]:
     """Write every file of a replay into ``folder`` but the manifest; returns the
-    ``summary.json`` document to which the caller adds it."""
+    ``summary.json`` document to which the caller adds it. ``geometric``: the collectives
+    of ``run``'s sweep (:func:`railspectrum.replay.geometric_collectives`), drawn beside
+    the log's in ``figures/exceedance.png``."""
     import pyarrow.parquet as pq
 
     with atomic_path(folder / "replay.parquet") as tmp:
         pq.write_table(_table(result), tmp, compression="zstd")
-    for name, columns, rows in (("rainflow.csv", RAINFLOW_COLUMNS, cycles.rainflow_rows),
-                                ("equivalent_loads.csv", EQUIVALENT_COLUMNS,
-                                 cycles.equivalent_rows)):
+    tables = [("rainflow.csv", RAINFLOW_COLUMNS, cycles.rainflow_rows),
+              ("equivalent_loads.csv", EQUIVALENT_COLUMNS, cycles.equivalent_rows)]
+    if result.collectives is not None:
+        tables.append(("collectives.csv", COLLECTIVES_COLUMNS,
+                       result.collectives.table_rows()))
+    for name, columns, rows in tables:
         with atomic_path(folder / name) as tmp:
             tmp.write_text(rows_csv_text(columns, rows), encoding="utf-8")
     doc = summary_document(result, cycles, program, settings)
@@ -230,6 +304,9 @@ def write_replay(result: Replay, cycles: Cycles, folder: Path, program: str,
         stamp = f"{program}; {title}"
         pngs = {"time history": _png(_time_history(result, title), stamp),
                 "rainflow matrix": _png(_matrix(cycles, title), stamp)}
+        if result.collectives is not None:
+            pngs["exceedance"] = _png(_exceedance(result.collectives, geometric, title),
+                                      stamp)
         (folder / "figures").mkdir(exist_ok=True)
         for name, png in pngs.items():
             with atomic_path(folder / "figures" / f"{name.replace(' ', '_')}.png") as tmp:
