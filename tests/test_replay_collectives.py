@@ -244,7 +244,7 @@ def test_replay_collectives_count_a_longer_dwell_as_repeated_rows(tmp_path: Path
 def test_replay_track_columns_per_row(tmp_path: Path, run_cli: Any, machine: Any) -> None:
     import pyarrow.parquet as pq
 
-    from railspectrum.track import RAIL_PROFILES, ballast_pressure_kpa, seat_load_n, under_wheel
+    from railspectrum.track import RAIL_PROFILES, ballast_pressure_kPa, seat_load_n, under_wheel
 
     track = tmp_path / "track.toml"
     track.write_text(TRACK, encoding="utf-8")
@@ -262,7 +262,7 @@ def test_replay_track_columns_per_row(tmp_path: Path, run_cli: Any, machine: Any
         seat = seat_load_n(w, 20.0, 650.0)
         assert np.allclose(table[f"rail_{side}_seat_load_kN"], seat / 1e3, rtol=1e-12)
         assert np.allclose(table[f"rail_{side}_ballast_pressure_kPa"],
-                           ballast_pressure_kpa(seat, (250.0, 900.0)), rtol=1e-12)
+                           ballast_pressure_kPa(seat, (250.0, 900.0)), rtol=1e-12)
         assert np.allclose(table[f"rail_{side}_stress_foot_MPa"],
                            moment / (rail.w_foot_cm3 * 1e3), rtol=1e-12)
     doc = json.loads((out / "summary.json").read_text(encoding="utf-8"))

@@ -683,10 +683,10 @@ class Reducer:
             if not value <= self.largest_rail.get(q, _Extreme()).value:
                 self.largest_rail[q] = _Extreme(value, {
                     "rail": ("+x", "-x")[r], **self._where(block.slew_deg[i], j)})
-        limits = {"max_rail_stress_MPa": (structure.max_stress_mpa,
+        limits = {"max_rail_stress_MPa": (structure.max_stress_MPa,
                                           ("stress_foot_MPa", "stress_head_MPa")),
-                  "max_rail_seat_load_kN": (structure.max_seat_load_kn, ("seat_load_kN",)),
-                  "max_ballast_pressure_kPa": (structure.max_ballast_pressure_kpa,
+                  "max_rail_seat_load_kN": (structure.max_seat_load_kN, ("seat_load_kN",)),
+                  "max_ballast_pressure_kPa": (structure.max_ballast_pressure_kPa,
                                                ("ballast_pressure_kPa",))}
         for key, (limit, quantities) in limits.items():
             if limit is None:

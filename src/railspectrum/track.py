@@ -251,7 +251,7 @@ class TrackStructure:
         φ_d on the wheel loads.
     wheel_distance_mm
         d = 2·b1, the distance of a rail's two wheels, mm.
-    max_stress_mpa, max_seat_load_kn, max_ballast_pressure_kpa
+    max_stress_MPa, max_seat_load_kN, max_ballast_pressure_kPa
         The track's limits (``None``: none): the larger of foot and head stress, MPa; the
         rail-seat load, kN; the ballast pressure, kPa.
     """
@@ -264,9 +264,9 @@ class TrackStructure:
     bearing_mm: tuple[float, float]
     dynamic_factor: float
     wheel_distance_mm: float
-    max_stress_mpa: float | None = None
-    max_seat_load_kn: float | None = None
-    max_ballast_pressure_kpa: float | None = None
+    max_stress_MPa: float | None = None
+    max_seat_load_kN: float | None = None
+    max_ballast_pressure_kPa: float | None = None
 
     @property
     def length_mm(self) -> float:
@@ -305,15 +305,15 @@ class TrackStructure:
         section modulus, so the larger of foot and head stress); name → tuple."""
         f = self.factors()
         out: dict[str, tuple[float, float, float]] = {}
-        if self.max_stress_mpa is not None:
+        if self.max_stress_MPa is not None:
             s, c = f["stress_foot_MPa"] if self.w_foot_mm3 <= self.w_head_mm3 \
                 else f["stress_head_MPa"]
-            out["max-rail-stress"] = (s, c, self.max_stress_mpa)
-        if self.max_seat_load_kn is not None:
-            out["max-rail-seat-load"] = (*f["seat_load_kN"], self.max_seat_load_kn)
-        if self.max_ballast_pressure_kpa is not None:
+            out["max-rail-stress"] = (s, c, self.max_stress_MPa)
+        if self.max_seat_load_kN is not None:
+            out["max-rail-seat-load"] = (*f["seat_load_kN"], self.max_seat_load_kN)
+        if self.max_ballast_pressure_kPa is not None:
             out["max-ballast-pressure"] = (*f["ballast_pressure_kPa"],
-                                           self.max_ballast_pressure_kpa)
+                                           self.max_ballast_pressure_kPa)
         return out
 
     def to_json_dict(self) -> dict[str, Any]:
@@ -324,9 +324,9 @@ class TrackStructure:
                 "sleeper_bearing_mm": list(self.bearing_mm),
                 "dynamic_factor": self.dynamic_factor,
                 "characteristic_length_mm": self.length_mm,
-                "max_rail_stress_MPa": self.max_stress_mpa,
-                "max_rail_seat_load_kN": self.max_seat_load_kn,
-                "max_ballast_pressure_kPa": self.max_ballast_pressure_kpa}
+                "max_rail_stress_MPa": self.max_stress_MPa,
+                "max_rail_seat_load_kN": self.max_seat_load_kN,
+                "max_ballast_pressure_kPa": self.max_ballast_pressure_kPa}
 
 
 def rail_response(q1_n: ArrayLike, q2_n: ArrayLike, structure: TrackStructure

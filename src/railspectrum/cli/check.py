@@ -221,9 +221,9 @@ def check(machine: str | None, positions: int, draw_path: Path | None,
     if st is not None:
         rail = tr.rail or f"E·I {num(st.ei_nmm2 / 1e9)} kN·m²"
         limits_given = [f"{w} ≤ {num(v)} {u}" for w, v, u in (
-            ("rail stress", st.max_stress_mpa, "MPa"),
-            ("rail-seat load", st.max_seat_load_kn, "kN"),
-            ("ballast pressure", st.max_ballast_pressure_kpa, "kPa")) if v is not None]
+            ("rail stress", st.max_stress_MPa, "MPa"),
+            ("rail-seat load", st.max_seat_load_kN, "kN"),
+            ("ballast pressure", st.max_ballast_pressure_kPa, "kPa")) if v is not None]
         t.append(("track structure",
                   f"rail {rail}, sleepers every {num(st.spacing_mm)} mm, u = "
                   f"{num(st.modulus_n_mm2)} N/mm², bearing {num(st.bearing_mm[0])} × "

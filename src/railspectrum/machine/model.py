@@ -186,9 +186,9 @@ class Track(_Section):
             spacing_mm=self.sleeper_spacing_mm, modulus_n_mm2=self.track_modulus_N_mm2,
             bearing_mm=(b, length), dynamic_factor=self.dynamic_factor,
             wheel_distance_mm=2.0 * self.half_wheelbase_mm,
-            max_stress_mpa=self.max_rail_stress_MPa,
-            max_seat_load_kn=self.max_rail_seat_load_kN,
-            max_ballast_pressure_kpa=self.max_ballast_pressure_kPa)
+            max_stress_MPa=self.max_rail_stress_MPa,
+            max_seat_load_kN=self.max_rail_seat_load_kN,
+            max_ballast_pressure_kPa=self.max_ballast_pressure_kPa)
 
 
 class Safety(_Section):
