@@ -22,7 +22,10 @@ from railspectrum.machine.model import MIN_PIN_RADIUS_MM, PLAUSIBLE, Machine
 
 #: Units by the ending of a key's name (the house rule: units are in the names).
 _UNIT_SUFFIXES = (("_mm", "mm"), ("_kg", "kg"), ("_mpa", "MPa"), ("_kN", "kN"),
-                  ("_deg", "deg"), ("_permille", "‰"))
+                  ("_deg", "deg"), ("_permille", "‰"), ("_m2", "m²"), ("_m2_per_t", "m²/t"),
+                  ("_m_s", "m/s"), ("_m_s2", "m/s²"), ("_deg_s2", "°/s²"), ("_rpm", "rpm"),
+                  ("_MPa", "MPa"), ("_kPa", "kPa"), ("_kNm2", "kN·m²"), ("_cm3", "cm³"),
+                  ("_N_mm2", "N/mm²"))
 
 
 @dataclass(frozen=True)
