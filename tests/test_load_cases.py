@@ -326,3 +326,21 @@ def test_point_json_says_the_load_case() -> None:
     assert "load_case" not in static
     assert set(static["duty_factors"]) == {"stability_factor", "wheel_lift_factor",
                                            "hydraulic_factor", "min_wheel_load_kN"}
+
+
+def test_positions_say_the_governing_wind_direction(tmp_path: Any) -> None:
+    import pyarrow.parquet as pq
+
+    from railspectrum import cli
+
+    out = tmp_path / "run"
+    assert cli.main(["run", "--no-figures", "--quiet", "--positions", "27", "--out",
+                     str(out), "--duty", WINDY]) == 0
+    table = pq.read_table(out / "positions.parquet")
+    assert table.schema.names[-1] == "wind_direction_deg"
+    way = table.column("wind_direction_deg").to_numpy()
+    assert np.all((way > -180.0 - 1e-9) & (way <= 180.0 + 1e-9))
+    static = tmp_path / "static"
+    assert cli.main(["run", "--no-figures", "--quiet", "--positions", "27", "--out",
+                     str(static)]) == 0
+    assert "wind_direction_deg" not in pq.read_table(static / "positions.parquet").schema.names

@@ -958,7 +958,7 @@ class Engine:
             out.moment_nmm[i, rows, sl] = moment[i]
         if out.wind_direction_deg is not None:
             if winds:
-                out.wind_direction_deg[rows, sl] = np.degrees(np.arctan2(gy, gx))
+                out.wind_direction_deg[rows, sl] = np.degrees(np.arctan2(gy, gx)) + 0.0
             else:
                 out.wind_direction_deg[rows, sl] = float(lc.wind_direction_deg or 0.0)
         normal = -force[1]

@@ -176,7 +176,7 @@ def write_run(
             # Written by a thread of its own while the sweep goes on, and hashed as it is
             # written (the manifest does not read it again).
             stream = write_parquet_stream(stage.path("positions.parquet"),
-                                          positions_schema(machine),
+                                          positions_schema(machine, settings.duty),
                                           POSITIONS_DICTIONARY_COLUMNS,
                                           plain_columns=POSITIONS_PLAIN_COLUMNS)
             with stream as write:

@@ -76,6 +76,7 @@ __all__ = [
     "SPECTRUM_COLUMNS",
     "TRACK_POSITIONS_SCHEMA",
     "TRACK_POSITION_COLUMNS",
+    "WIND_POSITION_COLUMN",
     "PointResult",
     "SweepResult",
     "SweepSettings",
@@ -530,6 +531,8 @@ def block_columns(engine: Engine, block: Block,
         else block.min_wheel_load_kg
     if engine.structure is not None:
         cols.update(track_columns(engine.structure, block.wheel_n, response))
+    if block.wind_direction_deg is not None:  # a duty with wind: the governing direction
+        cols[WIND_POSITION_COLUMN] = block.wind_direction_deg
     return cols
 
 
@@ -587,11 +590,22 @@ TRACK_POSITIONS_SCHEMA = pa.schema([*POSITIONS_SCHEMA, *(
     pa.field(name, pa.float64(), nullable=False) for name in TRACK_POSITION_COLUMNS)])
 
 
-def positions_schema(machine: Machine) -> pa.Schema:
-    """The schema of the machine's ``positions.parquet``: :data:`POSITIONS_SCHEMA`, and
-    the track columns where its track has a structure (:data:`TRACK_POSITIONS_SCHEMA`)."""
-    return TRACK_POSITIONS_SCHEMA if machine.track.structure is not None \
+#: The column of ``positions.parquet`` of a duty with wind (docs/model.md "Load cases"):
+#: the direction the wind blows toward in the governing limit's worst case, degrees from h1
+#: (+x) toward h2 (+z); appended last.
+WIND_POSITION_COLUMN = "wind_direction_deg"
+
+
+def positions_schema(machine: Machine, duty: str | None = None) -> pa.Schema:
+    """The schema of the machine's ``positions.parquet`` for ``duty`` (default the
+    machine's first): :data:`POSITIONS_SCHEMA`, the track columns where its track has a
+    structure (:data:`TRACK_POSITIONS_SCHEMA`), and :data:`WIND_POSITION_COLUMN` where the
+    duty has wind."""
+    schema = TRACK_POSITIONS_SCHEMA if machine.track.structure is not None \
         else POSITIONS_SCHEMA
+    if machine.duty(duty).wind_speed_m_s > 0.0:
+        schema = schema.append(pa.field(WIND_POSITION_COLUMN, pa.float64(), nullable=False))
+    return schema
 
 
 def columns_table(cols: dict[str, NDArray[Any]]) -> pa.Table:
@@ -615,8 +629,11 @@ def columns_table(cols: dict[str, NDArray[Any]]) -> pa.Table:
             arrays.append(float64_array(a, valid=np.isfinite(a)))
         else:
             arrays.append(float64_array(a))
-    return pa.Table.from_arrays(arrays, schema=TRACK_POSITIONS_SCHEMA if track
-                                else POSITIONS_SCHEMA)
+    schema = TRACK_POSITIONS_SCHEMA if track else POSITIONS_SCHEMA
+    if WIND_POSITION_COLUMN in cols:
+        arrays.append(float64_array(np.ravel(cols[WIND_POSITION_COLUMN])))
+        schema = schema.append(pa.field(WIND_POSITION_COLUMN, pa.float64(), nullable=False))
+    return pa.Table.from_arrays(arrays, schema=schema)
 
 
 # --------------------------------------------------------------------------------------
