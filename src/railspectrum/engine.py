@@ -936,39 +936,60 @@ class Engine:
         out.mt_kg[rows, sl] = mt
         out.limited_by[rows, sl] = code
 
-        # F_o, M_o and the wheel loads at the load, in the governing sense and direction.
+        # F_o, M_o and the wheel loads at the load, in the governing limit's sense and
+        # direction. Where senses tie on the governing limit (a force its limit does not
+        # feel: braking about an edge along the track), the one with the largest wheel
+        # load: the more severe loads, and the same choice at a configuration and its
+        # mirror image (so the engine's symmetry proof holds).
         pick = code[None].astype(np.intp)
-        gx = np.take_along_axis(ux, pick, 0)[0]
-        gy = np.take_along_axis(uy, pick, 0)[0]
-        gs = np.take_along_axis(sense, pick, 0)[0]
         load_kg = out.load_kg[rows, sl]
+        best = np.full(shape, -np.inf)
         force = [np.zeros(shape) for _ in range(3)]
         moment = [np.zeros(shape) for _ in range(3)]
-        for c, case in enumerate(cases):
-            here = gs == c
+        wheels = out.wheel_n[:, rows, sl]
+        direction = np.zeros(shape)
+        trial = np.empty((4, *shape))
+        have = np.zeros(shape, dtype=bool)
+        for c, (case, lim) in enumerate(zip(cases, per_case, strict=True)):
+            value = np.stack([lim[k][0] if k in lim else inf for k in range(n_lim)])
+            vx = np.stack([lim[k][1] if k in lim else np.ones(shape) for k in range(n_lim)])
+            vy = np.stack([lim[k][2] if k in lim else np.zeros(shape) for k in range(n_lim)])
+            mine = np.take_along_axis(value, pick, 0)[0]
+            gx = np.take_along_axis(vx, pick, 0)[0]
+            gy = np.take_along_axis(vy, pick, 0)[0]
             total = _add(case.machine, _scale(case.load, load_kg))
             for (wm, wlo), u in zip(winds, (gx, gy), strict=False):
                 total = _add(total, _scale(_add(wm, _scale(wlo, load_kg)), u))
+            mom = np.stack(total[1])
+            normal = -total[0][1]
+            if not free:
+                moment_wheel_loads(normal, mom, a1, b1, self.support, out=trial)
+            else:
+                ex, ez = resultant_xz(normal, mom)
+                three_point_loads(normal, ex, ez, a1, b1, "front" if self.free_axle == "front"
+                                  else "rear", out=trial)
+            worst = np.max(np.where(np.isnan(trial), -np.inf, trial), axis=0)
+            tied = mine <= mt * (1.0 + 1e-12)
+            if c == 0:  # a placeholder where it does not govern: the first tied one replaces it
+                take = np.ones(shape, dtype=bool)
+                have = tied
+            else:
+                take = tied & (~have | (worst > best))
+                have = have | tied
+            np.copyto(best, worst, where=take)
             for i in range(3):
-                np.copyto(force[i], total[0][i], where=here)
-                np.copyto(moment[i], total[1][i], where=here)
+                np.copyto(force[i], total[0][i], where=take)
+                np.copyto(moment[i], total[1][i], where=take)
+            np.copyto(wheels, trial, where=take[None])
+            if winds:
+                np.copyto(direction, np.degrees(np.arctan2(gy, gx)) + 0.0, where=take)
         assert out.load_case_force_n is not None
         for i in range(3):
             out.load_case_force_n[i, rows, sl] = force[i]
             out.moment_nmm[i, rows, sl] = moment[i]
         if out.wind_direction_deg is not None:
-            if winds:
-                out.wind_direction_deg[rows, sl] = np.degrees(np.arctan2(gy, gx)) + 0.0
-            else:
-                out.wind_direction_deg[rows, sl] = float(lc.wind_direction_deg or 0.0)
-        normal = -force[1]
-        mom = out.moment_nmm[:, rows, sl]
-        if not free:
-            moment_wheel_loads(normal, mom, a1, b1, self.support, out=out.wheel_n[:, rows, sl])
-        else:
-            ex, ez = resultant_xz(normal, mom)
-            three_point_loads(normal, ex, ez, a1, b1, "front" if self.free_axle == "front"
-                              else "rear", out=out.wheel_n[:, rows, sl])
+            out.wind_direction_deg[rows, sl] = direction if winds \
+                else float(lc.wind_direction_deg or 0.0)
 
     def _cylinder_limits(self, case: _Case, cos: FloatArray, sin: FloatArray, sl: slice
                          ) -> list[tuple[FloatArray, FloatArray, FloatArray]]:
