@@ -48,7 +48,7 @@ from railspectrum.readable import num
 from railspectrum.stability import EDGES, support_edges
 from railspectrum.support import FreeAxle
 from railspectrum.sweep import DEFAULT_PER_CYLINDER, DEFAULT_SLEW_STEP_DEG
-from railspectrum.symmetry import default_slew_deg
+from railspectrum.symmetry import certain_slew_deg, default_slew_deg
 
 __all__ = ["CheckReport", "CylinderCheck", "DutyCheck", "StabilityMargin", "ToolNotPermitted",
            "check_machine", "gate_problems", "holds_empty_chain", "plausibility_warnings",
@@ -308,7 +308,7 @@ def holds_empty_chain(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER
 
 def check_machine(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER,
                   slew_step_deg: float = DEFAULT_SLEW_STEP_DEG, *,
-                  details: bool = True) -> CheckReport:
+                  details: bool = True, pose: ArmPose | None = None) -> CheckReport:
     """Check a machine over an n³ stroke grid and slew angles 0°…360° by ``slew_step_deg``.
 
     The defaults are the default sweep's (:data:`railspectrum.sweep.DEFAULT_PER_CYLINDER`
@@ -319,10 +319,17 @@ def check_machine(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER,
     ``chart``, ``study``): the same ``problems``, found with less work — each duty is
     rated only at the slew angles that stand for the circle by the case's proven symmetry
     (:func:`railspectrum.symmetry.default_slew_deg`, the rule the sweep uses), and where
-    its tool is not permitted is not described.
+    its tool is not permitted is not described. The gate passes a duty at the first angles
+    where some position holds the tool, and looks first at the angles that the sweep's
+    rule takes whatever its symmetry proof finds (:func:`railspectrum.symmetry.
+    certain_slew_deg`): the proof runs only for a duty that holds its tool at none of them.
+
+    ``pose``: ``arm_pose(machine, stroke_grid(machine, per_cylinder))`` if already formed
+    (a study's variants of one geometry share it).
     """
     strokes = stroke_grid(machine, per_cylinder)
-    pose = arm_pose(machine, strokes)
+    if pose is None:
+        pose = arm_pose(machine, strokes)
     engine = Engine(machine, pose)
     # Empty chain: the force each cylinder needs with m = 0 must lie within its range, at
     # every slew angle.
@@ -381,12 +388,17 @@ def check_machine(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER,
         field_pose = pose.subset(field)
         for duty in machine.duties:
             angles = duty_slews
-            if not details and machine.working_field.slew_min_deg is None and \
-                    machine.working_field.slew_max_deg is None:
-                angles = np.asarray(default_slew_deg(machine, duty, step_deg=slew_step_deg)
-                                    .slew_deg)
+            by_symmetry = not details and machine.working_field.slew_min_deg is None and \
+                machine.working_field.slew_max_deg is None
             engine_d = Engine(machine, field_pose, duty=duty)
             if not details:  # the gate: stop at the first angles where the tool is held
+                if by_symmetry:
+                    certain = np.asarray(certain_slew_deg(machine, duty,
+                                                          step_deg=slew_step_deg))
+                    if certain.size and _holds_tool(machine, engine_d, certain):
+                        continue  # held at angles of every symmetry: no proof needed
+                    angles = np.asarray(default_slew_deg(machine, duty,
+                                                         step_deg=slew_step_deg).slew_deg)
                 problem = _duty_problem(machine, duty, engine_d, angles)
                 if problem is not None:
                     problems.append(problem)
@@ -467,6 +479,16 @@ def _cannot_hold(machine: Machine, duty: Duty) -> str:
 _GATE_SLEWS = 4
 
 
+def _holds_tool(machine: Machine, engine: Engine, angles: FloatArray) -> bool:
+    """Whether some position holds the tool at some of ``angles`` (rated a few at a time,
+    stopping at the first that do)."""
+    for k in range(0, angles.size, _GATE_SLEWS):
+        rated = engine.evaluate(angles[k:k + _GATE_SLEWS]).mt_kg
+        if not tool_exceeds_rating(rated, machine.tool.mass_kg).all():
+            return True
+    return False
+
+
 def _duty_problem(machine: Machine, duty: Duty, engine: Engine, angles: FloatArray
                   ) -> str | None:
     """The problem of ``check_machine`` for a duty (cannot work, cannot hold its tool), or
@@ -481,12 +503,14 @@ def _duty_problem(machine: Machine, duty: Duty, engine: Engine, angles: FloatArr
     return _cannot_work(duty) if not best > 0.0 else _cannot_hold(machine, duty)
 
 
-def gate_problems(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER) -> list[str]:
+def gate_problems(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER, *,
+                  pose: ArmPose | None = None) -> list[str]:
     """Why a command that computes must not compute ``machine``: the problems of
     :func:`check_machine` (``details=False``), none for an empty working field (the sweep
     and the chart say that in their own words). ``run``, ``tools``, ``chart`` and each
-    variant of a ``study`` refuse a machine with problems."""
-    report = check_machine(machine, per_cylinder, details=False)
+    variant of a ``study`` refuse a machine with problems. ``pose``: as for
+    :func:`check_machine`."""
+    report = check_machine(machine, per_cylinder, details=False, pose=pose)
     return [] if report.field_positions == 0 else list(report.problems)
 
 

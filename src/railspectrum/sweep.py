@@ -94,6 +94,7 @@ __all__ = [
     "slew_range",
     "slews_of_range",
     "stroke_grid",
+    "sweep_headline",
     "sweep_memory_bytes",
     "track_columns",
     "weighs_by_log",
@@ -657,6 +658,9 @@ class Reducer:
     """
 
     engine: Engine
+    #: False: only what the headline results need (:func:`sweep_headline`; a study's
+    #: variants): no spectrum rows, no track response, no unloaded or forbidden counts.
+    spectrum: bool = True
     rows: list[dict[str, float]] = field(default_factory=list)
     limit_counts: NDArray[np.int64] = field(default_factory=lambda: np.zeros(len(LIMITS),
                                                                              dtype=np.int64))
@@ -752,6 +756,9 @@ class Reducer:
         (formed here if not given). ``response``: the block's :func:`rail_responses`, if
         formed.
         """
+        if not self.spectrum:
+            self._add_headline(block)
+            return
         self._add_track(block, response)
         if self._add_at_allowable(block):
             return
@@ -812,6 +819,80 @@ class Reducer:
         if forbidden.any():
             self.forbidden_counts += np.bincount(block.limited_by[forbidden],
                                                  minlength=len(LIMITS))[: len(LIMITS)]
+
+    def _add_headline(self, block: Block) -> None:
+        """:meth:`add` of the headline results alone (``spectrum=False``): the counts of
+        the limits, of the permitted configurations and of those within the wheel-load
+        limit, the largest wheel load and track force where the load is permitted, and the
+        extremes of m_t — the same numbers as the columns' reduction, from the block's
+        arrays (at the allowable load, every configuration with a finite m_t is permitted,
+        as :meth:`_add_at_allowable` has it).
+
+        The largest wheel load is the first largest of ``wheel_n / 1e3`` in (wheel, slew,
+        position) order, as ``nanargmax`` finds it: dividing by 1e3 is monotone (each
+        rounding included), so the largest kN is the largest load's kN, the rows (wheel,
+        slew) whose largest load has that kN hold every configuration that has it, and the
+        first of those in the first such row is the first in the block. Where a load is
+        infinite, the block's columns are reduced as they are in :meth:`add`.
+        """
+        s, p = block.mt_kg.shape
+        self.configurations += s * p
+        if s * p == 0:
+            return
+        permitted = block.permitted
+        every = bool(permitted.all())
+        self.permitted_count += s * p if every else int(np.count_nonzero(permitted))
+        self.limit_counts += np.bincount(block.limited_by.ravel(),
+                                         minlength=len(LIMITS))[: len(LIMITS)]
+        wheel = block.wheel_n
+        limit = self.engine.machine.track.max_wheel_load_kN
+        if limit is not None:
+            with np.errstate(invalid="ignore"):
+                self.within_count += int(np.count_nonzero(
+                    np.max(wheel, axis=0) / 1e3 <= limit * WITHIN_RTOL))
+        loads = wheel if every else np.where(permitted[None], wheel, np.nan)
+        row_max = np.fmax.reduce(loads, axis=2)  # (4, S): NaN where a row has no load
+        top = float(np.fmax.reduce(row_max, axis=None))
+        found = None
+        if math.isfinite(top):
+            value = top / 1e3
+            for flat_row in np.flatnonzero(row_max.ravel() / 1e3 == value):
+                k, i = divmod(int(flat_row), s)
+                hits = np.flatnonzero(loads[k, i] / 1e3 == value)
+                if hits.size:
+                    found = (value, k, i, int(hits[0]))
+                    break
+        elif top == math.inf:  # an infinite load: as the columns' reduction
+            kn = loads / 1e3
+            if np.isfinite(kn).any():
+                k, i, j = (int(x) for x in np.unravel_index(np.nanargmax(kn), kn.shape))
+                found = (float(kn[k, i, j]), k, i, j)
+        if found is not None:
+            value, k, i, j = found
+            if not value <= self.largest_wheel.value:
+                self.largest_wheel = _Extreme(value, {"support": WHEELS[k],
+                                                      **self._where(block.slew_deg[i], j)})
+        self._add_track_force(block, permitted, every)
+        self._add_mt_extremes(block)
+
+    def _add_track_force(self, block: Block, permitted: NDArray[np.bool_], every: bool
+                         ) -> None:
+        """The largest in-plane track force where the load is permitted, as :meth:`add`
+        has it (its value; where it occurs is the columns' reduction's)."""
+        g = self.engine.gravity
+        if block.load_kg is not block.mt_kg and g[0] == 0.0 and g[2] == 0.0:
+            # A given (finite) load on level track: F_o,x = F_o,z = ±0, their hypot +0.
+            track_max = 0.0 if every or permitted.any() else math.nan
+        else:
+            force = block.force_n
+            track = np.hypot(force[0] / 1e3, force[2] / 1e3)
+            if not every:
+                track = np.where(permitted, track, np.nan)
+            # The columns' reduction takes the nanargmax where some force is finite.
+            track_max = float(np.fmax.reduce(track, axis=None)) \
+                if np.isfinite(track).any() else math.nan
+        if not math.isnan(track_max) and not track_max <= self.largest_track.value:
+            self.largest_track = _Extreme(track_max)
 
     def _add_mt_extremes(self, block: Block) -> None:
         """The smallest and largest allowable mass m_t so far, where, and what limits it
@@ -1190,23 +1271,10 @@ def sweep_summary_dict(machine: Machine, settings: SweepSettings, engine: Engine
     machine, the settings (the slew angles evaluated, ``slews``, with their symmetry), the
     headline results and the warnings."""
     asked = settings.slew_deg or ()
-    counts = reducer.limit_counts
-    total = int(counts.sum())
+    total = int(reducer.limit_counts.sum())
     names = LIMITS if engine.structure is not None else BASE_LIMITS
-    share = {name: (float(counts[k]) / total if total else 0.0)
-             for k, name in enumerate(names)}
     track, wf = machine.track, machine.working_field
-    results: dict[str, Any] = {
-        "largest_wheel_load_kN": {"value": _num(reducer.largest_wheel.value),
-                                  **reducer.largest_wheel.where},
-        "smallest_allowable_mass_kg": {"value": _num(reducer.smallest_mt.value),
-                                       **reducer.smallest_mt.where},
-        "largest_allowable_mass_kg": {"value": _num(reducer.largest_mt.value),
-                                      **reducer.largest_mt.where},
-        "limited_by_share": share,
-        "largest_track_force_kN": {"value": _num(reducer.largest_track.value),
-                                   **reducer.largest_track.where},
-    }
+    results = _extreme_results(engine, reducer)
     if reducer.unloaded_known:
         results["unloaded_wheel_share"] = reducer.unloaded_count / total if total else 0.0
     symmetry = slew_symmetry(machine, engine.duty, settings.support)
@@ -1287,6 +1355,43 @@ def sweep_summary_dict(machine: Machine, settings: SweepSettings, engine: Engine
         },
         "results": results,
     }
+
+
+def _extreme_results(engine: Engine, reducer: Reducer) -> dict[str, Any]:
+    """The first results of ``summary.json``: the extremes and the limits' shares."""
+    counts = reducer.limit_counts
+    total = int(counts.sum())
+    names = LIMITS if engine.structure is not None else BASE_LIMITS
+    return {
+        "largest_wheel_load_kN": {"value": _num(reducer.largest_wheel.value),
+                                  **reducer.largest_wheel.where},
+        "smallest_allowable_mass_kg": {"value": _num(reducer.smallest_mt.value),
+                                       **reducer.smallest_mt.where},
+        "largest_allowable_mass_kg": {"value": _num(reducer.largest_mt.value),
+                                      **reducer.largest_mt.where},
+        "limited_by_share": {name: (float(counts[k]) / total if total else 0.0)
+                             for k, name in enumerate(names)},
+        "largest_track_force_kN": {"value": _num(reducer.largest_track.value),
+                                   **reducer.largest_track.where},
+    }
+
+
+def sweep_headline(machine: Machine, settings: SweepSettings, engine: Engine,
+                   reducer: Reducer) -> dict[str, Any]:
+    """The headline of a sweep's summary from a :class:`Reducer` with ``spectrum=False``:
+    of :func:`sweep_summary_dict`'s document, the results' extremes and limits' shares,
+    ``payload.permitted_share`` (with a payload), ``wheel_load_limit.within_share`` (with
+    a wheel-load limit) and ``settings.positions_in_working_field`` — the same values
+    (a study's row of a variant, :mod:`railspectrum.study.compute`)."""
+    total = int(reducer.limit_counts.sum())
+    results = _extreme_results(engine, reducer)
+    if settings.payload_kg is not None:
+        results["payload"] = {
+            "permitted_share": reducer.permitted_count / total if total else 0.0}
+    if machine.track.max_wheel_load_kN is not None:
+        results["wheel_load_limit"] = {
+            "within_share": reducer.within_count / total if total else 0.0}
+    return {"settings": {"positions_in_working_field": engine.size}, "results": results}
 
 
 def load_kg_of(machine: Machine, settings: SweepSettings) -> float | None:

@@ -61,6 +61,7 @@ __all__ = [
     "SYMMETRIES",
     "SlewChoice",
     "Symmetry",
+    "certain_slew_deg",
     "coverage_warning",
     "covers_circle",
     "default_slew_deg",
@@ -241,6 +242,35 @@ def default_slew_deg(machine: Machine, duty: Duty | str | None = None,
         return SlewChoice(inclusive_angles(0.0, 360.0 - step_deg, step_deg), "none")
     start, stop = _HALVES[symmetry]
     return SlewChoice(inclusive_angles(start, stop, step_deg), symmetry)
+
+
+def certain_slew_deg(machine: Machine, duty: Duty | str | None = None,
+                     support: str = "no-tension", step_deg: float = 2.0) -> tuple[float, ...]:
+    """The angles of :func:`default_slew_deg` that it returns whatever its proof finds.
+
+    Read from :func:`mirror_conditions` alone, without the proof: each mirror they allow
+    may be proven or not, so :func:`default_slew_deg` returns one of the angle sets of the
+    symmetries that can result; these are the angles common to all of them, in order
+    (0°…180° where only the mirror z → −z is allowed, 90°…270° where only x → −x is, 90°
+    where both are, the whole circle where neither is). A check that passes at some of
+    them passes at the angles of :func:`default_slew_deg` too (used by the machine check's
+    gate, :func:`railspectrum.check.check_machine`).
+    """
+    wf = machine.working_field
+    if wf.slew_min_deg is not None or wf.slew_max_deg is not None:
+        return default_slew_deg(machine, duty, support, step_deg).slew_deg
+    z_ok, x_ok = mirror_conditions(machine, duty)
+    results: list[Symmetry] = ["none"]
+    if z_ok:
+        results.append("x axis")
+    if x_ok:
+        results.append("z axis")
+    if z_ok and x_ok:
+        results.append("both axes")
+    choices = [inclusive_angles(0.0, 360.0 - step_deg, step_deg) if r == "none"
+               else inclusive_angles(*_HALVES[r], step_deg) for r in results]
+    common = set(choices[0]).intersection(*choices[1:])
+    return tuple(a for a in choices[0] if a in common)
 
 
 def inclusive_angles(start: float, stop: float, step: float) -> tuple[float, ...]:

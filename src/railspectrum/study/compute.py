@@ -6,13 +6,22 @@ meanings of ``summary.json``) and ``error``, the one-line reason a variant is im
 (then the results are null). It runs in a worker process of a Dask cluster, or in the
 study's own process; it imports neither Dask nor anything that writes files.
 
-The arm poses of the stroke grid inside the working field do not depend on the masses,
-the cylinders' bores and pressures, the track or the safety factors, nor on the payload
-or the support model: variants that differ only in such variables share them. They are
-computed once per distinct geometry and kept in a small cache of the worker process
-(:func:`sweep_summary`); everything else is computed for each variant exactly as
-:func:`railspectrum.sweep.run_sweep` computes it, so that a variant's row is the same, bit
-for bit, as the summary of ``run_sweep`` on its machine alone.
+What variants share is computed once, in small caches of the worker process:
+
+* the arm poses of the stroke grid (and those inside the working field) do not depend on
+  the masses, the cylinders' bores and pressures, the track or the safety factors, nor on
+  the payload or the support model: variants that differ only in such variables share
+  them (one entry per distinct geometry);
+* variants that differ only in conditions (``payload_kg``, ``support``, ``duty``) have the
+  same machine: it is built and validated once, checked once (the gate of
+  :func:`railspectrum.check.gate_problems`), and the engine's slew-independent part
+  (:class:`railspectrum.engine.Engine`) is set up once per support model and duty — the
+  payload enters only when the engine is evaluated.
+
+Each variant is then evaluated exactly as :func:`railspectrum.sweep.run_sweep` evaluates
+it and reduced to its headline alone (:func:`railspectrum.sweep.sweep_headline`), so that
+a variant's row is the same, bit for bit, as the summary of ``run_sweep`` on its machine
+alone (tests/test_study_fast.py).
 """
 
 from __future__ import annotations
@@ -32,12 +41,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from railspectrum._version import __version__
 from railspectrum.check import gate_problems
 from railspectrum.engine import LIMITS, Engine
 from railspectrum.errors import InputError, MachineFileError
-from railspectrum.kinematics import ArmPose
+from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import Machine, validate_machine
 from railspectrum.study.variables import Variable, variant_inputs
 from railspectrum.sweep import (
@@ -50,6 +60,8 @@ from railspectrum.sweep import (
     resolve_settings,
     run_sweep,
     slew_mask,
+    stroke_grid,
+    sweep_headline,
     sweep_summary_dict,
     working_positions,
 )
@@ -62,6 +74,7 @@ __all__ = [
     "compute_batch",
     "headline",
     "sweep_summary",
+    "variant_headline",
 ]
 
 #: Headline results of a variant: column → kind (``float``, ``int`` or ``text``). The
@@ -83,12 +96,19 @@ RESULT_COLUMNS: dict[str, str] = {
 #: Poses kept per worker process (distinct geometries); each is about 1 MB for 4,913
 #: positions.
 POSE_CACHE_SIZE = 8
-#: The poses of the latest geometries, with the lock of the threads that share them.
-#: Module-level because they are the worker process's: a Dask worker runs the batches of
-#: a study one task after another, each unpickled afresh, and the process is what they
-#: share (a key is the geometry, not a hashable machine, so no functools cache).
+FloatArray = NDArray[np.float64]
+
+#: The poses of the latest geometries (and those of the whole grid, the machine check's),
+#: with the lock of the threads that share them. Module-level because they are the worker
+#: process's: a Dask worker runs the batches of a study one task after another, each
+#: unpickled afresh, and the process is what they share (a key is the geometry, not a
+#: hashable machine, so no functools cache).
 _POSES: OrderedDict[tuple[Any, ...], tuple[ArmPose, int]] = OrderedDict()
+_GRID_POSES: OrderedDict[tuple[Any, ...], ArmPose] = OrderedDict()
 _POSES_LOCK = threading.Lock()
+#: Machines kept per worker process (distinct machine-file values), each with its check
+#: and its engines (about 0.5 MB each for 2,197 positions).
+MACHINE_CACHE_SIZE = 16
 
 
 @functools.cache
@@ -168,26 +188,142 @@ class WrongWorker(RuntimeError):
     """A worker whose code differs from the study's (its results could differ)."""
 
 
-def _pose(task: StudyTask, machine: Machine, settings: SweepSettings,
-          values: tuple[Any, ...]) -> tuple[ArmPose, int]:
+def _geometry_key(task: StudyTask, settings: SweepSettings, values: tuple[Any, ...]
+                  ) -> tuple[Any, ...]:
     geometry = tuple(v for var, v in zip(task.variables, values, strict=True) if var.geometry)
-    key = (task.key, settings.per_cylinder, geometry)
-    with _POSES_LOCK:  # a worker may run batches in several threads
-        hit = _POSES.get(key)
-        if hit is not None:
-            _POSES.move_to_end(key)
-            return hit
-    pose, grid = working_positions(machine, settings.per_cylinder)
+    return (task.key, settings.per_cylinder, geometry)
+
+
+def _read_only(pose: ArmPose) -> ArmPose:
     for arrays in (pose.u, pose.v):
         for a in arrays.values():
             a.flags.writeable = False
     for a in (pose.strokes_mm, pose.theta_rad, pose.phi_rad):
         a.flags.writeable = False
+    return pose
+
+
+def _cached(cache: OrderedDict[Any, Any], key: Any, make: Any, size: int) -> Any:
+    """``cache[key]``, made by ``make()`` where missing; the least recently used entry
+    beyond ``size`` is dropped (a worker may run batches in several threads)."""
     with _POSES_LOCK:
-        _POSES[key] = (pose, grid)
-        if len(_POSES) > POSE_CACHE_SIZE:
-            _POSES.popitem(last=False)
-    return pose, grid
+        hit = cache.get(key)
+        if hit is not None:
+            cache.move_to_end(key)
+            return hit
+    made = make()
+    with _POSES_LOCK:
+        cache[key] = made
+        if len(cache) > size:
+            cache.popitem(last=False)
+    return made
+
+
+def _pose(task: StudyTask, machine: Machine, settings: SweepSettings,
+          values: tuple[Any, ...]) -> tuple[ArmPose, int]:
+    def make() -> tuple[ArmPose, int]:
+        pose, grid = working_positions(machine, settings.per_cylinder)
+        return _read_only(pose), grid
+
+    hit: tuple[ArmPose, int] = _cached(_POSES, _geometry_key(task, settings, values), make,
+                                       POSE_CACHE_SIZE)
+    return hit
+
+
+def _grid_pose(task: StudyTask, machine: Machine, settings: SweepSettings,
+               values: tuple[Any, ...]) -> ArmPose:
+    """The arm poses of the whole stroke grid (the machine check's), per geometry."""
+    def make() -> ArmPose:
+        return _read_only(arm_pose(machine, stroke_grid(machine, settings.per_cylinder)))
+
+    hit: ArmPose = _cached(_GRID_POSES, _geometry_key(task, settings, values), make,
+                           POSE_CACHE_SIZE)
+    return hit
+
+
+@dataclass
+class _MachineEntry:
+    """A machine of a study's variants, what variants that share it share: the machine
+    (or the reason it is impossible), its check, and its engines with the slew angles they
+    sweep (by support model, duty and the angles asked for)."""
+
+    machine: Machine | None
+    error: ValueError | None = None
+    problems: list[str] | None = None
+    sweeps: dict[tuple[Any, ...], tuple[Engine, FloatArray, SweepSettings]] = field(
+        default_factory=dict)
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+_MACHINES: OrderedDict[tuple[Any, ...], _MachineEntry] = OrderedDict()
+
+
+def _machine_entry(task: StudyTask, base: Machine, values: tuple[Any, ...]) -> _MachineEntry:
+    """The machine of a variant's machine-file values, built once per worker process."""
+    keys = [(var, v) for var, v in zip(task.variables, values, strict=True)
+            if not var.is_condition]
+    machine_values = tuple(v for _, v in keys)
+
+    def make() -> _MachineEntry:
+        try:
+            machine, _ = variant_inputs(base, task.machine_raw, task.settings,
+                                        tuple(var for var, _ in keys), machine_values)
+        except ValueError as exc:  # the machine itself is impossible
+            return _MachineEntry(None, exc.with_traceback(None))
+        return _MachineEntry(machine)
+
+    entry: _MachineEntry = _cached(_MACHINES, (task.key, machine_values), make,
+                                   MACHINE_CACHE_SIZE)
+    return entry
+
+
+def variant_headline(task: StudyTask, base: Machine, values: tuple[Any, ...]
+                     ) -> dict[str, Any]:
+    """The :data:`RESULT_COLUMNS` of one variant: what :func:`headline` makes of
+    ``run_sweep`` on the variant's machine and settings after the gate, from what the
+    variants sharing its machine or geometry share (the module docstring).
+
+    Raises
+    ------
+    ValueError
+        Why the variant is impossible, in the order of the plain computation: its
+        machine, its conditions, the machine check, the sweep (no position in the working
+        field, no slew angle in its range).
+    """
+    entry = _machine_entry(task, base, values)
+    if entry.machine is None:
+        assert entry.error is not None
+        raise entry.error.with_traceback(None)
+    conditions = [(var, v) for var, v in zip(task.variables, values, strict=True)
+                  if var.is_condition]
+    machine, settings = variant_inputs(entry.machine, task.machine_raw, task.settings,
+                                       tuple(var for var, _ in conditions),
+                                       tuple(v for _, v in conditions))
+    with entry.lock:
+        if entry.problems is None:
+            entry.problems = gate_problems(machine, settings.per_cylinder,
+                                           pose=_grid_pose(task, machine, settings, values))
+    if entry.problems:  # a machine that fails check is not computed
+        raise InputError(f"machine failed check: {entry.problems[0]}")
+    settings = resolve_settings(machine, settings)  # the circle this variant needs
+    key = (settings.support, settings.duty, settings.slew_deg)
+    with entry.lock:
+        prepared = entry.sweeps.get(key)
+    if prepared is None:
+        pose, _ = _pose(task, machine, settings, values)
+        asked = np.asarray(settings.slew_deg, dtype=float)
+        slews = asked[slew_mask(machine, asked) & first_of_direction(asked)]
+        if pose.size == 0 or slews.size == 0:  # run_sweep says why
+            return headline(run_sweep(machine, settings, keep_positions=False).summary)
+        engine = Engine(machine, pose, support=settings.support, duty=settings.duty)
+        prepared = (engine, slews, settings)
+        with entry.lock:
+            entry.sweeps[key] = prepared
+    engine, slews, _ = prepared
+    reducer = Reducer(engine, spectrum=False)
+    for block in iter_blocks(engine, slews, load_kg_of(machine, settings)):
+        reducer.add(block)
+    return headline(sweep_headline(machine, settings, engine, reducer))
 
 
 def sweep_summary(machine: Machine, settings: SweepSettings,
@@ -248,6 +384,19 @@ def headline(summary: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+_BASES: OrderedDict[tuple[Any, ...], Machine] = OrderedDict()
+
+
+def _base_machine(task: StudyTask) -> Machine:
+    """The study's machine, validated from its file's dictionary once per worker."""
+    def make() -> Machine:
+        return validate_machine(task.machine_raw, task.machine_source, task.machine_sha256)
+
+    base: Machine = _cached(_BASES, (task.key, task.machine_source, task.machine_sha256),
+                            make, 2)
+    return base
+
+
 def _reason(exc: ValueError) -> str:
     if isinstance(exc, MachineFileError):
         return "; ".join(f"{k}: {r}" if k else r for k, r in exc.problems)
@@ -286,24 +435,19 @@ def compute_batch(task: StudyTask, variants: list[int], values: list[tuple[Any, 
                           f"railspectrum code than the study (fingerprint "
                           f"{code_fingerprint()[:12]}, the study's {task.code[:12]}): "
                           f"install the same version on every worker")
-    base = validate_machine(task.machine_raw, task.machine_source, task.machine_sha256)
+    base = _base_machine(task)
     rows: dict[str, list[Any]] = {"variant": [], **{c: [] for c in RESULT_COLUMNS},
                                   "error": []}
     for variant, vals in zip(variants, values, strict=True):
         rows["variant"].append(variant)
         try:
-            machine, settings = variant_inputs(base, task.machine_raw, task.settings,
-                                               task.variables, vals)
-            problems = gate_problems(machine, settings.per_cylinder)
-            if problems:  # a machine that fails check is not computed
-                raise InputError(f"machine failed check: {problems[0]}")
-            summary = sweep_summary(machine, settings, _pose(task, machine, settings, vals))
+            row = variant_headline(task, base, vals)
         except ValueError as exc:  # an impossible variant: recorded, never fatal
             for c in RESULT_COLUMNS:
                 rows[c].append(None)
             rows["error"].append(_reason(exc))
             continue
-        for c, v in headline(summary).items():
+        for c, v in row.items():
             rows[c].append(v)
         rows["error"].append(None)
     return BatchResult(rows, time.perf_counter() - start,

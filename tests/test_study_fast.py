@@ -1,0 +1,214 @@
+"""A study's shortcuts give the plain sweep's bytes: each variant's row, computed with what
+the variants of a batch share (the machine, its check, the engine's set-up, the poses) and
+reduced to the headline alone, equals the row of the plain computation — the variant's
+machine built and checked alone, ``run_sweep`` on it and the headline of its summary —
+value for value and type for type, errors included; and the machine check's gate, which
+looks first at the angles every symmetry keeps, finds the problems of the check that
+rates every angle.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from railspectrum.check import check_machine, gate_problems
+from railspectrum.engine import Engine
+from railspectrum.errors import InputError, MachineFileError
+from railspectrum.machine import Machine, load_machine, validate_machine
+from railspectrum.study import compute as study_compute
+from railspectrum.study import load_study
+from railspectrum.study.compute import (
+    RESULT_COLUMNS,
+    StudyTask,
+    compute_batch,
+    headline,
+)
+from railspectrum.study.variables import variant_inputs
+from railspectrum.sweep import (
+    Reducer,
+    SweepSettings,
+    iter_blocks,
+    load_kg_of,
+    run_sweep,
+    sweep_headline,
+    sweep_summary_dict,
+    working_positions,
+)
+
+
+def _plain_row(task: StudyTask, base: Machine, values: tuple[Any, ...]) -> dict[str, Any]:
+    """The row of one variant computed plainly: nothing shared, the whole summary."""
+    try:
+        machine, settings = variant_inputs(base, task.machine_raw, task.settings,
+                                           task.variables, values)
+        problems = gate_problems(machine, settings.per_cylinder)
+        if problems:
+            raise InputError(f"machine failed check: {problems[0]}")
+        row = headline(run_sweep(machine, settings, keep_positions=False).summary)
+    except ValueError as exc:
+        if isinstance(exc, MachineFileError):
+            reason = "; ".join(f"{k}: {r}" if k else r for k, r in exc.problems)
+        else:
+            reason = " ".join(str(exc).split())
+        return {**{c: None for c in RESULT_COLUMNS}, "error": reason}
+    return {**row, "error": None}
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return type(a) is type(b) and a == b
+
+
+def _write(folder: Path, variables: str, sweep: str = 'slew = "0:90:15"\npositions = 343\n',
+           name: str = "study.toml") -> Path:
+    path = folder / name
+    path.write_text(f'machine = "default-22t"\n[sweep]\n{sweep}[design]\nkind = "grid"\n'
+                    f"[variables]\n{variables}", encoding="utf-8")
+    return path
+
+
+def _check_study(path: Path, seed: int, batch: int = 7) -> int:
+    """Every variant of the study, in shuffled batches, against the plain computation;
+    the number of variants with an error."""
+    study = load_study(path)
+    task = StudyTask.of(study.machine, study.settings, study.variables)
+    base = study.machine
+    order = list(range(study.size))
+    random.Random(seed).shuffle(order)
+    values = {i: tuple(col[i].item() if hasattr(col[i], "item") else col[i]
+                       for col in study.columns) for i in order}
+    errors = 0
+    for start in range(0, len(order), batch):
+        ids = order[start:start + batch]
+        got = compute_batch(task, ids, [values[i] for i in ids]).rows
+        assert got["variant"] == ids
+        for k, i in enumerate(ids):
+            want = _plain_row(task, base, values[i])
+            errors += want["error"] is not None
+            for column, value in want.items():
+                assert _same(got[column][k], value), (i, values[i], column, got[column][k],
+                                                      value)
+    return errors
+
+
+@pytest.fixture(autouse=True)
+def small_caches(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Caches small enough that the studies below drop and make entries again."""
+    monkeypatch.setattr(study_compute, "MACHINE_CACHE_SIZE", 3)
+    monkeypatch.setattr(study_compute, "POSE_CACHE_SIZE", 2)
+
+
+def test_payloads_cants_bores_masses_equal_the_plain_sweep(tmp_path: Path) -> None:
+    """The benchmark's mix: machines shared by payloads, poses by every variant."""
+    path = _write(tmp_path, '"platform.mass_kg" = [7000, 9000]\n'
+                  '"track.cant_mm" = [0, 150]\n'
+                  '"payload_kg" = [0, 900, 4000, 30000]\n'
+                  '"cylinders[1].bore_mm" = [60, 95, 110]\n')
+    # A 60 mm bore is thinner than the rod: those machines are impossible.
+    assert _check_study(path, seed=1) == 16
+
+
+def test_duties_supports_limits_and_geometry_equal_the_plain_sweep(tmp_path: Path) -> None:
+    """Conditions that change the engine (duty, support), a wheel-load limit, geometry, a
+    tool the machine cannot hold, an empty working field, a slew range."""
+    path = _write(tmp_path, '"duty" = ["paper", "rail static, axle locked", '
+                  '"rail lift-and-carry, axle free"]\n'
+                  '"support" = ["no-tension", "linear"]\n'
+                  '"track.max_wheel_load_kN" = [60, 200]\n'
+                  '"links[3].length_mm" = [2000, 2300]\n'
+                  '"track.gradient_permille" = [0, 25]\n',
+                  sweep='slew = "0:180:30"\npositions = 216\npayload = 500\n')
+    assert _check_study(path, seed=2, batch=5) == 0
+    path = _write(tmp_path, '"tool.mass_kg" = [300, 60000]\n'
+                  '"working_field.min_reach_mm" = [1500, 99000]\n'
+                  '"working_field.slew_min_deg" = [-60, 10]\n'
+                  '"track.cant_mm" = [0, 100]\n',
+                  sweep='slew = "0:90:30"\npositions = 125\n', name="other.toml")
+    assert _check_study(path, seed=3, batch=3) == 12
+
+
+def test_allowable_mode_and_default_slews_equal_the_plain_sweep(tmp_path: Path) -> None:
+    """No payload (the loads at the allowable mass), on level track and on cant, and the
+    slew angles left to each variant (its proven symmetry)."""
+    path = _write(tmp_path, '"track.cant_mm" = [0, 80]\n'
+                  '"undercarriage.com_mm[1]" = [0, 40]\n'
+                  '"duty" = ["paper", "rail lift-and-carry, axle free"]\n'
+                  '"platform.mass_kg" = [3000, 8000]\n',
+                  sweep="positions = 125\n")
+    assert _check_study(path, seed=4, batch=4) == 0
+
+
+def _machines() -> list[Machine]:
+    base = load_machine()
+    raw = base.model_dump(exclude_unset=True)
+    out = [base]
+    for edit in ({"track": {"cant_mm": 120.0}}, {"track": {"gradient_permille": 30.0}},
+                 {"tool": {"mass_kg": 4000.0}}, {"tool": {"mass_kg": 90000.0}},
+                 {"undercarriage": {"com_mm": [60.0, 900.0, 0.0]}},
+                 {"platform": {"mass_kg": 500.0}}, {"undercarriage": {"mass_kg": 2000.0}}):
+        changed = json.loads(json.dumps(raw))
+        for section, values in edit.items():
+            changed[section].update(values)
+        try:
+            out.append(validate_machine(changed, base.source_label, base.sha256))
+        except ValueError:
+            continue
+    return out
+
+
+@pytest.mark.parametrize("n", [5, 9])
+def test_gate_finds_the_problems_of_the_whole_check(n: int) -> None:
+    """The gate (the symmetry's angles, the certain ones first) and the check of every
+    angle of the circle fail the same machines with the same first problem."""
+    for machine in _machines():
+        full = check_machine(machine, n, details=True)
+        gate = gate_problems(machine, n)
+        if full.field_positions == 0:
+            continue
+        assert bool(gate) == bool(full.problems), machine.track
+        if gate:
+            assert gate[0] == full.problems[0]
+
+
+@pytest.mark.parametrize("payload", [None, 0.0, 2500.0, 12000.0, 1e6])
+@pytest.mark.parametrize("cant", [0.0, 110.0])
+@pytest.mark.parametrize("support", ["no-tension", "linear"])
+def test_headline_reduction_equals_the_summary(payload: float | None, cant: float,
+                                               support: str) -> None:
+    """``Reducer(spectrum=False)`` and :func:`sweep_headline` give the headline of the
+    whole reduction's summary, over one block (``run_sweep``'s) and over several (the
+    reduction across blocks; the first of equal values is the first block's)."""
+    base = load_machine()
+    raw = base.model_dump(exclude_unset=True)
+    raw["track"]["cant_mm"] = cant
+    raw["track"]["max_wheel_load_kN"] = 95.0
+    machine = validate_machine(raw, base.source_label, base.sha256)
+    slew = tuple(float(a) for a in range(0, 360, 20))
+    for duty in [d.name for d in machine.duties]:
+        settings_d = SweepSettings(slew, 7, support, payload, duty)  # type: ignore[arg-type]
+        pose, grid = working_positions(machine, 7)
+        engine = Engine(machine, pose, support=settings_d.support, duty=duty)
+        slews = np.asarray(settings_d.slew_deg)
+        load = load_kg_of(machine, settings_d)
+        for parts in (1, 4):
+            whole, short = Reducer(engine), Reducer(engine, spectrum=False)
+            for part in np.array_split(slews, parts):
+                for block in iter_blocks(engine, part, load):
+                    whole.add(block)
+                    short.add(block)
+            want = headline(sweep_summary_dict(machine, settings_d, engine, grid, whole,
+                                               slews))
+            if parts == 1:
+                assert want == headline(run_sweep(machine, settings_d,
+                                                  keep_positions=False).summary)
+            got = headline(sweep_headline(machine, settings_d, engine, short))
+            for column, value in want.items():
+                assert _same(got[column], value), (duty, parts, column, got[column], value)
