@@ -212,3 +212,37 @@ def test_headline_reduction_equals_the_summary(payload: float | None, cant: floa
             got = headline(sweep_headline(machine, settings_d, engine, short))
             for column, value in want.items():
                 assert _same(got[column], value), (duty, parts, column, got[column], value)
+
+
+@pytest.mark.parametrize(("variables", "design", "sweep"), [
+    ('"duty" = ["paper", "rail lift-and-carry, axle free"]\n"support" = ["no-tension", '
+     '"linear"]\n"cylinders[1].bore_mm" = [60, 100]\n', 'kind = "grid"',
+     'slew = "0:90:45"\npositions = 27\npayload = 700\n'),
+    ('"platform.mass_kg" = [7000, 8600]\n"tool.mass_kg" = [200, 90000]\n'
+     '"duty" = ["paper", "rail static, axle locked"]\n', 'kind = "lhs"\nsamples = 7\nseed = 2',
+     'slew = "0:90:45"\npositions = 27\n'),
+    ("", 'kind = "table"\ntable = "variants.csv"', 'slew = "0"\npositions = 8\n'),
+])
+def test_study_nc_is_xarrays_bytes(tmp_path: Path, variables: str, design: str,
+                                   sweep: str) -> None:
+    """study.nc, written without xarray, is the file xarray's scipy engine writes of
+    :func:`study_dataset`: text and number variables, impossible variants (their reasons
+    as text, their results NaN), a sample's and a table's coordinates along ``variant``."""
+    xr = pytest.importorskip("xarray")
+    from railspectrum.study import run_study
+    from railspectrum.study.output import study_dataset
+
+    (tmp_path / "variants.csv").write_text(
+        "support,working_field.min_reach_mm,payload_kg\nlinear,1500,0\n"
+        "no-tension,99000,100\nlinear,1800,2000.5\n", encoding="utf-8")
+    path = tmp_path / "study.toml"
+    path.write_text(f'machine = "default-22t"\n[sweep]\n{sweep}[design]\n{design}\n'
+                    + (f"[variables]\n{variables}" if variables else ""), encoding="utf-8")
+    study = load_study(path)
+    run = run_study(study, tmp_path / "out", scheduler="sync", report=False)
+    assert run.invalid > 0
+    reference = tmp_path / "xarray.nc"
+    study_dataset(study, run.table).to_netcdf(reference, engine="scipy")
+    assert (tmp_path / "out" / "study.nc").read_bytes() == reference.read_bytes()
+    with xr.open_dataset(tmp_path / "out" / "study.nc", engine="scipy") as back:
+        assert back.sizes

@@ -406,13 +406,15 @@ def _wait_parts(folder: Path, count: int, proc: subprocess.Popen[str]) -> None:
 
 MIXED = ('"platform.mass_kg" = [7000, 7400, 7800, 8200]\n"track.cant_mm" = [0, 50, 100, 150]\n'
          '"payload_kg" = [0, 500, 800, {last}]\n')
-MIXED_SWEEP = 'slew = "0:90:1"\npositions = 1000'
 
 
 @pytest.mark.slow
 def test_two_studies_into_one_folder(tmp_path: Path) -> None:
-    x = write(tmp_path, MIXED.format(last=1000), name="x.toml", sweep=MIXED_SWEEP)
-    y = write(tmp_path, MIXED.format(last=1500), name="y.toml", sweep=MIXED_SWEEP)
+    # A sweep long enough (about 0.1 s a variant) that the first study still runs while
+    # the second and the run are refused.
+    sweep = 'slew = "0:90:1"\npositions = 27000'
+    x = write(tmp_path, MIXED.format(last=1000), name="x.toml", sweep=sweep)
+    y = write(tmp_path, MIXED.format(last=1500), name="y.toml", sweep=sweep)
     out = tmp_path / "F"
     first = _study(x, out, "--scheduler", "sync", "--batch-size", "2")
     try:

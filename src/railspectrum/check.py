@@ -280,9 +280,17 @@ def _not_held(engine: Engine, slew_step_deg: float) -> NDArray[np.bool_]:
     # which is F(0) wherever the slope is finite (the lever is not 0: the machine's check
     # keeps cylinders off dead centre); where the lever is 0, F(0) is ±inf or NaN, which
     # no cylinder holds, as before.
+    #
+    # Elsewhere only the least and the greatest g_u are needed: for each cylinder and
+    # position F(0) = −(g_v·s_u − g_u·s_v)/λ is a chain of correctly rounded operations each
+    # monotone in g_u (a product by a constant, a difference from one, a quotient by one),
+    # so over the slew angles it is largest and least at the extremes of g_u, bit for bit;
+    # a cylinder holds the chain at every angle exactly where it does at those two.
     statics = engine.statics
     if np.all(g_u == g_u[0]):
         g_u = g_u[:1]  # (not np.unique: it imports numpy.ma, 0.04 s)
+    else:
+        g_u = np.array([g_u.min(), g_u.max()])
     f0 = -statics.chain_moment(g_u[:, None, None], g[1]) / statics.lever  # (S or 1, 3, P)
     push, pull = statics.push, statics.pull
     held: NDArray[np.bool_] = (f0 <= push) & (f0 >= -pull)
@@ -480,10 +488,10 @@ _GATE_SLEWS = 4
 
 
 def _holds_tool(machine: Machine, engine: Engine, angles: FloatArray) -> bool:
-    """Whether some position holds the tool at some of ``angles`` (rated a few at a time,
-    stopping at the first that do)."""
-    for k in range(0, angles.size, _GATE_SLEWS):
-        rated = engine.evaluate(angles[k:k + _GATE_SLEWS]).mt_kg
+    """Whether some position holds the tool at some of ``angles`` (the first alone, then a
+    few at a time, stopping at the first that do)."""
+    for k0, k1 in [(0, 1), *((k, k + _GATE_SLEWS) for k in range(1, angles.size, _GATE_SLEWS))]:
+        rated = engine.evaluate(angles[k0:k1]).mt_kg
         if not tool_exceeds_rating(rated, machine.tool.mass_kg).all():
             return True
     return False

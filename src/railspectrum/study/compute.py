@@ -241,6 +241,30 @@ def _grid_pose(task: StudyTask, machine: Machine, settings: SweepSettings,
     return hit
 
 
+class SharedLimitsEngine(Engine):
+    """An :class:`~railspectrum.engine.Engine` that keeps the hydraulic limits of the last
+    slew angles it evaluated (read-only): they depend on the machine, the duty and the
+    angles, not on the load, so the variants that share a machine and differ in their
+    payload (one engine, :func:`variant_headline`) form them once — on cant or a gradient,
+    where they depend on the slew angle, a third of a variant's time. The same arrays, from
+    the same call, for the same angles (their bytes)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._kept: tuple[bytes, FloatArray] | None = None
+
+    def hydraulic_limits(self, slew_rad: FloatArray) -> FloatArray:
+        key = np.asarray(slew_rad, dtype=float).tobytes()
+        kept = self._kept
+        if kept is not None and kept[0] == key:
+            return kept[1]
+        limits = super().hydraulic_limits(slew_rad)
+        if limits.flags.writeable:
+            limits.flags.writeable = False
+        self._kept = (key, limits)
+        return limits
+
+
 @dataclass
 class _MachineEntry:
     """A machine of a study's variants, what variants that share it share: the machine
@@ -315,8 +339,8 @@ def variant_headline(task: StudyTask, base: Machine, values: tuple[Any, ...]
         slews = asked[slew_mask(machine, asked) & first_of_direction(asked)]
         if pose.size == 0 or slews.size == 0:  # run_sweep says why
             return headline(run_sweep(machine, settings, keep_positions=False).summary)
-        engine = Engine(machine, pose, support=settings.support, duty=settings.duty)
-        prepared = (engine, slews, settings)
+        prepared = (SharedLimitsEngine(machine, pose, support=settings.support,
+                                       duty=settings.duty), slews, settings)
         with entry.lock:
             entry.sweeps[key] = prepared
     engine, slews, _ = prepared

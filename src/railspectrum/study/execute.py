@@ -44,6 +44,7 @@ import signal
 import socket
 import time
 import uuid
+import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from itertools import islice
@@ -223,10 +224,13 @@ def study_fingerprint(study: Study, task: StudyTask) -> str:
 
 
 def variant_seconds(study: Study) -> float:
-    """A rough estimate of one variant's time on one core, s (for sizing batches)."""
+    """A rough estimate of one variant's time on one core, s (for sizing batches and the
+    automatic choice of executor): about 1.5 ms of set-up (a machine of its own: built,
+    checked, its engine set up) and 50 ns a configuration (measured: the 46 × 2,197 of
+    benchmarks/study.py's variants take about 4–6 ms)."""
     slews = len(study.settings.slew_deg or ()) or FULL_CIRCLE_SLEWS
     configurations = slews * study.settings.per_cylinder ** 3
-    return 2e-3 + 4e-7 * configurations
+    return 1.5e-3 + 5e-8 * configurations
 
 
 def batch_size(study: Study, variants: int, workers: int) -> int:
@@ -494,7 +498,12 @@ def open_executor(scheduler: str | None, workers: int | None, study: Study,
         from distributed import LocalCluster
 
         n = _local_workers(workers, study)
-        with dask.config.set({} if scratch is None else {"temporary-directory": str(scratch)}):
+        with dask.config.set({} if scratch is None else {"temporary-directory": str(scratch)}), \
+                warnings.catch_warnings():
+            # The scheduler's HTTP server takes another port where 8787 is taken (another
+            # user's cluster): nothing the user needs to hear.
+            warnings.filterwarnings("ignore", message="Port .* is already in use",
+                                    category=UserWarning)
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    host="127.0.0.1", dashboard_address=None,
                                    silence_logs=logging.CRITICAL,
@@ -640,7 +649,8 @@ def _run_study(study: Study, out: Path, task: StudyTask, wheres: tuple[Where, ..
     total = study.size
     # The folder and the parts folder are this study's from now to the end: locked, and
     # checked (a folder of anything but a study is refused) before anything is computed.
-    with StagedOutput(out, kind=STUDY_FOLDER) as stage, folder_lock(parts_folder(out)):
+    with StagedOutput(out, kind=STUDY_FOLDER) as stage, folder_lock(parts_folder(out)), \
+            _background_report(study, wheres, report) as background:
         store = PartStore(parts_folder(out), study_fingerprint(study, task),
                           study_schema(study), resume=resume, study=study_identity(study),
                           total=total, note=note)
@@ -666,7 +676,8 @@ def _run_study(study: Study, out: Path, task: StudyTask, wheres: tuple[Where, ..
         try:
             run.table = store.assemble(total)
             run.selected = select(run.table, wheres)
-            write_outputs(study, run.table, wheres, run.selected, stage.stage, report=report)
+            write_outputs(study, run.table, wheres, run.selected, stage.stage, report=report,
+                          background=background)
             manifest = {"kind": "study", "program": f"railspectrum {__version__}",
                         "study": study_identity(study), "variants": total,
                         "manifest": {"files": stage.manifest()}}
@@ -680,6 +691,20 @@ def _run_study(study: Study, out: Path, task: StudyTask, wheres: tuple[Where, ..
             raise
         store.remove()
     return run
+
+
+@contextlib.contextmanager
+def _background_report(study: Study, wheres: tuple[Where, ...], report: bool
+                       ) -> Iterator[Any]:
+    """The child process that makes ``study.html`` (started now, before the executor's
+    threads: :class:`~railspectrum.study.report.BackgroundReport`), or ``None``."""
+    if not report:
+        yield None
+        return
+    from railspectrum.study.report import BackgroundReport
+
+    with BackgroundReport(study, wheres) as background:
+        yield background
 
 
 def _is_interrupt(exc: BaseException) -> bool:

@@ -13,14 +13,23 @@
 4. the impossible variants, by reason.
 
 Matplotlib figures are rendered as PNG and embedded as base64. All text is escaped.
+
+:class:`BackgroundReport` makes the page in a forked child process: started before the
+variants are computed, the child imports matplotlib while they are (on the core a study
+in this process leaves idle), and draws the page while this process writes the other
+files; the same text as :func:`study_html` here.
 """
 
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
 import io
 import math
+import multiprocessing
+import os
+import threading
 from collections import Counter
 from dataclasses import dataclass
 from typing import Any, cast
@@ -29,11 +38,13 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import NDArray
 
+from railspectrum.io.files import signals_held
+from railspectrum.render.workers import figure_start_method, quiet_worker
 from railspectrum.study.spec import Study
 from railspectrum.study.variables import Variable
 from railspectrum.study.where import Where
 
-__all__ = ["BINS", "MAX_LEVELS", "Effect", "main_effects", "study_html"]
+__all__ = ["BINS", "MAX_LEVELS", "BackgroundReport", "Effect", "main_effects", "study_html"]
 
 #: Distinct values of a number variable shown one by one; above, it is binned.
 MAX_LEVELS = 12
@@ -334,3 +345,107 @@ def study_html(study: Study, table: pa.Table, wheres: tuple[Where, ...],
             f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
             f"<title>railspectrum study: {_E(m.name)}</title>\n<style>{_CSS}</style>\n"
             f"</head>\n<body>\n{body}\n</body>\n</html>\n")
+
+
+def _warm_up() -> None:
+    """Import what the page's figures need (matplotlib, its Agg renderer, the fonts)."""
+    from matplotlib.backends import backend_agg  # noqa: F401
+    from matplotlib.figure import Figure  # noqa: F401
+
+    from railspectrum.render.figures import rc_params  # noqa: F401
+
+
+def _draw_in_child(study: Study, wheres: tuple[Where, ...], receive: Any, send: Any,
+                   parent_pid: int | None) -> None:
+    """The child of :class:`BackgroundReport`: import, wait for the rows, send the page
+    (``(True, text)``), or ``(False, None)`` if anything failed; never a traceback."""
+    quiet_worker(parent_pid)
+    try:
+        try:
+            _warm_up()
+            table, selected = receive.recv()
+            send.send((True, study_html(study, table, wheres, selected)))
+        except BaseException:
+            with contextlib.suppress(BaseException):
+                send.send((False, None))
+    finally:
+        with contextlib.suppress(BaseException):
+            send.close()
+            receive.close()
+
+
+class BackgroundReport:
+    """``study.html`` of a study, made by a forked child process (the module docstring).
+
+    Started where forking is safe (:func:`railspectrum.render.workers.figure_start_method`:
+    no other thread runs; the child leaves SIGINT to this process and dies with it);
+    elsewhere, or where the child fails in any way, :meth:`html` makes the page here. Use
+    it as a context manager: on leaving, a child still running is killed.
+    """
+
+    def __init__(self, study: Study, wheres: tuple[Where, ...]) -> None:
+        self._study, self._wheres = study, wheres
+        self._proc: multiprocessing.process.BaseProcess | None = None
+        self._send: Any = None
+        self._receive: Any = None
+        if figure_start_method() != "fork":
+            return
+        context = multiprocessing.get_context("fork")
+        rows_in, rows_out = context.Pipe(duplex=False)
+        page_in, page_out = context.Pipe(duplex=False)
+        main = threading.current_thread() is threading.main_thread()
+        with signals_held():
+            proc = context.Process(target=_draw_in_child,
+                                   args=(study, wheres, rows_in, page_out,
+                                         os.getpid() if main else None), daemon=True)
+            proc.start()
+        rows_in.close()
+        page_out.close()
+        self._proc, self._send, self._receive = proc, rows_out, page_in
+
+    def start(self, table: pa.Table, selected: NDArray[np.bool_]) -> None:
+        """Give the child the study's rows: it draws the page now."""
+        self._rows = (table, selected)
+        if self._proc is not None:
+            try:
+                self._send.send(self._rows)
+            except (OSError, ValueError):  # the child is gone: the page is made here
+                self.close()
+
+    def html(self) -> str:
+        """The page of the rows given to :meth:`start` (the child's, or made here)."""
+        proc, receive = self._proc, self._receive
+        if proc is not None:
+            self._proc = None
+            try:
+                ok, text = receive.recv()
+            except (EOFError, OSError):  # the child died without a word
+                ok, text = False, None
+            finally:
+                self._close_pipes()
+                proc.join()
+            if ok:
+                return str(text)
+        table, selected = self._rows
+        return study_html(self._study, table, self._wheres, selected)
+
+    def _close_pipes(self) -> None:
+        for conn in (self._send, self._receive):
+            if conn is not None:
+                with contextlib.suppress(OSError):
+                    conn.close()
+        self._send = self._receive = None
+
+    def close(self) -> None:
+        """Kill the child if it still runs."""
+        proc, self._proc = self._proc, None
+        if proc is not None:
+            proc.kill()
+            proc.join()
+        self._close_pipes()
+
+    def __enter__(self) -> BackgroundReport:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
