@@ -419,6 +419,19 @@ class Engine:
         lim = self.statics.limits(g_u[:, None, None], g_v)  # (S, 3, P)
         return np.moveaxis(lim, 1, 0)
 
+    def hydraulic_least(self, slew_rad: FloatArray
+                        ) -> tuple[FloatArray, FloatArray, NDArray[np.int8]]:
+        """:meth:`hydraulic_limits` at the slew angles φ2 (radians), their least ``(S, P)``
+        and the :data:`LIMITS` code of the least (the first of equal ones): the hydraulic
+        part of eq. (25) of a static duty, which does not depend on the load (a load
+        case's kernel forms its own)."""
+        mti = self.hydraulic_limits(slew_rad)
+        if self._mti_level is not None:
+            shape = (slew_rad.size, self.size)
+            return (mti, np.broadcast_to(self._hyd_min_level, shape),
+                    np.broadcast_to(self._hyd_code_level, shape))
+        return mti, np.min(mti, axis=0), (np.argmin(mti, axis=0) + _C3).astype(np.int8)
+
     def evaluate(self, slew_deg: ArrayLike, load_kg: float | None = None) -> Block:
         """Evaluate every position at each slew angle of ``slew_deg`` (degrees).
 
@@ -453,17 +466,12 @@ class Engine:
         slew = np.atleast_1d(np.asarray(slew_deg, dtype=float))
         rad = np.radians(slew)
         n_s, n_p = slew.size, self.size
-        mti = np.empty((3, n_s, n_p)) if self.load_case is not None \
-            else self.hydraulic_limits(rad)
         if self.load_case is not None:
+            mti = np.empty((3, n_s, n_p))
             hyd_min = np.empty((0, 0))  # formed by the load case's kernel
             hyd_code = np.empty((0, 0), dtype=np.int8)
-        elif self._mti_level is not None:
-            hyd_min = np.broadcast_to(self._hyd_min_level, (n_s, n_p))
-            hyd_code = np.broadcast_to(self._hyd_code_level, (n_s, n_p))
         else:
-            hyd_min = np.min(mti, axis=0)
-            hyd_code = (np.argmin(mti, axis=0) + _C3).astype(np.int8)
+            mti, hyd_min, hyd_code = self.hydraulic_least(rad)
         mt_kg = np.empty((n_s, n_p))
         out = Block(
             slew_deg=slew,

@@ -48,6 +48,7 @@ from railspectrum.support import (
     SUPPORT_MODELS,
     WHEELS,
     SupportModel,
+    reduced_force,
 )
 from railspectrum.symmetry import (
     coverage_warning,
@@ -879,10 +880,15 @@ class Reducer:
                          ) -> None:
         """The largest in-plane track force where the load is permitted, as :meth:`add`
         has it (its value; where it occurs is the columns' reduction's)."""
-        g = self.engine.gravity
-        if block.load_kg is not block.mt_kg and g[0] == 0.0 and g[2] == 0.0:
-            # A given (finite) load on level track: F_o,x = F_o,z = ±0, their hypot +0.
-            track_max = 0.0 if every or permitted.any() else math.nan
+        load = block.load_kg
+        if load is not block.mt_kg and float(load.min()) == float(load.max()):
+            # One given load everywhere (finite, Engine.evaluate's): F_o is the same in
+            # every configuration, so the largest is that of the first, where any is
+            # permitted — by the same operations on the same numbers.
+            force = reduced_force(block.machine_mass_kg + load[:1, :1], block.gravity)
+            one = float(np.hypot(force[0] / 1e3, force[2] / 1e3)[0, 0])
+            track_max = one if math.isfinite(one) and (every or permitted.any()) \
+                else math.nan
         else:
             force = block.force_n
             track = np.hypot(force[0] / 1e3, force[2] / 1e3)

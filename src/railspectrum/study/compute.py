@@ -243,26 +243,29 @@ def _grid_pose(task: StudyTask, machine: Machine, settings: SweepSettings,
 
 class SharedLimitsEngine(Engine):
     """An :class:`~railspectrum.engine.Engine` that keeps the hydraulic limits of the last
-    slew angles it evaluated (read-only): they depend on the machine, the duty and the
-    angles, not on the load, so the variants that share a machine and differ in their
-    payload (one engine, :func:`variant_headline`) form them once — on cant or a gradient,
-    where they depend on the slew angle, a third of a variant's time. The same arrays, from
-    the same call, for the same angles (their bytes)."""
+    slew angles it evaluated, with their least and its code (read-only): they depend on
+    the machine, the duty and the angles, not on the load, so the variants that share a
+    machine and differ in their payload (one engine, :func:`variant_headline`) form them
+    once — on cant or a gradient, where they depend on the slew angle, about a third of a
+    variant's time. The same arrays, from the same call, for the same angles (their
+    bytes)."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._kept: tuple[bytes, FloatArray] | None = None
+        self._kept: tuple[bytes, tuple[FloatArray, FloatArray, NDArray[np.int8]]] | None = None
 
-    def hydraulic_limits(self, slew_rad: FloatArray) -> FloatArray:
+    def hydraulic_least(self, slew_rad: FloatArray
+                        ) -> tuple[FloatArray, FloatArray, NDArray[np.int8]]:
         key = np.asarray(slew_rad, dtype=float).tobytes()
         kept = self._kept
         if kept is not None and kept[0] == key:
             return kept[1]
-        limits = super().hydraulic_limits(slew_rad)
-        if limits.flags.writeable:
-            limits.flags.writeable = False
-        self._kept = (key, limits)
-        return limits
+        least = super().hydraulic_least(slew_rad)
+        for a in least:
+            if a.flags.writeable:
+                a.flags.writeable = False
+        self._kept = (key, least)
+        return least
 
 
 @dataclass
