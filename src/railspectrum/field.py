@@ -26,7 +26,14 @@ from numpy.typing import ArrayLike, NDArray
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import Machine
 
+#: Arm positions per slew angle asked for by default (``--positions``, a study's ``[sweep]
+#: positions``): the paper's "5,000 positions", a count, not strokes (the sweep's
+#: default, :mod:`railspectrum.sweep`; here, where the command line reads it without the
+#: sweep).
+DEFAULT_POSITIONS = 5000
+
 __all__ = [
+    "DEFAULT_POSITIONS",
     "NICE_CELLS_MM",
     "CellGrid",
     "cell_grid",

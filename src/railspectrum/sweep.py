@@ -35,7 +35,7 @@ from railspectrum._version import __version__
 from railspectrum.collectives import CollectiveAccumulator, Collectives, CollectiveSettings
 from railspectrum.engine import BASE_LIMITS, LIMITS, Block, Engine, PointResult, evaluate_point
 from railspectrum.errors import InputError
-from railspectrum.field import field_mask, slew_mask, stroke_grid
+from railspectrum.field import DEFAULT_POSITIONS, field_mask, slew_mask, stroke_grid
 from railspectrum.gravity import STANDARD_GRAVITY
 from railspectrum.kinematics import ArmPose, arm_pose
 from railspectrum.machine import MAX_MASS_KG, Machine, require_machine
@@ -172,9 +172,6 @@ DEFAULT_SLEW_STEP_DEG = 2.0
 #: slew`` when not given.
 DEFAULT_SLEW_RANGE = (f"{DEFAULT_SLEW_START_DEG:g}:{DEFAULT_SLEW_STOP_DEG:g}:"
                       f"{DEFAULT_SLEW_STEP_DEG:g}")
-#: Arm positions per slew angle asked for by default (``--positions``, a study's ``[sweep]
-#: positions``): the paper's "5,000 positions", a count, not strokes.
-DEFAULT_POSITIONS = 5000
 #: Stroke values per cylinder n of the default sweep (:attr:`SweepSettings.per_cylinder`,
 #: :func:`railspectrum.check.check_machine`): round(5000^(1/3)) = 17, n³ = 4,913 positions.
 DEFAULT_PER_CYLINDER = 17

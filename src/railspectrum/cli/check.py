@@ -23,9 +23,9 @@ from railspectrum.cli.common import (
 )
 from railspectrum.cli.params import OutPath
 from railspectrum.errors import CheckFailed, InputError
+from railspectrum.field import DEFAULT_POSITIONS
 from railspectrum.machine import DEFAULT_MACHINE, builtin_machines
 from railspectrum.readable import num
-from railspectrum.sweep import DEFAULT_POSITIONS
 
 if TYPE_CHECKING:
     from railspectrum.check import StabilityMargin

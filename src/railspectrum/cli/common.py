@@ -27,6 +27,7 @@ import click
 
 from railspectrum.cli.params import BYTE_SIZE, NUMBER, SLEW_RANGE, OutPath
 from railspectrum.errors import CheckFailed, InputError, MachineFileError
+from railspectrum.field import DEFAULT_POSITIONS
 from railspectrum.io.files import format_bytes
 from railspectrum.machine import (
     CYLINDER_NAMES,
@@ -39,7 +40,6 @@ from railspectrum.machine import (
 from railspectrum.memory import DEFAULT_MEMORY_FRACTION, memory_limit, physical_memory_bytes
 from railspectrum.render.words import factor_words
 from railspectrum.support import DEFAULT_SUPPORT_MODEL, SUPPORT_MODELS
-from railspectrum.sweep import DEFAULT_POSITIONS
 
 if TYPE_CHECKING:
     from rich.console import Console

@@ -26,11 +26,9 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from railspectrum.chart import parse_range_mm, range_mm
 from railspectrum.errors import InputError
 from railspectrum.machine import MAX_MASS_KG
-from railspectrum.ranges import parse_number
-from railspectrum.sweep import parse_slew
+from railspectrum.ranges import RangeSpec, parse_number
 
 if TYPE_CHECKING:  # newer click: ParamType is generic in the type of its value
     _AnyType = click.ParamType[Any]
@@ -243,13 +241,35 @@ class StrokesType(_StrokesBase):
         return numbers[0], numbers[1], numbers[2]
 
 
+# The grammars live with what they read (the sweep's, the chart's), imported when an option
+# is read: a command that takes none of them (point, check) loads neither module.
+
+
+def _slews(text: str, option: str) -> Any:
+    from railspectrum.sweep import parse_slew
+
+    return parse_slew(text, what=option)
+
+
+def _heights(text: str, option: str) -> Any:
+    from railspectrum.chart import parse_range_mm
+
+    return parse_range_mm(text, what=option)
+
+
+def _radii(text: str, option: str) -> RangeSpec:
+    from railspectrum.chart import range_mm
+
+    return range_mm(text, what=option, allow_max=True)
+
+
 #: ``--slew`` of ``run``: slew angles, degrees (:func:`railspectrum.sweep.parse_slew`).
-SLEW_RANGE = RangeType(lambda text, option: parse_slew(text, what=option))
+SLEW_RANGE = RangeType(_slews)
 #: ``--heights``: load-point heights, mm (:func:`railspectrum.chart.parse_range_mm`).
-HEIGHTS_MM = RangeType(lambda text, option: parse_range_mm(text, what=option))
+HEIGHTS_MM = RangeType(_heights)
 #: ``--radii``: load-point radii, mm; its stop may be ``max`` (the greatest reach), so the
 #: value is a :class:`~railspectrum.ranges.RangeSpec` whose values the command takes.
-RADII_MM = RangeType(lambda text, option: range_mm(text, what=option, allow_max=True))
+RADII_MM = RangeType(_radii)
 #: ``--strokes``.
 STROKES_MM = StrokesType()
 #: A slew angle, degrees.

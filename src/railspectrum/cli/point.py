@@ -67,12 +67,13 @@ def point(machine: str | None, slew_deg: float, strokes: tuple[float, float, flo
 
     from railspectrum.engine import evaluate_point
     from railspectrum.field import slew_mask
-    from railspectrum.io import json_text
 
     m = load(machine, options)
     res = evaluate_point(m, slew_deg, check_strokes(strokes, m), support=support,  # type: ignore[arg-type]
                          payload_kg=payload, duty=check_duty(duty, m))
     if as_json:
+        from railspectrum.io import json_text  # the table writers: only for --json
+
         sys.stdout.write(json_text(res.to_json_dict()))
         return
     print_text(f"{unbroken(m.name)}  ({m.source_label})", style="bold")
