@@ -837,8 +837,13 @@ class Reducer:
         self.configurations += s * p
         if s * p == 0:
             return
-        permitted = block.permitted
-        every = bool(permitted.all())
+        g = self.engine.gravity
+        # Where add reduces the block's own arrays (_add_at_allowable), every configuration
+        # counts as permitted.
+        allowable = block.load_kg is block.mt_kg and g[0] == 0.0 and g[2] == 0.0 and \
+            bool(np.isfinite(block.mt_kg).all())
+        permitted = np.ones((s, p), dtype=bool) if allowable else block.permitted
+        every = allowable or bool(permitted.all())
         self.permitted_count += s * p if every else int(np.count_nonzero(permitted))
         self.limit_counts += np.bincount(block.limited_by.ravel(),
                                          minlength=len(LIMITS))[: len(LIMITS)]
@@ -870,18 +875,22 @@ class Reducer:
             if not value <= self.largest_wheel.value:
                 self.largest_wheel = _Extreme(value, {"support": WHEELS[k],
                                                       **self._where(block.slew_deg[i], j)})
-        self._add_track_force(block, permitted, every)
+        self._add_track_force(block, permitted, every, allowable)
         self._add_mt_extremes(block)
 
-    def _add_track_force(self, block: Block, permitted: NDArray[np.bool_], every: bool
-                         ) -> None:
+    def _add_track_force(self, block: Block, permitted: NDArray[np.bool_], every: bool,
+                         allowable: bool) -> None:
         """The largest in-plane track force where the load is permitted, as :meth:`add`
-        has it (its value; where it occurs is the columns' reduction's)."""
+        has it (its value; where it occurs is the columns' reduction's): +0 where it
+        reduces the block's own arrays (``allowable``: :meth:`_add_at_allowable`)."""
         load = block.load_kg
-        if load is not block.mt_kg and float(load.min()) == float(load.max()):
-            # One given load everywhere (finite, Engine.evaluate's): F_o is the same in
-            # every configuration, so the largest is that of the first, where any is
-            # permitted — by the same operations on the same numbers.
+        if allowable:
+            track_max = 0.0
+        elif load is not block.mt_kg and block.load_case_force_n is None and \
+                float(load.min()) == float(load.max()):
+            # One given load everywhere (finite, Engine.evaluate's) and gravity alone: F_o
+            # is the same in every configuration, so the largest is that of the first,
+            # where any is permitted — by the same operations on the same numbers.
             force = reduced_force(block.machine_mass_kg + load[:1, :1], block.gravity)
             one = float(np.hypot(force[0] / 1e3, force[2] / 1e3)[0, 0])
             track_max = one if math.isfinite(one) and (every or permitted.any()) \
