@@ -246,3 +246,40 @@ def test_study_nc_is_xarrays_bytes(tmp_path: Path, variables: str, design: str,
     assert (tmp_path / "out" / "study.nc").read_bytes() == reference.read_bytes()
     with xr.open_dataset(tmp_path / "out" / "study.nc", engine="scipy") as back:
         assert back.sizes
+
+
+def test_a_configuration_is_rated_alike_among_any_positions() -> None:
+    """The engine works position by position: the ratings, limits and wheel loads of a
+    subset of the positions are the full field's, bit for bit, for every duty (a load
+    case's too) — what lets the gate look at the positions nearest the slew axis first."""
+    machine = load_machine()
+    pose, _ = working_positions(machine, 9)
+    rng = np.random.default_rng(5)
+    angles = np.array([0.0, 37.0, 90.0, 211.0])
+    for duty in machine.duties:
+        whole = Engine(machine, pose, duty=duty).evaluate(angles, load_kg=None)
+        for size in (1, 7, 64):
+            keep = np.zeros(pose.size, dtype=bool)
+            keep[rng.choice(pose.size, size, replace=False)] = True
+            part = Engine(machine, pose.subset(keep), duty=duty).evaluate(angles)
+            for name in ("mt_kg", "limited_by", "wheel_n", "moment_nmm"):
+                a, b = getattr(whole, name)[..., keep], getattr(part, name)
+                assert np.array_equal(a, b, equal_nan=name != "limited_by"), (duty.name, name)
+
+
+def test_study_html_from_the_child_is_the_page_made_here(tmp_path: Path) -> None:
+    """study.html drawn by the forked child (BackgroundReport) is the text study_html
+    makes in this process; a child that is gone leaves the page to this process."""
+    from railspectrum.study import run_study
+    from railspectrum.study.report import BackgroundReport, study_html
+
+    path = _write(tmp_path, '"platform.mass_kg" = [7000, 9000]\n"payload_kg" = [0, 800]\n',
+                  sweep='slew = "0:90:45"\npositions = 27\n')
+    study = load_study(path)
+    run = run_study(study, tmp_path / "out", scheduler="sync")
+    here = study_html(study, run.table, (), run.selected)
+    assert (tmp_path / "out" / "study.html").read_text(encoding="utf-8") == here
+    with BackgroundReport(study, ()) as background:
+        background.close()  # the child is gone before the rows are given
+        background.start(run.table, run.selected)
+        assert background.html() == here

@@ -328,9 +328,10 @@ def check_machine(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER,
     rated only at the slew angles that stand for the circle by the case's proven symmetry
     (:func:`railspectrum.symmetry.default_slew_deg`, the rule the sweep uses), and where
     its tool is not permitted is not described. The gate passes a duty at the first angles
-    where some position holds the tool, and looks first at the angles that the sweep's
-    rule takes whatever its symmetry proof finds (:func:`railspectrum.symmetry.
-    certain_slew_deg`): the proof runs only for a duty that holds its tool at none of them.
+    where some position holds the tool, and looks first at the positions nearest the slew
+    axis, then at the whole field, at the angles that the sweep's rule takes whatever its
+    symmetry proof finds (:func:`railspectrum.symmetry.certain_slew_deg`): the proof runs
+    only for a duty that holds its tool at none of them.
 
     ``pose``: ``arm_pose(machine, stroke_grid(machine, per_cylinder))`` if already formed
     (a study's variants of one geometry share it).
@@ -394,15 +395,19 @@ def check_machine(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER,
     duty_slews = slews[slew_mask(machine, slews)]
     if field.any() and duty_slews.size:
         field_pose = pose.subset(field)
+        by_symmetry = not details and machine.working_field.slew_min_deg is None and \
+            machine.working_field.slew_max_deg is None
+        near = _nearest(field_pose) if not details else None
         for duty in machine.duties:
             angles = duty_slews
-            by_symmetry = not details and machine.working_field.slew_min_deg is None and \
-                machine.working_field.slew_max_deg is None
-            engine_d = Engine(machine, field_pose, duty=duty)
             if not details:  # the gate: stop at the first angles where the tool is held
+                certain = np.asarray(certain_slew_deg(machine, duty, step_deg=slew_step_deg)) \
+                    if by_symmetry else angles
+                if near is not None and certain.size and _holds_tool(
+                        machine, Engine(machine, near, duty=duty), certain[:1]):
+                    continue  # held near the slew axis at an angle of every symmetry
+                engine_d = Engine(machine, field_pose, duty=duty)
                 if by_symmetry:
-                    certain = np.asarray(certain_slew_deg(machine, duty,
-                                                          step_deg=slew_step_deg))
                     if certain.size and _holds_tool(machine, engine_d, certain):
                         continue  # held at angles of every symmetry: no proof needed
                     angles = np.asarray(default_slew_deg(machine, duty,
@@ -411,6 +416,7 @@ def check_machine(machine: Machine, per_cylinder: int = DEFAULT_PER_CYLINDER,
                 if problem is not None:
                     problems.append(problem)
                 continue
+            engine_d = Engine(machine, field_pose, duty=duty)
             rated = engine_d.evaluate(angles).mt_kg
             margin = margins[-1] if duty.axle == "free" and free != "none" else rectangle
             exceeds = _not_permitted(machine, duty, field_pose, angles, rated, details)
@@ -485,6 +491,23 @@ def _cannot_hold(machine: Machine, duty: Duty) -> str:
 
 #: Slew angles the gate rates a duty at, at a time, until the tool is held somewhere.
 _GATE_SLEWS = 4
+
+
+#: Positions of the working field the gate rates a duty at first: those whose arm tip is
+#: nearest the slew axis, where the rating is highest.
+_GATE_POSITIONS = 64
+
+
+def _nearest(field_pose: ArmPose) -> ArmPose | None:
+    """The :data:`_GATE_POSITIONS` positions of ``field_pose`` nearest the slew axis (in
+    their order), or ``None`` where it has no more than that. Each configuration's rating
+    is its own (the engine works position by position), so a tool held at one of them is
+    held there in the whole field (tests/test_study_fast.py holds the bits)."""
+    if field_pose.size <= _GATE_POSITIONS:
+        return None
+    keep = np.zeros(field_pose.size, dtype=bool)
+    keep[np.argsort(field_pose.u["O6"], kind="stable")[:_GATE_POSITIONS]] = True
+    return field_pose.subset(keep)
 
 
 def _holds_tool(machine: Machine, engine: Engine, angles: FloatArray) -> bool:

@@ -44,6 +44,7 @@ the one line said when they do not.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -259,7 +260,12 @@ def certain_slew_deg(machine: Machine, duty: Duty | str | None = None,
     wf = machine.working_field
     if wf.slew_min_deg is not None or wf.slew_max_deg is not None:
         return default_slew_deg(machine, duty, support, step_deg).slew_deg
-    z_ok, x_ok = mirror_conditions(machine, duty)
+    return _common_angles(*mirror_conditions(machine, duty), float(step_deg))
+
+
+@functools.lru_cache(maxsize=32)
+def _common_angles(z_ok: bool, x_ok: bool, step_deg: float) -> tuple[float, ...]:
+    """:func:`certain_slew_deg` from the mirrors the conditions allow."""
     results: list[Symmetry] = ["none"]
     if z_ok:
         results.append("x axis")
