@@ -1,20 +1,25 @@
-"""Benchmark of ``railspectrum study``: variants per second, local cluster against a loop.
+"""Benchmark of ``railspectrum study``: variants per second, and the whole command.
 
-A grid study of 1,000 variants (``--variants`` for fewer) of the default machine, each a
-sweep of 46 slew angles × 13³ = 2,197 positions (about 50–100 ms of one core), is
-computed
+A grid study of 300 variants (``--variants`` for another multiple of 100) of the default
+machine — masses, cants, payloads and a bore; each a sweep of 46 slew angles × 13³ =
+2,197 positions — is timed
 
-1. by a plain serial loop: for each variant, build its machine and call ``run_sweep``;
-2. by ``run_study`` on a local cluster of ``--workers`` worker processes (default 2);
-3. optionally (``--sync``) by ``run_study`` in this process (batches, shared poses).
+1. computing on a local cluster of ``--workers`` worker processes (default 2):
+   ``run_study(scheduler="local")``, variants per second from the first batch given out
+   to the last result (the cluster's start is printed apart); target ≥ 250 variants/s;
+2. computing in this process (``--scheduler sync``); target ≥ 120 variants/s;
+3. as a user waits for it: ``railspectrum study study.toml --out DIR`` as a fresh process
+   (the automatic choice of executor; start, compute, write study.html, study.nc and
+   study.parquet), ``--repeat`` times alternating with the fixed yardstick
+   (``benchmarks/yardstick.py``: a plain numpy sweep of 91 × 41³ in a fresh process); target
+   ≤ 2.7× the yardstick (about 3 s on a quiet 2-core machine);
 
-It prints variants per second, the speed-up of the cluster over the loop, the overhead
-share 1 − compute time / worker time (worker time = workers × wall time from the first
-batch given out to the last result; the cluster's start-up is printed apart), and each
-worker's peak resident memory after its first batch and its last, against the targets:
-≥ 1.8× the loop on 2 workers, overhead ≤ 5 %, memory per worker bounded (not growing with
-the number of variants). The load average is printed before and after: on a machine that
-others use, timings are only as good as the load allows.
+each printed against its target beside the yardstick measured in the same run, with the
+overhead share of the cluster (1 − compute time / worker time), each worker's peak
+memory after its first batch and its last (bounded: not growing with the variants), and
+the load average before and after: on a machine that others use, timings are only as
+good as the load allows. ``--serial`` also times the plain loop (each variant's machine
+built and ``run_sweep`` on it, nothing shared) for the speed-up.
 
 Run ``python benchmarks/study.py`` (with ``PYTHONPATH=src`` in a worktree).
 """
@@ -23,11 +28,15 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
+import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from yardstick import measure, paired, ratio_line, yardstick_line
 
 from railspectrum.machine import load_machine
 from railspectrum.study import load_study, run_study, variant_inputs
@@ -47,19 +56,32 @@ kind = "grid"
 "cylinders[1].bore_mm" = [90, 95, 100, 105, 110]
 """
 
+#: Targets: computing on the local cluster, computing in this process (variants/s), the
+#: whole command (ratio to the yardstick; seconds on a quiet machine).
+LOCAL_RATE, SYNC_RATE, COMMAND_RATIO, COMMAND_S = 250.0, 120.0, 2.7, 3.0
+
 
 def _load() -> str:
     one, five, fifteen = os.getloadavg()
     return f"{one:.2f} / {five:.2f} / {fifteen:.2f} (1 / 5 / 15 min; {os.cpu_count()} cores)"
 
 
+def _rate_line(name: str, rate: float, target: float, yardstick_s: float) -> str:
+    verdict = "meets" if rate >= target else "misses"
+    return (f"{name:<44} {rate:7.1f} variants/s  (target ≥ {target:g}: {verdict}; "
+            f"yardstick {yardstick_s:.2f} s in this run)")
+
+
 def main() -> None:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--variants", type=int, default=1000,
-                        help="variants (a multiple of 100; default 1000)")
+    parser.add_argument("--variants", type=int, default=300,
+                        help="variants (a multiple of 100; default 300)")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--sync", action="store_true", help="also time run_study in-process")
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="runs of the whole command (and of the yardstick)")
+    parser.add_argument("--serial", action="store_true",
+                        help="also time the plain loop of run_sweep (slow)")
     args = parser.parse_args()
     levels = max(1, args.variants // 100)
     masses = [7000 + 100 * k for k in range(levels)]
@@ -71,56 +93,54 @@ def main() -> None:
     print(f"study: {n} variants, {len(study.settings.slew_deg)} slew angles × "
           f"{study.settings.per_cylinder ** 3} positions each")
     print(f"load average before: {_load()}")
+    yard = statistics.median(measure(3))
+    print(yardstick_line([yard]))
 
-    base = load_machine()
-    raw = base.model_dump(exclude_unset=True)
-    t0 = time.perf_counter()
-    for i in range(n):
-        machine, settings = variant_inputs(base, raw, study.settings, study.variables,
-                                           study.values(i))
-        try:
-            run_sweep(machine, settings, keep_positions=False)
-        except ValueError:
-            pass
-    serial_s = time.perf_counter() - t0
-    serial_rate = n / serial_s
-    print(f"serial loop of run_sweep:  {serial_s:7.1f} s  {serial_rate:6.2f} variants/s  "
-          f"({1e3 * serial_s / n:.0f} ms a variant)")
-
-    if args.sync:
+    if args.serial:
+        base = load_machine()
+        raw = base.model_dump(exclude_unset=True)
         t0 = time.perf_counter()
-        run = run_study(study, folder / "sync", scheduler="sync", report=False)
-        total = time.perf_counter() - t0
-        print(f"run_study in this process: {run.wall_s:7.1f} s  {n / run.wall_s:6.2f} "
-              f"variants/s  (with outputs {total:.1f} s)")
+        for i in range(n):
+            machine, settings = variant_inputs(base, raw, study.settings, study.variables,
+                                               study.values(i))
+            try:
+                run_sweep(machine, settings, keep_positions=False)
+            except ValueError:
+                pass
+        serial_s = time.perf_counter() - t0
+        print(f"{'plain loop of run_sweep (nothing shared)':<44} {n / serial_s:7.1f} "
+              f"variants/s  ({1e3 * serial_s / n:.1f} ms a variant)")
 
-    t0 = time.perf_counter()
     run = run_study(study, folder / "local", scheduler="local", workers=args.workers,
                     report=False)
-    total = time.perf_counter() - t0
-    rate = n / run.wall_s
-    speedup = rate / serial_rate
-    overhead = run.overhead_share
+    print(_rate_line(f"local cluster of {run.workers}, computing", n / run.wall_s,
+                     LOCAL_RATE, yard))
     with_setup = 1.0 - run.compute_s / (run.workers * (run.wall_s + run.setup_s))
-    print(f"local cluster, {run.workers} workers: {run.wall_s:7.1f} s  {rate:6.2f} variants/s  "
-          f"({run.batches} batches; start-up {run.setup_s:.1f} s; with start-up and outputs "
-          f"{total:.1f} s)")
-    print(f"speed-up over the loop:    {speedup:5.2f}×   (target ≥ 1.8× on 2 workers) "
-          f"{'ok' if speedup >= 1.8 else 'BELOW TARGET'}")
-    print(f"overhead share:            {100 * overhead:5.1f} %  (target ≤ 5 %) "
-          f"{'ok' if overhead <= 0.05 else 'ABOVE TARGET'}; with the start-up "
-          f"{100 * with_setup:.1f} %")
-    compute_rate = n / run.compute_s
-    print(f"computing speed in the workers: {compute_rate:6.2f} variants/s per worker "
-          f"(the loop: {serial_rate:.2f})")
+    print(f"  {run.batches} batches; the cluster's start {run.setup_s:.2f} s; overhead share "
+          f"{100 * run.overhead_share:.1f} % ({100 * with_setup:.1f} % with the start); "
+          f"{1e3 * run.compute_s / n:.1f} ms of a worker a variant")
     rss = np.array(list(run.worker_rss_mb.values()))
-    for worker, (first, last) in sorted(run.worker_rss_mb.items()):
-        print(f"worker {worker}: peak memory {first:.0f} MB after its first batch, "
-              f"{last:.0f} MB after its last")
     growth = float(np.max(rss[:, 1] - rss[:, 0])) if rss.size else float("nan")
-    print(f"memory per worker:         ≤ {float(rss.max()):.0f} MB, growth over the study "
-          f"{growth:.0f} MB (target: bounded) {'ok' if growth < 100 else 'GROWING'}")
+    print(f"  memory per worker ≤ {float(rss.max()):.0f} MB, growth over the study "
+          f"{growth:.0f} MB ({'bounded' if growth < 100 else 'GROWING'})")
+
+    run = run_study(study, folder / "sync", scheduler="sync", report=False)
+    print(_rate_line("in this process (--scheduler sync), computing", n / run.wall_s,
+                     SYNC_RATE, yard))
+
+    out = folder / "out"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(Path(__file__).resolve().parents[1] / "src"), os.environ.get("PYTHONPATH", "")]))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    command = [sys.executable, "-m", "railspectrum", "study", str(path), "--out", str(out),
+               "--quiet"]
+    times, yards = paired(command, args.repeat, env=env,
+                          before=lambda: shutil.rmtree(out, ignore_errors=True))
+    print(yardstick_line(yards))
+    print(ratio_line("whole command (start, compute, write)", times, yards, COMMAND_RATIO,
+                     COMMAND_S))
     print(f"load average after:  {_load()}")
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 if __name__ == "__main__":

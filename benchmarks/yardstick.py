@@ -19,14 +19,14 @@ package changes.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
-__all__ = ["YARDSTICK", "measure", "ratio_line"]
+__all__ = ["YARDSTICK", "measure", "paired", "ratio_line", "timed", "yardstick_line"]
 
 #: The command line of the yardstick.
 YARDSTICK = [sys.executable, str(Path(__file__).resolve())]
@@ -85,24 +85,56 @@ def _sweep() -> float:
     return checksum
 
 
+def timed(command: list[str], env: dict[str, str] | None = None,
+          cwd: str | Path | None = None) -> float:
+    """Wall time of one fresh process of ``command``, s (its output thrown away)."""
+    t0 = time.perf_counter()
+    subprocess.run(command, env=env, cwd=cwd, check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
 def measure(repeat: int = 3) -> list[float]:
     """Wall times of ``repeat`` fresh processes of the yardstick, s."""
-    env = dict(os.environ)
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        subprocess.run(YARDSTICK, env=env, check=True, stdout=subprocess.DEVNULL)
-        times.append(time.perf_counter() - t0)
-    return times
+    return [timed(YARDSTICK) for _ in range(repeat)]
 
 
-def ratio_line(name: str, seconds: float, yardstick_s: float, target: float,
-               unit: str = "s") -> str:
-    """A benchmark row: ``seconds`` against the yardstick and the target ratio."""
-    ratio = seconds / yardstick_s
-    verdict = "meets" if ratio <= target else "misses"
-    return (f"{name:<40} {seconds:6.2f} {unit}  {ratio:5.2f}× yardstick  "
-            f"(target ≤ {target:g}×: {verdict})")
+def paired(command: list[str], repeat: int, env: dict[str, str] | None = None,
+           cwd: str | Path | None = None, before: Any = None
+           ) -> tuple[list[float], list[float]]:
+    """``command`` and the yardstick in turn, ``repeat`` times each after one warm-up of
+    each (``before()``, if given, runs before each run of the command: a fresh output
+    folder): (the command's wall times, the yardstick's), s, pair by pair."""
+    runs: tuple[list[float], list[float]] = ([], [])
+    for k in range(repeat + 1):
+        if before is not None:
+            before()
+        t = timed(command, env, cwd)
+        y = timed(YARDSTICK)
+        if k:  # the first pair warms the caches up
+            runs[0].append(t)
+            runs[1].append(y)
+    return runs
+
+
+def ratio_line(name: str, times: list[float], yardstick: list[float], target_ratio: float,
+               target_s: float | None = None) -> str:
+    """A benchmark row: the command's median wall time, the median of its ratios to the
+    yardstick pair by pair, and the verdict against the target ratio (and, for reference,
+    the target in seconds on a quiet machine)."""
+    ratios = [t / y for t, y in zip(times, yardstick, strict=True)]
+    ratio = statistics.median(ratios)
+    verdict = "meets" if ratio <= target_ratio else "misses"
+    quiet = f", about {target_s:g} s quiet" if target_s is not None else ""
+    return (f"{name:<44} median {statistics.median(times):5.2f} s (best {min(times):5.2f})  "
+            f"{ratio:4.2f}× yardstick (from {min(ratios):.2f} to {max(ratios):.2f}; "
+            f"target ≤ {target_ratio:g}×{quiet}): {verdict}")
+
+
+def yardstick_line(yardstick: list[float]) -> str:
+    """The yardstick's own row."""
+    return (f"{'yardstick (plain numpy sweep, 91 × 41³)':<44} median "
+            f"{statistics.median(yardstick):5.2f} s (best {min(yardstick):5.2f})")
 
 
 def main() -> None:

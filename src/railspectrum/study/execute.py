@@ -245,11 +245,15 @@ def batch_size(study: Study, variants: int, workers: int) -> int:
 
 def plan_batches(study: Study, todo: NDArray[np.int64], size: int) -> list[NDArray[np.int64]]:
     """Cut the variants ``todo`` into batches of at most ``size`` (nearly equal), sorted by
-    geometry so that variants sharing their poses share a batch; each as variant numbers."""
-    geometry = [j for j, v in enumerate(study.variables) if v.geometry]
-    if geometry and todo.size:
+    geometry, then by the other machine-file keys, so that variants sharing their poses,
+    and those sharing their machine (another payload, support model or duty), share a
+    batch; each as variant numbers."""
+    variables = study.variables
+    keys = [j for j, v in enumerate(variables) if v.geometry] + \
+        [j for j, v in enumerate(variables) if not v.geometry and not v.is_condition]
+    if keys and todo.size:
         codes = [np.unique(study.columns[j][todo], return_inverse=True)[1].ravel()
-                 for j in geometry]
+                 for j in keys]
         todo = todo[np.lexsort([todo, *reversed(codes)])]
     count = math.ceil(todo.size / size) if todo.size else 0
     return list(np.array_split(todo, count)) if count else []
@@ -498,8 +502,12 @@ def open_executor(scheduler: str | None, workers: int | None, study: Study,
         from distributed import LocalCluster
 
         n = _local_workers(workers, study)
-        with dask.config.set({} if scratch is None else {"temporary-directory": str(scratch)}), \
-                warnings.catch_warnings():
+        # Without the workers' statistical profiler (a thread that samples the computing
+        # thread's stack every 10 ms: about 5 % of a variant's time).
+        settings: dict[str, Any] = {"distributed.worker.profile.enabled": False}
+        if scratch is not None:
+            settings["temporary-directory"] = str(scratch)
+        with dask.config.set(settings), warnings.catch_warnings():
             # The scheduler's HTTP server takes another port where 8787 is taken (another
             # user's cluster): nothing the user needs to hear.
             warnings.filterwarnings("ignore", message="Port .* is already in use",
