@@ -157,3 +157,19 @@ def test_float64_values_equals_to_numpy(chunks: list[list[float | None]], type_:
         assert got.tobytes() == want.tobytes() or np.array_equal(got, want, equal_nan=True)
 
 
+
+
+def test_valid_and_int64_values_read_the_buffers() -> None:
+    """valid_values and int64_values: what pyarrow's is_valid/to_numpy give, of sliced
+    and chunked columns too, without its pandas check."""
+    import pyarrow as pa
+
+    from railspectrum._arrow import int64_values, valid_values
+
+    values = pa.chunked_array([pa.array([1.5, None, 3.0, None, 5.0]).slice(1),
+                               pa.array([None, 7.0])])
+    assert valid_values(values).tolist() == values.is_valid().to_pylist()
+    ids = pa.chunked_array([pa.array([4, 5, 6], pa.int64()).slice(1), pa.array([9], pa.int64())])
+    assert int64_values(ids).tolist() == [5, 6, 9]
+    with pytest.raises(ValueError):
+        int64_values(pa.array([1, None], pa.int64()))

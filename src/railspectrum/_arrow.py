@@ -21,7 +21,7 @@ import pyarrow as pa
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["bool_array", "dictionary_array", "float64_array", "float64_values", "int8_array",
-           "int64_array", "string_array"]
+           "int64_array", "int64_values", "string_array", "valid_values"]
 
 
 def _validity(valid: ArrayLike | None, n: int) -> tuple[pa.Buffer | None, int]:
@@ -132,5 +132,51 @@ def float64_values(column: pa.Array | pa.ChunkedArray) -> NDArray[np.float64]:
                 bits = np.unpackbits(np.frombuffer(validity, dtype=np.uint8),
                                      bitorder="little")[chunk.offset:chunk.offset + n]
                 out[at:at + n][bits == 0] = np.nan
+        at += n
+    return out
+
+
+def _chunks(column: pa.Array | pa.ChunkedArray) -> list[pa.Array]:
+    return list(column.chunks) if isinstance(column, pa.ChunkedArray) else [column]
+
+
+def valid_values(column: pa.Array | pa.ChunkedArray) -> NDArray[np.bool_]:
+    """Where a column holds a value (not null), as a numpy ``bool`` array: what
+    ``column.is_valid().to_numpy(zero_copy_only=False)`` gives, read from its validity
+    bitmaps."""
+    out = np.ones(len(column), dtype=bool)
+    at = 0
+    for chunk in _chunks(column):
+        n = len(chunk)
+        if n and chunk.null_count:
+            validity = chunk.buffers()[0]
+            assert validity is not None
+            bits = np.unpackbits(np.frombuffer(validity, dtype=np.uint8),
+                                 bitorder="little")[chunk.offset:chunk.offset + n]
+            out[at:at + n] = bits.astype(bool)
+        at += n
+    return out
+
+
+def int64_values(column: pa.Array | pa.ChunkedArray) -> NDArray[np.int64]:
+    """The values of an ``int64`` column without nulls as a new numpy array: what
+    ``column.to_numpy()`` gives, read from its chunks' buffers.
+
+    Raises
+    ------
+    ValueError
+        If the column is not ``int64`` or holds a null.
+    """
+    if column.type != pa.int64() or column.null_count:
+        raise ValueError("int64_values of a column that is not int64 without nulls")
+    out = np.empty(len(column), dtype=np.int64)
+    at = 0
+    for chunk in _chunks(column):
+        n = len(chunk)
+        if n:
+            data = chunk.buffers()[1]
+            assert data is not None
+            out[at:at + n] = np.frombuffer(data, dtype=np.int64, count=n,
+                                           offset=chunk.offset * 8)
         at += n
     return out

@@ -24,6 +24,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
+from railspectrum._arrow import float64_values, int64_values
 from railspectrum._version import __version__
 from railspectrum.study.compute import RESULT_COLUMNS
 from railspectrum.study.netcdf import encode_variable, netcdf3_bytes
@@ -55,8 +56,8 @@ def _array(table: pa.Table, name: str, kind: str) -> NDArray[Any]:
     if kind == "text":
         return np.asarray(["" if v is None else v for v in col.to_pylist()], dtype=object)
     if kind == "int" and col.null_count == 0:
-        return np.asarray(col.to_numpy(), dtype=np.int64)
-    return np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+        return int64_values(col)
+    return float64_values(col)
 
 
 _Variables = dict[str, tuple[tuple[str, ...], NDArray[Any]]]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import json
+import math
 import os
 import re
 import stat
@@ -32,6 +33,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
+from railspectrum._arrow import (
+    bool_array,
+    float64_array,
+    int64_array,
+    int64_values,
+    string_array,
+)
 from railspectrum.errors import InputError
 from railspectrum.io import atomic_path, format_bytes
 
@@ -43,6 +51,25 @@ _TEMP = re.compile(r"\.(?:part-\d{6,}\.parquet|manifest\.json)\.[A-Za-z0-9_]{8}\
 _MANIFEST = "manifest.json"
 #: The largest manifest read, bytes.
 _MAX_MANIFEST_BYTES = 1 << 20
+
+
+def _table(columns: dict[str, list[Any]], schema: pa.Schema) -> pa.Table:
+    """``pa.Table.from_pydict(columns, schema=schema)`` built from numpy buffers
+    (:mod:`railspectrum._arrow`: without pyarrow's pandas check, which imports pandas): the
+    same arrays, nulls where a value is ``None``."""
+    arrays = []
+    for field in schema:
+        values = columns[field.name]
+        valid = [v is not None for v in values]
+        if field.type == pa.string():
+            arrays.append(string_array(values))
+        elif field.type == pa.float64():
+            arrays.append(float64_array([math.nan if v is None else v for v in values], valid))
+        elif field.type == pa.int64():
+            arrays.append(int64_array([0 if v is None else v for v in values], valid))
+        else:  # pragma: no cover - a study's columns are the three kinds above
+            arrays.append(pa.array(values, type=field.type))
+    return pa.Table.from_arrays(arrays, schema=schema)
 
 
 class PartsDiskFull(Exception):
@@ -168,13 +195,17 @@ class PartStore:
     def _read(self, path: Path, columns: list[str] | None = None) -> pa.Table | str:
         """A part's table, or the reason it is damaged."""
         try:
-            table = pq.read_table(path, columns=columns, schema=self.schema)
+            with pq.ParquetFile(path) as file:
+                ours = file.schema_arrow.equals(self.schema)
+                table = file.read(columns=columns) if ours else None
+            if table is None:  # another schema: as pyarrow reads it into ours
+                table = pq.read_table(path, columns=columns, schema=self.schema)
         except (OSError, ValueError, pa.ArrowException) as exc:
             return " ".join(str(exc).split())[:120] or type(exc).__name__
         ids = table.column("variant")
         if ids.null_count:
             return "a row without its variant"
-        values = ids.to_numpy()
+        values = int64_values(ids)
         if self.total is not None and values.size and \
                 (values.min() < 0 or values.max() >= self.total):
             return f"variants outside 0…{self.total - 1}"
@@ -192,13 +223,13 @@ class PartStore:
                     self._note(f"{p}: damaged ({table}); removed, its variants will be "
                                f"computed again")
                 continue
-            ids.append(table.column("variant").to_numpy())
+            ids.append(int64_values(table.column("variant")))
         self._done = np.unique(np.concatenate(ids)) if ids else np.zeros(0, dtype=np.int64)
         return self._done
 
     def count(self) -> int:
         """How many variants the parts hold now (a part that cannot be read counts none)."""
-        ids = [t.column("variant").to_numpy() for t in
+        ids = [int64_values(t.column("variant")) for t in
                (self._read(p, ["variant"]) for p in self.parts()) if not isinstance(t, str)]
         return int(np.unique(np.concatenate(ids)).size) if ids else 0
 
@@ -211,7 +242,7 @@ class PartStore:
             On a full disk: its error names the parts folder, the part's size and what the
             folder holds.
         """
-        table = pa.Table.from_pydict(columns, schema=self.schema)
+        table = _table(columns, self.schema)
         path = self.folder / f"part-{self._next:06d}.parquet"
         self._next += 1
         try:
@@ -246,12 +277,12 @@ class PartStore:
             tables.append(table)
         table = pa.concat_tables(tables) if tables else self.schema.empty_table()
         table = table.sort_by("variant")
-        ids = table.column("variant").to_numpy()
+        ids = int64_values(table.column("variant"))
         keep = np.ones(ids.size, dtype=bool)
         keep[1:] = ids[1:] != ids[:-1]  # a batch written twice: the same rows
-        table = table.filter(pa.array(keep))
+        table = table.filter(bool_array(keep))
         if table.num_rows != total or not np.array_equal(
-                table.column("variant").to_numpy(), np.arange(total)):
+                int64_values(table.column("variant")), np.arange(total)):
             raise RuntimeError(f"{self.folder}: the parts hold {table.num_rows} of {total} "
                                f"variants")
         return table.combine_chunks()

@@ -38,6 +38,7 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import NDArray
 
+from railspectrum._arrow import float64_values, int64_array, valid_values
 from railspectrum.io.files import signals_held
 from railspectrum.render.workers import figure_start_method, quiet_worker
 from railspectrum.study.spec import Study
@@ -91,16 +92,15 @@ class Effect:
 
 
 def _valid(table: pa.Table, target: str) -> NDArray[np.bool_]:
-    y = np.asarray(table.column(target).to_numpy(zero_copy_only=False), dtype=float)
-    ok: NDArray[np.bool_] = np.isfinite(y) & np.asarray(
-        table.column("error").is_null().to_numpy(zero_copy_only=False), dtype=bool)
+    y = float64_values(table.column(target))
+    ok: NDArray[np.bool_] = np.isfinite(y) & ~valid_values(table.column("error"))
     return ok
 
 
 def main_effects(study: Study, table: pa.Table, target: str) -> list[Effect]:
     """The main effect of each variable on ``target`` over the valid variants."""
     ok = _valid(table, target)
-    y = np.asarray(table.column(target).to_numpy(zero_copy_only=False), dtype=float)[ok]
+    y = float64_values(table.column(target))[ok]
     effects = []
     for j, var in enumerate(study.variables):
         values = np.asarray(table.column(var.key).to_pylist(), dtype=object)[ok]
@@ -212,7 +212,7 @@ def _fmt(value: Any) -> str:
 
 def _table(table: pa.Table, columns: list[str], rows: NDArray[np.intp]) -> str:
     head = "".join(f"<th>{_E(c)}</th>" for c in columns)
-    data = {c: table.column(c).take(pa.array(rows, type=pa.int64())).to_pylist()
+    data = {c: table.column(c).take(int64_array(rows)).to_pylist()
             for c in columns}
     body = "".join("<tr>" + "".join(f"<td>{_E(_fmt(data[c][i]))}</td>" for c in columns)
                    + "</tr>" for i in range(len(rows)))
@@ -232,7 +232,7 @@ def _sensitivity(study: Study, table: pa.Table) -> str:
         if not ok.any():
             out.append("<p>No valid variant has this result.</p>")
             continue
-        y = np.asarray(table.column(target).to_numpy(zero_copy_only=False), dtype=float)[ok]
+        y = float64_values(table.column(target))[ok]
         overall = float(y.mean())
         effects = main_effects(study, table, target)
         out.append(f"<p>Over {int(ok.sum())} valid variants: mean {overall:.4g} {unit}, "

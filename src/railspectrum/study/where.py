@@ -20,6 +20,7 @@ import numpy as np
 import pyarrow as pa
 from numpy.typing import NDArray
 
+from railspectrum._arrow import float64_values
 from railspectrum.errors import InputError
 
 __all__ = ["Where", "parse_where", "select"]
@@ -81,8 +82,7 @@ def select(table: pa.Table, wheres: Iterable[Where]) -> NDArray[np.bool_]:
     """The rows of ``table`` that meet every constraint (nulls meet none)."""
     mask = np.ones(table.num_rows, dtype=bool)
     for w in wheres:
-        col = table.column(w.column).to_numpy(zero_copy_only=False)
-        values = np.asarray(col, dtype=np.float64)
+        values = float64_values(table.column(w.column))
         with np.errstate(invalid="ignore"):
             mask &= np.asarray(_OPS[w.op](values, w.value), dtype=bool) & ~np.isnan(values)
     return mask
