@@ -1,21 +1,24 @@
-"""Benchmark of the whole command line, as a user waits for it.
+"""Benchmark of the whole command line, as a user waits for it, against the yardstick.
 
-    python benchmarks/run.py [--repeat 5] [--baseline REV]
+    python benchmarks/run.py [--repeat 5] [--baseline REV] [--only KEY ...]
 
-Times ``railspectrum run`` as a fresh process, best and median of ``--repeat`` runs, for
+Times, as fresh processes, each alternating with the fixed yardstick
+(``benchmarks/yardstick.py``: a plain numpy sweep of 91 × 41³ in a fresh process, about
+1.1 s on a quiet 2-core machine), so that the machine's noise cancels from the ratio:
 
-* the default run with every picture (target ≤ 2.5 s wall on a quiet 2-core machine);
-* ``run --no-figures`` (target ≤ 0.5 s);
-* the fine sweep ``run --no-figures --slew 0:90:1 --positions 68921`` (target ≤ 3 s);
+* ``default``: the default run with every picture (target ≤ 2.2× the yardstick);
+* ``no-figures``: ``run --no-figures`` (target ≤ 0.4×);
+* ``fine``: the fine sweep ``run --no-figures --slew 0:90:1 --positions 68921`` (≤ 1.8×);
+* ``point``: ``point --slew 30 --strokes 1200,1500,2000`` (target ≤ 0.27×);
 
-and prints each figure against its target, with the median CPU time of the process and
-its figure workers (user + system: a loaded machine inflates it less than the wall time).
+and prints each row against its target: the median wall time, the median of the ratios
+to the yardstick pair by pair (and their range), and the median CPU time of the process
+and its workers (user + system: a loaded machine inflates it less than the wall time).
 With ``--baseline REV`` the same runs are timed for the package as it was at git revision
-``REV`` (its ``src`` exported into a temporary folder, ``benchmarks/baseline.py``, and
-put first on ``PYTHONPATH``), alternating with the current tree, so that both are measured
-under the same load. Wall time: run it on a quiet machine, and read the load average it
-prints. Each tree's byte code is compiled first, and the runs may cache it, as an
-installed package does.
+``REV`` (its ``src`` exported into a temporary folder, ``benchmarks/baseline.py``, and put
+first on ``PYTHONPATH``), alternating with the current tree, so that both are measured
+under the same load. Read the load average it prints. Each tree's byte code is compiled
+first, and the runs may cache it, as an installed package does.
 """
 
 from __future__ import annotations
@@ -31,38 +34,37 @@ import time
 from pathlib import Path
 
 from baseline import baseline_src
+from yardstick import YARDSTICK
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: key → (what is timed, the options of ``railspectrum run``, the target wall time, s).
+#: key → (what is timed, the command's arguments after ``railspectrum``, whether it writes
+#: a run folder, the target ratio to the yardstick, about that many seconds quiet).
 RUNS = {
-    "default": ("default run, every picture", [], 2.5),
-    "no-figures": ("run --no-figures", ["--no-figures"], 0.5),
+    "default": ("default run, every picture", ["run"], True, 2.2, 2.5),
+    "no-figures": ("run --no-figures", ["run", "--no-figures"], True, 0.4, 0.45),
     "fine": ("fine sweep, --no-figures",
-             ["--no-figures", "--slew", "0:90:1", "--positions", "68921"], 3.0),
+             ["run", "--no-figures", "--slew", "0:90:1", "--positions", "68921"], True,
+             1.8, 2.0),
+    "point": ("point", ["point", "--slew", "30", "--strokes", "1200,1500,2000"], False,
+              0.27, 0.3),
 }
 
 
-def _time_once(src: Path, args: list[str]) -> tuple[float, float]:
-    """(wall, CPU) seconds of one run as a fresh process; CPU is the process's and its
-    workers' (user + system), which a loaded machine inflates less than the wall time."""
-    env = _environment(src)
-    with tempfile.TemporaryDirectory() as out:
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "railspectrum", "run", "--quiet", "--out",
-                        str(Path(out) / "o"), *args], env=env, check=True)
-        wall = time.perf_counter() - t0
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-        return wall, cpu
+def _time_once(command: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
+    """(wall, CPU) seconds of one fresh process; CPU is the process's and its workers'
+    (user + system)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def _environment(src: Path) -> dict[str, str]:
     """The environment of a timed run: ``src`` first on the path, and byte-code caching
-    on, as an installed package has it (``pip install`` compiles it): with
-    ``PYTHONDONTWRITEBYTECODE`` set, every run would compile railspectrum's modules again
-    (about 0.05 s)."""
+    on, as an installed package has it (``pip install`` compiles it)."""
     env = dict(os.environ, PYTHONPATH=str(src))
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     return env
@@ -79,7 +81,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--baseline", default=None, help="git revision to compare with")
     parser.add_argument("--only", action="append", choices=list(RUNS), default=None,
-                        help="time only this run (repeatable; default all three)")
+                        help="time only this (repeatable; default all four)")
     args = parser.parse_args()
     trees = {"now": ROOT / "src"}
     with tempfile.TemporaryDirectory(prefix="railspectrum-bench-") as tmp:
@@ -88,22 +90,31 @@ def main() -> None:
         for src in trees.values():
             _warm_up(src)
         print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; "
-              f"{args.repeat} runs each, alternating")
-        for key, (name, extra, target) in RUNS.items():
+              f"{args.repeat} runs each, alternating with the yardstick")
+        for key, (name, words, writes, target, quiet) in RUNS.items():
             if args.only and key not in args.only:
                 continue
-            times: dict[str, list[tuple[float, float]]] = {k: [] for k in trees}
-            for _ in range(args.repeat):
+            runs: dict[str, list[tuple[float, float, float]]] = {k: [] for k in trees}
+            for k in range(args.repeat + 1):  # the first round warms the caches up
                 for label, src in trees.items():
-                    times[label].append(_time_once(src, extra))
-            for label, ts in times.items():
-                walls = [w for w, _ in ts]
-                best, median = min(walls), statistics.median(walls)
-                cpu = statistics.median(c for _, c in ts)
-                verdict = "meets" if best <= target else "misses"
-                print(f"{name:<28} {label:<14} best {best:6.2f} s  median {median:6.2f} s  "
-                      f"CPU {cpu:6.2f} s  (target ≤ {target:g} s wall: {verdict})",
-                      flush=True)
+                    with tempfile.TemporaryDirectory() as out:
+                        command = [sys.executable, "-m", "railspectrum", *words]
+                        if writes:
+                            command += ["--quiet", "--out", str(Path(out) / "o")]
+                        wall, cpu = _time_once(command, _environment(src))
+                    yard, _ = _time_once(YARDSTICK)
+                    if k:
+                        runs[label].append((wall, cpu, yard))
+            for label, ts in runs.items():
+                walls = [w for w, _, _ in ts]
+                ratios = [w / y for w, _, y in ts]
+                ratio = statistics.median(ratios)
+                verdict = "meets" if ratio <= target else "misses"
+                print(f"{name:<28} {label:<14} median {statistics.median(walls):5.2f} s  "
+                      f"CPU {statistics.median(c for _, c, _ in ts):5.2f} s  "
+                      f"yardstick {statistics.median(y for _, _, y in ts):5.2f} s  "
+                      f"{ratio:4.2f}× ({min(ratios):.2f}–{max(ratios):.2f}; target ≤ "
+                      f"{target:g}×, about {quiet:g} s quiet): {verdict}", flush=True)
         print(f"load average {os.getloadavg()[0]:.2f} at the end")
 
 
