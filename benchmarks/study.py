@@ -36,7 +36,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from yardstick import measure, paired, ratio_line, yardstick_line
+from yardstick import paired, ratio_line, yardstick_line
 
 from railspectrum.machine import load_machine
 from railspectrum.study import load_study, run_study, variant_inputs
@@ -93,8 +93,19 @@ def main() -> None:
     print(f"study: {n} variants, {len(study.settings.slew_deg)} slew angles × "
           f"{study.settings.per_cylinder ** 3} positions each")
     print(f"load average before: {_load()}")
-    yard = statistics.median(measure(3))
-    print(yardstick_line([yard]))
+    # The whole command first, alternating with the yardstick (a fresh process each).
+    out = folder / "out"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [str(Path(__file__).resolve().parents[1] / "src"), os.environ.get("PYTHONPATH", "")]))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    command = [sys.executable, "-m", "railspectrum", "study", str(path), "--out", str(out),
+               "--quiet"]
+    times, yards = paired(command, args.repeat, env=env,
+                          before=lambda: shutil.rmtree(out, ignore_errors=True))
+    print(yardstick_line(yards))
+    yard = statistics.median(yards)
+    print(ratio_line("whole command (start, compute, write)", times, yards, COMMAND_RATIO,
+                     COMMAND_S))
 
     if args.serial:
         base = load_machine()
@@ -128,17 +139,6 @@ def main() -> None:
     print(_rate_line("in this process (--scheduler sync), computing", n / run.wall_s,
                      SYNC_RATE, yard))
 
-    out = folder / "out"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(Path(__file__).resolve().parents[1] / "src"), os.environ.get("PYTHONPATH", "")]))
-    env.pop("PYTHONDONTWRITEBYTECODE", None)
-    command = [sys.executable, "-m", "railspectrum", "study", str(path), "--out", str(out),
-               "--quiet"]
-    times, yards = paired(command, args.repeat, env=env,
-                          before=lambda: shutil.rmtree(out, ignore_errors=True))
-    print(yardstick_line(yards))
-    print(ratio_line("whole command (start, compute, write)", times, yards, COMMAND_RATIO,
-                     COMMAND_S))
     print(f"load average after:  {_load()}")
     shutil.rmtree(folder, ignore_errors=True)
 
