@@ -94,6 +94,11 @@ class BackgroundCall:
         send.close()
         self._proc, self._conn = proc, receive
 
+    @property
+    def forked(self) -> bool:
+        """Whether a child computes ``fun()`` (``False``: :meth:`result` computes it here)."""
+        return self._proc is not None
+
     def result(self) -> Any:
         """The value of ``fun()``: the child's once it has sent it, else computed here."""
         proc, conn = self._proc, self._conn

@@ -29,7 +29,6 @@ import io
 import math
 import multiprocessing
 import os
-import threading
 from collections import Counter
 from dataclasses import dataclass
 from typing import Any, cast
@@ -39,8 +38,7 @@ import pyarrow as pa
 from numpy.typing import NDArray
 
 from railspectrum._arrow import float64_values, int64_array, valid_values
-from railspectrum.io.files import signals_held
-from railspectrum.render.workers import figure_start_method, quiet_worker
+from railspectrum.render.workers import BackgroundCall
 from railspectrum.study.spec import Study
 from railspectrum.study.variables import Variable
 from railspectrum.study.where import Where
@@ -355,94 +353,60 @@ def _warm_up() -> None:
     from railspectrum.render.figures import rc_params  # noqa: F401
 
 
-def _draw_in_child(study: Study, wheres: tuple[Where, ...], receive: Any, send: Any,
-                   parent_pid: int | None) -> None:
-    """The child of :class:`BackgroundReport`: import, wait for the rows, send the page
-    (``(True, text)``), or ``(False, None)`` if anything failed; never a traceback."""
-    quiet_worker(parent_pid)
-    try:
-        try:
-            _warm_up()
-            table, selected = receive.recv()
-            send.send((True, study_html(study, table, wheres, selected)))
-        except BaseException:
-            with contextlib.suppress(BaseException):
-                send.send((False, None))
-    finally:
-        with contextlib.suppress(BaseException):
-            send.close()
-            receive.close()
-
-
 class BackgroundReport:
     """``study.html`` of a study, made by a forked child process (the module docstring).
 
-    Started where forking is safe (:func:`railspectrum.render.workers.figure_start_method`:
-    no other thread runs; the child leaves SIGINT to this process and dies with it);
-    elsewhere, or where the child fails in any way, :meth:`html` makes the page here. Use
-    it as a context manager: on leaving, a child still running is killed.
+    A :class:`railspectrum.render.workers.BackgroundCall` (forked where that is safe; the
+    child leaves SIGINT to this process and dies with it) that imports matplotlib, then
+    waits for the rows (:meth:`start`); elsewhere, or where the child fails in any way,
+    :meth:`html` makes the page here. Use it as a context manager: on leaving, a child
+    still running is killed.
     """
 
     def __init__(self, study: Study, wheres: tuple[Where, ...]) -> None:
         self._study, self._wheres = study, wheres
-        self._proc: multiprocessing.process.BaseProcess | None = None
-        self._send: Any = None
+        self._parent = os.getpid()
+        self._rows: tuple[pa.Table, NDArray[np.bool_]] | None = None
         self._receive: Any = None
-        if figure_start_method() != "fork":
-            return
-        context = multiprocessing.get_context("fork")
-        rows_in, rows_out = context.Pipe(duplex=False)
-        page_in, page_out = context.Pipe(duplex=False)
-        main = threading.current_thread() is threading.main_thread()
-        with signals_held():
-            proc = context.Process(target=_draw_in_child,
-                                   args=(study, wheres, rows_in, page_out,
-                                         os.getpid() if main else None), daemon=True)
-            proc.start()
-        rows_in.close()
-        page_out.close()
-        self._proc, self._send, self._receive = proc, rows_out, page_in
+        self._send: Any = None
+        if "fork" in multiprocessing.get_all_start_methods():
+            self._receive, self._send = multiprocessing.get_context("fork").Pipe(duplex=False)
+        self._call = BackgroundCall(self._page)
+        if self._receive is not None:  # the child's end: the child has its own copy
+            self._receive.close()
+            self._receive = None
+
+    def _page(self) -> str:
+        """The page: in the child, of the rows sent to it; here, of those given."""
+        if os.getpid() != self._parent:  # the child: its end of the pipe, from the fork
+            _warm_up()
+            assert self._receive is not None
+            table, selected = self._receive.recv()
+        else:
+            assert self._rows is not None, "start() first"
+            table, selected = self._rows
+        return study_html(self._study, table, self._wheres, selected)
 
     def start(self, table: pa.Table, selected: NDArray[np.bool_]) -> None:
         """Give the child the study's rows: it draws the page now."""
         self._rows = (table, selected)
-        if self._proc is not None:
-            try:
+        if self._call.forked and self._send is not None:
+            with contextlib.suppress(OSError, ValueError):  # the child is gone
                 self._send.send(self._rows)
-            except (OSError, ValueError):  # the child is gone: the page is made here
-                self.close()
 
     def html(self) -> str:
         """The page of the rows given to :meth:`start` (the child's, or made here)."""
-        proc, receive = self._proc, self._receive
-        if proc is not None:
-            self._proc = None
-            try:
-                ok, text = receive.recv()
-            except (EOFError, OSError):  # the child died without a word
-                ok, text = False, None
-            finally:
-                self._close_pipes()
-                proc.join()
-            if ok:
-                return str(text)
-        table, selected = self._rows
-        return study_html(self._study, table, self._wheres, selected)
-
-    def _close_pipes(self) -> None:
-        for conn in (self._send, self._receive):
-            if conn is not None:
-                with contextlib.suppress(OSError):
-                    conn.close()
-        self._send = self._receive = None
+        text = self._call.result()
+        self.close()
+        return str(text)
 
     def close(self) -> None:
         """Kill the child if it still runs."""
-        proc, self._proc = self._proc, None
-        if proc is not None:
-            proc.kill()
-            proc.join()
-        self._close_pipes()
+        self._call.close()
+        if self._send is not None:
+            with contextlib.suppress(OSError):
+                self._send.close()
+            self._send = None
 
     def __enter__(self) -> BackgroundReport:
         return self
