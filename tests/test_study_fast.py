@@ -283,3 +283,17 @@ def test_study_html_from_the_child_is_the_page_made_here(tmp_path: Path) -> None
         background.close()  # the child is gone before the rows are given
         background.start(run.table, run.selected)
         assert background.html() == here
+
+
+def test_studies_in_one_process_share_nothing_they_should_not(tmp_path: Path) -> None:
+    """The caches serve every study a process computes: variables of other studies with
+    the same values (a cant of 120 mm, a bore of 120 mm), and another grid of the same
+    machine, get their own machines, checks, engines and poses."""
+    first = _write(tmp_path, '"track.cant_mm" = [0, 120]\n"payload_kg" = [0, 900]\n',
+                   name="a.toml")
+    second = _write(tmp_path, '"cylinders[1].bore_mm" = [100, 120]\n"payload_kg" = [0, 900]\n',
+                    name="b.toml")
+    third = _write(tmp_path, '"cylinders[1].bore_mm" = [100, 120]\n"payload_kg" = [0, 900]\n',
+                   sweep='slew = "0:90:15"\npositions = 125\n', name="c.toml")
+    for path in (first, second, third, first):
+        assert _check_study(path, seed=6, batch=4) == 0

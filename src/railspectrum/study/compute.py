@@ -190,8 +190,12 @@ class WrongWorker(RuntimeError):
 
 def _geometry_key(task: StudyTask, settings: SweepSettings, values: tuple[Any, ...]
                   ) -> tuple[Any, ...]:
-    geometry = tuple(v for var, v in zip(task.variables, values, strict=True) if var.geometry)
-    return (task.key, settings.per_cylinder, geometry)
+    """What a variant's poses depend on: the machine, the grid and its geometry variables
+    (each by its key: the caches serve every study the process computes)."""
+    geometry = tuple((var.key, v) for var, v in zip(task.variables, values, strict=True)
+                     if var.geometry)
+    return (task.key, task.machine_source, task.machine_sha256, settings.per_cylinder,
+            geometry)
 
 
 def _read_only(pose: ArmPose) -> ArmPose:
@@ -290,6 +294,9 @@ def _machine_entry(task: StudyTask, base: Machine, values: tuple[Any, ...]) -> _
     keys = [(var, v) for var, v in zip(task.variables, values, strict=True)
             if not var.is_condition]
     machine_values = tuple(v for _, v in keys)
+    # The machine, its values by key, and the grid its check and engines are made on.
+    key = (task.key, task.machine_source, task.machine_sha256, task.settings.per_cylinder,
+           tuple((var.key, v) for var, v in keys))
 
     def make() -> _MachineEntry:
         try:
@@ -299,8 +306,7 @@ def _machine_entry(task: StudyTask, base: Machine, values: tuple[Any, ...]) -> _
             return _MachineEntry(None, exc.with_traceback(None))
         return _MachineEntry(machine)
 
-    entry: _MachineEntry = _cached(_MACHINES, (task.key, machine_values), make,
-                                   MACHINE_CACHE_SIZE)
+    entry: _MachineEntry = _cached(_MACHINES, key, make, MACHINE_CACHE_SIZE)
     return entry
 
 
