@@ -914,21 +914,11 @@ class Engine:
         # The worse sense, limit by limit, and the least limit.
         shape = out.mt_kg[rows, sl].shape
         inf = np.full(shape, np.inf)
-        limits = np.empty((n_lim, *shape))
-        ux = np.ones((n_lim, *shape))
-        uy = np.zeros((n_lim, *shape))
-        sense = np.zeros((n_lim, *shape), dtype=np.int8)
-        for code in range(n_lim):
-            limits[code] = inf
-            for c, lim in enumerate(per_case):
-                if code not in lim:
-                    continue
-                m, px, py = lim[code]
-                lower = m < limits[code] if c else np.ones(shape, dtype=bool)
-                np.copyto(limits[code], m, where=lower)
-                np.copyto(ux[code], px, where=lower)
-                np.copyto(uy[code], py, where=lower)
-                np.copyto(sense[code], c, where=lower)
+        # (The sense and direction of the governing limit are chosen below, with the loads.)
+        limits = np.full((n_lim, *shape), np.inf)
+        for c, lim in enumerate(per_case):
+            for code, (m, _, _) in lim.items():
+                np.copyto(limits[code], m, where=(m < limits[code]) if c else True)
         out.mts_kg[rows, sl] = limits[0]
         if out.wheel_lift_kg is not None:
             out.wheel_lift_kg[rows, sl] = limits[1]
