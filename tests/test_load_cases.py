@@ -344,3 +344,15 @@ def test_positions_say_the_governing_wind_direction(tmp_path: Any) -> None:
     assert cli.main(["run", "--no-figures", "--quiet", "--positions", "27", "--out",
                      str(static)]) == 0
     assert "wind_direction_deg" not in pq.read_table(static / "positions.parquet").schema.names
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    (["--wind-speed", "150"], "--wind-speed (duties.wind_speed_m_s): 150 m/s is outside the "
+                              "plausible range 0…100 m/s"),
+    (["--hoist-factor", "0.5"], "--hoist-factor (duties.hoist_factor): must be ≥ 1, got 0.5"),
+])
+def test_a_bad_load_case_option_is_one_line(run_cli: Any, args: list[str], line: str) -> None:
+    code, out, err = run_cli(["point", "--slew", "38", "--strokes", "1200,1500,2000", *args])
+    assert code == 2 and out == ""
+    assert err == ("railspectrum: error: built-in:default-22t (with command-line options): "
+                   f"{line}\n")
