@@ -543,8 +543,10 @@ def folder_lock(folder: str | Path) -> Iterator[None]:
     """
     target = Path(os.path.realpath(folder))
     path = target.parent / f".{_tag(target.name)}.railspectrum-lock"
-    fd = _lock(path, str(folder))
+    fd: int | None = None
     try:
+        with signals_held():  # never a lock file this process made and does not know of
+            fd = _lock(path, str(folder))
         yield
     finally:
         _unlock(path, fd)
@@ -768,7 +770,8 @@ class StagedOutput:
         tag = _tag(self.target.name)
         self._lock_path = parent / f".{tag}.railspectrum-lock"
         self._prefix = f".{tag}.railspectrum-new-"
-        self._lock_fd = _lock(self._lock_path, self._shown)
+        with signals_held():  # never a lock file this process made and does not know of
+            self._lock_fd = _lock(self._lock_path, self._shown)
         self._remove_leftovers()
         _check_replaceable(self.target, self._shown, self.kind)
         if self.target.is_dir():
